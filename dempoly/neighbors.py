@@ -1,0 +1,136 @@
+"""Broad phase: candidate pairs from bounding circles, with a Verlet skin (DESIGN.md §8).
+
+A pair (i, j) is a candidate while |x_i − x_j| < R_i + R_j + skin, R being the bounding radius
+about the centroid (rotation never changes it). The list is rebuilt only when some body has moved
+more than skin/2 since the last build, so between rebuilds no overlapping pair can be missing.
+Candidates are returned sorted, which makes the order of force accumulation independent of
+when the list was rebuilt: a restarted run stays bit-identical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+__all__ = ["Candidates", "NeighbourList", "point_polygon_distance"]
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Candidate body pairs ``(i, j)`` with i < j, and body–wall pairs ``(wall_i, wall)``."""
+
+    i: NDArray[np.int64]
+    j: NDArray[np.int64]
+    wall_i: NDArray[np.int64]
+    wall: NDArray[np.int64]
+
+
+def point_polygon_distance(points: NDArray, polygon: NDArray) -> NDArray:
+    """Distance (m) from each point (P, 2) to a convex CCW polygon (n, 2); 0 inside."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    ab = b - a
+    ap = points[:, None, :] - a[None, :, :]
+    t = np.clip(np.sum(ap * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0.0, 1.0)
+    closest = a[None] + t[:, :, None] * ab[None]
+    dist = np.min(np.hypot(*(points[:, None, :] - closest).transpose(2, 0, 1)), axis=1)
+    inside = np.all(ab[None, :, 0] * ap[:, :, 1] - ab[None, :, 1] * ap[:, :, 0] >= 0, axis=1)
+    return np.where(inside, 0.0, dist)
+
+
+class NeighbourList:
+    """Verlet list of candidate pairs.
+
+    Parameters
+    ----------
+    radius : (N,) bounding radii in m.
+    fixed : (N,) bool; pairs of two fixed bodies are never candidates (no force moves them).
+    walls : list of (m, 2) world-frame wall polygons.
+    skin : float
+        Extra distance in m; default 10 % of the mean bounding radius.
+    method : {"kdtree", "brute", "all"}
+        ``"kdtree"``: O(N) query with scipy's cKDTree. ``"brute"``: O(N²) distance test (a check
+        for the others). ``"all"``: every pair, no search at all (what two bodies need).
+    """
+
+    def __init__(
+        self,
+        radius: NDArray,
+        fixed: NDArray,
+        walls: list[NDArray],
+        skin: float | None = None,
+        method: str = "kdtree",
+    ) -> None:
+        self.radius = np.asarray(radius, dtype=float)
+        self.fixed = np.asarray(fixed, dtype=bool)
+        self.walls = walls
+        self.skin = 0.1 * float(np.mean(self.radius)) if skin is None else float(skin)
+        self.method = method
+        self.builds = 0
+        self._reference: NDArray | None = None
+        self._candidates: Candidates | None = None
+
+    def invalidate(self) -> None:
+        """Force a rebuild at the next call (after bodies were added or moved by hand)."""
+        self._reference = None
+
+    def candidates(self, positions: NDArray) -> Candidates:
+        """Candidate pairs for bodies at ``positions`` (N, 2), rebuilt when the skin is used up."""
+        if self.method == "all":
+            if self._candidates is None or self._reference is None:
+                self._build_all(len(positions))
+                self._reference = positions.copy()
+            return self._candidates
+        if self._reference is not None:
+            moved = positions - self._reference
+            if np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2, initial=0.0) <= (0.5 * self.skin) ** 2:
+                return self._candidates
+        self._build(positions)
+        return self._candidates
+
+    def _build_all(self, n: int) -> None:
+        i, j = np.triu_indices(n, k=1)
+        keep = ~(self.fixed[i] & self.fixed[j])
+        wi, w = np.meshgrid(np.arange(n), np.arange(len(self.walls)), indexing="ij")
+        wkeep = ~self.fixed[wi.ravel()]
+        self._candidates = Candidates(
+            i[keep].astype(np.int64),
+            j[keep].astype(np.int64),
+            wi.ravel()[wkeep].astype(np.int64),
+            w.ravel()[wkeep].astype(np.int64),
+        )
+
+    def _build(self, positions: NDArray) -> None:
+        self.builds += 1
+        n = len(positions)
+        reach = self.radius + 0.5 * self.skin
+        if self.method == "brute" or n < 2:
+            i, j = np.triu_indices(n, k=1)
+        else:
+            tree = cKDTree(positions)
+            pairs = tree.query_pairs(2.0 * float(reach.max()), output_type="ndarray")
+            i, j = pairs[:, 0], pairs[:, 1]
+        d = positions[j] - positions[i]
+        near = np.hypot(d[:, 0], d[:, 1]) < reach[i] + reach[j]
+        near &= ~(self.fixed[i] & self.fixed[j])
+        i, j = i[near], j[near]
+        order = np.lexsort((j, i))
+        wall_i, wall = [], []
+        movable = np.flatnonzero(~self.fixed)
+        for w, poly in enumerate(self.walls):
+            close = movable[point_polygon_distance(positions[movable], poly) < reach[movable]]
+            wall_i.append(close)
+            wall.append(np.full(close.size, w))
+        wall_i = np.concatenate(wall_i) if wall_i else np.zeros(0, dtype=np.int64)
+        wall = np.concatenate(wall) if wall else np.zeros(0, dtype=np.int64)
+        worder = np.lexsort((wall, wall_i))
+        self._candidates = Candidates(
+            i[order].astype(np.int64),
+            j[order].astype(np.int64),
+            wall_i[worder].astype(np.int64),
+            wall[worder].astype(np.int64),
+        )
+        self._reference = positions.copy()

@@ -1,0 +1,487 @@
+"""The simulation: one step as a short sequence of named stages (DESIGN.md §8).
+
+A step of the Gear integrator is *predict → broad phase → narrow phase and contact law →
+correct*; the integrator owns predict and correct and calls `Simulation._accelerations` once,
+which runs the other stages:
+
+1. ``broad phase``: candidate pairs from the neighbour list (`dempoly.neighbors`);
+2. ``narrow phase + contact law``: the engine's ``evaluate`` (overlaps, forces, torques, springs);
+3. ``checks``: overlaps too deep or normals undefined raise `SimulationBlowUp`;
+4. ``accelerations``: F/m + g and τ/I for the bodies that move.
+
+After the step: non-finite values and energy growth are checked, observers are called.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time as _time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dempoly._version import __version__
+from dempoly.contact import ContactParams
+from dempoly.engines import get_engine
+from dempoly.errors import InvalidParameterError, SimulationBlowUp, TimeStepError, TimeStepWarning
+from dempoly.integrators import get_integrator
+from dempoly.neighbors import NeighbourList
+from dempoly.scene import DT_SAFE_FRACTION, BodyRecord, Scene, collision_time
+from dempoly.state import ContactHistory, State
+
+__all__ = ["Simulation"]
+
+Observer = Callable[["Simulation"], object]
+
+
+class Simulation:
+    """Integrate a scene in time.
+
+    Parameters
+    ----------
+    scene : Scene
+        Bodies, walls, gravity and contact parameters. The simulation keeps a reference and
+        appends to it in `add_body`.
+    dt : float
+        Time step in s (see `dempoly.suggest_dt`).
+    integrator : {"gear6", "gear6-3/20", "verlet"} or an integrator instance
+        The paper's Gear predictor–corrector (c0 = 3/16) by default.
+    engine : str
+        A registered engine: ``"reference"``, ``"numpy"`` (and ``"compiled"`` when available).
+    shortcuts : bool
+        True (default) skips what the scene does not need: the tangential history when μ = 0,
+        the angular update of bodies with ``rotation=False`` or fixed, gravity when it is zero,
+        the neighbour search for two bodies. False runs the full path; results are bit-identical.
+    neighbours : {"kdtree", "brute"}
+        Broad-phase method (see `dempoly.neighbors.NeighbourList`). ``skin`` its skin in m.
+    max_overlap_fraction : float
+        An overlap larger than this fraction of the smaller polygon's area raises SimulationBlowUp.
+    energy_growth : float
+        Mechanical energy (kinetic + gravitational) may rise above its value at the start (or at the
+        last `add_body`) by this multiple of an energy scale before SimulationBlowUp; ``inf`` disables.
+        The scale is the larger of the initial kinetic energy and Σ m|g|·(mean bounding radius).
+    dt_check : {"warn", "raise", "ignore"}
+        What to do when dt exceeds DT_SAFE_FRACTION of the stiffest collision time.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        dt: float,
+        integrator: str | object = "gear6",
+        engine: str = "numpy",
+        *,
+        shortcuts: bool = True,
+        neighbours: str = "kdtree",
+        skin: float | None = None,
+        max_overlap_fraction: float = 0.1,
+        energy_growth: float = 1.0,
+        dt_check: str = "warn",
+    ) -> None:
+        if not isinstance(dt, int | float) or not math.isfinite(dt) or dt <= 0:
+            raise InvalidParameterError(f"dt must be a positive time step in s, got {dt!r}")
+        if not 0 < max_overlap_fraction <= 1:
+            raise InvalidParameterError(f"max_overlap_fraction must be in (0, 1], got {max_overlap_fraction!r}")
+        if not energy_growth > 0:
+            raise InvalidParameterError(f"energy_growth must be > 0, got {energy_growth!r}")
+        if dt_check not in ("warn", "raise", "ignore"):
+            raise InvalidParameterError(f"dt_check must be 'warn', 'raise' or 'ignore', got {dt_check!r}")
+        if neighbours not in ("kdtree", "brute"):
+            raise InvalidParameterError(f"neighbours must be 'kdtree' or 'brute', got {neighbours!r}")
+        self.scene = scene
+        self.dt = float(dt)
+        self.integrator = get_integrator(integrator)
+        self.engine_name = engine
+        self._engine_class = get_engine(engine)
+        self.shortcuts = bool(shortcuts)
+        self.neighbour_method = neighbours
+        self.skin = skin
+        self.max_overlap_fraction = float(max_overlap_fraction)
+        self.energy_growth = float(energy_growth)
+        self.dt_check = dt_check
+        self.observers: list[tuple[Observer, int]] = []
+        self.wall_time = 0.0
+        b = scene.bodies
+        q = np.array([[*r.position, r.angle] for r in b], dtype=float).reshape(-1, 3)
+        qdot = np.array([[*r.velocity, r.omega] for r in b], dtype=float).reshape(-1, 3)
+        self.state = State(q=q, qdot=qdot, extra={}, history=ContactHistory())
+        self._rebuild()
+        self._check_dt()
+
+    # -- set-up -------------------------------------------------------------------------------------
+    def _rebuild(self) -> None:
+        """(Re)derive everything that depends on the set of bodies."""
+        self.model = self.scene.model()
+        m = self.model
+        self.engine = self._engine_class(m)
+        self.friction = m.params.friction or not self.shortcuts
+        self._has_gravity = bool(np.any(m.gravity != 0.0)) or not self.shortcuts
+        if self.shortcuts:
+            self._trans = np.flatnonzero(~m.fixed)
+            self._rot = np.flatnonzero(m.rotation & ~m.fixed)
+        else:
+            self._trans = self._rot = np.arange(m.n_bodies)
+        self.rotation = self._rot.size > 0 or not self.shortcuts
+        method = "all" if (self.shortcuts and m.n_bodies <= 2) else self.neighbour_method
+        self.neighbour_list = NeighbourList(m.radius, m.fixed, list(self.scene.walls), self.skin, method)
+        self._inv_mass = m.inv_mass[:, None]
+        self._inv_inertia = m.inv_inertia
+        self._gravity = np.where(m.fixed[:, None], 0.0, m.gravity[None, :])
+        self._last: dict[str, NDArray] | None = None
+        self._energy_reference: tuple[float, float] | None = None
+
+    def _check_dt(self) -> None:
+        t_c = collision_time(self.scene)
+        if self.dt_check == "ignore" or not self.dt > DT_SAFE_FRACTION * t_c:
+            return
+        message = (
+            f"dt = {self.dt:.3g} s is above {DT_SAFE_FRACTION:.3g} of the stiffest collision time "
+            f"t_c = {t_c:.3g} s; use dempoly.suggest_dt(scene) = {t_c / 50:.3g} s or smaller"
+        )
+        if self.dt_check == "raise":
+            raise TimeStepError(message)
+        warnings.warn(message, TimeStepWarning, stacklevel=3)
+
+    def add_body(self, *args, **kwargs) -> int:
+        """Add a body while the simulation runs (same arguments as `Scene.add_body`); returns its index."""
+        index = self.scene.add_body(*args, **kwargs)
+        self._append_state(self.scene.bodies[index])
+        return index
+
+    def _append_state(self, record: BodyRecord) -> None:
+        s = self.state
+        s.q = np.vstack([s.q, [[*record.position, record.angle]]])
+        s.qdot = np.vstack([s.qdot, [[*record.velocity, record.omega]]])
+        # The new body's integrator history is started at the next step (see _start_integrator).
+        self._new_rows = np.append(getattr(self, "_new_rows", np.zeros(0, dtype=np.int64)), len(s.q) - 1)
+        s.extra = {k: np.concatenate([v, np.zeros(v.shape[:-2] + (1, 3))], axis=-2) for k, v in s.extra.items()}
+        self._rebuild()
+        self._check_dt()
+
+    # -- packing of the degrees of freedom that move ------------------------------------------------
+    def _pack(self, a: NDArray) -> NDArray:
+        lead = a.shape[:-2]
+        return np.concatenate([a[..., self._trans, 0:2].reshape(lead + (-1,)), a[..., self._rot, 2]], axis=-1)
+
+    def _unpack(self, y: NDArray, template: NDArray) -> NDArray:
+        out = template.copy()
+        m = self._trans.size
+        out[..., self._trans, 0:2] = y[..., : 2 * m].reshape(y.shape[:-1] + (m, 2))
+        out[..., self._rot, 2] = y[..., 2 * m :]
+        return out
+
+    # -- the stages of one force evaluation ---------------------------------------------------------
+    def _accelerations(self, y: NDArray, ydot: NDArray) -> NDArray:
+        s = self.state
+        q = self._unpack(y, s.q)
+        qdot = self._unpack(ydot, s.qdot)
+        candidates = self.neighbour_list.candidates(q[:, 0:2])  # 1. broad phase
+        ev = self.engine.evaluate(  # 2. narrow phase and contact law
+            q, qdot, candidates, s.history, self.dt, friction=self.friction, rotation=self.rotation
+        )
+        self._check_contacts(ev.contacts)  # 3. checks
+        accel = np.zeros_like(q)  # 4. accelerations
+        accel[:, 0:2] = ev.force * self._inv_mass
+        if self._has_gravity:
+            accel[:, 0:2] += self._gravity
+        if self.rotation:
+            accel[:, 2] = ev.torque * self._inv_inertia
+        self._pending = ev
+        return self._pack(accel)
+
+    def _check_contacts(self, c: dict[str, NDArray]) -> None:
+        if c["i"].size == 0:
+            return
+        undefined = np.flatnonzero(~np.isfinite(c["normal"]).all(axis=1))
+        if undefined.size:
+            k = undefined[0]
+            raise SimulationBlowUp(
+                f"step {self.state.step}: bodies {c['i'][k]} and {c['j'][k]} overlap concentrically, so the "
+                "contact normal is undefined (DESIGN.md §3); the overlap is too deep to mean anything. "
+                "Reduce dt or the impact speed, or increase Y.",
+                step=self.state.step,
+                bodies=(c["i"][k], c["j"][k]),
+                cause="undefined-normal",
+            )
+        a = self.model.area
+        j = c["j"]
+        smaller = np.where(j >= 0, np.minimum(a[c["i"]], a[np.maximum(j, 0)]), a[c["i"]])
+        ratio = c["area"] / smaller
+        k = int(np.argmax(ratio))
+        if ratio[k] > self.max_overlap_fraction:
+            raise SimulationBlowUp(
+                f"step {self.state.step}: the overlap of bodies {c['i'][k]} and {c['j'][k]} is {ratio[k]:.1%} "
+                f"of the smaller polygon (limit {self.max_overlap_fraction:.1%}): too deep to mean "
+                "anything. Reduce dt or the impact speed, increase Y, or raise max_overlap_fraction.",
+                step=self.state.step,
+                bodies=(c["i"][k], c["j"][k]),
+                cause="overlap",
+            )
+
+    # -- stepping -----------------------------------------------------------------------------------
+    def _start_integrator(self) -> None:
+        s = self.state
+        fresh = self.integrator.init(self._pack(s.q), self._pack(s.qdot), self._accelerations, self.dt)
+        zeros = np.zeros_like(s.q)
+        fresh = {k: self._unpack(v, np.broadcast_to(zeros, v.shape[:-1] + zeros.shape)) for k, v in fresh.items()}
+        rows = getattr(self, "_new_rows", None)
+        if s.extra and rows is not None and rows.size:
+            for k in s.extra:
+                s.extra[k][..., rows, :] = fresh[k][..., rows, :]
+        else:
+            s.extra = fresh
+        self._new_rows = np.zeros(0, dtype=np.int64)
+
+    def step(self) -> None:
+        """Advance the simulation by one time step dt."""
+        s = self.state
+        if not s.extra or getattr(self, "_new_rows", np.zeros(0)).size:
+            self._start_integrator()
+        if self._energy_reference is None:
+            self._energy_reference = self._energy_scale()
+        extra = {k: self._pack(v) for k, v in s.extra.items()}
+        y, ydot, extra = self.integrator.step(self._pack(s.q), self._pack(s.qdot), extra, self._accelerations, self.dt)
+        q = self._unpack(y, s.q)
+        qdot = self._unpack(ydot, s.qdot)
+        s.extra = {k: self._unpack(v, s.extra[k]) for k, v in extra.items()}
+        s.q, s.qdot = q, qdot
+        s.history = self._pending.history
+        self._last = self._pending.contacts
+        s.step += 1
+        # steps·dt rather than a running sum, so that a run split by save/load ends bit-identical
+        s.time = s.step * self.dt
+        self._check_state()
+
+    def _check_state(self) -> None:
+        s = self.state
+        bad = ~(np.isfinite(s.q).all(axis=1) & np.isfinite(s.qdot).all(axis=1))
+        if bad.any():
+            bodies = tuple(np.flatnonzero(bad)[:10])
+            raise SimulationBlowUp(
+                f"step {s.step}: the state of bodies {bodies} is not finite. Reduce dt "
+                f"(now {self.dt:.3g} s; suggest_dt gives a safe value) or check the input.",
+                step=s.step,
+                bodies=bodies,
+                cause="non-finite",
+            )
+        if s.step % 16 == 0 and math.isfinite(self.energy_growth):
+            e0, scale = self._energy_reference
+            e = self.kinetic_energy() + self.potential_energy()
+            if e - e0 > self.energy_growth * scale:
+                v2 = np.sum(s.qdot[:, 0:2] ** 2, axis=1)
+                bodies = tuple(np.argsort(v2)[::-1][:5])
+                raise SimulationBlowUp(
+                    f"step {s.step}: mechanical energy grew from {e0:.4g} J to {e:.4g} J with no source "
+                    f"(allowed growth {self.energy_growth} × {scale:.3g} J); fastest bodies {bodies}. "
+                    f"Reduce dt (now {self.dt:.3g} s) towards suggest_dt(scene).",
+                    step=s.step,
+                    bodies=bodies,
+                    cause="energy",
+                )
+
+    def _energy_scale(self) -> tuple[float, float]:
+        m = self.model
+        movable = ~m.fixed
+        ke = self.kinetic_energy()
+        weight = float(np.sum(m.mass[movable])) * float(np.hypot(*m.gravity))
+        scale = max(ke, weight * float(np.mean(m.radius)), 1e-300)
+        return ke + self.potential_energy(), scale
+
+    def run(
+        self,
+        steps: int | None = None,
+        until: float | None = None,
+        observers: list[tuple[Observer, int]] | None = None,
+        progress: bool | None = None,
+    ) -> Simulation:
+        """Advance by ``steps`` steps, or until ``sim.time >= until`` (s).
+
+        Parameters
+        ----------
+        observers : list of (callable, every)
+            Called as ``fn(sim)`` after every ``every``-th step, besides those added with
+            `add_observer`.
+        progress : bool or None
+            Show a tqdm progress bar; None shows one only on a terminal and for runs over 1000 steps.
+        """
+        if (steps is None) == (until is None):
+            raise InvalidParameterError("give exactly one of steps=N or until=t (s)")
+        if steps is None:
+            steps = max(0, math.ceil((until - self.state.time) / self.dt - 1e-9))
+        if int(steps) != steps or steps < 0:
+            raise InvalidParameterError(f"steps must be a whole number >= 0, got {steps!r}")
+        watch = self.observers + list(observers or [])
+        if progress is None:
+            progress = steps > 1000 and sys.stderr.isatty()
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=int(steps), unit="step", desc=f"dempoly {self.engine_name}", leave=False)
+        start = _time.perf_counter()
+        try:
+            for _ in range(int(steps)):
+                self.step()
+                for fn, every in watch:
+                    if self.state.step % every == 0:
+                        fn(self)
+                if bar is not None and self.state.step % 100 == 0:
+                    bar.update(100)
+        finally:
+            self.wall_time += _time.perf_counter() - start
+            if bar is not None:
+                bar.close()
+        return self
+
+    def add_observer(self, fn: Observer, every: int = 1) -> None:
+        """Call ``fn(sim)`` after every ``every``-th step of every run."""
+        if int(every) != every or every < 1:
+            raise InvalidParameterError(f"every must be a whole number >= 1, got {every!r}")
+        self.observers.append((fn, int(every)))
+
+    # -- what a user reads --------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated time in s."""
+        return self.state.time
+
+    def contacts(self) -> dict[str, NDArray]:
+        """The contacts open at the last force evaluation.
+
+        Returns a dict of arrays: ``i``, ``j`` (j = −1 − w for wall w), ``area`` (m²), ``point``
+        (K, 2) force points S_ij (m), ``normal`` (K, 2) from i into j, ``fn``, ``ft`` (N): normal
+        and tangential force on j, and ``force`` (K, 2) = fn·n + ft·t on j (i gets −force).
+        With Gear the last evaluation is at the predicted state of the last step. Before any
+        step, the forces are evaluated at the current state (springs as stored).
+        """
+        if self._last is None:
+            s = self.state
+            ev = self.engine.evaluate(
+                s.q, s.qdot, self.neighbour_list.candidates(s.q[:, 0:2]), s.history, self.dt,
+                friction=self.friction, rotation=self.rotation,
+            )  # fmt: skip
+            self._last = ev.contacts
+        c = {k: v.copy() for k, v in self._last.items()}
+        n = c["normal"]
+        c["force"] = c["fn"][:, None] * n + c["ft"][:, None] * np.column_stack((-n[:, 1], n[:, 0]))
+        return c
+
+    def kinetic_energy(self) -> float:
+        """Translational plus rotational kinetic energy of the movable bodies in J."""
+        m = self.model
+        v = self.state.qdot
+        free = ~m.fixed
+        ke = 0.5 * np.sum(m.mass[free] * (v[free, 0] ** 2 + v[free, 1] ** 2))
+        turn = m.rotation & free
+        return float(ke + 0.5 * np.sum(m.inertia[turn] * v[turn, 2] ** 2))
+
+    def potential_energy(self) -> float:
+        """Gravitational potential energy −Σ m g·x of the movable bodies in J."""
+        m = self.model
+        free = ~m.fixed
+        return float(-np.sum(m.mass[free] * (self.state.q[free, 0:2] @ m.gravity)))
+
+    # -- save and load ------------------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write the scene, the state, the tangential springs and the settings to ``path`` (.npz).
+
+        Plain arrays and a JSON header only (no pickle); `Simulation.load` continues the run
+        bit-identically.
+        """
+        path = Path(path)
+        s = self.state
+        scene = self.scene
+        header = {
+            "dempoly_version": __version__,
+            "dt": self.dt,
+            "integrator": self.integrator.name
+            + ("-3/20" if getattr(self.integrator, "c0", 3 / 16) == 3 / 20 else ""),
+            "engine": self.engine_name,
+            "shortcuts": self.shortcuts,
+            "neighbours": self.neighbour_method,
+            "skin": self.skin,
+            "max_overlap_fraction": self.max_overlap_fraction,
+            "energy_growth": self.energy_growth,
+            "params": scene.params.to_dict(),
+            "thickness": scene.thickness,
+            "time": s.time,
+            "step": s.step,
+            "energy_reference": self._energy_reference,
+            "extra": sorted(s.extra),
+        }
+        arrays = {
+            "header": np.array(json.dumps(header)),
+            "gravity": scene.gravity,
+            "q": s.q,
+            "qdot": s.qdot,
+            "history_i": s.history.i,
+            "history_j": s.history.j,
+            "history_xi": s.history.xi,
+            "body_counts": np.array([len(r.vertices) for r in scene.bodies]),
+            "body_vertices": np.concatenate([r.vertices for r in scene.bodies]),
+            "body_constants": np.array([[r.mass, r.inertia, r.area, r.radius] for r in scene.bodies]),
+            "body_flags": np.array([[r.fixed, r.rotation] for r in scene.bodies]),
+            "wall_counts": np.array([len(w) for w in scene.walls], dtype=np.int64),
+            "wall_vertices": np.concatenate(scene.walls) if scene.walls else np.zeros((0, 2)),
+        }
+        for k, v in s.extra.items():
+            arrays[f"extra_{k}"] = v
+        with path.open("wb") as f:
+            np.savez(f, **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, engine: str | None = None) -> Simulation:
+        """Rebuild a simulation written by `save`; ``engine`` overrides the saved engine."""
+        with np.load(Path(path), allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        header = json.loads(str(data["header"]))
+        scene = Scene(data["gravity"], ContactParams(**header["params"]), header["thickness"])
+        offsets = np.concatenate([[0], np.cumsum(data["body_counts"])])
+        for k in range(len(data["body_counts"])):
+            mass, inertia, area, radius = data["body_constants"][k]
+            fixed, rotation = data["body_flags"][k]
+            scene.bodies.append(
+                BodyRecord(
+                    vertices=data["body_vertices"][offsets[k] : offsets[k + 1]].copy(),
+                    mass=float(mass), inertia=float(inertia), area=float(area), radius=float(radius),
+                    fixed=bool(fixed), rotation=bool(rotation),
+                    position=data["q"][k, 0:2].copy(), angle=float(data["q"][k, 2]),
+                    velocity=data["qdot"][k, 0:2].copy(), omega=float(data["qdot"][k, 2]),
+                )
+            )  # fmt: skip
+        woff = np.concatenate([[0], np.cumsum(data["wall_counts"])])
+        scene.walls = [data["wall_vertices"][woff[k] : woff[k + 1]].copy() for k in range(len(woff) - 1)]
+        sim = cls(
+            scene,
+            header["dt"],
+            integrator=header["integrator"],
+            engine=engine or header["engine"],
+            shortcuts=header["shortcuts"],
+            neighbours=header["neighbours"],
+            skin=header["skin"],
+            max_overlap_fraction=header["max_overlap_fraction"],
+            energy_growth=header["energy_growth"],
+            dt_check="ignore",
+        )
+        s = sim.state
+        s.q, s.qdot = data["q"], data["qdot"]
+        s.extra = {k: data[f"extra_{k}"] for k in header["extra"]}
+        s.history = ContactHistory(data["history_i"], data["history_j"], data["history_xi"])
+        s.time, s.step = header["time"], header["step"]
+        if header["energy_reference"] is not None:
+            sim._energy_reference = tuple(header["energy_reference"])
+        return sim
+
+    # -- convenience --------------------------------------------------------------------------------
+    def set_velocity(self, index: int, velocity: ArrayLike, omega: float | None = None) -> None:
+        """Set a body's velocity (m/s) and optionally ω (rad/s); resets the energy reference."""
+        self.state.qdot[index, 0:2] = velocity
+        if omega is not None:
+            self.state.qdot[index, 2] = omega
+        self._energy_reference = None

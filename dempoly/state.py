@@ -1,0 +1,165 @@
+"""Body constants, the dynamic state and the contact history (DESIGN.md §8).
+
+Constants (vertices, masses, flags) are kept apart from the small hot state that changes every
+step (``q = (x, y, angle)`` and ``qdot`` per body), as in Box2D v3. The tangential springs are a
+sorted table of open contacts keyed by ``(i, j)``, shared by every engine, so a run can be saved,
+reloaded and continued with any engine.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Model", "State", "ContactHistory", "pad_polygons", "contact_keys"]
+
+
+def pad_polygons(polygons: list[NDArray]) -> tuple[NDArray, NDArray]:
+    """Stack polygons of different vertex counts into ``(K, n_max, 2)``.
+
+    Rows past a polygon's count repeat its last vertex, so padded edges have zero length (the
+    convention of `dempoly.overlap.overlap_batch`).
+    """
+    counts = np.array([len(p) for p in polygons], dtype=np.int64)
+    n_max = int(counts.max()) if len(polygons) else 3
+    out = np.empty((len(polygons), n_max, 2))
+    for k, p in enumerate(polygons):
+        out[k, : len(p)] = p
+        out[k, len(p) :] = p[-1]
+    return out, counts
+
+
+def contact_keys(i: NDArray, j: NDArray) -> NDArray[np.int64]:
+    """One int64 per contact; walls (j < 0) sort after bodies of the same i."""
+    return np.asarray(i, dtype=np.int64) * (1 << 32) + np.mod(np.asarray(j, dtype=np.int64), 1 << 32)
+
+
+@dataclass
+class ContactHistory:
+    """Tangential springs ξ (N) of the open contacts, sorted by `contact_keys` (walls: j = −1 − w)."""
+
+    i: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    j: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    xi: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def from_arrays(cls, i, j, xi) -> ContactHistory:
+        """Build a history from unsorted arrays."""
+        i = np.asarray(i, dtype=np.int64)
+        j = np.asarray(j, dtype=np.int64)
+        order = np.argsort(contact_keys(i, j), kind="stable")
+        return cls(i[order], j[order], np.asarray(xi, dtype=float)[order])
+
+    def lookup(self, i: NDArray, j: NDArray) -> NDArray[np.float64]:
+        """ξ of each contact ``(i[k], j[k])``, 0 for a contact that was not open."""
+        keys = contact_keys(self.i, self.j)
+        want = contact_keys(i, j)
+        if keys.size == 0:
+            return np.zeros(want.shape)
+        pos = np.minimum(np.searchsorted(keys, want), keys.size - 1)
+        return np.where(keys[pos] == want, self.xi[pos], 0.0)
+
+    def as_dict(self) -> dict[tuple[int, int], float]:
+        """``{(i, j): xi}``, the form the reference engine reads."""
+        return {(int(a), int(b)): float(x) for a, b, x in zip(self.i, self.j, self.xi, strict=True)}
+
+    def __len__(self) -> int:
+        return int(self.i.size)
+
+
+@dataclass
+class Model:
+    """Everything about a scene that does not change during a step.
+
+    Attributes
+    ----------
+    vertices : (N, n_max, 2) body-frame vertices in m, padded (see `pad_polygons`).
+    counts : (N,) vertex counts.
+    mass : (N,) kg; ``inf`` for fixed bodies.
+    inertia : (N,) moment of inertia about the centroid, kg m²; ``inf`` when fixed.
+    area : (N,) polygon areas in m².
+    radius : (N,) bounding radii about the centroid in m.
+    fixed, rotation : (N,) bool flags.
+    walls : (W, m_max, 2) world-frame wall vertices in m, padded; ``wall_counts`` (W,).
+    gravity : (2,) m/s².
+    """
+
+    vertices: NDArray
+    counts: NDArray
+    mass: NDArray
+    inertia: NDArray
+    area: NDArray
+    radius: NDArray
+    fixed: NDArray
+    rotation: NDArray
+    walls: NDArray
+    wall_counts: NDArray
+    gravity: NDArray
+    params: object  # ContactParams; typed loosely to keep this module free of the contact law
+
+    @property
+    def n_bodies(self) -> int:
+        return int(self.mass.size)
+
+    @property
+    def n_walls(self) -> int:
+        return int(self.wall_counts.size)
+
+    @property
+    def inv_mass(self) -> NDArray:
+        """1/m, 0 for fixed bodies."""
+        return np.where(self.fixed, 0.0, 1.0 / self.mass)
+
+    @property
+    def inv_inertia(self) -> NDArray:
+        """1/I, 0 for fixed or rotation-locked bodies."""
+        return np.where(self.fixed | ~self.rotation, 0.0, 1.0 / self.inertia)
+
+    def body_world_vertices(self, q: NDArray) -> NDArray:
+        """World vertices (N, n_max, 2) of every body at generalized coordinates q (N, 3)."""
+        c = np.cos(q[:, 2])[:, None]
+        s = np.sin(q[:, 2])[:, None]
+        bx = self.vertices[:, :, 0]
+        by = self.vertices[:, :, 1]
+        out = np.empty_like(self.vertices)
+        out[:, :, 0] = c * bx - s * by + q[:, 0:1]
+        out[:, :, 1] = s * bx + c * by + q[:, 1:2]
+        return out
+
+
+@dataclass
+class State:
+    """The dynamic state: generalized coordinates and rates, integrator history, contact springs.
+
+    ``q[:, 0:2]`` is the position (m), ``q[:, 2]`` the angle (rad); ``qdot`` their rates (m/s,
+    rad/s). The named attributes are views into these arrays, so writing to them changes the state.
+    """
+
+    q: NDArray
+    qdot: NDArray
+    extra: dict[str, NDArray]
+    history: ContactHistory
+    time: float = 0.0
+    step: int = 0
+
+    @property
+    def position(self) -> NDArray:
+        """Centre-of-mass positions (N, 2) in m."""
+        return self.q[:, 0:2]
+
+    @property
+    def angle(self) -> NDArray:
+        """Angles (N,) in rad, counter-clockwise."""
+        return self.q[:, 2]
+
+    @property
+    def velocity(self) -> NDArray:
+        """Centre-of-mass velocities (N, 2) in m/s."""
+        return self.qdot[:, 0:2]
+
+    @property
+    def omega(self) -> NDArray:
+        """Angular velocities (N,) in rad/s, counter-clockwise."""
+        return self.qdot[:, 2]
