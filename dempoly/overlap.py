@@ -22,13 +22,14 @@ polygons, not on their distance from the world origin. Vertices are in m, areas 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dempoly.errors import InvalidPolygonError
-from dempoly.geometry import polygon_area, polygon_centroid
+from dempoly.geometry import polygon_centroid
 
 __all__ = ["CHORD_RTOL", "CONCENTRIC_RTOL", "Overlap", "OverlapBatch", "overlap", "overlap_batch"]
 
@@ -39,8 +40,10 @@ CHORD_RTOL = 1e-12
 CONCENTRIC_RTOL = 1e-12
 # Intersection points closer than this (relative to the pair's size) are one point.
 _POINT_RTOL = 1e-12
+# The smallest normal float: a clamp for denominators that is below every real one (see _clip_edge).
+_TINY = float(np.finfo(float).tiny)
 # Pairs per block in overlap_batch: the (m, n, block) work arrays stay in the L2 cache.
-_BLOCK = 256
+_BLOCK = 512
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,8 +59,8 @@ class Overlap:
     normal : ndarray, shape (2,)
         Unit normal from P into Q; ``[nan, nan]`` when undefined (concentric polygons).
     points : ndarray, shape (k, 2)
-        Points in m where P's outline enters or leaves Q (generically k = 2: X_a, X_b; k = 0 when one
-        polygon contains the other).
+        Points in m where P's outline enters or leaves Q, in order along P's outline starting with an
+        entry: generically k = 2, X_a then X_b; k = 0 when one polygon contains the other.
     polygon : ndarray, shape (m, 2)
         Vertices of O in m, counter-clockwise.
     chord : ndarray, shape (2,)
@@ -102,14 +105,6 @@ class OverlapBatch:
 # ---------------------------------------------------------------------------------------------------------
 
 
-def _cross(u: NDArray, v: NDArray) -> NDArray:
-    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-
-def _edges(poly: NDArray) -> list[tuple[NDArray, NDArray]]:
-    return [(poly[k], poly[(k + 1) % len(poly)]) for k in range(len(poly))]
-
-
 def _size(poly: NDArray) -> float:
     return float(np.max(np.ptp(poly, axis=0)))
 
@@ -121,44 +116,108 @@ def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
     return v
 
 
-def _clip_polygon(subject: NDArray, clip: NDArray) -> NDArray:
-    """Sutherland–Hodgman: ``subject`` ∩ ``clip`` for convex CCW polygons (closed half-planes)."""
-    out = subject
-    for a, b in _edges(clip):
-        # cross(b − a, x − a) >= 0 means x is left of a→b, inside a CCW polygon.
-        dist = _cross(b - a, out - a)
-        if np.all(dist >= 0):
+def _half_planes(vertices: list[list[float]]) -> list[tuple[float, float, float, float]]:
+    """The edges a→a+e of a CCW polygon as ``(a_x, a_y, e_x, e_y)``: its inside is cross(e, v − a) >= 0."""
+    n = len(vertices)
+    return [
+        (ax, ay, vertices[(k + 1) % n][0] - ax, vertices[(k + 1) % n][1] - ay)
+        for k, (ax, ay) in enumerate(vertices)
+    ]
+
+
+def _clip_edge(
+    a: list[float],
+    b: list[float],
+    planes: list[tuple[float, float, float, float]],
+    collinear_inside: bool,
+) -> tuple[float, float]:
+    """Cyrus–Beck: the part of the edge a→b inside the convex polygon with half-planes ``planes``.
+
+    Returns ``(t_in, length)``: the piece is a + t (b − a) for t_in <= t <= t_in + length; length 0
+    means no piece. Along the edge the signed distance from a half-plane is d(t) = d_a + t (d_b − d_a):
+    a plane the edge enters (d_a < d_b) demands t >= d_a / (d_a − d_b), one it leaves demands
+    1 − t >= d_b / (d_b − d_a). Written, like `overlap_batch`, with each denominator clamped to one
+    sign, so that a plane counts only in its own bound and both implementations round alike.
+
+    An edge lying exactly on one of the planes' lines (d_a = d_b = 0) is inside only if
+    ``collinear_inside`` and both edges point the same way: a shared boundary piece is then counted
+    once (with P's edges), and polygons touching face to face have area 0.
+    """
+    ex, ey = b[0] - a[0], b[1] - a[1]
+    t_in, s_out = -math.inf, math.inf
+    for cx, cy, fx, fy in planes:
+        da = (a[1] - cy) * fx - (a[0] - cx) * fy  # cross(f, a − c), > 0 inside
+        db = (b[1] - cy) * fx - (b[0] - cx) * fy
+        if da == 0.0 and db == 0.0 and not (collinear_inside and ex * fx + ey * fy > 0):
+            return 0.0, 0.0
+        ahead = da - db
+        enter = da / (ahead if ahead < -_TINY else -_TINY)
+        leave = db / (ahead if ahead > _TINY else _TINY)
+        if enter > t_in:
+            t_in = enter
+        if leave < s_out:
+            s_out = leave
+    t_in = min(max(t_in, 0.0), 1.0)
+    length = (min(max(s_out, -1.0), 0.0) + 1.0) - t_in
+    return t_in, max(length, 0.0)
+
+
+def _box(vertices: list[list[float]]) -> tuple[float, float, float, float]:
+    """Bounding box (x_min, y_min, x_max, y_max) of a vertex list."""
+    xs = [v[0] for v in vertices]
+    ys = [v[1] for v in vertices]
+    return min(xs), min(ys), max(xs), max(ys)
+
+
+def _pieces(
+    vertices: list[list[float]], other: list[list[float]], collinear_inside: bool
+) -> list[tuple[int, float, float]]:
+    """``(edge, t_in, length)`` of every edge of ``poly`` that has a piece inside ``other``.
+
+    An edge whose bounding box misses ``other``'s cannot have one, so it is not clipped at all: in a
+    shallow contact only the two or three edges facing the other polygon are.
+    """
+    x0, y0, x1, y1 = _box(other)
+    planes = _half_planes(other)
+    n = len(vertices)
+    out = []
+    for k in range(n):
+        a, b = vertices[k], vertices[(k + 1) % n]
+        if max(a[0], b[0]) < x0 or min(a[0], b[0]) > x1 or max(a[1], b[1]) < y0 or min(a[1], b[1]) > y1:
             continue
-        clipped = []
-        for k in range(len(out)):
-            s, e = out[k - 1], out[k]
-            ds, de = dist[k - 1], dist[k]
-            # Strict signs: a vertex exactly on the line is kept as itself, not duplicated as a crossing.
-            if (ds > 0 > de) or (ds < 0 < de):
-                clipped.append(s + ds / (ds - de) * (e - s))
-            if de >= 0:
-                clipped.append(e)
-        if not clipped:
-            return np.empty((0, 2))
-        out = np.array(clipped)
+        t_in, length = _clip_edge(a, b, planes, collinear_inside)
+        if length > 0.0:
+            out.append((k, t_in, length))
     return out
 
 
-def _clip_segment(a: NDArray, b: NDArray, clip: NDArray) -> tuple[float, float] | None:
-    """Cyrus–Beck: the parameter interval [t0, t1] ⊂ [0, 1] of a + t (b − a) inside ``clip``, or None."""
-    t0, t1 = 0.0, 1.0
-    for qa, qb in _edges(clip):
-        da = _cross(qb - qa, a - qa)
-        db = _cross(qb - qa, b - qa)
-        if da < 0 and db < 0:
-            return None
-        if da < 0 <= db:
-            t0 = max(t0, da / (da - db))
-        elif db < 0 <= da:
-            t1 = min(t1, da / (da - db))
-        if t0 > t1:
-            return None
-    return t0, t1
+def _piece_sums(
+    vertices: list[list[float]], pieces: list[tuple[int, float, float]]
+) -> tuple[float, float, float]:
+    """Σ p×q and Σ m (p×q) over the pieces p→q along a polygon's edges (m: the piece's midpoint).
+
+    On the edge a→a+e a piece from t0 to t1 has p×q = (t1 − t0) a×e and midpoint a + (t0 + t1)/2 e.
+    Summed in edge order, as `overlap_batch` sums, so that both give the same bits.
+    """
+    n = len(vertices)
+    total = mx = my = 0.0
+    for k, t_in, length in pieces:
+        ax, ay = vertices[k]
+        ex, ey = vertices[(k + 1) % n][0] - ax, vertices[(k + 1) % n][1] - ay
+        cross = (ax * ey - ay * ex) * length
+        mid = length * 0.5 + t_in
+        total += cross
+        mx += (ax + mid * ex) * cross
+        my += (ay + mid * ey) * cross
+    return total, mx, my
+
+
+def _piece_ends(vertices: list[list[float]], piece: tuple[int, float, float]) -> tuple[tuple, tuple]:
+    """Start and end point of a piece ``(edge, t_in, length)``."""
+    k, t_in, length = piece
+    ax, ay = vertices[k]
+    ex, ey = vertices[(k + 1) % len(vertices)][0] - ax, vertices[(k + 1) % len(vertices)][1] - ay
+    return (ax + t_in * ex, ay + t_in * ey), (ax + (t_in + length) * ex, ay + (t_in + length) * ey)
 
 
 def _fallback_normal(p: NDArray, q: NDArray) -> NDArray:
@@ -170,12 +229,13 @@ def _fallback_normal(p: NDArray, q: NDArray) -> NDArray:
     return d / length
 
 
-def _unique_points(points: list[NDArray], tol: float) -> NDArray:
-    kept: list[NDArray] = []
-    for x in points:
-        if all(np.hypot(*(x - y)) > tol for y in kept):
-            kept.append(x)
-    return np.array(kept).reshape(-1, 2)
+def _unique_points(points: list[tuple[float, float]], tol: float) -> list[tuple[float, float]]:
+    """``points`` without repeats, in order: one crossing can end two pieces (at a vertex)."""
+    kept: list[tuple[float, float]] = []
+    for x, y in points:
+        if all(abs(x - u) > tol or abs(y - v) > tol for u, v in kept):
+            kept.append((x, y))
+    return kept
 
 
 def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
@@ -194,55 +254,77 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
 
     Notes
     -----
-    1. O = P ∩ Q by Sutherland–Hodgman: P is clipped by the closed half-plane of each edge of Q in turn.
-    2. A and S_ij by the shoelace formula on O.
-    3. The chord c (DESIGN.md §3): each edge of P is clipped to Q (Cyrus–Beck) and the clipped pieces
-       are summed; n = (c_y, −c_x)/|c| points out of P, into Q.
+    1. The outline of O = P ∩ Q consists of the pieces of P's edges inside Q and the pieces of Q's edges
+       inside P. Each edge is clipped to the other polygon on its own (Cyrus–Beck, `_clip_edge`).
+    2. Green's theorem gives A = ½ ∮ x × dx and A·S = ⅓ ∮ x (x × dx): a straight piece p→q adds ½ p×q
+       to A and (p+q)(p×q)/6 to A·S, so the pieces need not be joined into a polygon first.
+    3. The chord c (DESIGN.md §3) is the sum of the pieces of P's edges; n = (c_y, −c_x)/|c| points out
+       of P, into Q. For two crossings c = X_b − X_a, the paper's line through the intersection points.
     4. |c| <= ``CHORD_RTOL`` · perimeter(P) (one polygon contains the other): n is the direction from P's
        centroid to Q's; if that is shorter than ``CONCENTRIC_RTOL`` · size(P), n = [nan, nan].
+
+    `overlap_batch` does the same arithmetic on arrays, in the same order, so that the reference and
+    numpy engines agree to the last bit: the force point of a sliver-thin overlap (every contact starts
+    as one) is ill-conditioned, and two algorithms that round differently would make the trajectories
+    part. The independent check is shapely (GEOS) in the tests.
     """
     P = _as_polygon(P, "P")
     Q = _as_polygon(Q, "Q")
     origin = P[0]
-    p, q = P - origin, Q - origin
+    # Relative to P's first vertex: precision then depends on the polygons' size, not on their place.
+    p, q = (P - origin).tolist(), (Q - origin).tolist()
+    px0, py0, px1, py1 = _box(p)
+    qx0, qy0, qx1, qy1 = _box(q)
+    if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
+        return None  # boxes apart or touching: no overlap, as in overlap_batch
 
-    o = _clip_polygon(p, q)
-    if len(o) < 3:
+    p_pieces = _pieces(p, q, collinear_inside=True)
+    q_pieces = _pieces(q, p, collinear_inside=False)
+    sums_p = _piece_sums(p, p_pieces)
+    sums_q = _piece_sums(q, q_pieces)
+    cross, mx, my = (a + b for a, b in zip(sums_p, sums_q, strict=True))
+    if not cross > 0.0:
         return None
-    area = polygon_area(o)
-    if area <= 0.0:
-        return None
-    centroid = polygon_centroid(o)
+    area = 0.5 * cross
+    sx, sy = 2.0 * mx / (3.0 * cross), 2.0 * my / (3.0 * cross)
 
-    chord = np.zeros(2)
-    crossings = []
-    for a, b in _edges(p):
-        piece = _clip_segment(a, b, q)
-        if piece is None:
-            continue
-        t0, t1 = piece
-        chord += (t1 - t0) * (b - a)
-        # t strictly inside (0, 1) is where the outline of P passes through Q's outline.
-        if t0 > 0.0:
-            crossings.append(a + t0 * (b - a))
-        if t1 < 1.0:
-            crossings.append(a + t1 * (b - a))
+    n = len(p)
+    cx = cy = 0.0
+    ends, corners = [], []
+    for piece in p_pieces:
+        k, t_in, length = piece
+        cx += length * (p[(k + 1) % n][0] - p[k][0])
+        cy += length * (p[(k + 1) % n][1] - p[k][1])
+        start, stop = _piece_ends(p, piece)
+        # A piece end strictly inside its edge is where P's outline enters (start) or leaves (stop) Q.
+        if t_in > 0.0:
+            ends.append(start)
+        if t_in + length < 1.0:
+            ends.append(stop)
+        corners += [start, stop]
+    for piece in q_pieces:
+        corners += _piece_ends(q, piece)
 
-    perimeter = float(np.sum(np.hypot(*(np.roll(p, -1, axis=0) - p).T)))
-    length = float(np.hypot(chord[0], chord[1]))
+    perimeter = sum(math.hypot(p[(k + 1) % n][0] - p[k][0], p[(k + 1) % n][1] - p[k][1]) for k in range(n))
+    length = float(np.hypot(cx, cy))
     if length > CHORD_RTOL * perimeter:
-        normal = np.array([chord[1], -chord[0]]) / length
+        normal = np.array([cy / length, -cx / length])
     else:
-        normal = _fallback_normal(p, q)
+        normal = _fallback_normal(np.array(p), np.array(q))
 
-    points = _unique_points(crossings, _POINT_RTOL * max(_size(p), _size(q)))
+    tol = _POINT_RTOL * max(px1 - px0, py1 - py0, qx1 - qx0, qy1 - qy0)
+    # Listed along P's outline from an entry they come as X_a, X_b (, X_a', X_b', ...): c = X_b − X_a.
+    if p_pieces and p_pieces[0][1] == 0.0 and len(ends) > 1:
+        ends = ends[1:] + ends[:1]
+    corners = _unique_points(corners, tol)
+    corners.sort(key=lambda v: math.atan2(v[1] - sy, v[0] - sx))
     return Overlap(
         area=area,
-        centroid=centroid + origin,
+        centroid=np.array([sx, sy]) + origin,
         normal=normal,
-        points=points + origin,
-        polygon=o + origin,
-        chord=chord,
+        points=np.array(_unique_points(ends, tol), dtype=float).reshape(-1, 2) + origin,
+        polygon=np.array(corners, dtype=float).reshape(-1, 2) + origin,
+        chord=np.array([cx, cy]),
     )
 
 
@@ -257,137 +339,186 @@ def _check_padded(V: ArrayLike, counts: ArrayLike, name: str) -> tuple[NDArray, 
     if V.ndim != 3 or V.shape[2] != 2:
         raise InvalidPolygonError(f"{name} must be a (K, n_max, 2) array of vertices in m, got {V.shape}")
     if counts.shape != V.shape[:1] or not np.issubdtype(counts.dtype, np.integer):
-        raise InvalidPolygonError(f"n{name} must be K = {len(V)} integer vertex counts, got {counts!r}")
+        raise InvalidPolygonError(
+            f"n{name} must be K = {len(V)} integer vertex counts, "
+            f"got shape {counts.shape} of dtype {counts.dtype}"
+        )
     if counts.size and (counts.min() < 3 or counts.max() > V.shape[1]):
         raise InvalidPolygonError(
             f"n{name} must lie in [3, {V.shape[1]}], got {counts.min()}..{counts.max()}"
         )
-    # Re-pad from the counts rather than trust the caller's padding: a row past the count becomes a copy of
-    # the last real vertex, so the padded edges have exactly zero length.
-    last = np.minimum(np.arange(V.shape[1]), counts[:, None] - 1)
-    return np.take_along_axis(V, last[:, :, None], axis=1), counts
+    if counts.size and counts.min() < V.shape[1]:
+        # Re-pad from the counts rather than trust the caller: a row past the count becomes a copy of the
+        # last real vertex, so that the padded edges have exactly zero length.
+        last = np.minimum(np.arange(V.shape[1]), counts[:, None] - 1)
+        V = np.take_along_axis(V, last[:, :, None], axis=1)
+    return V, counts
 
 
-def _planes(x: NDArray, y: NDArray, counts: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """Half-planes of the edges of polygons given as (n + 1, K) closed vertex lists.
+def _closed(X: NDArray, rows: NDArray, origin: NDArray) -> NDArray:
+    """Columns ``rows`` of X (n, K) less ``origin``, closed: shape (n + 1, len(rows)), first row repeated."""
+    x = np.empty((X.shape[0] + 1, len(rows)))
+    np.subtract(X[:, rows], origin, out=x[:-1])
+    x[-1] = x[0]
+    return x
 
-    Returns ex, ey, c of shape (n, K) with signed distance ``ex*y − ey*x − c`` (>= 0 inside). The padded
-    zero-length edges would make no constraint look like a collinear tie; they are replaced by edge 0,
-    and a repeated half-plane changes nothing.
-    """
-    n = x.shape[0] - 1
+
+def _padded_edges(counts: NDArray, n: int) -> NDArray:
+    """(n, K) mask of the zero-length edges that padding creates (the closing edge n − 1 is always real)."""
     k = np.arange(n)[:, None]
-    edge = np.where((k >= counts - 1) & (k < n - 1), 0, k)
-    ax = np.take_along_axis(x, edge, axis=0)
-    ay = np.take_along_axis(y, edge, axis=0)
-    ex = np.take_along_axis(x, edge + 1, axis=0) - ax
-    ey = np.take_along_axis(y, edge + 1, axis=0) - ay
-    return ex, ey, ex * ay - ey * ax
+    return (k >= counts - 1) & (k < n - 1)
+
+
+@dataclass(frozen=True)
+class _Edges:
+    """Edges a→a+e of (n + 1, K) closed vertex lists: start points a and edge vectors e, all (n, K)."""
+
+    ax: NDArray
+    ay: NDArray
+    ex: NDArray
+    ey: NDArray
+
+    @classmethod
+    def of(cls, x: NDArray, y: NDArray) -> _Edges:
+        return cls(x[:-1], y[:-1], x[1:] - x[:-1], y[1:] - y[:-1])
+
+    def as_half_planes(self, padded: NDArray) -> _Edges:
+        """The same edges as half-planes, cross(e, v − a) >= 0 inside.
+
+        A padded zero-length edge would give distance 0 everywhere, which looks like a collinear tie, so it
+        is replaced by edge 0: a repeated half-plane changes nothing.
+        """
+        if not padded.any():
+            return self
+        return _Edges(*(np.where(padded, h[0], h) for h in (self.ax, self.ay, self.ex, self.ey)))
+
+
+class _Scratch:
+    """Work arrays of one _clip_edges shape, allocated once per overlap_batch call.
+
+    Fresh (m, n, block) temporaries in every block cost more (page faults on new memory) than the
+    arithmetic done on them, so the hot loop writes into these with ``out=``.
+    """
+
+    def __init__(self, planes: int, vertices: int, block: int) -> None:
+        self.dist = np.empty((planes, vertices, block))
+        self.work = np.empty((planes, vertices, block))
+        self.ahead = np.empty((planes, vertices - 1, block))
+        self.on_line = np.empty((planes, vertices, block), dtype=bool)
+
+    def take(self, size: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        return self.dist[..., :size], self.work[..., :size], self.ahead[..., :size], self.on_line[..., :size]
 
 
 def _clip_edges(
     x: NDArray,
     y: NDArray,
-    counts: NDArray,
-    ex: NDArray,
-    ey: NDArray,
-    c: NDArray,
+    edges: _Edges,
+    real: NDArray,
+    planes: _Edges,
     collinear_inside: bool,
-) -> tuple[NDArray, NDArray, NDArray]:
-    """Cyrus–Beck clip of every edge of one polygon set against every half-plane of the other.
+    scratch: _Scratch,
+) -> tuple[NDArray, NDArray]:
+    """Cyrus–Beck clip of every edge of one polygon of each pair against every half-plane of the other.
 
-    ``x, y`` (n + 1, K): closed vertex lists of the clipped polygons; ``ex, ey, c`` (m, K): half-planes.
-    Returns t_enter, t_exit (n, K) and ``inside`` (n, K), True where the piece [t_enter, t_exit] is
-    non-empty.
+    ``x, y`` (n + 1, K): closed vertex lists of the clipped polygons, ``edges`` their edges, ``real`` (n, K)
+    the edges that are not padding; ``planes`` (m, K): the half-planes of the other polygons. Returns
+    ``t_in`` and ``length``, both (n, K): the piece of edge a→b inside is a + t (b − a) for
+    t_in <= t <= t_in + length (length 0: no piece).
 
-    An edge collinear with a clipping edge (distances exactly 0 at both ends) is inside only if
-    ``collinear_inside`` and the two edges point the same way. Applied with True to P's edges and False
-    to Q's, a shared boundary piece is counted once, and faces touching face to face give area 0.
+    An edge collinear with a clipping edge (distance exactly 0 at both ends) is inside only if
+    ``collinear_inside`` and the two edges point the same way. Applied with True to P's edges and with
+    False to Q's, a shared boundary piece is counted once, and polygons touching face to face give area 0.
     """
-    # dist[j, i, k]: signed distance (times the edge length) of vertex i from half-plane j, pair k.
-    dist = ex[:, None] * y[None] - ey[:, None] * x[None]
-    dist -= c[:, None]
+    dist, work, ahead, on_line = scratch.take(x.shape[1])
+    # dist[j, i, k] = cross(e_j, v_i − a_j): signed distance (times |e_j|) of vertex i from half-plane j in
+    # pair k, in the same form and order as in overlap(), so that a vertex shared with the other polygon
+    # gives exactly 0 (cross(e, e) = 0) and coincident edges are recognised as ties.
+    np.subtract(y[None], planes.ay[:, None], out=dist)
+    np.multiply(dist, planes.ex[:, None], out=dist)
+    np.subtract(x[None], planes.ax[:, None], out=work)
+    np.multiply(work, planes.ey[:, None], out=work)
+    np.subtract(dist, work, out=dist)
     da, db = dist[:, :-1], dist[:, 1:]
-    denom = da - db
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = da / denom
-    # d(t) = da + t (db − da) >= 0: entering planes (db > da) bound t from below, leaving ones from above.
-    # Planes the edge is on the inside of give t <= 0 or t >= 1 here, so they need no separate test; an
-    # edge outside at both ends gives t > 1 when entering or t < 0 when leaving, an empty interval.
-    t_enter = np.max(t, axis=0, where=denom < 0, initial=0.0)
-    t_exit = np.min(t, axis=0, where=denom > 0, initial=1.0)
-    inside = t_enter < t_exit
+    np.subtract(da, db, out=ahead)
+    # Along the edge d(t) = da + t (db − da) >= 0. A plane the edge enters (ahead < 0) demands
+    # t >= da / (da − db); one it leaves demands, seen from the far end, 1 − t >= db / (db − da). Clamping
+    # each denominator below zero makes a plane count only in its own bound without masks: for the other
+    # bound the quotient is hugely negative (that end is inside: no constraint), hugely positive (both ends
+    # outside: empty) or −0 (the end is on the line; the other bound, or the tie below, decides).
+    quotient = work[:, :-1]
+    with np.errstate(divide="ignore", over="ignore"):
+        np.minimum(ahead, -_TINY, out=quotient)
+        np.divide(da, quotient, out=quotient)
+        t_in = np.max(quotient, axis=0)
+        # db / min(−ahead, −tiny) = −db / max(ahead, tiny), one pass fewer.
+        np.maximum(ahead, _TINY, out=ahead)
+        np.divide(db, ahead, out=ahead)
+        s_out = np.min(ahead, axis=0)
+    np.clip(t_in, 0.0, 1.0, out=t_in)
+    # length = 1 − t_in − s_out, with s_out = −min(...) >= 0; a negative length is an empty piece.
+    length = np.clip(s_out, -1.0, 0.0, out=s_out)
+    length += 1.0
+    length -= t_in
+    np.maximum(length, 0.0, out=length)
 
-    # Parallel edge and plane (rare): outside the plane means empty, on the line is the collinear tie.
-    # Padded zero-length edges are parallel to every plane but contribute nothing either way.
-    parallel = denom == 0
-    if parallel.any():
-        n = x.shape[0] - 1
-        real = (np.arange(n)[:, None] < counts - 1) | (np.arange(n)[:, None] == n - 1)
-        j, i, k = np.nonzero(parallel & (da <= 0) & real)
-        empty = da[j, i, k] < 0
+    np.equal(dist, 0.0, out=on_line)
+    if on_line.any():
+        j, i, k = np.nonzero(on_line[:, :-1] & on_line[:, 1:] & real)
         if collinear_inside:
-            same_way = (x[i + 1, k] - x[i, k]) * ex[j, k] + (y[i + 1, k] - y[i, k]) * ey[j, k] > 0
-            empty |= ~same_way
-        else:
-            empty[:] = True
-        inside[i[empty], k[empty]] = False
-    return t_enter, t_exit, inside
+            same_way = edges.ex[i, k] * planes.ex[j, k] + edges.ey[i, k] * planes.ey[j, k] > 0
+            i, k = i[~same_way], k[~same_way]
+        length[i, k] = 0.0
+    return t_in, length
 
 
-def _green_pieces(
-    x: NDArray, y: NDArray, t_enter: NDArray, t_exit: NDArray, inside: NDArray
-) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
-    """Green's-theorem sums of the clipped edge pieces (p, q): Σ p×q, Σ (p+q)(p×q), and the chord Σ (q − p)."""
-    ex, ey = np.diff(x, axis=0), np.diff(y, axis=0)
-    ax, ay = x[:-1], y[:-1]
-    px, py = ax + t_enter * ex, ay + t_enter * ey
-    qx, qy = ax + t_exit * ex, ay + t_exit * ey
-    cross = np.where(inside, px * qy - py * qx, 0.0)
-    length = np.where(inside, t_exit - t_enter, 0.0)
-    return (
-        cross.sum(axis=0),
-        ((px + qx) * cross).sum(axis=0),
-        ((py + qy) * cross).sum(axis=0),
-        (length * ex).sum(axis=0),
-        (length * ey).sum(axis=0),
+def _green_sums(edges: _Edges, t_in: NDArray, length: NDArray) -> NDArray:
+    """Σ p×q and Σ m (p×q) (x and y) over the clipped pieces p→q of the edges, m their midpoints; (3, K).
+
+    On an edge a→a+e, with p = a + t0 e and q = a + t1 e: p×q = (t1 − t0) a×e and p + q = 2 m with
+    m = a + (t0 + t1)/2 e, so every sum needs only the piece's length and start along its edge. Then
+    A = ½ Σ p×q and S = Σ (p+q)(p×q) / (6A) = ⅔ Σ m (p×q) / Σ p×q.
+    """
+    cross = edges.ax * edges.ey
+    cross -= edges.ay * edges.ex
+    cross *= length
+    mid = length * 0.5
+    mid += t_in
+    return np.stack(
+        (
+            cross.sum(axis=0),
+            ((edges.ax + mid * edges.ex) * cross).sum(axis=0),
+            ((edges.ay + mid * edges.ey) * cross).sum(axis=0),
+        )
     )
 
 
-def _shoelace_centroid(x: NDArray, y: NDArray) -> tuple[NDArray, NDArray]:
-    """Centroids of closed (n + 1, K) vertex lists; padded zero-length edges contribute nothing."""
+def _centroids(x: NDArray, y: NDArray) -> tuple[NDArray, NDArray]:
+    """Shoelace centroids of (n + 1, K) closed vertex lists; padded zero-length edges add nothing."""
     cross = x[:-1] * y[1:] - x[1:] * y[:-1]
     scale = 1.0 / (3.0 * cross.sum(axis=0))
     return ((x[:-1] + x[1:]) * cross).sum(axis=0) * scale, ((y[:-1] + y[1:]) * cross).sum(axis=0) * scale
 
 
-def _closed(V: NDArray, origin: NDArray) -> tuple[NDArray, NDArray]:
-    """(n + 1, K) x and y, relative to ``origin``, with the first vertex repeated at the end."""
-    local = np.concatenate((V, V[:, :1]), axis=1) - origin[:, None, :]
-    return np.ascontiguousarray(local[:, :, 0].T), np.ascontiguousarray(local[:, :, 1].T)
-
-
-def _overlap_block(P: NDArray, nP: NDArray, Q: NDArray, nQ: NDArray) -> tuple[NDArray, ...]:
-    """Area sums and chords of one block of candidate pairs, in coordinates relative to P[:, 0]."""
-    px, py = _closed(P, P[:, 0])
-    qx, qy = _closed(Q, P[:, 0])
-    p_planes = _planes(px, py, nP)
-    q_planes = _planes(qx, qy, nQ)
-    p_cut = _clip_edges(px, py, nP, *q_planes, collinear_inside=True)
-    q_cut = _clip_edges(qx, qy, nQ, *p_planes, collinear_inside=False)
-    cross_p, mx_p, my_p, cx, cy = _green_pieces(px, py, *p_cut)
-    cross_q, mx_q, my_q, _, _ = _green_pieces(qx, qy, *q_cut)
-    return cross_p + cross_q, mx_p + mx_q, my_p + my_q, cx, cy, px, py, qx, qy
+def _fallback_normals(px: NDArray, py: NDArray, qx: NDArray, qy: NDArray) -> NDArray:
+    """(K, 2) directions from P's centroid to Q's, NaN where concentric (see :func:`overlap`)."""
+    cpx, cpy = _centroids(px, py)
+    cqx, cqy = _centroids(qx, qy)
+    dx, dy = cqx - cpx, cqy - cpy
+    d = np.hypot(dx, dy)
+    size = np.maximum(np.ptp(px, axis=0), np.ptp(py, axis=0))
+    d[d <= CONCENTRIC_RTOL * size] = np.nan
+    return np.column_stack((dx / d, dy / d))
 
 
 def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> OverlapBatch:
-    """Overlaps of K pairs of convex polygons at once (vectorized twin of :func:`overlap`).
+    """Overlaps of K pairs of convex polygons at once (the vectorized twin of :func:`overlap`).
 
     Parameters
     ----------
     P, Q : array_like, shapes (K, n_max, 2) and (K, m_max, 2)
         World-frame vertices in m, counter-clockwise, padded: rows past a polygon's vertex count repeat
-        its last real vertex (rows past the count are re-padded that way, whatever they hold).
+        its last real vertex (such rows are re-padded that way, whatever they hold).
     nP, nQ : array_like of int, shape (K,)
         Vertex counts (>= 3).
 
@@ -398,57 +529,70 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
 
     Notes
     -----
-    By Green's theorem A = ½ ∮ x×dx and A·S = ⅓ ∮ x (x×dx) over the boundary of O = P ∩ Q, which consists
-    of the pieces of P's edges inside Q and of Q's edges inside P. A straight piece from p to q contributes
-    ½ p×q to A and (p+q)(p×q)/6 to A·S, so every piece is found by a Cyrus–Beck clip of one edge against
-    all half-planes of the other polygon, done for all edges and pairs at once on (m, n, K) arrays, with
-    no polygon clipping. The chord sums the P pieces (DESIGN.md §3), with the same fallbacks as
-    :func:`overlap`. Pairs whose bounding boxes do not overlap are skipped. Results agree with
-    :func:`overlap` to about 1e-12 relative for overlaps that are not slivers.
+    By Green's theorem A = ½ ∮ x × dx and A·S = ⅓ ∮ x (x × dx) over the boundary of O = P ∩ Q, which
+    consists of the pieces of P's edges inside Q and of Q's edges inside P. A straight piece p→q adds
+    ½ p×q to A and (p+q)(p×q)/6 to A·S, so no polygon needs clipping: each piece comes from a Cyrus–Beck
+    clip of one edge against all half-planes of the other polygon, done for all edges and pairs at once
+    on (m, n, K) arrays. The chord sums the pieces of P's edges (DESIGN.md §3), with the fallbacks of
+    :func:`overlap`. Pairs whose bounding boxes do not overlap are skipped. Coordinates are relative to
+    P's first vertex, as in :func:`overlap`; the two agree to ~1e-12 relative for overlaps that are not
+    slivers.
     """
     P, nP = _check_padded(P, nP, "P")
     Q, nQ = _check_padded(Q, nQ, "Q")
     if len(P) != len(Q):
         raise InvalidPolygonError(f"P and Q must hold the same number of pairs, got {len(P)} and {len(Q)}")
-    K = len(P)
-    area = np.zeros(K)
-    centroid = np.zeros((K, 2))
-    normal = np.zeros((K, 2))
-    chord = np.zeros((K, 2))
+    K, n, m = len(P), P.shape[1], Q.shape[1]
+    # (n, K) coordinate arrays: with the pairs along the last, contiguous axis, every reduction over vertices
+    # or edges runs as fast elementwise operations.
+    PX, PY = np.ascontiguousarray(P[:, :, 0].T), np.ascontiguousarray(P[:, :, 1].T)
+    QX, QY = np.ascontiguousarray(Q[:, :, 0].T), np.ascontiguousarray(Q[:, :, 1].T)
+    # Boxes that only touch mean polygons that touch at best, which is no contact.
+    rows = np.flatnonzero(
+        (PX.min(axis=0) < QX.max(axis=0))
+        & (QX.min(axis=0) < PX.max(axis=0))
+        & (PY.min(axis=0) < QY.max(axis=0))
+        & (QY.min(axis=0) < PY.max(axis=0))
+    )
 
-    # Touching boxes mean touching polygons at best, which is no contact.
-    p_lo, p_hi = P.min(axis=1), P.max(axis=1)
-    q_lo, q_hi = Q.min(axis=1), Q.max(axis=1)
-    candidates = np.flatnonzero(np.all((p_lo < q_hi) & (q_lo < p_hi), axis=1))
+    sums = np.empty((5, len(rows)))
+    perimeter = np.empty(len(rows))
+    block = max(min(_BLOCK, len(rows)), 1)
+    p_scratch, q_scratch = _Scratch(m, n + 1, block), _Scratch(n, m + 1, block)
+    for start in range(0, len(rows), block):
+        b = slice(start, start + block)
+        r = rows[b]
+        ox, oy = PX[0, r], PY[0, r]
+        px, py, qx, qy = _closed(PX, r, ox), _closed(PY, r, oy), _closed(QX, r, ox), _closed(QY, r, oy)
+        p_padded, q_padded = _padded_edges(nP[r], n), _padded_edges(nQ[r], m)
+        p_edges, q_edges = _Edges.of(px, py), _Edges.of(qx, qy)
+        p_planes, q_planes = p_edges.as_half_planes(p_padded), q_edges.as_half_planes(q_padded)
+        p_cut = _clip_edges(px, py, p_edges, ~p_padded, q_planes, True, p_scratch)
+        q_cut = _clip_edges(qx, qy, q_edges, ~q_padded, p_planes, False, q_scratch)
+        sums[:3, b] = _green_sums(p_edges, *p_cut)
+        sums[:3, b] += _green_sums(q_edges, *q_cut)
+        # The chord, DESIGN.md §3: the pieces of P's edges only.
+        p_length = p_cut[1]
+        sums[3, b] = (p_length * p_edges.ex).sum(axis=0)
+        sums[4, b] = (p_length * p_edges.ey).sum(axis=0)
+        perimeter[b] = np.hypot(p_edges.ex, p_edges.ey).sum(axis=0)
 
-    for start in range(0, len(candidates), _BLOCK):
-        rows = candidates[start : start + _BLOCK]
-        cross, mx, my, cx, cy, px, py, qx, qy = _overlap_block(P[rows], nP[rows], Q[rows], nQ[rows])
-        hit = cross > 0
-        rows, cross, mx, my, cx, cy = rows[hit], cross[hit], mx[hit], my[hit], cx[hit], cy[hit]
-        area[rows] = 0.5 * cross
-        centroid[rows, 0] = mx / (3.0 * cross) + P[rows, 0, 0]
-        centroid[rows, 1] = my / (3.0 * cross) + P[rows, 0, 1]
-        chord[rows, 0], chord[rows, 1] = cx, cy
-
-        length = np.hypot(cx, cy)
-        perimeter = np.hypot(np.diff(px, axis=0), np.diff(py, axis=0)).sum(axis=0)[hit]
-        has_chord = length > CHORD_RTOL * perimeter
-        with np.errstate(divide="ignore", invalid="ignore"):
-            normal[rows, 0] = cy / length
-            normal[rows, 1] = -cx / length
-        if not has_chord.all():
-            # One polygon contains the other: the centroid direction, or NaN when concentric.
-            sel = np.flatnonzero(hit)[~has_chord]
-            cpx, cpy = _shoelace_centroid(px[:, sel], py[:, sel])
-            cqx, cqy = _shoelace_centroid(qx[:, sel], qy[:, sel])
-            dx, dy = cqx - cpx, cqy - cpy
-            d = np.hypot(dx, dy)
-            size = np.maximum(np.ptp(px[:, sel], axis=0), np.ptp(py[:, sel], axis=0))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                fallback = np.where(
-                    (d > CONCENTRIC_RTOL * size)[:, None], np.column_stack((dx, dy)) / d[:, None], np.nan
-                )
-            normal[rows[~has_chord]] = fallback
-
+    cross, mx, my, cx, cy = sums
+    hit = cross > 0
+    rows, cross, mx, my, cx, cy, perimeter = (a[hit] for a in (rows, cross, mx, my, cx, cy, perimeter))
+    area, centroid, normal, chord = np.zeros(K), np.zeros((K, 2)), np.zeros((K, 2)), np.zeros((K, 2))
+    area[rows] = 0.5 * cross
+    centroid[rows, 0] = 2.0 * mx / (3.0 * cross) + PX[0, rows]
+    centroid[rows, 1] = 2.0 * my / (3.0 * cross) + PY[0, rows]
+    chord[rows, 0], chord[rows, 1] = cx, cy
+    length = np.hypot(cx, cy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        normal[rows, 0], normal[rows, 1] = cy / length, -cx / length
+    contained = length <= CHORD_RTOL * perimeter
+    if contained.any():
+        # One polygon contains the other: the centroid direction, or NaN when they are concentric.
+        r = rows[contained]
+        ox, oy = PX[0, r], PY[0, r]
+        local = (_closed(PX, r, ox), _closed(PY, r, oy), _closed(QX, r, ox), _closed(QY, r, oy))
+        normal[r] = _fallback_normals(*local)
     return OverlapBatch(area=area, centroid=centroid, normal=normal, chord=chord, hit=area > 0)

@@ -46,7 +46,10 @@ class BodyRecord:
 
 
 def _vector(name: str, value: ArrayLike) -> NDArray:
-    v = np.array(value, dtype=float).reshape(-1)
+    try:
+        v = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.full(3, np.nan)
     if v.shape != (2,) or not np.isfinite(v).all():
         raise InvalidParameterError(f"{name} must be two finite numbers (x, y), got {value!r}")
     return v

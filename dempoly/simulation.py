@@ -86,7 +86,9 @@ class Simulation:
         if not isinstance(dt, int | float) or not math.isfinite(dt) or dt <= 0:
             raise InvalidParameterError(f"dt must be a positive time step in s, got {dt!r}")
         if not 0 < max_overlap_fraction <= 1:
-            raise InvalidParameterError(f"max_overlap_fraction must be in (0, 1], got {max_overlap_fraction!r}")
+            raise InvalidParameterError(
+                f"max_overlap_fraction must be in (0, 1], got {max_overlap_fraction!r}"
+            )
         if not energy_growth > 0:
             raise InvalidParameterError(f"energy_growth must be > 0, got {energy_growth!r}")
         if dt_check not in ("warn", "raise", "ignore"):
@@ -159,7 +161,9 @@ class Simulation:
         s.qdot = np.vstack([s.qdot, [[*record.velocity, record.omega]]])
         # The new body's integrator history is started at the next step (see _start_integrator).
         self._new_rows = np.append(getattr(self, "_new_rows", np.zeros(0, dtype=np.int64)), len(s.q) - 1)
-        s.extra = {k: np.concatenate([v, np.zeros(v.shape[:-2] + (1, 3))], axis=-2) for k, v in s.extra.items()}
+        s.extra = {
+            k: np.concatenate([v, np.zeros(v.shape[:-2] + (1, 3))], axis=-2) for k, v in s.extra.items()
+        }
         self._rebuild()
         self._check_dt()
 
@@ -197,14 +201,15 @@ class Simulation:
     def _check_contacts(self, c: dict[str, NDArray]) -> None:
         if c["i"].size == 0:
             return
+        step = self.state.step + 1  # the step being computed
         undefined = np.flatnonzero(~np.isfinite(c["normal"]).all(axis=1))
         if undefined.size:
             k = undefined[0]
             raise SimulationBlowUp(
-                f"step {self.state.step}: bodies {c['i'][k]} and {c['j'][k]} overlap concentrically, so the "
+                f"step {step}: bodies {c['i'][k]} and {c['j'][k]} overlap concentrically, so the "
                 "contact normal is undefined (DESIGN.md §3); the overlap is too deep to mean anything. "
                 "Reduce dt or the impact speed, or increase Y.",
-                step=self.state.step,
+                step=step,
                 bodies=(c["i"][k], c["j"][k]),
                 cause="undefined-normal",
             )
@@ -215,10 +220,10 @@ class Simulation:
         k = int(np.argmax(ratio))
         if ratio[k] > self.max_overlap_fraction:
             raise SimulationBlowUp(
-                f"step {self.state.step}: the overlap of bodies {c['i'][k]} and {c['j'][k]} is {ratio[k]:.1%} "
-                f"of the smaller polygon (limit {self.max_overlap_fraction:.1%}): too deep to mean "
-                "anything. Reduce dt or the impact speed, increase Y, or raise max_overlap_fraction.",
-                step=self.state.step,
+                f"step {step}: the overlap of bodies {c['i'][k]} and {c['j'][k]} is "
+                f"{ratio[k]:.1%} of the smaller polygon (limit {self.max_overlap_fraction:.1%}): too deep "
+                "to mean anything. Reduce dt or the impact speed, increase Y, or raise max_overlap_fraction.",
+                step=step,
                 bodies=(c["i"][k], c["j"][k]),
                 cause="overlap",
             )
@@ -228,7 +233,9 @@ class Simulation:
         s = self.state
         fresh = self.integrator.init(self._pack(s.q), self._pack(s.qdot), self._accelerations, self.dt)
         zeros = np.zeros_like(s.q)
-        fresh = {k: self._unpack(v, np.broadcast_to(zeros, v.shape[:-1] + zeros.shape)) for k, v in fresh.items()}
+        fresh = {
+            k: self._unpack(v, np.broadcast_to(zeros, v.shape[:-1] + zeros.shape)) for k, v in fresh.items()
+        }
         rows = getattr(self, "_new_rows", None)
         if s.extra and rows is not None and rows.size:
             for k in s.extra:
@@ -245,7 +252,9 @@ class Simulation:
         if self._energy_reference is None:
             self._energy_reference = self._energy_scale()
         extra = {k: self._pack(v) for k, v in s.extra.items()}
-        y, ydot, extra = self.integrator.step(self._pack(s.q), self._pack(s.qdot), extra, self._accelerations, self.dt)
+        y, ydot, extra = self.integrator.step(
+            self._pack(s.q), self._pack(s.qdot), extra, self._accelerations, self.dt
+        )
         q = self._unpack(y, s.q)
         qdot = self._unpack(ydot, s.qdot)
         s.extra = {k: self._unpack(v, s.extra[k]) for k, v in extra.items()}
