@@ -4,7 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import agitated_scene
+from dempoly_test_scenes import agitated_scene
 
 from dempoly import (
     ContactParams,

@@ -1,5 +1,6 @@
+"""Scenes shared by the tests."""
+
 import numpy as np
-import pytest
 
 from dempoly import ContactParams, Scene, regular_polygon
 
@@ -24,8 +25,3 @@ def agitated_scene(n=50, mu=0.5, seed=1, speed=0.3, gravity=(0.0, -9.81)):
             omega=rng.normal(0.0, 100.0),
         )
     return scene
-
-
-@pytest.fixture
-def scene50():
-    return agitated_scene()
