@@ -23,6 +23,13 @@ __all__ = ["Gear6", "Verlet", "get_integrator", "INTEGRATORS"]
 
 AccelFn = Callable[[NDArray, NDArray], NDArray]
 
+# Gear6's collocation start (see Gear6.init): sample nodes in units of dt, the inverse of their
+# Vandermonde matrix (quartic interpolation) and the number of passes; three gave the fifth order
+# on damped and undamped oscillators (validation/test_integrators.py).
+_START_NODES = (-2.0, -1.0, 0.0, 1.0, 2.0)
+_START_INVERSE = np.linalg.inv(np.vander(np.array(_START_NODES), 5, increasing=True))
+START_ITERATIONS = 3
+
 
 class Gear6:
     """Six-value Gear predictor–corrector, the paper's "fifth order" scheme.
@@ -39,22 +46,61 @@ class Gear6:
     c0 : float
         First corrector coefficient: 3/16 (default) when forces depend on velocities, as with
         damping and friction; 3/20 for purely positional forces.
+    start : {"collocation", "zero"}
+        How `init` starts r_3…r_5: from the force function (default; 4·`START_ITERATIONS`
+        extra evaluations, once) or at zero (see `init`).
     """
 
     name = "gear6"
     order = 5
 
-    def __init__(self, c0: float = 3.0 / 16.0) -> None:
+    def __init__(self, c0: float = 3.0 / 16.0, start: str = "collocation") -> None:
         if c0 not in (3.0 / 16.0, 3.0 / 20.0):
             raise InvalidParameterError(f"Gear6 c0 = {c0!r}: use 3/16 (velocity-dependent forces) or 3/20")
+        if start not in ("collocation", "zero"):
+            raise InvalidParameterError(f"Gear6 start = {start!r}: use 'collocation' or 'zero'")
         self.c0 = c0
+        self.start = start
         self.corrector = np.array([c0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 / 60.0])
         self.pascal = np.array([[comb(l, k) for l in range(6)] for k in range(6)], dtype=float)
 
     def init(self, q: NDArray, qdot: NDArray, accel: AccelFn, dt: float) -> dict[str, NDArray]:
-        """Start the higher derivatives: r_2 from the acceleration at rest state, r_3…r_5 = 0."""
+        """Start the scaled derivatives r_2…r_5 at the state ``(q, qdot)``.
+
+        r_2 = a dt²/2 from one evaluation. With ``start="collocation"`` (default) the third to
+        fifth derivatives come from the force function: the start trajectory is the Taylor
+        polynomial q(t) = Σ_k q⁽ᵏ⁾ tᵏ/k!, the acceleration is sampled on it at t = ±dt, ±2dt and
+        interpolated by a quartic through these and a(0), whose derivatives a′, a″, a‴ at t = 0
+        give q‴, q⁗, q⁽⁵⁾; this is repeated `START_ITERATIONS` times, each pass gaining one power
+        of dt. ``start="zero"`` sets r_3…r_5 = 0, a start-up error that limits the observed
+        order to 4 on an undamped and to 2 on a damped oscillator.
+
+        The samples are not committed: a force with history (the tangential spring) enters
+        with its value, not its rate, so its contribution to r_3…r_5 is missed. A contact that
+        opens within 2 dt of the start gives derivatives of the size Gear builds up itself
+        after such an onset.
+        """
+        a0 = accel(q, qdot)
         higher = np.zeros((4,) + q.shape)
-        higher[0] = accel(q, qdot) * (0.5 * dt * dt)
+        higher[0] = a0 * (0.5 * dt * dt)
+        if self.start == "zero":
+            return {"gear_r2_r5": higher}
+        # a(k dt) = Σ_m c_m k^m with c_m = a⁽ᵐ⁾ dt^m / m!, hence r_{m+2} = c_m dt² / ((m+1)(m+2))
+        scale = np.array([dt * dt / ((m + 1) * (m + 2)) for m in (1, 2, 3)]).reshape((3,) + (1,) * q.ndim)
+        for _ in range(START_ITERATIONS):
+            r = np.concatenate([q[None], (qdot * dt)[None], higher])
+            samples = []
+            for k in _START_NODES:
+                if k == 0.0:
+                    samples.append(a0)
+                    continue
+                # the predictor's Taylor sums for a step k dt: Σ r_l k^l and its rate Σ l r_l k^(l-1) / dt
+                powers = k ** np.arange(6)
+                q_k = np.tensordot(powers, r, axes=1)
+                qdot_k = np.tensordot(np.arange(1, 6) * powers[:5], r[1:], axes=1) / dt
+                samples.append(accel(q_k, qdot_k))
+            c = np.tensordot(_START_INVERSE[1:4], np.stack(samples), axes=1)
+            higher[1:] = c * scale
         return {"gear_r2_r5": higher}
 
     def step(
@@ -73,10 +119,13 @@ class Gear6:
 
 
 class Verlet:
-    """Velocity Verlet, second order and symplectic for positional forces.
+    """Velocity Verlet, second order, and symplectic for positional forces.
 
-    With velocity-dependent forces (damping, friction) the acceleration at t + dt is evaluated
-    with the half-step velocity v + a dt/2, the usual single-evaluation choice in DEM.
+    The acceleration at t + dt is evaluated once, at the new positions and the Euler-predicted
+    velocity v + a dt, so that velocity-dependent forces (damping, friction) keep the second
+    order: their error is O(dt²) in the acceleration. Evaluating at the half-step velocity
+    v + a dt/2 instead, a common DEM shortcut, makes that error O(dt) and the method first order
+    on a damped oscillator (measured in validation/test_integrators.py).
     """
 
     name = "verlet"
@@ -93,7 +142,7 @@ class Verlet:
         a0 = extra["verlet_accel"]
         half = qdot + (0.5 * dt) * a0
         q_new = q + dt * half
-        a1 = accel(q_new, half)
+        a1 = accel(q_new, qdot + dt * a0)
         return q_new, half + (0.5 * dt) * a1, {"verlet_accel": a1}
 
 
