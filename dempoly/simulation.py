@@ -270,7 +270,7 @@ class Simulation:
         s = self.state
         bad = ~(np.isfinite(s.q).all(axis=1) & np.isfinite(s.qdot).all(axis=1))
         if bad.any():
-            bodies = tuple(np.flatnonzero(bad)[:10])
+            bodies = tuple(int(b) for b in np.flatnonzero(bad)[:10])
             raise SimulationBlowUp(
                 f"step {s.step}: the state of bodies {bodies} is not finite. Reduce dt "
                 f"(now {self.dt:.3g} s; suggest_dt gives a safe value) or check the input.",
@@ -283,10 +283,10 @@ class Simulation:
             e = self.kinetic_energy() + self.potential_energy()
             if e - e0 > self.energy_growth * scale:
                 v2 = np.sum(s.qdot[:, 0:2] ** 2, axis=1)
-                bodies = tuple(np.argsort(v2)[::-1][:5])
+                bodies = tuple(int(b) for b in np.argsort(v2)[::-1][:5])
                 raise SimulationBlowUp(
-                    f"step {s.step}: mechanical energy grew from {e0:.4g} J to {e:.4g} J with no source "
-                    f"(allowed growth {self.energy_growth} × {scale:.3g} J); fastest bodies {bodies}. "
+                    f"step {s.step}: mechanical energy grew from {e0:.4g} J to {e:.4g} J beyond its sources "
+                    f"(gravity, initial overlaps; allowed growth {self.energy_growth} × {scale:.3g} J); fastest bodies {bodies}. "
                     f"Reduce dt (now {self.dt:.3g} s) towards suggest_dt(scene).",
                     step=s.step,
                     bodies=bodies,
@@ -294,12 +294,23 @@ class Simulation:
                 )
 
     def _energy_scale(self) -> tuple[float, float]:
+        """(reference energy, scale) for the energy check, taken at the start or after a change.
+
+        Overlaps present at that moment store elastic energy that may turn into motion: it is
+        bounded by Σ F_n·δ with the depth δ ≤ sqrt(2 A) of a shallow overlap (flat: δ = A/s ≤ sqrt(A);
+        corner: A = δ² tan(α/2)), and counted as a source.
+        """
         m = self.model
         movable = ~m.fixed
         ke = self.kinetic_energy()
+        stored = 0.0
+        pending = getattr(self, "_pending", None)
+        if pending is not None and pending.contacts["i"].size:
+            c = pending.contacts
+            stored = float(np.sum(np.maximum(c["fn"], 0.0) * np.sqrt(2.0 * c["area"])))
         weight = float(np.sum(m.mass[movable])) * float(np.hypot(*m.gravity))
-        scale = max(ke, weight * float(np.mean(m.radius)), 1e-300)
-        return ke + self.potential_energy(), scale
+        scale = max(ke, weight * float(np.mean(m.radius)), stored, 1e-300)
+        return ke + self.potential_energy() + stored, scale
 
     def run(
         self,
