@@ -285,8 +285,9 @@ class Simulation:
                 v2 = np.sum(s.qdot[:, 0:2] ** 2, axis=1)
                 bodies = tuple(int(b) for b in np.argsort(v2)[::-1][:5])
                 raise SimulationBlowUp(
-                    f"step {s.step}: mechanical energy grew from {e0:.4g} J to {e:.4g} J beyond its sources "
-                    f"(gravity, initial overlaps; allowed growth {self.energy_growth} × {scale:.3g} J); fastest bodies {bodies}. "
+                    f"step {s.step}: mechanical energy grew from {e0:.4g} J to {e:.4g} J beyond its "
+                    f"sources (gravity, initial overlaps; allowed growth {self.energy_growth} × "
+                    f"{scale:.3g} J); fastest bodies {bodies}. "
                     f"Reduce dt (now {self.dt:.3g} s) towards suggest_dt(scene).",
                     step=s.step,
                     bodies=bodies,
@@ -303,11 +304,8 @@ class Simulation:
         m = self.model
         movable = ~m.fixed
         ke = self.kinetic_energy()
-        stored = 0.0
-        pending = getattr(self, "_pending", None)
-        if pending is not None and pending.contacts["i"].size:
-            c = pending.contacts
-            stored = float(np.sum(np.maximum(c["fn"], 0.0) * np.sqrt(2.0 * c["area"])))
+        c = self._evaluate_now().contacts
+        stored = float(np.sum(np.maximum(c["fn"], 0.0) * np.sqrt(2.0 * c["area"])))
         weight = float(np.sum(m.mass[movable])) * float(np.hypot(*m.gravity))
         scale = max(ke, weight * float(np.mean(m.radius)), stored, 1e-300)
         return ke + self.potential_energy() + stored, scale
@@ -380,16 +378,19 @@ class Simulation:
         step, the forces are evaluated at the current state (springs as stored).
         """
         if self._last is None:
-            s = self.state
-            ev = self.engine.evaluate(
-                s.q, s.qdot, self.neighbour_list.candidates(s.q[:, 0:2]), s.history, self.dt,
-                friction=self.friction, rotation=self.rotation,
-            )  # fmt: skip
-            self._last = ev.contacts
+            self._last = self._evaluate_now().contacts
         c = {k: v.copy() for k, v in self._last.items()}
         n = c["normal"]
         c["force"] = c["fn"][:, None] * n + c["ft"][:, None] * np.column_stack((-n[:, 1], n[:, 0]))
         return c
+
+    def _evaluate_now(self):
+        """A force evaluation at the current state that changes nothing (springs are not advanced)."""
+        s = self.state
+        return self.engine.evaluate(
+            s.q, s.qdot, self.neighbour_list.candidates(s.q[:, 0:2]), s.history, self.dt,
+            friction=self.friction, rotation=self.rotation,
+        )  # fmt: skip
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy of the movable bodies in J."""
