@@ -1,0 +1,433 @@
+"""The compiled engine: the reference engine's loop over pairs, compiled with numba.
+
+Per candidate pair the kernel does what `ReferenceEngine` does — bounding circles, the overlap of
+`dempoly.overlap.overlap` (relative coordinates, Cyrus–Beck clipping of the edges whose bounding box
+meets the other polygon's, Green's-theorem sums in edge order), the contact law `dempoly.contact.pair_force`
+(the same function, compiled by numba rather than copied), −F on i then +F on j, body pairs before walls —
+with the same floating-point operations in the same order, so that the two engines agree to the last bit.
+Numba compiles without ``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
+
+What is saved is only work that cannot change a result: each vertex's distances from the other polygon's
+edge lines are computed once for the two edges that share it, and a half-plane enters the clip of an edge
+only where an end of the edge lies outside it (elsewhere its bound is provably inactive after clamping,
+see `_clip`). The rare pair where one polygon contains the other (no chord; the normal falls back to the
+centroid direction) is handed to the reference `overlap`.
+
+Stages of `CompiledEngine.evaluate`: world vertices (`_world_vertices`), narrow phase (`_overlaps`),
+fallback normals, contact law and accumulation (`_forces`). JIT compilation is cached on disk (numba's
+``cache=True``): in ``__pycache__`` next to this file, or numba's user-wide cache directory when that is
+not writable, or ``NUMBA_CACHE_DIR``. The cache is keyed on the sources of this module and of the modules
+whose code is compiled into it (`dempoly.contact`, `dempoly.overlap`), so editing the contact law
+recompiles the kernels.
+
+Importing this module raises ImportError when numba is missing; `dempoly.engines` then lists the engine
+as unavailable with the reason, and the other engines work as before.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+
+from dempoly import contact
+from dempoly.engines.base import Engine, Evaluation, empty_contacts, register_engine
+from dempoly.overlap import CHORD_RTOL, overlap
+from dempoly.state import ContactHistory, contact_keys
+
+__all__ = ["CompiledEngine", "warm_up"]
+
+# The contact law is compiled from dempoly.contact itself: registering each function lets numba compile
+# calls to it inside the kernels, while it stays an ordinary Python function for the other engines.
+for _law in (
+    contact.cross,
+    contact.characteristic_length,
+    contact.wall_characteristic_length,
+    contact.reduced_mass,
+    contact.elastic_force,
+    contact.damping_force,
+    contact.relative_velocity,
+    contact.tangential_spring,
+    contact.pair_force,
+):
+    register_jitable(_law)
+
+_TINY = float(np.finfo(float).tiny)  # the clamp of dempoly.overlap._clip_edge
+_DEPENDENCIES = [Path(__file__), Path(contact.__file__), Path(__file__).parents[1] / "overlap.py"]
+
+
+def _install_cache_locator() -> None:
+    """Make numba's on-disk cache of this module's kernels depend on the modules compiled into them.
+
+    Numba judges a cached kernel fresh by the source of the file that defines it; the contact law and the
+    overlap constants come from other files. Numba's own locators (NUMBA_CACHE_DIR, ``__pycache__``, the
+    user-wide directory, in that order) are kept; only their freshness stamp is widened, and only for
+    this file. Should numba's internal API change, the default caching applies as before.
+    """
+    try:
+        from numba.core import caching
+    except ImportError:  # pragma: no cover - a numba without the module layout of 0.5x–0.6x
+        return
+
+    def stamp(self) -> str:
+        digest = hashlib.sha256()
+        for path in _DEPENDENCIES:
+            digest.update(path.read_bytes())
+        return digest.hexdigest()
+
+    def only_here(base: type) -> type:
+        def from_function(cls, py_func, py_file):
+            if Path(py_file).resolve() != Path(__file__).resolve():
+                return None
+            return super(cls, cls).from_function(py_func, py_file)
+
+        members = {"get_source_stamp": stamp, "from_function": classmethod(from_function)}
+        return type(f"Dempoly{base.__name__}", (base,), members)
+
+    standard = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
+    if not hasattr(caching, "CacheImpl") or not all(hasattr(caching, name) for name in standard):
+        return  # pragma: no cover
+    current = caching.CacheImpl._locator_classes
+    if not any(c.__name__.startswith("Dempoly") for c in current):
+        caching.CacheImpl._locator_classes = [only_here(getattr(caching, n)) for n in standard] + current
+
+
+_install_cache_locator()
+jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Narrow phase: the reference overlap, pair by pair
+# ---------------------------------------------------------------------------------------------------------
+
+
+@jit
+def _world_vertices(body, counts, q, cos, sin, out):
+    """World vertices of every body: R(angle)·body vertices + position, as `Model.body_world_vertices`."""
+    for b in range(body.shape[0]):
+        c, s, x, y = cos[b], sin[b], q[b, 0], q[b, 1]
+        for k in range(body.shape[1]):
+            out[b, k, 0] = c * body[b, k, 0] - s * body[b, k, 1] + x
+            out[b, k, 1] = s * body[b, k, 0] + c * body[b, k, 1] + y
+
+
+# Work rows of the (11, width) scratch array `w` of _overlap_pair. Plain indices into one array rather than
+# views: a view made per pair costs numba two atomic reference-count updates.
+_PX, _PY, _PEX, _PEY, _QX, _QY, _QEX, _QEY, _D0, _D1 = range(10)
+
+
+@inline
+def _relative(V, b, count, ox, oy, w, row):
+    """Vertices of body ``b`` of V less (ox, oy) into w[row], w[row + 1]; edge vectors (closed) after."""
+    for k in range(count):
+        w[row, k] = V[b, k, 0] - ox
+        w[row + 1, k] = V[b, k, 1] - oy
+    for k in range(count):
+        k1 = k + 1 if k + 1 < count else 0
+        w[row + 2, k] = w[row, k1] - w[row, k]
+        w[row + 3, k] = w[row + 1, k1] - w[row + 1, k]
+
+
+@inline
+def _distances(vx, vy, w, planes, m, out):
+    """cross(f_j, v − c_j) for the m half-planes in rows ``planes``… of w, the form of `_clip_edge`."""
+    for j in range(m):
+        w[out, j] = (vy - w[planes + 1, j]) * w[planes + 2, j] - (vx - w[planes, j]) * w[planes + 3, j]
+
+
+@inline
+def _clip(w, a_row, b_row, ex, ey, planes, m, collinear_inside):
+    """`dempoly.overlap._clip_edge` for one edge, from its ends' distances in rows ``a_row``, ``b_row``.
+
+    Returns ``(t_in, length)``. The reference takes t_in = clamp(max_j enter_j, 0, 1) and
+    s_out = clamp(min_j leave_j, −1, 0); enter_j = da/min(da − db, −tiny) is <= 0 unless da < 0 and
+    leave_j = db/max(da − db, tiny) is >= 0 unless db < 0, so the other quotients cannot change the clamped
+    bounds and are not formed. An edge with both ends outside one half-plane is empty (the reference finds
+    length <= 0 for it). Where a quotient is formed it is the reference's expression, operand for operand.
+    """
+    t_in = -math.inf
+    s_out = math.inf
+    for j in range(m):
+        a = w[a_row, j]
+        b = w[b_row, j]
+        if a < 0.0:
+            if b < 0.0:
+                return 0.0, 0.0
+            ahead = a - b
+            enter = a / (ahead if ahead < -_TINY else -_TINY)
+            if enter > t_in:
+                t_in = enter
+        elif b < 0.0:
+            ahead = a - b
+            leave = b / (ahead if ahead > _TINY else _TINY)
+            if leave < s_out:
+                s_out = leave
+        elif a == 0.0 and b == 0.0:
+            if not (collinear_inside and ex * w[planes + 2, j] + ey * w[planes + 3, j] > 0):
+                return 0.0, 0.0
+    t_in = min(max(t_in, 0.0), 1.0)
+    length = (min(max(s_out, -1.0), 0.0) + 1.0) - t_in
+    return t_in, max(length, 0.0)
+
+
+@inline
+def _piece_sums(w, own, n, ox0, oy0, ox1, oy1, planes, m, collinear_inside):
+    """Clip every edge of one polygon (rows ``own``…, n vertices) against the other (box, rows ``planes``…).
+
+    Returns Σ p×q, Σ m_x (p×q), Σ m_y (p×q) over the pieces inside (`dempoly.overlap._piece_sums`) and
+    the sum (c_x, c_y) of the pieces' vectors. An edge end's distances are computed once for the two
+    clipped edges that share it (rows _D0, _D1 swap roles).
+    """
+    total = mx = my = cx = cy = 0.0
+    last = -1  # the vertex whose distances row `near` holds
+    near, far = _D0, _D1
+    for k in range(n):
+        k1 = k + 1 if k + 1 < n else 0
+        ax, ay, bx, by = w[own, k], w[own + 1, k], w[own, k1], w[own + 1, k1]
+        if max(ax, bx) < ox0 or min(ax, bx) > ox1 or max(ay, by) < oy0 or min(ay, by) > oy1:
+            continue  # the edge's box misses the other polygon's: no piece (as in _pieces)
+        if last == k:
+            near, far = far, near
+        else:
+            _distances(ax, ay, w, planes, m, near)
+        _distances(bx, by, w, planes, m, far)
+        last = k1
+        ex, ey = w[own + 2, k], w[own + 3, k]
+        t_in, length = _clip(w, near, far, ex, ey, planes, m, collinear_inside)
+        if length > 0.0:
+            cross = (ax * ey - ay * ex) * length
+            mid = length * 0.5 + t_in
+            total += cross
+            mx += (ax + mid * ex) * cross
+            my += (ay + mid * ey) * cross
+            cx += length * ex
+            cy += length * ey
+    return total, mx, my, cx, cy
+
+
+@inline
+def _box(w, row, n):
+    x0 = x1 = w[row, 0]
+    y0 = y1 = w[row + 1, 0]
+    for k in range(1, n):
+        x0 = min(x0, w[row, k])
+        x1 = max(x1, w[row, k])
+        y0 = min(y0, w[row + 1, k])
+        y1 = max(y1, w[row + 1, k])
+    return x0, y0, x1, y1
+
+
+@jit
+def _overlap_pair(P, i, nP, Q, j, nQ, w, out):
+    """`dempoly.overlap.overlap` of polygon P[i] (nP vertices) and Q[j] (nQ): into ``out``.
+
+    Returns 0 (no overlap), 1 (overlap; out = area, S_x, S_y, n_x, n_y) or 2 (overlap with no chord: one
+    polygon contains the other, the normal is left to the caller's fallback).
+    """
+    ox, oy = P[i, 0, 0], P[i, 0, 1]
+    _relative(P, i, nP, ox, oy, w, _PX)
+    _relative(Q, j, nQ, ox, oy, w, _QX)
+    px0, py0, px1, py1 = _box(w, _PX, nP)
+    qx0, qy0, qx1, qy1 = _box(w, _QX, nQ)
+    if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
+        return 0  # boxes apart or touching: no overlap
+    total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, nP, qx0, qy0, qx1, qy1, _QX, nQ, True)
+    total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, nQ, px0, py0, px1, py1, _PX, nP, False)
+    cross = total_p + total_q
+    if not cross > 0.0:
+        return 0
+    out[0] = 0.5 * cross
+    out[1] = 2.0 * (mx_p + mx_q) / (3.0 * cross) + ox
+    out[2] = 2.0 * (my_p + my_q) / (3.0 * cross) + oy
+    perimeter = 0.0
+    for k in range(nP):
+        perimeter += math.hypot(w[_PEX, k], w[_PEY, k])
+    length = np.hypot(cx, cy)
+    if length > CHORD_RTOL * perimeter:
+        out[3] = cy / length
+        out[4] = -cx / length
+        return 1
+    return 2
+
+
+@jit
+def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, rows, geometry):
+    """Narrow phase over the candidate body pairs (ci, cj), then the body–wall pairs (wi, ww).
+
+    Writes, for each overlapping pair in that order, its candidate row (walls offset by len(ci)) into
+    ``rows`` and (area, S_x, S_y, n_x, n_y, status) into ``geometry``; returns the number of contacts and
+    how many of them are body pairs.
+    """
+    w = np.empty((10, max(world.shape[1], walls.shape[1])))
+    out = np.empty(5)
+    hits = 0
+    for c in range(ci.size):
+        i, j = ci[c], cj[c]
+        dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
+        reach = radius[i] + radius[j]
+        if not dx * dx + dy * dy < reach * reach:
+            continue  # bounding circles apart: the polygons cannot overlap
+        status = _overlap_pair(world, i, counts[i], world, j, counts[j], w, out)
+        if status:
+            rows[hits] = c
+            for k in range(5):
+                geometry[hits, k] = out[k]
+            geometry[hits, 5] = status
+            hits += 1
+    bodies = hits
+    for c in range(wi.size):
+        i, v = wi[c], ww[c]
+        status = _overlap_pair(world, i, counts[i], walls, v, wall_counts[v], w, out)
+        if status:
+            rows[hits] = ci.size + c
+            for k in range(5):
+                geometry[hits, k] = out[k]
+            geometry[hits, 5] = status
+            hits += 1
+    return hits, bodies
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Contact law and accumulation
+# ---------------------------------------------------------------------------------------------------------
+
+
+@jit
+def _forces(
+    ci, cj, bodies, geometry, q, qdot, mass, keys, springs, dt,
+    Y, gamma_n, mu, k_t, reduced, tensile, friction, force, torque, f_n, xi,
+):  # fmt: skip
+    """`dempoly.contact.pair_force` for each contact, −F on i then +F on j, in the reference's order.
+
+    ``ci, cj``: the contacts' bodies (cj = −1 − w for a wall; the first ``bodies`` are body pairs);
+    ``keys``, ``springs``: the sorted contact keys and ξ of the open springs (`ContactHistory`).
+    """
+    for c in range(ci.size):
+        i = ci[c]
+        wall = c >= bodies
+        if wall:
+            j = 0
+            cjx = cjy = vjx = vjy = wj = 0.0
+            m_red = mass[i]
+        else:
+            j = cj[c]
+            cjx, cjy, vjx, vjy, wj = q[j, 0], q[j, 1], qdot[j, 0], qdot[j, 1], qdot[j, 2]
+            m_red = contact.reduced_mass(mass[i], mass[j])
+        xi0 = 0.0
+        if friction and keys.size:
+            key = np.int64(i) * (1 << 32) + (np.int64(cj[c]) % (1 << 32))
+            at = min(np.searchsorted(keys, key), keys.size - 1)
+            if keys[at] == key:
+                xi0 = springs[at]
+        fx, fy, torque_i, torque_j, fn, ft = contact.pair_force(
+            geometry[c, 0], geometry[c, 1], geometry[c, 2], geometry[c, 3], geometry[c, 4],
+            q[i, 0], q[i, 1], qdot[i, 0], qdot[i, 1], qdot[i, 2],
+            cjx, cjy, vjx, vjy, wj,
+            m_red, xi0, dt,
+            Y, gamma_n, mu, k_t, reduced, tensile, wall, friction,
+        )  # fmt: skip
+        force[i, 0] -= fx
+        force[i, 1] -= fy
+        torque[i] += torque_i
+        if not wall:
+            force[j, 0] += fx
+            force[j, 1] += fy
+            torque[j] += torque_j
+        f_n[c] = fn
+        xi[c] = ft
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The engine
+# ---------------------------------------------------------------------------------------------------------
+
+
+@register_engine
+class CompiledEngine(Engine):
+    """The reference engine's algorithm compiled with numba (see the module docstring)."""
+
+    name = "compiled"
+
+    def __init__(self, model) -> None:
+        super().__init__(model)
+        self._world = np.empty_like(model.vertices)
+        self._walls = np.ascontiguousarray(model.walls, dtype=float)
+        self._wall_counts = np.asarray(model.wall_counts, dtype=np.int64)
+        self._counts = np.asarray(model.counts, dtype=np.int64)
+
+    def evaluate(self, q, qdot, candidates, history, dt, *, friction, rotation):
+        model = self.model
+        p = model.params
+        n = model.n_bodies
+        q = np.ascontiguousarray(q)
+        qdot = np.ascontiguousarray(qdot)
+        # numpy's cos and sin, as in Model.body_world_vertices, so that the vertices are the same bits
+        _world_vertices(model.vertices, self._counts, q, np.cos(q[:, 2]), np.sin(q[:, 2]), self._world)
+
+        ci, cj, wi, ww = candidates.i, candidates.j, candidates.wall_i, candidates.wall
+        rows = np.empty(ci.size + wi.size, dtype=np.int64)
+        geometry = np.empty((rows.size, 6))
+        hits, bodies = _overlaps(
+            self._world, self._counts, q, model.radius, ci, cj, self._walls, self._wall_counts, wi, ww,
+            rows, geometry,
+        )  # fmt: skip
+        force = np.zeros((n, 2))
+        torque = np.zeros(n)
+        if hits == 0:
+            return Evaluation(force, torque, ContactHistory(), empty_contacts())
+        rows, geometry = rows[:hits], geometry[:hits]
+        is_body = rows < ci.size
+        wall_rows = rows[~is_body] - ci.size
+        ii = np.concatenate((ci[rows[is_body]], wi[wall_rows]))
+        jj = np.concatenate((cj[rows[is_body]], -1 - ww[wall_rows]))
+        for c in np.flatnonzero(geometry[:, 5] == 2).tolist():
+            # One polygon contains the other: the reference's fallback normal (rare: a very deep overlap).
+            other = self._world[jj[c], : self._counts[jj[c]]] if c < bodies else None
+            if other is None:
+                w = -1 - jj[c]
+                other = self._walls[w, : self._wall_counts[w]]
+            geometry[c, 3:5] = overlap(self._world[ii[c], : self._counts[ii[c]]], other).normal
+
+        keys = contact_keys(history.i, history.j) if friction else np.zeros(0, dtype=np.int64)
+        springs = history.xi if friction else np.zeros(0)
+        f_n, xi = np.empty(hits), np.empty(hits)
+        _forces(
+            ii, jj, bodies, geometry, q, qdot, model.mass, keys, springs, float(dt),
+            float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
+            bool(friction), force, torque, f_n, xi,
+        )  # fmt: skip
+        if not rotation:
+            torque[:] = 0.0
+        contacts = {
+            "i": ii,
+            "j": jj,
+            "area": geometry[:, 0].copy(),
+            "point": geometry[:, 1:3].copy(),
+            "normal": geometry[:, 3:5].copy(),
+            "fn": f_n,
+            "ft": xi,
+        }
+        springs_now = ContactHistory.from_arrays(ii, jj, xi) if friction else ContactHistory()
+        return Evaluation(force, torque, springs_now, contacts)
+
+
+def warm_up() -> float:
+    """Compile (or load from the disk cache) every kernel on a two-body scene; returns the time taken in s."""
+    import time
+
+    from dempoly.geometry import regular_polygon
+    from dempoly.scene import Scene
+    from dempoly.simulation import Simulation
+
+    start = time.perf_counter()
+    scene = Scene(params=contact.ContactParams(mu=0.3))
+    scene.add_wall([(-2e-3, -1e-3), (2e-3, -1e-3), (2e-3, 0.0), (-2e-3, 0.0)])
+    scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 0.49e-3))
+    scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 1.45e-3))
+    Simulation(scene, 1e-6, engine="compiled").run(steps=2)
+    return time.perf_counter() - start
