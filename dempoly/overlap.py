@@ -23,6 +23,7 @@ polygons, not on their distance from the world origin. Vertices are in m, areas 
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,8 +43,8 @@ CONCENTRIC_RTOL = 1e-12
 _POINT_RTOL = 1e-12
 # The smallest normal float: a clamp for denominators that is below every real one (see _clip_edge).
 _TINY = float(np.finfo(float).tiny)
-# Pairs per block in overlap_batch: the (m, n, block) work arrays stay in the L2 cache.
-_BLOCK = 512
+# Pairs per block in overlap_batch: the (m, S, block) work arrays stay in the L2 cache.
+_BLOCK = 4096
 
 
 @dataclass(frozen=True, eq=False)
@@ -355,10 +356,11 @@ def _check_padded(V: ArrayLike, counts: ArrayLike, name: str) -> tuple[NDArray, 
     return V, counts
 
 
-def _closed(X: NDArray, rows: NDArray, origin: NDArray) -> NDArray:
-    """Columns ``rows`` of X (n, K) less ``origin``, closed: shape (n + 1, len(rows)), first row repeated."""
-    x = np.empty((X.shape[0] + 1, len(rows)))
-    np.subtract(X[:, rows], origin, out=x[:-1])
+def _closed(X: NDArray, rows: NDArray | slice, origin: NDArray) -> NDArray:
+    """Columns ``rows`` of X (n, K) less ``origin``, closed: shape (n + 1, columns), first row repeated."""
+    part = X[:, rows]
+    x = np.empty((X.shape[0] + 1, part.shape[1]))
+    np.subtract(part, origin, out=x[:-1])
     x[-1] = x[0]
     return x
 
@@ -393,122 +395,188 @@ class _Edges:
         return _Edges(*(np.where(padded, h[0], h) for h in (self.ax, self.ay, self.ex, self.ey)))
 
 
-class _Scratch:
-    """Work arrays of one _clip_edges shape, allocated once per overlap_batch call.
+def _facing_window(
+    x: NDArray, y: NDArray, real: NDArray, other_x: NDArray, other_y: NDArray
+) -> tuple[NDArray, NDArray, NDArray]:
+    """The run of edges of each pair's polygon that can have a piece inside the other one.
 
-    Fresh (m, n, block) temporaries in every block cost more (page faults on new memory) than the
-    arithmetic done on them, so the hot loop writes into these with ``out=``.
+    ``x, y`` (n + 1, K): closed vertex lists; ``real`` (n, K): edges that are not padding; ``other_x,
+    other_y``: the other polygons' closed vertex lists. An edge whose bounding box misses the other
+    polygon's box is skipped, the test of the reference `_pieces`, so that both clip the same edges; in a
+    shallow contact they are two to four neighbouring edges of twelve. Each pair gets a window of W
+    consecutive vertices (cyclically, starting at the first kept edge after a skipped one) that spans its
+    kept edges, W being the largest span in the batch plus one.
+
+    Returns
+    -------
+    vertex : (W, K) int
+        Flat indices into ``x, y`` of the window's vertices; window edge s runs from vertex s to s + 1.
+    kept : (W − 1, K) bool
+        The window edges that the reference clips (the others must come out empty).
+    order : (W − 1, K) int
+        Flat indices of the window edges in increasing edge number, the order in which `_piece_sums`
+        adds them (a window that wraps past edge n − 1 holds edges n − 1 … before 0 …).
+    """
+    n, pairs = x.shape[0] - 1, x.shape[1]
+    # Cohen–Sutherland outcodes against the other box: an edge misses the box exactly when both of its
+    # ends lie beyond the same side, i.e. max(a_x, b_x) < x0 or min(a_x, b_x) > x1 or the same in y.
+    code = (x < other_x.min(axis=0)).view(np.uint8)
+    code |= (x > other_x.max(axis=0)).view(np.uint8) << 1
+    code |= (y < other_y.min(axis=0)).view(np.uint8) << 2
+    code |= (y > other_y.max(axis=0)).view(np.uint8) << 3
+    keep = (code[:-1] & code[1:]) == 0
+    keep &= real
+    # The first kept edge whose predecessor is skipped; 0 when every edge (or none) is kept.
+    first = np.empty_like(keep)
+    np.greater(keep[1:], keep[:-1], out=first[1:])
+    np.greater(keep[0], keep[-1], out=first[0])
+    start = np.argmax(first.T.copy(), axis=1)
+    offset = np.arange(n)[:, None] - start
+    offset[offset < 0] += n
+    span = int(np.where(keep, offset, -1).max(initial=-1)) + 1
+    step = np.arange(span + 1)[:, None]
+    col = np.arange(pairs)
+    vertex = start + step
+    vertex[vertex > n] -= n  # vertex n is vertex 0 again (closed lists)
+    edge = vertex[:-1] % n
+    edge *= pairs
+    edge += col
+    kept = keep.ravel().take(edge)
+    # Window slots from n − start on hold edges 0, 1, …: rotate them to the front.
+    order = step[:-1] + np.minimum(n - start, span)
+    order[order >= span] -= span
+    vertex *= pairs
+    vertex += col
+    order *= pairs
+    order += col
+    return vertex, kept, order
+
+
+@dataclass(frozen=True)
+class _Pieces:
+    """Clipped edges a→a+e (all (S, K)): the piece inside is a + t e for t_in <= t <= t_in + length."""
+
+    ax: NDArray
+    ay: NDArray
+    ex: NDArray
+    ey: NDArray
+    t_in: NDArray
+    length: NDArray
+
+    def reordered(self, order: NDArray) -> _Pieces:
+        """The pieces with their rows taken in ``order`` (flat indices, (S, K)), column by column."""
+        return _Pieces(*(v.ravel().take(order) for v in vars(self).values()))
+
+
+class _Scratch(threading.local):
+    """Work buffers of overlap_batch, kept between calls (one set per thread).
+
+    Fresh (m, W, block) temporaries in every block cost more (page faults on new memory) than the
+    arithmetic done on them, so the hot loop writes into views of these with ``out=``.
     """
 
-    def __init__(self, planes: int, vertices: int, block: int) -> None:
-        self.dist = np.empty((planes, vertices, block))
-        self.work = np.empty((planes, vertices, block))
-        self.ahead = np.empty((planes, vertices - 1, block))
-        self.on_line = np.empty((planes, vertices, block), dtype=bool)
+    def __init__(self) -> None:
+        self.size = 0
 
-    def take(self, size: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        return self.dist[..., :size], self.work[..., :size], self.ahead[..., :size], self.on_line[..., :size]
+    def take(self, planes: int, vertices: int, pairs: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        full, short = planes * vertices * pairs, planes * (vertices - 1) * pairs
+        if full > self.size:
+            self.size = full
+            self.dist, self.work, self.ahead = np.empty(full), np.empty(full), np.empty(full)
+            self.on_line = np.empty(full, dtype=bool)
+        return (
+            self.dist[:full].reshape(planes, vertices, pairs),
+            self.work[:full].reshape(planes, vertices, pairs),
+            self.ahead[:short].reshape(planes, vertices - 1, pairs),
+            self.on_line[:full].reshape(planes, vertices, pairs),
+        )
+
+
+_SCRATCH = _Scratch()
 
 
 def _clip_edges(
     x: NDArray,
     y: NDArray,
-    edges: _Edges,
-    real: NDArray,
+    window: tuple[NDArray, NDArray, NDArray],
     planes: _Edges,
     collinear_inside: bool,
-    scratch: _Scratch,
-) -> tuple[NDArray, NDArray]:
-    """Cyrus–Beck clip of every edge of one polygon of each pair against every half-plane of the other.
+) -> _Pieces:
+    """Cyrus–Beck clip of a window of edges of one polygon of each pair against the other's half-planes.
 
-    ``x, y`` (n + 1, K): closed vertex lists of the clipped polygons, ``edges`` their edges, ``real`` (n, K)
-    the edges that are not padding; ``planes`` (m, K): the half-planes of the other polygons. Returns
-    ``t_in`` and ``length``, both (n, K): the piece of edge a→b inside is a + t (b − a) for
-    t_in <= t <= t_in + length (length 0: no piece).
+    ``x, y`` (n + 1, K): closed vertex lists of the clipped polygons; ``window``: the edges to clip (see
+    `_facing_window`); ``planes`` (m, K): the half-planes of the other polygons. The arithmetic is that of
+    `_clip_edge`, term by term, on (m, W, K) arrays. Returns the pieces in increasing edge number.
 
     An edge collinear with a clipping edge (distance exactly 0 at both ends) is inside only if
     ``collinear_inside`` and the two edges point the same way. Applied with True to P's edges and with
     False to Q's, a shared boundary piece is counted once, and polygons touching face to face give area 0.
     """
-    dist, work, ahead, on_line = scratch.take(x.shape[1])
-    # dist[j, i, k] = cross(e_j, v_i − a_j): signed distance (times |e_j|) of vertex i from half-plane j in
-    # pair k, in the same form and order as in overlap(), so that a vertex shared with the other polygon
-    # gives exactly 0 (cross(e, e) = 0) and coincident edges are recognised as ties.
-    np.subtract(y[None], planes.ay[:, None], out=dist)
+    vertex, kept, order = window
+    vx, vy = x.ravel().take(vertex), y.ravel().take(vertex)
+    ax, ay, ex, ey = vx[:-1], vy[:-1], vx[1:] - vx[:-1], vy[1:] - vy[:-1]
+    dist, work, ahead, on_line = _SCRATCH.take(planes.ax.shape[0], *vertex.shape)
+    # dist[j, w, k] = cross(f_j, v_w − c_j): signed distance (times |f_j|) of window vertex w from
+    # half-plane j in pair k, in the same form and order as in _clip_edge, so that a vertex shared with the
+    # other polygon gives exactly 0 (cross(e, e) = 0) and coincident edges are recognised as ties.
+    np.subtract(vy, planes.ay[:, None], out=dist)
     np.multiply(dist, planes.ex[:, None], out=dist)
-    np.subtract(x[None], planes.ax[:, None], out=work)
+    np.subtract(vx, planes.ax[:, None], out=work)
     np.multiply(work, planes.ey[:, None], out=work)
     np.subtract(dist, work, out=dist)
     da, db = dist[:, :-1], dist[:, 1:]
     np.subtract(da, db, out=ahead)
     # Along the edge d(t) = da + t (db − da) >= 0. A plane the edge enters (ahead < 0) demands
     # t >= da / (da − db); one it leaves demands, seen from the far end, 1 − t >= db / (db − da). Clamping
-    # each denominator below zero makes a plane count only in its own bound without masks: for the other
+    # each denominator to one sign makes a plane count only in its own bound without masks: for the other
     # bound the quotient is hugely negative (that end is inside: no constraint), hugely positive (both ends
     # outside: empty) or −0 (the end is on the line; the other bound, or the tie below, decides).
     quotient = work[:, :-1]
     with np.errstate(divide="ignore", over="ignore"):
         np.minimum(ahead, -_TINY, out=quotient)
         np.divide(da, quotient, out=quotient)
-        t_in = np.max(quotient, axis=0)
-        # db / min(−ahead, −tiny) = −db / max(ahead, tiny), one pass fewer.
+        t_in = quotient.max(axis=0)
         np.maximum(ahead, _TINY, out=ahead)
         np.divide(db, ahead, out=ahead)
-        s_out = np.min(ahead, axis=0)
+        s_out = ahead.min(axis=0)
     np.clip(t_in, 0.0, 1.0, out=t_in)
-    # length = 1 − t_in − s_out, with s_out = −min(...) >= 0; a negative length is an empty piece.
+    # length = (min(max(s_out, −1), 0) + 1) − t_in as in _clip_edge; a negative length is an empty piece.
     length = np.clip(s_out, -1.0, 0.0, out=s_out)
     length += 1.0
     length -= t_in
     np.maximum(length, 0.0, out=length)
+    length *= kept
 
     np.equal(dist, 0.0, out=on_line)
     if on_line.any():
-        j, i, k = np.nonzero(on_line[:, :-1] & on_line[:, 1:] & real)
+        j, s, k = np.nonzero(on_line[:, :-1] & on_line[:, 1:])
         if collinear_inside:
-            same_way = edges.ex[i, k] * planes.ex[j, k] + edges.ey[i, k] * planes.ey[j, k] > 0
-            i, k = i[~same_way], k[~same_way]
-        length[i, k] = 0.0
-    return t_in, length
+            same_way = ex[s, k] * planes.ex[j, k] + ey[s, k] * planes.ey[j, k] > 0
+            s, k = s[~same_way], k[~same_way]
+        length[s, k] = 0.0
+    return _Pieces(ax, ay, ex, ey, t_in, length).reordered(order)
 
 
-def _green_sums(edges: _Edges, t_in: NDArray, length: NDArray) -> NDArray:
+def _green_sums(c: _Pieces) -> NDArray:
     """Σ p×q and Σ m (p×q) (x and y) over the clipped pieces p→q of the edges, m their midpoints; (3, K).
 
     On an edge a→a+e, with p = a + t0 e and q = a + t1 e: p×q = (t1 − t0) a×e and p + q = 2 m with
     m = a + (t0 + t1)/2 e, so every sum needs only the piece's length and start along its edge. Then
-    A = ½ Σ p×q and S = Σ (p+q)(p×q) / (6A) = ⅔ Σ m (p×q) / Σ p×q.
+    A = ½ Σ p×q and S = Σ (p+q)(p×q) / (6A) = ⅔ Σ m (p×q) / Σ p×q. Summed over the edges in order, as
+    `_piece_sums` sums (an empty piece adds an exact zero).
     """
-    cross = edges.ax * edges.ey
-    cross -= edges.ay * edges.ex
-    cross *= length
-    mid = length * 0.5
-    mid += t_in
+    cross = c.ax * c.ey
+    cross -= c.ay * c.ex
+    cross *= c.length
+    mid = c.length * 0.5
+    mid += c.t_in
     return np.stack(
         (
             cross.sum(axis=0),
-            ((edges.ax + mid * edges.ex) * cross).sum(axis=0),
-            ((edges.ay + mid * edges.ey) * cross).sum(axis=0),
+            ((c.ax + mid * c.ex) * cross).sum(axis=0),
+            ((c.ay + mid * c.ey) * cross).sum(axis=0),
         )
     )
-
-
-def _centroids(x: NDArray, y: NDArray) -> tuple[NDArray, NDArray]:
-    """Shoelace centroids of (n + 1, K) closed vertex lists; padded zero-length edges add nothing."""
-    cross = x[:-1] * y[1:] - x[1:] * y[:-1]
-    scale = 1.0 / (3.0 * cross.sum(axis=0))
-    return ((x[:-1] + x[1:]) * cross).sum(axis=0) * scale, ((y[:-1] + y[1:]) * cross).sum(axis=0) * scale
-
-
-def _fallback_normals(px: NDArray, py: NDArray, qx: NDArray, qy: NDArray) -> NDArray:
-    """(K, 2) directions from P's centroid to Q's, NaN where concentric (see :func:`overlap`)."""
-    cpx, cpy = _centroids(px, py)
-    cqx, cqy = _centroids(qx, qy)
-    dx, dy = cqx - cpx, cqy - cpy
-    d = np.hypot(dx, dy)
-    size = np.maximum(np.ptp(px, axis=0), np.ptp(py, axis=0))
-    d[d <= CONCENTRIC_RTOL * size] = np.nan
-    return np.column_stack((dx / d, dy / d))
 
 
 def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> OverlapBatch:
@@ -556,30 +624,27 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
     )
 
     sums = np.empty((5, len(rows)))
-    perimeter = np.empty(len(rows))
     block = max(min(_BLOCK, len(rows)), 1)
-    p_scratch, q_scratch = _Scratch(m, n + 1, block), _Scratch(n, m + 1, block)
     for start in range(0, len(rows), block):
         b = slice(start, start + block)
-        r = rows[b]
+        # When every box overlaps (the common case behind a neighbour list) the block is a plain slice.
+        r = b if len(rows) == K else rows[b]
         ox, oy = PX[0, r], PY[0, r]
         px, py, qx, qy = _closed(PX, r, ox), _closed(PY, r, oy), _closed(QX, r, ox), _closed(QY, r, oy)
         p_padded, q_padded = _padded_edges(nP[r], n), _padded_edges(nQ[r], m)
-        p_edges, q_edges = _Edges.of(px, py), _Edges.of(qx, qy)
-        p_planes, q_planes = p_edges.as_half_planes(p_padded), q_edges.as_half_planes(q_padded)
-        p_cut = _clip_edges(px, py, p_edges, ~p_padded, q_planes, True, p_scratch)
-        q_cut = _clip_edges(qx, qy, q_edges, ~q_padded, p_planes, False, q_scratch)
-        sums[:3, b] = _green_sums(p_edges, *p_cut)
-        sums[:3, b] += _green_sums(q_edges, *q_cut)
+        p_planes = _Edges.of(px, py).as_half_planes(p_padded)
+        q_planes = _Edges.of(qx, qy).as_half_planes(q_padded)
+        p_cut = _clip_edges(px, py, _facing_window(px, py, ~p_padded, qx, qy), q_planes, True)
+        q_cut = _clip_edges(qx, qy, _facing_window(qx, qy, ~q_padded, px, py), p_planes, False)
+        sums[:3, b] = _green_sums(p_cut)
+        sums[:3, b] += _green_sums(q_cut)
         # The chord, DESIGN.md §3: the pieces of P's edges only.
-        p_length = p_cut[1]
-        sums[3, b] = (p_length * p_edges.ex).sum(axis=0)
-        sums[4, b] = (p_length * p_edges.ey).sum(axis=0)
-        perimeter[b] = np.hypot(p_edges.ex, p_edges.ey).sum(axis=0)
+        sums[3, b] = (p_cut.length * p_cut.ex).sum(axis=0)
+        sums[4, b] = (p_cut.length * p_cut.ey).sum(axis=0)
 
     cross, mx, my, cx, cy = sums
     hit = cross > 0
-    rows, cross, mx, my, cx, cy, perimeter = (a[hit] for a in (rows, cross, mx, my, cx, cy, perimeter))
+    rows, cross, mx, my, cx, cy = (a[hit] for a in (rows, cross, mx, my, cx, cy))
     area, centroid, normal, chord = np.zeros(K), np.zeros((K, 2)), np.zeros((K, 2)), np.zeros((K, 2))
     area[rows] = 0.5 * cross
     centroid[rows, 0] = 2.0 * mx / (3.0 * cross) + PX[0, rows]
@@ -588,11 +653,14 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
     length = np.hypot(cx, cy)
     with np.errstate(divide="ignore", invalid="ignore"):
         normal[rows, 0], normal[rows, 1] = cy / length, -cx / length
-    contained = length <= CHORD_RTOL * perimeter
-    if contained.any():
-        # One polygon contains the other: the centroid direction, or NaN when they are concentric.
-        r = rows[contained]
-        ox, oy = PX[0, r], PY[0, r]
-        local = (_closed(PX, r, ox), _closed(PY, r, oy), _closed(QX, r, ox), _closed(QY, r, oy))
-        normal[r] = _fallback_normals(*local)
+    # One polygon contains the other when |c| <= CHORD_RTOL · perimeter (rare: only a very deep overlap).
+    # Σ (|e_x| + |e_y|) bounds the perimeter from above, so only the few pairs it cannot clear need the
+    # hypotenuses; those get the reference's centroid direction, from the same relative coordinates.
+    p = (_closed(PX, rows, PX[0, rows]), _closed(PY, rows, PY[0, rows]))
+    ex, ey = np.diff(p[0], axis=0), np.diff(p[1], axis=0)
+    maybe = np.flatnonzero(length <= 2.0 * CHORD_RTOL * (np.abs(ex) + np.abs(ey)).sum(axis=0))
+    perimeter = np.hypot(ex[:, maybe], ey[:, maybe]).sum(axis=0)
+    for k in rows[maybe[length[maybe] <= CHORD_RTOL * perimeter]].tolist():
+        origin = P[k, 0]
+        normal[k] = _fallback_normal(P[k, : nP[k]] - origin, Q[k, : nQ[k]] - origin)
     return OverlapBatch(area=area, centroid=centroid, normal=normal, chord=chord, hit=area > 0)
