@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from dempoly._version import __version__
 from dempoly.contact import ContactParams
-from dempoly.engines import get_engine
+from dempoly.engines import UNAVAILABLE, fastest_engine, get_engine
 from dempoly.errors import InvalidParameterError, SimulationBlowUp, TimeStepError, TimeStepWarning
 from dempoly.integrators import get_integrator
 from dempoly.neighbors import NeighbourList
@@ -52,7 +52,8 @@ class Simulation:
     integrator : {"gear6", "gear6-3/20", "verlet"} or an integrator instance
         The paper's Gear predictor–corrector (c0 = 3/16) by default.
     engine : str
-        A registered engine: ``"reference"``, ``"numpy"`` (and ``"compiled"`` when available).
+        A registered engine: ``"reference"``, ``"numpy"``, ``"compiled"`` (needs numba), or ``"auto"``
+        (default): the fastest one available, ``"compiled"`` if numba imports, else ``"numpy"``.
     shortcuts : bool
         True (default) skips what the scene does not need: the tangential history when μ = 0,
         the angular update of bodies with ``rotation=False`` or fixed, gravity when it is zero,
@@ -74,7 +75,7 @@ class Simulation:
         scene: Scene,
         dt: float,
         integrator: str | object = "gear6",
-        engine: str = "numpy",
+        engine: str = "auto",
         *,
         shortcuts: bool = True,
         neighbours: str = "kdtree",
@@ -98,6 +99,10 @@ class Simulation:
         self.scene = scene
         self.dt = float(dt)
         self.integrator = get_integrator(integrator)
+        if engine == "auto":
+            engine = fastest_engine()
+        if engine in UNAVAILABLE:
+            raise InvalidParameterError(f"engine {engine!r} is not available: {UNAVAILABLE[engine]}")
         self.engine_name = engine
         self._engine_class = get_engine(engine)
         self.shortcuts = bool(shortcuts)
