@@ -43,7 +43,7 @@ TOLERANCE = 0.005
 # At most this much of the tolerance goes to the jump error of the integrator (a bound: the measured
 # constant is 0.6–0.8 of JUMP_ERROR, so the actual error is ≤ 0.3 %).
 JUMP_BUDGET = 0.004
-V_FLAT = 0.01  # m/s: δ_max/side = 3e-4, so l(δ) changes e from the closed form by < 1e-4
+V_FLAT = 0.01  # m/s: δ_max/side ≤ 3e-4, so l(δ) changes e from the closed form by ≤ 2e-4 (ODE)
 GAMMAS = {"quick": [0.05, 0.1, 0.2, 0.4], "full": [0.02, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0]}
 PAIR_GAMMAS = {"quick": [0.1], "full": [0.05, 0.1, 0.4, 1.0]}
 GAMMA_PAPER = 0.1
@@ -148,7 +148,7 @@ def test_restitution(report, mode):
         ),
         theory=(
             "Tensile (paper): e = exp(−η·π/ω_d), t_c = π/ω_d with k = Y/2, η = γ_n·sqrt(Y/m)/2 "
-            "(closed form; the model's l = 2·side − 2δ changes it by < 1e-4 at this v, ODE). "
+            "(closed form; the model's l = 2·side − 2δ changes e by ≤ 2e-4 at this v, ODE). "
             "tensile=False: solve_ivp (DOP853, rtol 1e-11) of m·δ'' = −max(Y·A/l + c·δ', 0), t_c to δ = 0."
         ),
     ) as case:
