@@ -35,16 +35,24 @@ def test_verlet_is_second_order():
 def test_gear6_undamped_beats_verlet_and_is_high_order():
     orders, err = _orders(Gear6(3 / 20))
     _, err_verlet = _orders(Verlet())
-    # started from r3 = r4 = r5 = 0 the observed order is ~4 (start-up error), far above Verlet's 2
-    assert orders[-1] > 3.5
+    # r3..r5 started from the force function (collocation): the fifth order shows from the start
+    assert orders[-1] > 4.5
     assert np.all(err < err_verlet)
 
 
 def test_gear6_damped_converges():
     orders, err = _orders(Gear6(), gamma=0.2)
-    # the zero start of the third derivative (nonzero jerk under damping) limits the order to 2
-    assert orders[-1] > 1.8
-    assert err[-1] < 1e-6
+    # a zero start of r3 (nonzero jerk under damping) would limit the order to 2; collocation gives 5
+    assert orders[-1] > 4.5
+    assert err[-1] < 1e-9
+    zero_orders, _ = _orders(Gear6(start="zero"), gamma=0.2)
+    assert zero_orders[-1] == pytest.approx(2.0, abs=0.1)
+
+
+def test_verlet_damped_is_second_order():
+    # forces evaluated at the Euler-predicted velocity; the half-step velocity would give order 1
+    orders, _ = _orders(Verlet(), gamma=0.2)
+    assert orders == pytest.approx(2.0, abs=0.1)
 
 
 def test_gear_one_force_evaluation_per_step():
