@@ -542,7 +542,9 @@ def _many_body_data(mode: str) -> dict:
     for name in INTEGRATORS:
         runs = {}
         for n in (*cfg["n"], cfg["reference"]):
-            sim = Simulation(_twenty_body_scene(), t_c / n, integrator=name, dt_check="ignore")
+            sim = Simulation(
+                _twenty_body_scene(), t_c / n, integrator=name, engine="numpy", dt_check="ignore"
+            )
             calls = _counting(sim)
             steps = round(t_end / (t_c / n))
             sim.run(steps=1)
