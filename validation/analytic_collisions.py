@@ -175,7 +175,7 @@ def simulate_collision(
     n: int = 1024,
     integrator: str = "gear6",
     approach_steps: float = APPROACH_STEPS,
-    after_steps: int = 5,
+    after_steps: int = 10,
     max_steps: int = 100_000,
 ) -> Measured:
     """Simulate one head-on collision at impact speed ``v`` (m/s) and measure it.
@@ -196,8 +196,10 @@ def simulate_collision(
     approach_steps : float
         Initial gap in units of v·dt: the opening falls this many steps after the start.
     after_steps : int
-        Steps run after the overlap closes (the bodies are then in free flight, and the Gear
-        velocity is constant from the first of them on).
+        Steps run after the overlap closes before e is read. The bodies are in free flight, but
+        Gear's corrector still carries the last contact force in its higher derivatives: after a
+        damped (tensile) contact the velocity settles, exactly, 4 steps after the last step with
+        δ > 0 (measured), so 10 leaves a margin.
     max_steps : int
         A collision still open after this many steps raises RuntimeError.
     """

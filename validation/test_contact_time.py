@@ -145,8 +145,11 @@ def _verdict(laws: list[dict]) -> bool:
     )
 
 
-def _record(case, laws: dict[str, dict]) -> None:
+def _record(case, laws: dict[str, dict], geometry_check: float | None = None) -> None:
+    """Record the laws; ``geometry_check`` (theory vs shapely) must be < 1e-9 when given."""
     values = list(laws.values())
+    extra = {} if geometry_check is None else {"theory A(δ), |r|(δ) vs shapely": geometry_check}
+    theory_ok = geometry_check is None or geometry_check < 1e-9
     case.record(
         measured={
             **{f"exponent[{k}]": law["exponent_sim"] for k, law in laws.items()},
@@ -157,9 +160,10 @@ def _record(case, laws: dict[str, dict]) -> None:
             "max |t_sim/t_ode - 1|": 0.0,
         },
         tolerance={"exponent": EXPONENT_TOLERANCE, "t_c relative": DURATION_TOLERANCE},
-        passed=_verdict(values),
+        passed=_verdict(values) and theory_ok,
         details={
             "why": _why(values),
+            **extra,
             **{
                 k: {
                     "label": law["label"],
@@ -204,6 +208,25 @@ def test_flat_contact_time(report, mode):
     assert case.passed, case.summary
 
 
+def _geometry_check(depths_over_radius=(1e-4, 1e-3, 1e-2, 5e-2)) -> float:
+    """Largest relative difference of the theory's n-gon A(δ) and |r|(δ) from shapely's clipping.
+
+    shapely is independent of both dempoly and `analytic_contacts`: a check of the theory itself.
+    """
+    from shapely.geometry import Polygon, box
+
+    geometry = _geometry("rounded")[0]
+    phi = -0.5 * math.pi + 2.0 * math.pi * np.arange(N_SIDES) / N_SIDES
+    polygon = Polygon(np.column_stack((RADIUS * np.cos(phi), RADIUS * np.sin(phi))))
+    worst = 0.0
+    for x in depths_over_radius:
+        delta = x * RADIUS
+        cut = polygon.intersection(box(-2 * RADIUS, -2 * RADIUS, 2 * RADIUS, -RADIUS + delta))
+        area, arm = geometry.overlap(delta)
+        worst = max(worst, abs(area / cut.area - 1.0), abs(arm / -cut.centroid.y - 1.0))
+    return worst
+
+
 def test_rounded_contact_time(report, mode):
     with report.case(
         "contact_time.rounded",
@@ -214,7 +237,8 @@ def test_rounded_contact_time(report, mode):
             "t_c ∝ v^(−1/5). Each t_c is checked against solve_ivp (DOP853, rtol 1e-11) of the exact A, l."
         ),
     ) as case:
-        _record(case, {"rounded": _law("rounded", mode)})
+        # the theory's own clipping must be right, or the comparison means nothing
+        _record(case, {"rounded": _law("rounded", mode)}, geometry_check=_geometry_check())
     assert case.passed, case.summary
 
 
