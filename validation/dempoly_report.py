@@ -161,13 +161,9 @@ class Report:
                 f"**tolerance** {_short(c['tolerance'], 200)}; wall time {c['wall_time_s']} s."
             )
             if d:
-                lines += [
-                    "",
-                    "<details><summary>details</summary>",
-                    "",
-                    "```json",
-                    json.dumps(d, indent=1)[:6000],
-                ]
+                # one compact line per entry; the complete values are in report.json
+                lines += ["", "<details><summary>details</summary>", "", "```"]
+                lines += [f"{key}: {_short(value, 3000)}" for key, value in d.items()]
                 lines += ["```", "", "</details>"]
             for fig in c["figures"]:
                 lines += ["", f"![{fig}]({fig})"]
