@@ -37,13 +37,14 @@ __all__ = [
     "pile_extent",
     "pymunk_incline",
     "pymunk_stack",
+    "pyramid_floor_friction",
     "pyramid_layout",
     "run_pymunk",
 ]
 
 LENGTH_SCALE = 2.0e4  # pymunk units per m
 TIME_SCALE = 10.0  # pymunk seconds per second
-STEPS_PER_T0 = 100  # pymunk time steps per T0 (halving it changes no label; see test_pymunk.py)
+STEPS_PER_T0 = 200  # pymunk time steps per T0 (at 100 a column of hexagons jitters sideways by 1 %)
 ITERATIONS = 30  # pymunk solver passes per step (default 10; stacks need more)
 
 
@@ -190,6 +191,32 @@ def pyramid_layout(rows: int, n: int = 12) -> list[tuple[int, tuple[float, float
         for c in range(count):
             out.append((n, ((c - (count - 1) / 2) * 2 * h, h + k * 2 * h * math.sin(math.pi / 3))))
     return out
+
+
+def pyramid_floor_friction(rows: int) -> float:
+    """Floor friction coefficient a rigid `pyramid_layout` needs when its body contacts are frictionless.
+
+    Statics from the top row down: each body carries its weight W plus what rests on it and passes
+    it on along the two ±60° contact normals to the bodies below (a frictionless contact pushes
+    only along its normal; the side contacts in a row open, as the bodies above wedge them apart).
+    Solving the 2×2 balance per body gives the forces on the bottom row; the outer bottom bodies
+    need the largest ratio |horizontal| / vertical from the floor. Returns that ratio: with
+    μ = 0 there is no equilibrium at all, with μ above it one exists (3 rows: tan 30°/2 = 0.289).
+    """
+    c, s = math.cos(math.pi / 3), math.sin(math.pi / 3)
+    load: dict[tuple[int, int], tuple[float, float]] = {}  # (row, index) -> (H, V) from above, in W
+    for k in range(rows - 1, 0, -1):
+        for j in range(rows - k):
+            h, v = load.get((k, j), (0.0, 0.0))
+            # pushes n_l (c, s) from the lower-left and n_r (−c, s) from the lower-right support
+            n_l, n_r = np.linalg.solve([[c, -c], [s, s]], [-h, v + 1.0])
+            if min(n_l, n_r) < 0:
+                raise ValueError(f"row {k}, body {j}: a contact would have to pull; the statics above fails")
+            for jj, fx, fy in ((j, -n_l * c, -n_l * s), (j + 1, n_r * c, -n_r * s)):
+                h0, v0 = load.get((k - 1, jj), (0.0, 0.0))
+                load[(k - 1, jj)] = (h0 + fx, v0 - fy)
+    bottom = [load.get((0, j), (0.0, 0.0)) for j in range(rows)]
+    return float(max(abs(h) / (v + 1.0) for h, v in bottom))
 
 
 def column_layout(count: int, n: int = 6) -> list[tuple[int, tuple[float, float]]]:

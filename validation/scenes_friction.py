@@ -235,7 +235,7 @@ class Trace:
         return {k: np.array(v) for k, v in self.__dict__.items()}
 
 
-TURNING = 0.1  # rad: a turn an order of magnitude beyond any elastic lean in these runs
+TURNING = 0.1  # rad: several times the largest elastic lean in these runs (0.03 rad, hexagon at Y = 1e5)
 
 
 def run_traced(
@@ -334,7 +334,8 @@ def classify_incline(trace: dict[str, NDArray], n: int, length: float, slide_bou
     """Stick / slide / tip from a trace (t, x, angle) of a body released on a face.
 
     ``tip``: the body turned by more than π/n, past the balance point of any face, so it cannot
-    settle back on the face it started on (a body that sticks or slides turns by ~δ/s, 1e-3 rad).
+    settle back on the face it started on (one that sticks or slides only leans elastically, by
+    1e-3 to 3e-2 rad in these runs).
     Otherwise ``slide`` if its centre moved by more than ``slide_bound`` (m), else ``stick``.
     Returns the label with the displacement (in units of ``length``) and the largest turn (rad).
     """

@@ -25,6 +25,7 @@ from pymunk_scenes import (
     pile_extent,
     pymunk_incline,
     pymunk_stack,
+    pyramid_floor_friction,
     pyramid_layout,
     run_pymunk,
 )
@@ -64,8 +65,8 @@ def _stiffness(mode: str) -> float:
 GRIDS = {
     ("square", "quick"): ((0.3, 1.3), (10, 25, 42, 55), {(1.3, 10), (0.3, 55)}),
     ("hexagon", "quick"): ((0.2, 1.2), (6, 16, 26, 40), {(1.2, 6), (0.2, 40)}),
-    ("square", "full"): ((0.3, 0.6, 0.75, 1.3, 2.0), (10, 20, 27, 33, 40, 48, 56, 68), set()),
-    ("hexagon", "full"): ((0.15, 0.35, 0.45, 0.8, 1.2), (4, 12, 16, 22, 34, 42, 55), set()),
+    ("square", "full"): ((0.3, 0.6, 0.75, 1.3, 2.0), (10, 20, 27, 34, 40, 48, 56, 68), set()),
+    ("hexagon", "full"): ((0.15, 0.35, 0.47, 0.8, 1.2), (4, 12, 16, 22, 34, 42, 55), set()),
 }
 SIDES = {"square": 4, "hexagon": 6}
 
@@ -313,15 +314,14 @@ def test_stacking(report, mode, stack):
             "collapsed otherwise"
         ),
         theory=(
-            "pyramid: the top bodies push the lower rows apart along the ±60° contact normals; without "
-            "friction "
-            "nothing holds the outer bottom bodies (with frictionless body contacts they need floor friction "
-            ">= "
-            "0.29: horizontal 0.58 W against a load 2 W, 3-row pyramid), so μ = 0 collapses and μ = 0.6 "
-            "stands. "
-            "column: all contact normals are vertical, so it stands with or without friction"
+            (
+                "the upper rows push the lower ones apart along the ±60° contact normals and nothing but "
+                "floor friction holds the outer bottom bodies: with μ = 0 no equilibrium exists (collapse); "
+                "with frictionless body contacts the rigid statics (pyramid_floor_friction) needs a floor "
+                f"friction of {pyramid_floor_friction(layers):.3f} for {layers} rows, so μ = 0.6 can stand"
+            )
             if stack == "pyramid"
-            else "column: all contact normals are vertical, so it stands with or without friction"
+            else "all contact normals are vertical, so the column stands with or without friction"
         ),
     ) as case:
         start = pile_extent([ps.flat_polygon(k) + p for k, p in layout])
