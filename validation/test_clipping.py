@@ -1,0 +1,676 @@
+"""Validation case `clipping` (issue 3, case 3): properties of the overlap geometry, under hypothesis.
+
+The overlap O = P ∩ Q of two convex polygons gives the model its force (A), force point (S, the
+centroid of O) and normal (Matuttis & Luding §2, Fig. 1; DESIGN.md §3). Pairs are drawn by
+`strategies_polygons.polygon_pairs`, near-degenerate ones included, and every example is checked
+against an exact oracle (rational arithmetic on the float vertices, `exact_overlap`) and shapely (GEOS).
+
+Tolerances
+----------
+With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
+
+- *Inherent* (what any backward-stable algorithm attains, and shapely does, see the case details):
+  vertices known to ε·s move A by ε·s·L_O and S by ε·s²·L_O/A, the latter large for a sliver of
+  width w (ε·s²/w). So |ΔA| <= max(1e-9·A, C·ε·s·L_O) and |ΔS| <= max(1e-9·s, C·ε·s²·L_O/A).
+- *dempoly's own rounding* (`strategies_polygons.OverlapTolerance`): dempoly sums Green's theorem over
+  the pieces of P's edges inside Q and of Q's edges inside P, each clipped on its own. A crossing X of
+  an edge of P and an edge of Q at angle θ is therefore computed twice, once as the end of each piece.
+  Each estimate lies within ~ε·s of both lines but, along them, within ~2ε·s/sin θ only (the clip
+  parameter is a ratio of cross products, each with an error ~ε·|f|·s); the contour of O has a gap of
+  that size, which adds ½·h·gap ≈ 2ε·s²/sin θ to A (h <= s: the distance of the line from the origin
+  of the sums). Hence |ΔA| <= C·ε·κ_A with κ_A = s·L_O + s²·Σ_X 1/sin θ_X, |ΔS| <= C·ε·s·κ_A/A and
+  |Δc| <= C·ε·s·(n_O + Σ_X 1/sin θ_X) for the chord. Relations between two dempoly results (symmetry,
+  invariance, bounds) are checked against this bound, for each of the two.
+- C = 8: the analysis above gives 2–4; the other factor of two covers the accumulation of the sums.
+  The details record the largest error/bound ratio observed, so that the margin is visible.
+
+Accuracy (`clipping.shapely`) is judged by the inherent bound: where dempoly misses it, the example is
+a failure, classified as a shallow crossing (within dempoly's rounding bound: a weakness of computing
+each crossing twice) or as edges coincident to within rounding (beyond it: the inside/outside decision
+for such edges is made separately for P and for Q, and the two can disagree).
+
+Touching (A = 0 exactly) must give no contact, and an exact area below the rounding bound may give none.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from strategies_polygons import (
+    EPS,
+    OverlapTolerance,
+    coincident_length,
+    convex_polygons,
+    exact_area_centroid,
+    exact_overlap,
+    polygon_pairs,
+    size_of,
+)
+
+from dempoly.overlap import CHORD_RTOL, CONCENTRIC_RTOL, overlap, overlap_batch
+
+C = 8.0
+RELATIVE = 1e-9
+# Edges closer than this many ε·s are "coincident to within rounding" for the failure classes.
+COINCIDENT = 64.0
+SEED = 20240603
+
+
+def _examples(mode: str, quick: int, full: int) -> dict:
+    """Hypothesis settings: derandomized in quick mode, a fixed seed in full mode (see `_run`)."""
+    n = full if mode == "full" else quick
+    return dict(
+        max_examples=n,
+        deadline=None,
+        derandomize=mode != "full",
+        database=None,
+        suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
+
+
+def _run(test, mode: str) -> None:
+    if mode == "full":
+        from hypothesis import seed
+
+        test = seed(SEED)(test)
+    test()
+
+
+@dataclass
+class Property:
+    """Bookkeeping of one property over a hypothesis run: examples, worst ratio, failures."""
+
+    name: str
+    examples: int = 0
+    worst: float = 0.0
+    worst_example: dict | None = None
+    failures: list[dict] = field(default_factory=list)
+    classes: Counter = field(default_factory=Counter)
+    notes: Counter = field(default_factory=Counter)
+
+    def check(self, ratio: float, example: dict, failure_class: str = "failure") -> bool:
+        """Record err/tolerance for one comparison; ratio > 1 (or NaN) is a failure."""
+        if not ratio <= 1.0:
+            self.classes[failure_class] += 1
+            if len(self.failures) < 200:
+                self.failures.append({**example, "ratio": ratio, "class": failure_class})
+        if ratio > self.worst or math.isnan(ratio):
+            self.worst = ratio
+            self.worst_example = {**example, "ratio": ratio}
+        return ratio <= 1.0
+
+    @property
+    def passed(self) -> bool:
+        return self.examples > 0 and not self.failures
+
+    def summary(self) -> dict:
+        simplest = sorted(self.failures, key=lambda f: (f["n_vertices"], -f["ratio"]))[:3]
+        return {
+            "examples": self.examples,
+            "failures": sum(self.classes.values()),
+            "failure_classes": dict(self.classes),
+            "notes": dict(self.notes),
+            "worst_ratio": self.worst,
+            "worst_example": self.worst_example,
+            "simplest_failures": simplest,
+        }
+
+
+def _describe(P, Q, kind, **more) -> dict:
+    return {"kind": kind, "n_vertices": len(P) + len(Q), "P": P.tolist(), "Q": Q.tolist(), **more}
+
+
+def _rotate(v: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return v @ np.array([[c, -s], [s, c]]).T
+
+
+def _distance_to_outline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    e = np.roll(poly, -1, axis=0) - poly
+    rel = points[:, None, :] - poly[None]
+    t = np.clip(np.sum(rel * e, axis=2) / np.sum(e * e, axis=1), 0.0, 1.0)
+    gap = rel - t[:, :, None] * e[None]
+    return np.min(np.hypot(gap[..., 0], gap[..., 1]), axis=1)
+
+
+def _expected_normal(ex, tol: OverlapTolerance, P: np.ndarray, size: float, vertices: int, chord=None):
+    """The normal the exact geometry implies for the order (P, ·), its tolerance, or None where rounding
+    may decide.
+
+    DESIGN.md §3: n ⟂ chord when |c| is above CHORD_RTOL·perimeter(P), else the direction between the
+    centroids, NaN when they coincide. Near either threshold the choice is the rounding's: None.
+    """
+    chord = ex.chord if chord is None else chord
+    perimeter = float(np.sum(np.hypot(*(np.roll(P, -1, axis=0) - P).T)))
+    c = float(np.hypot(*chord))
+    if c > 2.0 * (CHORD_RTOL * perimeter + tol.chord):
+        return np.array([chord[1], -chord[0]]) / c, tol.chord / c
+    if c == 0.0 and 2.0 * tol.chord < CHORD_RTOL * perimeter:
+        own = size_of(P)
+        # Shoelace centroids of n-gons err by ~n·ε·s: the fallback direction by that over the gap.
+        gap_tol = C * EPS * size * max(len(P), vertices)
+        if ex.centroid_gap > 2.0 * (CONCENTRIC_RTOL * own + gap_tol):
+            return "fallback", gap_tol / ex.centroid_gap
+        if ex.centroid_gap == 0.0:
+            return "nan", 0.0
+    return None, None
+
+
+def _angle_between(n: np.ndarray, m: np.ndarray) -> float:
+    return float(np.hypot(*(n - m)))
+
+
+COINCIDENT_CLASS = "edges coincident to within rounding"
+CROSSING_CLASS = "within dempoly's rounding bound (each crossing computed twice)"
+
+
+def _failure_class(coincident: float, within_own: bool | None = None) -> str:
+    """The known failure classes (module docstring); ``within_own`` only for the accuracy checks."""
+    if coincident > 0.0:
+        return COINCIDENT_CLASS
+    if within_own:
+        return CROSSING_CLASS
+    return "unexplained"
+
+
+def test_clipping_single_pairs(report, mode):
+    """Accuracy, symmetry, bounds, invariance, normal and crossing points on one hypothesis run."""
+    props = {
+        name: Property(name)
+        for name in ("shapely", "geos", "symmetry", "bounds", "invariance", "normal", "points")
+    }
+    kinds: Counter = Counter()
+    scatter = defaultdict(list)
+    own_worst = [0.0]
+
+    @settings(**_examples(mode, 1000, 100_000))
+    @given(polygon_pairs(), st.floats(-3.0, 3.0), st.floats(0.0, 2.0 * math.pi), st.floats(0.0, 1.0))
+    def single_pair(pair, log_shift, phi, rotate_about):
+        P, Q, kind = pair
+        kinds[kind] += 1
+        s = size_of(P, Q)
+        ex = exact_overlap(P, Q)
+        o, back = overlap(P, Q), overlap(Q, P)
+        coincident = coincident_length(P, Q, COINCIDENT * EPS * s)
+        example = _describe(P, Q, kind, coincident_length=coincident)
+        bounds = props["bounds"]
+        bounds.examples += 1
+        if ex is None:
+            # Touching or apart, exactly: no contact, whichever the order (DESIGN.md §3), or one whose
+            # area is at the rounding level of edges known to ε·s (a face touching a face at an angle).
+            bounds.notes["exactly no overlap"] += 1
+            found = max(0.0 if o is None else o.area, 0.0 if back is None else back.area)
+            if found > 0.0:
+                bounds.notes["exactly no overlap, rounding-level contact"] += 1
+            perimeters = [float(np.sum(np.hypot(*(np.roll(v, -1, axis=0) - v).T))) for v in (P, Q)]
+            bounds.check(found / (C * EPS * s * min(perimeters)), example, _failure_class(coincident))
+            return
+        example.update(inverse_sines=ex.inverse_sines, exact_area=ex.area)
+        inherent_area = max(RELATIVE * ex.area, C * EPS * s * ex.perimeter)
+        inherent_point = max(RELATIVE * s, C * EPS * s * s * ex.perimeter / ex.area)
+        tol = OverlapTolerance.of(ex, s, C)
+        own_area = max(RELATIVE * ex.area, tol.area)
+        own_point = max(RELATIVE * s, tol.centroid)
+        if o is None or back is None:
+            # Too thin to resolve: allowed when the exact area is below the rounding bound.
+            bounds.notes["no contact found for a positive exact area"] += 1
+            bounds.check(ex.area / own_area, example, _failure_class(coincident))
+            return
+
+        # Accuracy: dempoly and shapely against the inherent bound; shapely against the exact result.
+        g = shapely.Polygon(P).intersection(shapely.Polygon(Q))
+        g_point = np.array([g.centroid.x, g.centroid.y]) if g.area > 0 else np.full(2, np.nan)
+        example.update(dempoly_area=o.area, shapely_area=g.area)
+        error_area, error_point = abs(o.area - ex.area), float(np.hypot(*(o.centroid - ex.centroid)))
+        own = max(error_area / own_area, error_point / own_point)
+        own_worst[0] = max(own_worst[0], own)
+        shapely_error = max(
+            abs(g.area - ex.area) / inherent_area, float(np.hypot(*(g_point - ex.centroid))) / inherent_point
+        )
+        props["geos"].examples += 1
+        if not props["geos"].check(shapely_error, example, "shapely beyond the inherent bound"):
+            # GEOS is not infallible either (it can lose an overlap bounded by edges collinear to within
+            # rounding): the exact result is then the reference.
+            g_area, g_point = ex.area, ex.centroid
+        else:
+            g_area = g.area
+        ratio = max(
+            abs(o.area - g_area) / inherent_area, float(np.hypot(*(o.centroid - g_point))) / inherent_point
+        )
+        props["shapely"].examples += 1
+        props["shapely"].check(ratio, example, _failure_class(coincident, own <= 1.0))
+        if error_area > RELATIVE * ex.area:
+            props["shapely"].notes["dempoly area off by more than 1e-9 relative (exact)"] += 1
+        if error_point > RELATIVE * s:
+            props["shapely"].notes["dempoly force point off by more than 1e-9 size (exact)"] += 1
+        crossings = sum(ex.inverse_sines)
+        scatter["crossings"].append(crossings)
+        scatter["area"].append(error_area / inherent_area)
+        scatter["point"].append(error_point / inherent_point)
+        scatter["shapely_area"].append(abs(g.area - ex.area) / inherent_area)
+        scatter["shapely_point"].append(float(np.hypot(*(g_point - ex.centroid))) / inherent_point)
+        scatter["coincident"].append(coincident > 0.0)
+
+        # Symmetry: overlap(Q, P) has the same area and force point, and the opposite normal.
+        sym = props["symmetry"]
+        sym.examples += 1
+        sym_ratio = max(
+            abs(o.area - back.area) / (2 * own_area),
+            float(np.hypot(*(o.centroid - back.centroid))) / (2 * own_point),
+        )
+        vertices = max(len(P), len(Q))
+        expected_n, n_tol = _expected_normal(ex, tol, P, s, vertices)
+        reverse_n, reverse_tol = _expected_normal(ex, tol, Q, s, vertices, chord=ex.reverse_chord)
+        if expected_n is None or reverse_n is None:
+            sym.notes["normal decided by rounding (near a fallback threshold)"] += 1
+        elif isinstance(expected_n, str) and expected_n == "nan":
+            sym_ratio = max(
+                sym_ratio, 0.0 if np.isnan(o.normal).all() and np.isnan(back.normal).all() else 2.0
+            )
+        elif not np.array_equal(ex.reverse_chord, -ex.chord):
+            # Edges on both outlines that do not cancel: DESIGN.md §3 gives the two orders normals that
+            # are not opposite (checked one by one in clipping.normal).
+            sym.notes["normals not opposite by DESIGN.md §3 (uncancelled shared edges)"] += 1
+        else:
+            sym_ratio = max(sym_ratio, _angle_between(o.normal, -back.normal) / (n_tol + reverse_tol))
+        sym.check(sym_ratio, example, _failure_class(coincident))
+
+        # Bounds: 0 < A <= min(area P, area Q), to within the rounding bound.
+        largest = min(exact_area_centroid(P)[0], exact_area_centroid(Q)[0])
+        bounds.check(
+            (o.area - largest) / own_area if o.area > 0 else math.inf, example, _failure_class(coincident)
+        )
+
+        # Normal: the exact chord's normal, or the fallbacks of DESIGN.md §3.
+        nor = props["normal"]
+        nor.examples += 1
+        if expected_n is None:
+            nor.notes["normal decided by rounding (near a fallback threshold)"] += 1
+            unit = np.isnan(o.normal).all() or abs(np.hypot(*o.normal) - 1.0) <= 1e-12
+            nor.check(0.0 if unit else math.inf, example, "not a unit vector")
+        elif isinstance(expected_n, str) and expected_n == "nan":
+            nor.notes["concentric: NaN expected"] += 1
+            nor.check(0.0 if np.isnan(o.normal).all() else math.inf, example, _failure_class(coincident))
+        elif isinstance(expected_n, str):
+            nor.notes["contained: centroid direction expected"] += 1
+            direction = (exact_area_centroid(Q)[1] - exact_area_centroid(P)[1]) / ex.centroid_gap
+            nor.check(_angle_between(o.normal, direction) / n_tol, example, _failure_class(coincident))
+        else:
+            nor.check(_angle_between(o.normal, expected_n) / n_tol, example, _failure_class(coincident))
+        if reverse_n is not None and not isinstance(reverse_n, str):
+            nor.check(
+                _angle_between(back.normal, reverse_n) / reverse_tol, example, _failure_class(coincident)
+            )
+
+        # Crossing points: on both outlines, to within the rounding of the clip (~ε·s, well conditioned).
+        pts = props["points"]
+        pts.examples += 1
+        if len(o.points):
+            local = o.points - P[0]
+            far = max(
+                _distance_to_outline(local, P - P[0]).max(), _distance_to_outline(local, Q - P[0]).max()
+            )
+            pts.check(far / (C * EPS * s), example, "point off an outline")
+
+        # Invariance: a shift by 1e-3 to 1e3 sizes and a turn about a point between the pair. The rounded
+        # inputs differ from the exact images by δ ~ ε·|x|, which moves the exact result by δ·L_O (area),
+        # δ·L_O·s/A (point) and δ·Σ 1/sin θ (chord ends), on top of the rounding of both runs.
+        inv = props["invariance"]
+        inv.examples += 1
+        shift = 10.0**log_shift * s * np.array([math.cos(phi), math.sin(phi)])
+        pivot = P[0] + rotate_about * (Q[0] - P[0])
+        images = (
+            (P + shift, Q + shift, lambda x: x + shift, lambda n: n),
+            (
+                _rotate(P - pivot, phi) + pivot,
+                _rotate(Q - pivot, phi) + pivot,
+                lambda x: _rotate(x - pivot, phi) + pivot,
+                lambda n: _rotate(n, phi),
+            ),
+        )
+        worst, moved_coincident = 0.0, coincident
+        for P2, Q2, move, turn in images:
+            o2 = overlap(P2, Q2)
+            delta = 4.0 * EPS * float(np.max(np.abs(np.concatenate([P2, Q2]))))
+            area_tol = 2 * own_area + C * delta * ex.perimeter
+            point_tol = 2 * own_point + C * delta * s * ex.perimeter / ex.area
+            moved_coincident += coincident_length(P2, Q2, COINCIDENT * EPS * s + 4 * delta)
+            if o2 is None:
+                worst = max(worst, ex.area / area_tol)
+                continue
+            worst = max(
+                worst,
+                abs(o2.area - o.area) / area_tol,
+                float(np.hypot(*(o2.centroid - move(o.centroid)))) / point_tol,
+            )
+            if expected_n is not None and not isinstance(expected_n, str):
+                chord_tol = 2 * tol.chord + C * delta * (len(ex.vertices) + crossings)
+                worst = max(
+                    worst, _angle_between(o2.normal, turn(o.normal)) * math.hypot(*ex.chord) / chord_tol
+                )
+        inv.check(worst, example, _failure_class(moved_coincident))
+
+    _run(single_pair, mode)
+
+    setups = {
+        "shapely": "dempoly's overlap area and force point against shapely's on the same float polygons "
+        "(and against the exact rational result, which replaces shapely's where GEOS is off)",
+        "symmetry": "overlap(P, Q) against overlap(Q, P): area, force point, opposite normal",
+        "bounds": "0 < A <= min(area P, area Q); exact touching or separation gives no contact",
+        "invariance": "the pair shifted by 1e-3..1e3 sizes and turned about a nearby point",
+        "normal": "the normal against the exact chord's normal (DESIGN.md §3) or the fallbacks",
+        "points": "the points where P's outline enters or leaves Q lie on both outlines",
+    }
+    why = {
+        "shapely": "inherent bound: vertices known to eps*s move A by eps*s*L_O and S by eps*s^2*L_O/A "
+        "(a sliver's centroid is ill-conditioned); C = 8; see the module docstring",
+        "symmetry": "twice dempoly's rounding bound C*eps*kappa_A (module docstring); normals: chord "
+        "bound / |c|",
+        "bounds": "dempoly's rounding bound C*eps*kappa_A above min(area)",
+        "invariance": "both runs' rounding bounds plus the input rounding delta = 4 eps |x| propagated",
+        "normal": "chord bound C*eps*s*(n_O + sum 1/sin theta) / |c|; fallback: C*eps*s*n / centroid gap "
+        "(shoelace centroids of n-gons)",
+        "points": "distance to each outline <= C*eps*s: the clip parameter's error moves a point along the "
+        "line, not off it",
+    }
+    geos = props.pop("geos")
+    results = []
+    for name, prop in props.items():
+        with report.case(f"clipping.{name}", setup=setups[name], theory=why[name]) as case:
+            figure = None
+            if name == "shapely" and scatter["area"]:
+                figure = _scatter_figure(scatter)
+            more = {}
+            if name == "shapely":
+                more = {
+                    "worst_dempoly_error_over_own_rounding_bound": own_worst[0],
+                    "shapely_against_exact": geos.summary(),
+                }
+            case.record(
+                measured=prop.worst,
+                expected="<= 1 (error / tolerance)",
+                tolerance=1.0,
+                passed=prop.passed,
+                details={"why": why[name], "kinds": dict(kinds), "mode": mode, **more, **prop.summary()},
+            )
+            if figure is not None:
+                case.figure(figure, "clipping_accuracy")
+        results.append(case)
+    failed = [c.summary for c in results if not c.passed]
+    assert not failed, "\n".join(failed)
+
+
+def _scatter_figure(scatter: dict):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = np.maximum(np.asarray(scatter["crossings"]), 1e-1)
+    flush = np.asarray(scatter["coincident"])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, key, label in ((axes[0], "area", "area"), (axes[1], "point", "force point")):
+        y = np.maximum(np.asarray(scatter[key]), 1e-6)
+        ax.loglog(x[~flush], y[~flush], ".", ms=3, label="dempoly")
+        ax.loglog(x[flush], y[flush], "x", ms=5, color="C3", label="dempoly, edges coincident to rounding")
+        if key == "area":
+            ax.loglog(
+                x,
+                np.maximum(np.asarray(scatter["shapely_area"]), 1e-6),
+                ".",
+                ms=2,
+                alpha=0.5,
+                color="C2",
+                label="shapely",
+            )
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        ax.set_xlabel("Σ 1/sin θ over the crossings (dimensionless)")
+        ax.set_ylabel(f"|{label} − exact| / inherent bound")
+        ax.set_title(f"{label}: error against the exact rational result")
+        ax.legend(fontsize=7)
+    return fig
+
+
+def test_clipping_self_overlap(report, mode):
+    """overlap(P, P) is P: area, centroid, no crossing points, undefined normal, P's vertices."""
+    prop = Property("self")
+    kinds: Counter = Counter()
+
+    @settings(**_examples(mode, 400, 20_000))
+    @given(convex_polygons())
+    def self_overlap(P):
+        prop.examples += 1
+        kinds[len(P)] += 1
+        s = size_of(P)
+        area, centroid = exact_area_centroid(P)
+        perimeter = float(np.sum(np.hypot(*(np.roll(P, -1, axis=0) - P).T)))
+        o = overlap(P, P)
+        example = _describe(P, P, "self")
+        if o is None:
+            prop.check(math.inf, example, "no overlap")
+            return
+        # O = P shares every vertex and edge: no crossing to compute, only the inherent rounding.
+        area_tol = max(RELATIVE * area, C * EPS * s * perimeter)
+        point_tol = max(RELATIVE * s, C * EPS * s * s * perimeter / area)
+        # O's vertices are P's, except that points closer than _POINT_RTOL·size are merged into one.
+        corner = np.max(
+            np.min(np.hypot(*(o.polygon[:, None, :] - P[None]).transpose(2, 0, 1)), axis=1).tolist()
+            + np.min(np.hypot(*(P[:, None, :] - o.polygon[None]).transpose(2, 0, 1)), axis=1).tolist()
+        )
+        ratio = max(
+            abs(o.area - area) / area_tol,
+            float(np.hypot(*(o.centroid - centroid))) / point_tol,
+            corner / (1e-12 * s),
+            0.0 if np.isnan(o.normal).all() else math.inf,
+            0.0 if len(o.points) == 0 else math.inf,
+        )
+        prop.check(ratio, example)
+
+    _run(self_overlap, mode)
+    with report.case(
+        "clipping.self",
+        setup="overlap(P, P) for hypothesis-drawn convex polygons, near-degenerate ones included",
+        theory="O = P: area and centroid of P (exact rational values), vertices of P, no crossing "
+        "points, normal undefined (NaN, concentric: DESIGN.md §3)",
+    ) as case:
+        case.record(
+            measured=prop.worst,
+            expected="<= 1 (error / tolerance)",
+            tolerance=1.0,
+            passed=prop.passed,
+            details={
+                "why": "inherent bound C*eps*s*L_P (area) and C*eps*s^2*L_P/A (centroid), C = 8; vertices "
+                "within the 1e-12*size merge distance of overlap()",
+                "vertex_counts": {str(k): v for k, v in sorted(kinds.items())},
+                **prop.summary(),
+            },
+        )
+    assert case.passed, case.summary
+
+
+def _padded(polygons: list[np.ndarray], width: int) -> tuple[np.ndarray, np.ndarray]:
+    out = np.zeros((len(polygons), width, 2))
+    for k, p in enumerate(polygons):
+        out[k, : len(p)] = p
+        out[k, len(p) :] = p[-1]
+    return out, np.array([len(p) for p in polygons])
+
+
+def test_clipping_batch_equals_reference(report, mode):
+    """overlap_batch against overlap, bit for bit, on batches of mixed pairs and vertex counts."""
+    prop = Property("batch")
+    pairs_seen = Counter()
+
+    @settings(**_examples(mode, 150, 5_000))
+    @given(st.lists(polygon_pairs(), min_size=1, max_size=12), st.integers(0, 3))
+    def batch(pairs, extra_padding):
+        prop.examples += 1
+        Ps, Qs = [p for p, _, _ in pairs], [q for _, q, _ in pairs]
+        P, nP = _padded(Ps, max(map(len, Ps)) + extra_padding)
+        Q, nQ = _padded(Qs, max(map(len, Qs)) + extra_padding)
+        b = overlap_batch(P, nP, Q, nQ)
+        # overlap_batch clips only the pairs whose bounding boxes overlap, in blocks: how many it had.
+        boxed = sum(
+            bool(np.all(p.min(axis=0) < q.max(axis=0)) and np.all(q.min(axis=0) < p.max(axis=0)))
+            for p, q, _ in pairs
+        )
+        for k, (p, q, kind) in enumerate(pairs):
+            pairs_seen[kind] += 1
+            o = overlap(p, q)
+            # Each pair in the batch, and each pair alone (a batch of one, as in a two-body scene).
+            alone = overlap_batch(p[None], np.array([len(p)]), q[None], np.array([len(q)]))
+            for result, row, clipped in ((b, k, boxed), (alone, 0, 1)):
+                if o is None:
+                    same = not result.hit[row] and result.area[row] == 0.0
+                else:
+                    same = (
+                        bool(result.hit[row])
+                        and result.area[row] == o.area
+                        and np.array_equal(result.centroid[row], o.centroid)
+                        and np.array_equal(result.chord[row], o.chord)
+                        and np.array_equal(result.normal[row], o.normal, equal_nan=True)
+                    )
+                label = (
+                    "not bit-identical, one pair clipped in the call" if clipped == 1 else "not bit-identical"
+                )
+                prop.check(0.0 if same else math.inf, _describe(p, q, kind, clipped_pairs=clipped), label)
+
+    _run(batch, mode)
+    with report.case(
+        "clipping.batch",
+        setup="overlap_batch on hypothesis-drawn batches of 1-12 pairs (all pair kinds, padding to the "
+        "largest vertex count plus 0-3), and on each pair alone, against overlap() pair by pair",
+        theory="the two implementations share their arithmetic and its order, so that the reference and "
+        "numpy engines agree to the last bit (dempoly/overlap.py)",
+    ) as case:
+        case.record(
+            measured=prop.worst,
+            expected=0.0,
+            tolerance=0.0,
+            passed=prop.passed,
+            details={
+                "why": "bit for bit: area, centroid, chord and normal equal (NaN where NaN), hit iff a "
+                "result",
+                "pairs": sum(pairs_seen.values()),
+                "pair_kinds": dict(pairs_seen),
+                **prop.summary(),
+            },
+        )
+    assert case.passed, case.summary
+
+
+def _turn_about(v: np.ndarray, pivot: np.ndarray, angle: float) -> np.ndarray:
+    return _rotate(v - pivot, angle) + pivot
+
+
+def test_clipping_coincident_edges(report, mode):
+    """Two controlled sweeps through nearly coincident edges, against the exact result and shapely."""
+    h, depth = 1e-3, 1e-3
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]) * h
+    rows = []
+    # (a) A stack of two flush squares (sides collinear), pressed together by depth·h and turned by φ:
+    # the shared side lines are collinear only to within rounding unless φ is a multiple of π/2.
+    # Near the origin (body-frame-sized coordinates) the lines' rounding offsets are ~ε·s, the size of
+    # the clipper's own rounding; at (0.3, 0.2) m they are ~ε·|x| = 300 times that, and usually resolved.
+    for place, offset in (("flush, at the origin", (0.0, 0.0)), ("flush, at (0.3, 0.2) m", (0.3, 0.2))):
+        for phi in np.linspace(0.0, np.pi / 2, 24 if mode == "quick" else 241)[1:-1]:
+            P = _rotate(square, phi) + offset
+            Q = _rotate(square + [0.0, (1.0 - depth) * h], phi) + offset
+            rows.append((place, float(phi), P, Q))
+    # (b) a square and its copy turned by θ about a point of its top edge: two edges crossing at θ.
+    for theta in 10.0 ** -np.arange(2.0, 16.5, 1.0 if mode == "quick" else 0.25):
+        P = _rotate(square, 0.3) + [0.3, 0.2]
+        pivot = P[2] + 0.37 * (P[3] - P[2])
+        rows.append(("crossing", float(theta), P, _turn_about(P, pivot, theta)))
+    table, failures = [], 0
+    for sweep, x, P, Q in rows:
+        ex = exact_overlap(P, Q)
+        s = size_of(P, Q)
+        o = overlap(P, Q)
+        g = shapely.Polygon(P).intersection(shapely.Polygon(Q))
+        inherent = max(RELATIVE * ex.area, C * EPS * s * ex.perimeter)
+        own = OverlapTolerance.of(ex, s, C).area
+        error = abs((0.0 if o is None else o.area) - ex.area)
+        failures += error > inherent
+        table.append(
+            {
+                "sweep": sweep,
+                "angle_rad": x,
+                "exact_area": ex.area,
+                "dempoly_relative_error": error / ex.area,
+                "shapely_relative_error": abs(g.area - ex.area) / ex.area,
+                "inherent_bound_relative": inherent / ex.area,
+                "dempoly_rounding_bound_relative": own / ex.area,
+                "failed": bool(error > inherent),
+            }
+        )
+    with report.case(
+        "clipping.coincident_edges",
+        setup="(a) two 1 mm squares stacked with flush sides, pressed together by 1 µm, the pair turned by "
+        "phi in (0, pi/2); (b) a square and its copy turned by theta = 1e-2..1e-16 rad about a point of "
+        "an edge. Overlap area against the exact rational result; shapely for comparison.",
+        theory="the overlap area is well conditioned in both (vertices known to eps*s move it by "
+        "eps*s*L_O): the inherent bound max(1e-9 A, C eps s L_O) holds for any backward-stable clipper",
+    ) as case:
+        worst = max(r["dempoly_relative_error"] / r["inherent_bound_relative"] for r in table)
+        fig = _coincident_figure(table)
+        case.record(
+            measured=worst,
+            expected="<= 1 (error / inherent bound)",
+            tolerance=1.0,
+            passed=failures == 0,
+            details={
+                "why": "inherent bound, as in clipping.shapely; dempoly's own rounding bound (shallow "
+                "crossings) is listed per row for (b)",
+                "failures": failures,
+                "failures_by_sweep": dict(Counter(r["sweep"] for r in table if r["failed"])),
+                "worst_relative_error_by_sweep": {
+                    sweep: max(r["dempoly_relative_error"] for r in table if r["sweep"] == sweep)
+                    for sweep in dict.fromkeys(r["sweep"] for r in table)
+                },
+                "table": table,
+            },
+        )
+        case.figure(fig, "clipping_coincident_edges")
+    assert case.passed, case.summary
+
+
+def _coincident_figure(table: list[dict]):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    for ax, sweep, xlabel in (
+        (axes[0], "flush, at the origin", "turn φ of the stack (rad)"),
+        (axes[1], "flush, at (0.3, 0.2) m", "turn φ of the stack (rad)"),
+        (axes[2], "crossing", "crossing angle θ (rad)"),
+    ):
+        rows = [r for r in table if r["sweep"] == sweep]
+        x = np.array([r["angle_rad"] for r in rows])
+        for key, label, style in (
+            ("dempoly_relative_error", "dempoly", "o-"),
+            ("shapely_relative_error", "shapely", "s-"),
+            ("inherent_bound_relative", "inherent bound", "k--"),
+        ):
+            ax.plot(x, np.maximum([r[key] for r in rows], 1e-18), style, ms=3, label=label)
+        if sweep == "crossing":
+            ax.plot(
+                x, [r["dempoly_rounding_bound_relative"] for r in rows], "C3:", label="C ε κ_A / A (dempoly)"
+            )
+            ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("relative error of the overlap area")
+        ax.legend(fontsize=7)
+    axes[0].set_title("flush stack of two squares, turned, at the origin", fontsize=9)
+    axes[1].set_title("the same stack at (0.3, 0.2) m", fontsize=9)
+    axes[2].set_title("square and its copy turned by θ about an edge point", fontsize=9)
+    return fig
