@@ -170,23 +170,44 @@ def _box(vertices: list[list[float]]) -> tuple[float, float, float, float]:
     return min(xs), min(ys), max(xs), max(ys)
 
 
-def _pieces(
-    vertices: list[list[float]], other: list[list[float]], collinear_inside: bool
-) -> list[tuple[int, float, float]]:
-    """``(edge, t_in, length)`` of every edge of ``poly`` that has a piece inside ``other``.
-
-    An edge whose bounding box misses ``other``'s cannot have one, so it is not clipped at all: in a
-    shallow contact only the two or three edges facing the other polygon are.
-    """
-    x0, y0, x1, y1 = _box(other)
-    planes = _half_planes(other)
+def _facing(vertices: list[list[float]], box: tuple[float, float, float, float]) -> list[int]:
+    """The edges k (from vertex k to k + 1) of a polygon whose bounding boxes meet ``box``."""
+    x0, y0, x1, y1 = box
     n = len(vertices)
     out = []
     for k in range(n):
         a, b = vertices[k], vertices[(k + 1) % n]
         if max(a[0], b[0]) < x0 or min(a[0], b[0]) > x1 or max(a[1], b[1]) < y0 or min(a[1], b[1]) > y1:
             continue
-        t_in, length = _clip_edge(a, b, planes, collinear_inside)
+        out.append(k)
+    return out
+
+
+def _pieces(
+    vertices: list[list[float]],
+    edges: list[int],
+    other: list[list[float]],
+    other_edges: list[int],
+    collinear_inside: bool,
+) -> list[tuple[int, float, float]]:
+    """``(edge, t_in, length)`` of every edge of ``vertices`` that has a piece inside ``other``.
+
+    Only the edges that face each other take part: ``edges`` of this polygon and ``other_edges`` of the
+    other one are those whose bounding boxes meet the other polygon's box B (`_facing`), in a shallow
+    contact two to four of twelve each. An edge elsewhere has no piece inside the other polygon. And when
+    a vertex Y of the other polygon lies in B, a half-plane whose edge misses B never binds inside B: if
+    a point X of B were inside the facing half-planes but outside the other polygon, the segment YX (in
+    B) would leave that polygon through an edge that meets B, a facing one, and X would lie outside that
+    edge's half-plane. Without such a vertex every half-plane is used.
+    """
+    planes = _half_planes(other)
+    x0, y0, x1, y1 = _box(vertices)
+    if any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in other):
+        planes = [planes[k] for k in other_edges]
+    n = len(vertices)
+    out = []
+    for k in edges:
+        t_in, length = _clip_edge(vertices[k], vertices[(k + 1) % n], planes, collinear_inside)
         if length > 0.0:
             out.append((k, t_in, length))
     return out
@@ -256,7 +277,10 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
     Notes
     -----
     1. The outline of O = P ∩ Q consists of the pieces of P's edges inside Q and the pieces of Q's edges
-       inside P. Each edge is clipped to the other polygon on its own (Cyrus–Beck, `_clip_edge`).
+       inside P. Each edge is clipped to the other polygon on its own (Cyrus–Beck, `_clip_edge`), and
+       only where the polygons face each other: the edges of each whose bounding boxes meet the other's
+       box are clipped, and they are clipped against the half-planes of the other's such edges only
+       (`_pieces` says why that is exact).
     2. Green's theorem gives A = ½ ∮ x × dx and A·S = ⅓ ∮ x (x × dx): a straight piece p→q adds ½ p×q
        to A and (p+q)(p×q)/6 to A·S, so the pieces need not be joined into a polygon first.
     3. The chord c (DESIGN.md §3) is the sum of the pieces of P's edges; n = (c_y, −c_x)/|c| points out
@@ -279,8 +303,9 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
     if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
         return None  # boxes apart or touching: no overlap, as in overlap_batch
 
-    p_pieces = _pieces(p, q, collinear_inside=True)
-    q_pieces = _pieces(q, p, collinear_inside=False)
+    p_edges, q_edges = _facing(p, (qx0, qy0, qx1, qy1)), _facing(q, (px0, py0, px1, py1))
+    p_pieces = _pieces(p, p_edges, q, q_edges, collinear_inside=True)
+    q_pieces = _pieces(q, q_edges, p, p_edges, collinear_inside=False)
     sums_p = _piece_sums(p, p_pieces)
     sums_q = _piece_sums(q, q_pieces)
     cross, mx, my = (a + b for a, b in zip(sums_p, sums_q, strict=True))
@@ -395,27 +420,42 @@ class _Edges:
         return _Edges(*(np.where(padded, h[0], h) for h in (self.ax, self.ay, self.ex, self.ey)))
 
 
-def _facing_window(
-    x: NDArray, y: NDArray, real: NDArray, other_x: NDArray, other_y: NDArray
-) -> tuple[NDArray, NDArray, NDArray]:
-    """The run of edges of each pair's polygon that can have a piece inside the other one.
+@dataclass(frozen=True)
+class _Window:
+    """The facing edges of one polygon of each of K pairs (see `_facing_window`).
 
-    ``x, y`` (n + 1, K): closed vertex lists; ``real`` (n, K): edges that are not padding; ``other_x,
-    other_y``: the other polygons' closed vertex lists. An edge whose bounding box misses the other
-    polygon's box is skipped, the test of the reference `_pieces`, so that both clip the same edges; in a
-    shallow contact they are two to four neighbouring edges of twelve. Each pair gets a window of W
-    consecutive vertices (cyclically, starting at the first kept edge after a skipped one) that spans its
-    kept edges, W being the largest span in the batch plus one.
-
-    Returns
-    -------
+    Attributes
+    ----------
     vertex : (W, K) int
-        Flat indices into ``x, y`` of the window's vertices; window edge s runs from vertex s to s + 1.
+        Flat indices into the closed (n + 1, K) vertex lists of the window's vertices; window edge s runs
+        from vertex s to s + 1.
+    edge : (W − 1, K) int
+        Edge numbers of the window edges.
     kept : (W − 1, K) bool
-        The window edges that the reference clips (the others must come out empty).
+        The window edges whose boxes meet the other polygon's box (the others must come out empty).
     order : (W − 1, K) int
         Flat indices of the window edges in increasing edge number, the order in which `_piece_sums`
         adds them (a window that wraps past edge n − 1 holds edges n − 1 … before 0 …).
+    witness : (K,) bool
+        Some vertex of this polygon lies in the other polygon's box.
+    """
+
+    vertex: NDArray
+    edge: NDArray
+    kept: NDArray
+    order: NDArray
+    witness: NDArray
+
+
+def _facing_window(x: NDArray, y: NDArray, real: NDArray, other_x: NDArray, other_y: NDArray) -> _Window:
+    """The run of edges of each pair's polygon whose bounding boxes meet the other polygon's box.
+
+    ``x, y`` (n + 1, K): closed vertex lists; ``real`` (n, K): edges that are not padding; ``other_x,
+    other_y``: the other polygons' closed vertex lists. The edges kept are those of the reference
+    `_facing`, so that both clip the same edges against the same half-planes; in a shallow contact they
+    are two to four neighbouring edges of twelve. Each pair gets a window of W consecutive vertices
+    (cyclically, starting at the first kept edge after a skipped one) that spans its kept edges, W being
+    the largest span in the batch plus one.
     """
     n, pairs = x.shape[0] - 1, x.shape[1]
     # Cohen–Sutherland outcodes against the other box: an edge misses the box exactly when both of its
@@ -424,6 +464,7 @@ def _facing_window(
     code |= (x > other_x.max(axis=0)).view(np.uint8) << 1
     code |= (y < other_y.min(axis=0)).view(np.uint8) << 2
     code |= (y > other_y.max(axis=0)).view(np.uint8) << 3
+    witness = (code == 0).any(axis=0)
     keep = (code[:-1] & code[1:]) == 0
     keep &= real
     # The first kept edge whose predecessor is skipped; 0 when every edge (or none) is kept.
@@ -431,25 +472,49 @@ def _facing_window(
     np.greater(keep[1:], keep[:-1], out=first[1:])
     np.greater(keep[0], keep[-1], out=first[0])
     start = np.argmax(first.T.copy(), axis=1)
-    offset = np.arange(n)[:, None] - start
+    # Each kept edge's place in its pair's window; the widest window sets W (small integers: int16).
+    offset = np.arange(n, dtype=np.int16)[:, None] - start.astype(np.int16)
     offset[offset < 0] += n
-    span = int(np.where(keep, offset, -1).max(initial=-1)) + 1
+    offset[~keep] = -1
+    span = int(offset.max(initial=-1)) + 1
     step = np.arange(span + 1)[:, None]
     col = np.arange(pairs)
     vertex = start + step
     vertex[vertex > n] -= n  # vertex n is vertex 0 again (closed lists)
-    edge = vertex[:-1] % n
-    edge *= pairs
-    edge += col
-    kept = keep.ravel().take(edge)
+    edge = vertex[:-1].copy()
+    edge[edge == n] = 0
+    kept = keep.ravel().take(edge * pairs + col)
     # Window slots from n − start on hold edges 0, 1, …: rotate them to the front.
     order = step[:-1] + np.minimum(n - start, span)
     order[order >= span] -= span
-    vertex *= pairs
-    vertex += col
-    order *= pairs
-    order += col
-    return vertex, kept, order
+    return _Window(vertex * pairs + col, edge, kept, order * pairs + col, witness)
+
+
+def _facing_planes(
+    planes: _Edges, real: NDArray, window: _Window, witness: NDArray
+) -> tuple[_Edges, NDArray]:
+    """The half-planes to clip against: the other polygon's facing edges where ``witness``, else all.
+
+    ``planes`` (m, K): every half-plane of the other polygons; ``real`` (m, K): the edges that are not
+    padding; ``window``: their facing edges; ``witness`` (K,): a vertex of the other polygon lies in the
+    clipped polygon's box (see `_pieces` for why the facing half-planes then suffice). Returns the chosen
+    half-planes, (S, K), and which of them count (the rest are slots to ignore).
+    """
+    if witness.all():
+        index, valid = window.edge, window.kept
+    else:
+        m = planes.ax.shape[0]
+        rows = max(m, window.edge.shape[0])
+        index = np.broadcast_to(np.arange(rows)[:, None] % m, (rows, witness.size)).copy()
+        valid = np.broadcast_to(np.arange(rows)[:, None] < m, index.shape) & np.pad(
+            real, ((0, rows - m), (0, 0))
+        )
+        w = window.edge.shape[0]
+        index[:w, witness] = window.edge[:, witness]
+        valid[:, witness] = False
+        valid[:w, witness] = window.kept[:, witness]
+    flat = index * witness.size + np.arange(witness.size)
+    return _Edges(*(h.ravel().take(flat) for h in (planes.ax, planes.ay, planes.ex, planes.ey))), valid
 
 
 @dataclass(frozen=True)
@@ -498,24 +563,26 @@ _SCRATCH = _Scratch()
 def _clip_edges(
     x: NDArray,
     y: NDArray,
-    window: tuple[NDArray, NDArray, NDArray],
-    planes: _Edges,
+    window: _Window,
+    planes: tuple[_Edges, NDArray],
     collinear_inside: bool,
 ) -> _Pieces:
     """Cyrus–Beck clip of a window of edges of one polygon of each pair against the other's half-planes.
 
     ``x, y`` (n + 1, K): closed vertex lists of the clipped polygons; ``window``: the edges to clip (see
-    `_facing_window`); ``planes`` (m, K): the half-planes of the other polygons. The arithmetic is that of
-    `_clip_edge`, term by term, on (m, W, K) arrays. Returns the pieces in increasing edge number.
+    `_facing_window`); ``planes``: the half-planes of the other polygons to clip against, (S, K), and which
+    of them count (`_facing_planes`). The arithmetic is that of `_clip_edge`, term by term, on (S, W, K)
+    arrays; a half-plane that does not count gets distance 1 from every vertex, which bounds nothing.
+    Returns the pieces in increasing edge number.
 
     An edge collinear with a clipping edge (distance exactly 0 at both ends) is inside only if
     ``collinear_inside`` and the two edges point the same way. Applied with True to P's edges and with
     False to Q's, a shared boundary piece is counted once, and polygons touching face to face give area 0.
     """
-    vertex, kept, order = window
-    vx, vy = x.ravel().take(vertex), y.ravel().take(vertex)
+    planes, valid = planes
+    vx, vy = x.ravel().take(window.vertex), y.ravel().take(window.vertex)
     ax, ay, ex, ey = vx[:-1], vy[:-1], vx[1:] - vx[:-1], vy[1:] - vy[:-1]
-    dist, work, ahead, on_line = _SCRATCH.take(planes.ax.shape[0], *vertex.shape)
+    dist, work, ahead, on_line = _SCRATCH.take(planes.ax.shape[0], *window.vertex.shape)
     # dist[j, w, k] = cross(f_j, v_w − c_j): signed distance (times |f_j|) of window vertex w from
     # half-plane j in pair k, in the same form and order as in _clip_edge, so that a vertex shared with the
     # other polygon gives exactly 0 (cross(e, e) = 0) and coincident edges are recognised as ties.
@@ -524,6 +591,8 @@ def _clip_edges(
     np.subtract(vx, planes.ax[:, None], out=work)
     np.multiply(work, planes.ey[:, None], out=work)
     np.subtract(dist, work, out=dist)
+    if not valid.all():
+        np.copyto(dist, 1.0, where=~valid[:, None, :])
     da, db = dist[:, :-1], dist[:, 1:]
     np.subtract(da, db, out=ahead)
     # Along the edge d(t) = da + t (db − da) >= 0. A plane the edge enters (ahead < 0) demands
@@ -535,17 +604,17 @@ def _clip_edges(
     with np.errstate(divide="ignore", over="ignore"):
         np.minimum(ahead, -_TINY, out=quotient)
         np.divide(da, quotient, out=quotient)
-        t_in = quotient.max(axis=0)
+        t_in = quotient.max(axis=0, initial=-np.inf)
         np.maximum(ahead, _TINY, out=ahead)
         np.divide(db, ahead, out=ahead)
-        s_out = ahead.min(axis=0)
+        s_out = ahead.min(axis=0, initial=np.inf)
     np.clip(t_in, 0.0, 1.0, out=t_in)
     # length = (min(max(s_out, −1), 0) + 1) − t_in as in _clip_edge; a negative length is an empty piece.
     length = np.clip(s_out, -1.0, 0.0, out=s_out)
     length += 1.0
     length -= t_in
     np.maximum(length, 0.0, out=length)
-    length *= kept
+    length *= window.kept
 
     np.equal(dist, 0.0, out=on_line)
     if on_line.any():
@@ -554,7 +623,7 @@ def _clip_edges(
             same_way = ex[s, k] * planes.ex[j, k] + ey[s, k] * planes.ey[j, k] > 0
             s, k = s[~same_way], k[~same_way]
         length[s, k] = 0.0
-    return _Pieces(ax, ay, ex, ey, t_in, length).reordered(order)
+    return _Pieces(ax, ay, ex, ey, t_in, length).reordered(window.order)
 
 
 def _green_sums(c: _Pieces) -> NDArray:
@@ -634,8 +703,14 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
         p_padded, q_padded = _padded_edges(nP[r], n), _padded_edges(nQ[r], m)
         p_planes = _Edges.of(px, py).as_half_planes(p_padded)
         q_planes = _Edges.of(qx, qy).as_half_planes(q_padded)
-        p_cut = _clip_edges(px, py, _facing_window(px, py, ~p_padded, qx, qy), q_planes, True)
-        q_cut = _clip_edges(qx, qy, _facing_window(qx, qy, ~q_padded, px, py), p_planes, False)
+        p_window = _facing_window(px, py, ~p_padded, qx, qy)
+        q_window = _facing_window(qx, qy, ~q_padded, px, py)
+        p_cut = _clip_edges(
+            px, py, p_window, _facing_planes(q_planes, ~q_padded, q_window, q_window.witness), True
+        )
+        q_cut = _clip_edges(
+            qx, qy, q_window, _facing_planes(p_planes, ~p_padded, p_window, p_window.witness), False
+        )
         sums[:3, b] = _green_sums(p_cut)
         sums[:3, b] += _green_sums(q_cut)
         # The chord, DESIGN.md §3: the pieces of P's edges only.
@@ -654,13 +729,10 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
     with np.errstate(divide="ignore", invalid="ignore"):
         normal[rows, 0], normal[rows, 1] = cy / length, -cx / length
     # One polygon contains the other when |c| <= CHORD_RTOL · perimeter (rare: only a very deep overlap).
-    # Σ (|e_x| + |e_y|) bounds the perimeter from above, so only the few pairs it cannot clear need the
-    # hypotenuses; those get the reference's centroid direction, from the same relative coordinates.
+    # Σ (|e_x| + |e_y|) bounds the perimeter from above, so only the few pairs it cannot clear need a closer
+    # look; they get the reference's own decision and normal (the centroid direction, or NaN).
     p = (_closed(PX, rows, PX[0, rows]), _closed(PY, rows, PY[0, rows]))
-    ex, ey = np.diff(p[0], axis=0), np.diff(p[1], axis=0)
-    maybe = np.flatnonzero(length <= 2.0 * CHORD_RTOL * (np.abs(ex) + np.abs(ey)).sum(axis=0))
-    perimeter = np.hypot(ex[:, maybe], ey[:, maybe]).sum(axis=0)
-    for k in rows[maybe[length[maybe] <= CHORD_RTOL * perimeter]].tolist():
-        origin = P[k, 0]
-        normal[k] = _fallback_normal(P[k, : nP[k]] - origin, Q[k, : nQ[k]] - origin)
+    bound = (np.abs(np.diff(p[0], axis=0)) + np.abs(np.diff(p[1], axis=0))).sum(axis=0)
+    for k in rows[length <= 2.0 * CHORD_RTOL * bound].tolist():
+        normal[k] = overlap(P[k, : nP[k]], Q[k, : nQ[k]]).normal
     return OverlapBatch(area=area, centroid=centroid, normal=normal, chord=chord, hit=area > 0)
