@@ -36,10 +36,10 @@ from numba.extending import register_jitable
 
 from dempoly import contact
 from dempoly.engines.base import Engine, Evaluation, empty_contacts, register_engine
-from dempoly.overlap import CHORD_RTOL, overlap
+from dempoly.overlap import CHORD_RTOL, OverlapBatch, overlap
 from dempoly.state import ContactHistory, contact_keys
 
-__all__ = ["CompiledEngine", "warm_up"]
+__all__ = ["CompiledEngine", "overlap_compiled", "warm_up"]
 
 # The contact law is compiled from dempoly.contact itself: registering each function lets numba compile
 # calls to it inside the kernels, while it stays an ordinary Python function for the other engines.
@@ -116,32 +116,70 @@ def _world_vertices(body, counts, q, cos, sin, out):
             out[b, k, 1] = s * body[b, k, 0] + c * body[b, k, 1] + y
 
 
-# Work rows of the (11, width) scratch array `w` of _overlap_pair. Plain indices into one array rather than
-# views: a view made per pair costs numba two atomic reference-count updates.
-_PX, _PY, _PEX, _PEY, _QX, _QY, _QEX, _QEY, _D0, _D1 = range(10)
+# Rows of the (14, width) work array `w` of _overlap_pair: plain indices into one array rather than views,
+# since a view made per pair costs numba two atomic reference-count updates. Each polygon has rows for its
+# relative vertices x, y and edge vectors e_x, e_y (closed), then one for the outcodes of its vertices and
+# one for the list of its facing edges; two rows hold an edge's end distances.
+_PX, _PY, _PEX, _PEY, _PCODE, _PFACE = range(6)
+_QX, _QY, _QEX, _QEY, _QCODE, _QFACE = range(6, 12)
+_D0, _D1 = 12, 13
+_ROWS = 14
 
 
 @inline
 def _relative(V, b, count, ox, oy, w, row):
-    """Vertices of body ``b`` of V less (ox, oy) into w[row], w[row + 1]; edge vectors (closed) after."""
+    """Vertices of body ``b`` of V less (ox, oy) into w[row], w[row + 1]; edge vectors after; its box."""
+    x0 = x1 = V[b, 0, 0] - ox
+    y0 = y1 = V[b, 0, 1] - oy
     for k in range(count):
-        w[row, k] = V[b, k, 0] - ox
-        w[row + 1, k] = V[b, k, 1] - oy
+        x = V[b, k, 0] - ox
+        y = V[b, k, 1] - oy
+        w[row, k] = x
+        w[row + 1, k] = y
+        x0 = min(x0, x)
+        x1 = max(x1, x)
+        y0 = min(y0, y)
+        y1 = max(y1, y)
     for k in range(count):
         k1 = k + 1 if k + 1 < count else 0
         w[row + 2, k] = w[row, k1] - w[row, k]
         w[row + 3, k] = w[row + 1, k1] - w[row + 1, k]
+    return x0, y0, x1, y1
 
 
 @inline
-def _distances(vx, vy, w, planes, m, out):
-    """cross(f_j, v − c_j) for the m half-planes in rows ``planes``… of w, the form of `_clip_edge`."""
-    for j in range(m):
-        w[out, j] = (vy - w[planes + 1, j]) * w[planes + 2, j] - (vx - w[planes, j]) * w[planes + 3, j]
+def _facing(w, row, count, x0, y0, x1, y1, code):
+    """The facing edges of one polygon (rows ``row``…) into row + 5: those whose boxes meet the box.
+
+    As `dempoly.overlap._facing`, by Cohen–Sutherland outcodes (``code``: work array): an edge misses the
+    box exactly when both of its ends lie beyond the same side. Returns the number of facing edges and
+    whether a vertex lies in the box.
+    """
+    inside = 0
+    for k in range(count):
+        x, y = w[row, k], w[row + 1, k]
+        c = np.int64(x < x0) | (np.int64(x > x1) << 1) | (np.int64(y < y0) << 2) | (np.int64(y > y1) << 3)
+        code[k] = c
+        inside |= np.int64(c == 0)
+    faces = 0
+    for k in range(count):
+        k1 = k + 1 if k + 1 < count else 0
+        w[row + 5, faces] = k  # written always, kept only when the edge faces the box
+        faces += np.int64((code[k] & code[k1]) == 0)
+    return faces, inside != 0
 
 
 @inline
-def _clip(w, a_row, b_row, ex, ey, planes, m, collinear_inside):
+def _distances(vx, vy, w, planes, plane_list, m, out):
+    """cross(f_j, v − c_j) for the m half-planes (all, or those listed) of the other polygon, as in
+    `_clip_edge`, into row ``out``."""
+    for s in range(m):
+        j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
+        w[out, s] = (vy - w[planes + 1, j]) * w[planes + 2, j] - (vx - w[planes, j]) * w[planes + 3, j]
+
+
+@inline
+def _clip(w, a_row, b_row, ex, ey, planes, plane_list, m, collinear_inside):
     """`dempoly.overlap._clip_edge` for one edge, from its ends' distances in rows ``a_row``, ``b_row``.
 
     Returns ``(t_in, length)``. The reference takes t_in = clamp(max_j enter_j, 0, 1) and
@@ -152,9 +190,9 @@ def _clip(w, a_row, b_row, ex, ey, planes, m, collinear_inside):
     """
     t_in = -math.inf
     s_out = math.inf
-    for j in range(m):
-        a = w[a_row, j]
-        b = w[b_row, j]
+    for s in range(m):
+        a = w[a_row, s]
+        b = w[b_row, s]
         if a < 0.0:
             if b < 0.0:
                 return 0.0, 0.0
@@ -168,6 +206,7 @@ def _clip(w, a_row, b_row, ex, ey, planes, m, collinear_inside):
             if leave < s_out:
                 s_out = leave
         elif a == 0.0 and b == 0.0:
+            j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
             if not (collinear_inside and ex * w[planes + 2, j] + ey * w[planes + 3, j] > 0):
                 return 0.0, 0.0
     t_in = min(max(t_in, 0.0), 1.0)
@@ -176,29 +215,30 @@ def _clip(w, a_row, b_row, ex, ey, planes, m, collinear_inside):
 
 
 @inline
-def _piece_sums(w, own, n, ox0, oy0, ox1, oy1, planes, m, collinear_inside):
-    """Clip every edge of one polygon (rows ``own``…, n vertices) against the other (box, rows ``planes``…).
+def _piece_sums(w, own, faces, n, planes, plane_list, m, collinear_inside):
+    """Clip the facing edges of one polygon (rows ``own``…) against the other's half-planes.
 
-    Returns Σ p×q, Σ m_x (p×q), Σ m_y (p×q) over the pieces inside (`dempoly.overlap._piece_sums`) and
-    the sum (c_x, c_y) of the pieces' vectors. An edge end's distances are computed once for the two
-    clipped edges that share it (rows _D0, _D1 swap roles).
+    ``faces``: the number of facing edges listed in row own + 5; ``planes``: the other polygon's rows;
+    ``plane_list``: its row listing the ``m`` half-planes to use, or −1 for all of them. Returns
+    Σ p×q, Σ m_x (p×q), Σ m_y (p×q) over the pieces inside (`dempoly.overlap._piece_sums`) and the sum
+    (c_x, c_y) of the pieces' vectors. An edge end's distances are computed once for the two facing edges
+    that share it (rows _D0, _D1 swap roles).
     """
     total = mx = my = cx = cy = 0.0
     last = -1  # the vertex whose distances row `near` holds
     near, far = _D0, _D1
-    for k in range(n):
+    for f in range(faces):
+        k = np.int64(w[own + 5, f])
         k1 = k + 1 if k + 1 < n else 0
         ax, ay, bx, by = w[own, k], w[own + 1, k], w[own, k1], w[own + 1, k1]
-        if max(ax, bx) < ox0 or min(ax, bx) > ox1 or max(ay, by) < oy0 or min(ay, by) > oy1:
-            continue  # the edge's box misses the other polygon's: no piece (as in _pieces)
         if last == k:
             near, far = far, near
         else:
-            _distances(ax, ay, w, planes, m, near)
-        _distances(bx, by, w, planes, m, far)
+            _distances(ax, ay, w, planes, plane_list, m, near)
+        _distances(bx, by, w, planes, plane_list, m, far)
         last = k1
         ex, ey = w[own + 2, k], w[own + 3, k]
-        t_in, length = _clip(w, near, far, ex, ey, planes, m, collinear_inside)
+        t_in, length = _clip(w, near, far, ex, ey, planes, plane_list, m, collinear_inside)
         if length > 0.0:
             cross = (ax * ey - ay * ex) * length
             mid = length * 0.5 + t_in
@@ -210,45 +250,46 @@ def _piece_sums(w, own, n, ox0, oy0, ox1, oy1, planes, m, collinear_inside):
     return total, mx, my, cx, cy
 
 
-@inline
-def _box(w, row, n):
-    x0 = x1 = w[row, 0]
-    y0 = y1 = w[row + 1, 0]
-    for k in range(1, n):
-        x0 = min(x0, w[row, k])
-        x1 = max(x1, w[row, k])
-        y0 = min(y0, w[row + 1, k])
-        y1 = max(y1, w[row + 1, k])
-    return x0, y0, x1, y1
-
-
 @jit
-def _overlap_pair(P, i, nP, Q, j, nQ, w, out):
+def _overlap_pair(P, i, nP, Q, j, nQ, w, code, out):
     """`dempoly.overlap.overlap` of polygon P[i] (nP vertices) and Q[j] (nQ): into ``out``.
 
-    Returns 0 (no overlap), 1 (overlap; out = area, S_x, S_y, n_x, n_y) or 2 (overlap with no chord: one
-    polygon contains the other, the normal is left to the caller's fallback).
+    Returns 0 (no overlap), 1 (overlap; out = area, S_x, S_y, n_x, n_y, c_x, c_y) or 2 (overlap with a
+    chord so short that one polygon may contain the other: the normal is left to the reference `overlap`).
+    As in `_pieces`, each polygon's facing edges are clipped against the other's facing half-planes when a
+    vertex of the other lies in its box, else against all of them.
     """
     ox, oy = P[i, 0, 0], P[i, 0, 1]
-    _relative(P, i, nP, ox, oy, w, _PX)
-    _relative(Q, j, nQ, ox, oy, w, _QX)
-    px0, py0, px1, py1 = _box(w, _PX, nP)
-    qx0, qy0, qx1, qy1 = _box(w, _QX, nQ)
+    px0, py0, px1, py1 = _relative(P, i, nP, ox, oy, w, _PX)
+    qx0, qy0, qx1, qy1 = _relative(Q, j, nQ, ox, oy, w, _QX)
     if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
         return 0  # boxes apart or touching: no overlap
-    total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, nP, qx0, qy0, qx1, qy1, _QX, nQ, True)
-    total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, nQ, px0, py0, px1, py1, _PX, nP, False)
+    p_faces, p_witness = _facing(w, _PX, nP, qx0, qy0, qx1, qy1, code)
+    q_faces, q_witness = _facing(w, _QX, nQ, px0, py0, px1, py1, code)
+    if q_witness:
+        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, _QFACE, q_faces, True)
+    else:
+        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, -1, nQ, True)
+    if p_witness:
+        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, _PFACE, p_faces, False)
+    else:
+        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, -1, nP, False)
     cross = total_p + total_q
     if not cross > 0.0:
         return 0
+    out[5] = cx
+    out[6] = cy
     out[0] = 0.5 * cross
     out[1] = 2.0 * (mx_p + mx_q) / (3.0 * cross) + ox
     out[2] = 2.0 * (my_p + my_q) / (3.0 * cross) + oy
-    perimeter = 0.0
+    # The reference takes the direction from the centroids when |c| <= CHORD_RTOL · perimeter (one polygon
+    # contains the other); Σ (|e_x| + |e_y|) >= perimeter clears all other pairs without a hypotenuse, and
+    # the few it cannot clear get the reference's own decision (status 2).
+    bound = 0.0
     for k in range(nP):
-        perimeter += math.hypot(w[_PEX, k], w[_PEY, k])
+        bound += abs(w[_PEX, k]) + abs(w[_PEY, k])
     length = np.hypot(cx, cy)
-    if length > CHORD_RTOL * perimeter:
+    if length > 2.0 * CHORD_RTOL * bound:
         out[3] = cy / length
         out[4] = -cx / length
         return 1
@@ -263,8 +304,9 @@ def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, rows
     ``rows`` and (area, S_x, S_y, n_x, n_y, status) into ``geometry``; returns the number of contacts and
     how many of them are body pairs.
     """
-    w = np.empty((10, max(world.shape[1], walls.shape[1])))
-    out = np.empty(5)
+    w = np.empty((_ROWS, max(world.shape[1], walls.shape[1])))
+    code = np.empty(w.shape[1], dtype=np.int64)
+    out = np.empty(7)
     hits = 0
     for c in range(ci.size):
         i, j = ci[c], cj[c]
@@ -272,7 +314,7 @@ def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, rows
         reach = radius[i] + radius[j]
         if not dx * dx + dy * dy < reach * reach:
             continue  # bounding circles apart: the polygons cannot overlap
-        status = _overlap_pair(world, i, counts[i], world, j, counts[j], w, out)
+        status = _overlap_pair(world, i, counts[i], world, j, counts[j], w, code, out)
         if status:
             rows[hits] = c
             for k in range(5):
@@ -282,7 +324,7 @@ def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, rows
     bodies = hits
     for c in range(wi.size):
         i, v = wi[c], ww[c]
-        status = _overlap_pair(world, i, counts[i], walls, v, wall_counts[v], w, out)
+        status = _overlap_pair(world, i, counts[i], walls, v, wall_counts[v], w, code, out)
         if status:
             rows[hits] = ci.size + c
             for k in range(5):
@@ -290,6 +332,40 @@ def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, rows
             geometry[hits, 5] = status
             hits += 1
     return hits, bodies
+
+
+@jit
+def _overlap_many(P, nP, Q, nQ, result):
+    """`_overlap_pair` for pairs (P[k], Q[k]); result[k] = (area, S_x, S_y, n_x, n_y, c_x, c_y, status)."""
+    w = np.empty((_ROWS, max(P.shape[1], Q.shape[1])))
+    code = np.empty(w.shape[1], dtype=np.int64)
+    out = np.empty(7)
+    for k in range(P.shape[0]):
+        status = _overlap_pair(P, k, nP[k], Q, k, nQ[k], w, code, out)
+        result[k, 7] = status
+        if status:
+            for c in range(7):
+                result[k, c] = out[c]
+
+
+def overlap_compiled(P, nP, Q, nQ) -> OverlapBatch:
+    """Overlaps of K polygon pairs with the compiled kernel: `overlap_batch`'s interface and results.
+
+    Parameters and result as `dempoly.overlap.overlap_batch` (padded (K, n_max, 2) vertices in m and
+    vertex counts); the arithmetic is the reference `overlap`'s, pair by pair, so every field is the same
+    to the last bit. For the engine's own loop see `_overlaps`; this is the entry point for tests and
+    benchmarks.
+    """
+    P, Q = np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(Q, dtype=float)
+    nP, nQ = np.asarray(nP, dtype=np.int64), np.asarray(nQ, dtype=np.int64)
+    result = np.zeros((len(P), 8))
+    _overlap_many(P, nP, Q, nQ, result)
+    hit = result[:, 7] > 0
+    for k in np.flatnonzero(result[:, 7] == 2).tolist():
+        result[k, 3:5] = overlap(P[k, : nP[k]], Q[k, : nQ[k]]).normal
+    return OverlapBatch(
+        area=result[:, 0], centroid=result[:, 1:3], normal=result[:, 3:5], chord=result[:, 5:7], hit=hit
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------
