@@ -134,6 +134,7 @@ class Simulation:
         else:
             self._trans = self._rot = np.arange(m.n_bodies)
         self.rotation = self._rot.size > 0 or not self.shortcuts
+        self._moving = np.concatenate([(3 * self._trans[:, None] + np.arange(2)).ravel(), 3 * self._rot + 2])
         method = "all" if (self.shortcuts and m.n_bodies <= 2) else self.neighbour_method
         self.neighbour_list = NeighbourList(m.radius, m.fixed, list(self.scene.walls), self.skin, method)
         self._inv_mass = m.inv_mass[:, None]
@@ -173,15 +174,15 @@ class Simulation:
         self._check_dt()
 
     # -- packing of the degrees of freedom that move ------------------------------------------------
+    # The integrator sees only the coordinates that move: x, y of the movable bodies, then the angles of
+    # the rotating ones. Both directions are one gather or scatter with the flat indices `_moving` into
+    # (..., N·3) (the order is that of the former per-column packing, so packed states are unchanged).
     def _pack(self, a: NDArray) -> NDArray:
-        lead = a.shape[:-2]
-        return np.concatenate([a[..., self._trans, 0:2].reshape(lead + (-1,)), a[..., self._rot, 2]], axis=-1)
+        return a.reshape(a.shape[:-2] + (-1,))[..., self._moving]
 
     def _unpack(self, y: NDArray, template: NDArray) -> NDArray:
         out = template.copy()
-        m = self._trans.size
-        out[..., self._trans, 0:2] = y[..., : 2 * m].reshape(y.shape[:-1] + (m, 2))
-        out[..., self._rot, 2] = y[..., 2 * m :]
+        out.reshape(out.shape[:-2] + (-1,))[..., self._moving] = y
         return out
 
     # -- the stages of one force evaluation ---------------------------------------------------------
