@@ -1,0 +1,187 @@
+"""The fast engines against the reference, bit for bit; the compiled engine's registry, default and cache.
+
+The agreement, shortcut and restart tests of every registered engine live in tests/test_simulation.py;
+here: the narrow phases on their own (every overlap field equal to the last bit, on pairs chosen to hit
+the unusual paths), the contact law's branches (friction, walls, fixed and locked bodies, the reduced
+length, no tension), and what happens without numba.
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from dempoly_test_scenes import agitated_scene
+from test_overlap import pad, random_pairs, rect
+
+from dempoly import ContactParams, InvalidParameterError, Simulation, regular_polygon, suggest_dt
+from dempoly.engines import ENGINES, UNAVAILABLE, fastest_engine
+from dempoly.overlap import overlap, overlap_batch
+
+
+def _mixed_pairs():
+    """Random convex pairs of 3–24 vertices (apart, touching, crossing, nested), squares sharing edges and
+    corners, a polygon with itself, and shallow 12-gon contacts like a heap's, face to face and generic."""
+    pairs = random_pairs(seed=31, count=600, reach=2.5)
+    unit = rect(0.0, 0.0, 1.0, 1.0) * 1e-3
+    pairs += [
+        (unit, unit),
+        (unit, rect(0.5, 0.0, 1.5, 1.0) * 1e-3),  # collinear edges
+        (unit, rect(1.0, 0.0, 2.0, 1.0) * 1e-3),  # touching face to face: no contact
+        (unit, unit * 0.25 + 1e-4),  # nested: the centroid-direction normal
+        (rect(0.0, 0.4, 3.0, 0.6) * 1e-3, rect(1.4, -1.0, 1.6, 2.0) * 1e-3),  # a cross: no vertex in a box
+    ]
+    rng = np.random.default_rng(32)
+    r = 0.5e-3
+    apothem = r * np.cos(np.pi / 12)
+    for _ in range(300):
+        a = regular_polygon(12, r, rng.uniform(0, np.pi)) + [0.3, -0.7]
+        phi = rng.uniform(0, 2 * np.pi)
+        d = rng.uniform(0.9, 1.0) * 2 * r
+        pairs.append(
+            (
+                a,
+                regular_polygon(12, r, rng.uniform(0, np.pi))
+                + a.mean(0)
+                + d * np.array([np.cos(phi), np.sin(phi)]),
+            )
+        )
+    for k in range(100):
+        a = regular_polygon(12, r, np.pi / 12) + [k * 1e-3, 0.2]
+        phi = np.pi / 3 * rng.integers(0, 6)
+        d = 2 * apothem * (1 - rng.uniform(0, 1e-4))
+        pairs.append((a, a + d * np.array([np.cos(phi), np.sin(phi)])))
+    return pairs
+
+
+def _assert_same_as_reference(batch, pairs):
+    hits = 0
+    for k, (P, Q) in enumerate(pairs):
+        o = overlap(P, Q)
+        if o is None:
+            assert not batch.hit[k] and batch.area[k] == 0.0, k
+            continue
+        hits += 1
+        assert batch.hit[k], k
+        assert batch.area[k] == o.area, k
+        assert np.array_equal(batch.centroid[k], o.centroid), k
+        assert np.array_equal(batch.normal[k], o.normal, equal_nan=True), k
+        assert np.array_equal(batch.chord[k], o.chord), k
+    return hits
+
+
+def test_batch_overlap_is_the_reference_to_the_last_bit():
+    pairs = _mixed_pairs()
+    P, nP = pad([p for p, _ in pairs])
+    Q, nQ = pad([q for _, q in pairs])
+    hits = _assert_same_as_reference(overlap_batch(P, nP, Q, nQ), pairs)
+    assert 500 < hits < len(pairs)
+
+
+def test_compiled_overlap_is_the_reference_to_the_last_bit():
+    pytest.importorskip("numba")
+    from dempoly.engines.compiled import overlap_compiled
+
+    pairs = _mixed_pairs()
+    P, nP = pad([p for p, _ in pairs])
+    Q, nQ = pad([q for _, q in pairs])
+    hits = _assert_same_as_reference(overlap_compiled(P, nP, Q, nQ), pairs)
+    assert 500 < hits < len(pairs)
+
+
+def _branch_scene(params):
+    """Walls, a fixed body, rotation-locked bodies, spinning contacts: every branch of the contact law."""
+    scene = agitated_scene(n=24, mu=params.mu)
+    scene.params = params
+    for r in scene.bodies[::3]:
+        r.rotation, r.omega = False, 0.0
+    b = scene.bodies[4]
+    b.fixed, b.mass, b.inertia, b.velocity, b.omega, b.rotation = (
+        True,
+        np.inf,
+        np.inf,
+        np.zeros(2),
+        0.0,
+        False,
+    )
+    return scene
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        ContactParams(mu=0.4, gamma_n=0.05),
+        ContactParams(mu=0.3, length="reduced", tensile=False),
+        ContactParams(mu=0.0, gamma_n=0.1, length="reduced"),
+    ],
+    ids=["friction", "reduced-no-tension", "frictionless-reduced"],
+)
+@pytest.mark.parametrize("engine", sorted(set(ENGINES) - {"reference"}))
+def test_engine_is_the_reference_to_the_last_bit(engine, params):
+    runs = {}
+    for name in ("reference", engine):
+        scene = _branch_scene(params)
+        sim = Simulation(scene, suggest_dt(scene), engine=name)
+        sim.run(steps=300)
+        runs[name] = sim
+    ref, fast = runs["reference"], runs[engine]
+    assert np.array_equal(fast.state.q, ref.state.q)
+    assert np.array_equal(fast.state.qdot, ref.state.qdot)
+    assert np.array_equal(fast.state.history.xi, ref.state.history.xi)
+    a, b = fast.contacts(), ref.contacts()
+    assert len(b["i"]) > 5 and np.any(b["j"] >= 0) and np.any(b["j"] < 0)  # body pairs and wall contacts
+    for key in ("i", "j", "area", "point", "normal", "fn", "ft"):
+        assert np.array_equal(a[key], b[key]), key
+
+
+def test_default_engine_is_the_fastest_available():
+    expected = "compiled" if "compiled" in ENGINES else "numpy"
+    assert fastest_engine() == expected
+    assert Simulation(agitated_scene(n=3), 2e-6).engine_name == expected
+    assert Simulation(agitated_scene(n=3), 2e-6, engine="numpy").engine_name == "numpy"
+
+
+def test_an_unavailable_engine_says_why(monkeypatch):
+    monkeypatch.setitem(UNAVAILABLE, "gpu-ish", "it needs a library that could not be imported (test)")
+    with pytest.raises(InvalidParameterError, match="not available: it needs a library"):
+        Simulation(agitated_scene(n=3), 2e-6, engine="gpu-ish")
+
+
+def test_without_numba_the_other_engines_still_work():
+    code = (
+        "import sys; sys.modules['numba'] = None\n"
+        "import dempoly.engines as e\n"
+        "from dempoly import Scene, Simulation, regular_polygon, InvalidParameterError\n"
+        "assert 'compiled' not in e.ENGINES and 'numba' in e.UNAVAILABLE['compiled'], e.UNAVAILABLE\n"
+        "s = Scene()\n"
+        "s.add_body(regular_polygon(6, 1e-3), (0, 0)); s.add_body(regular_polygon(6, 1e-3), (0, 3e-3))\n"
+        "sim = Simulation(s, 1e-6); assert sim.engine_name == 'numpy'; sim.run(steps=3)\n"
+        "try:\n    Simulation(s, 1e-6, engine='compiled')\n"
+        "except InvalidParameterError as err:\n    print('refused:', err)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "refused: engine 'compiled' is not available: it needs numba" in done.stdout
+
+
+def test_compiled_cache_is_keyed_on_the_contact_law(tmp_path, monkeypatch):
+    pytest.importorskip("numba")
+    from numba.core import caching
+
+    import dempoly.engines.compiled as compiled
+
+    ours = [c for c in caching.CacheImpl._locator_classes if c.__name__.startswith("Dempoly")]
+    assert ours, "the dependency-aware cache locators are not installed"
+    locator = next(
+        loc
+        for loc in (c.from_function(compiled._forces.py_func, compiled.__file__) for c in ours)
+        if loc is not None
+    )
+    law = tmp_path / "contact.py"
+    law.write_text("Y = 1")
+    monkeypatch.setattr(compiled, "_DEPENDENCIES", [*compiled._DEPENDENCIES, law])
+    before = locator.get_source_stamp()
+    law.write_text("Y = 2")
+    assert locator.get_source_stamp() != before
+    # a function from another file is left to numba's own locators
+    assert all(c.from_function(overlap, sys.modules["dempoly.overlap"].__file__) is None for c in ours)
