@@ -25,11 +25,19 @@ With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
   The details record the largest error/bound ratio observed, so that the margin is visible.
 
 Accuracy (`clipping.shapely`) is judged by the inherent bound: where dempoly misses it, the example is
-a failure, classified as a shallow crossing (within dempoly's rounding bound: a weakness of computing
-each crossing twice) or as edges coincident to within rounding (beyond it: the inside/outside decision
-for such edges is made separately for P and for Q, and the two can disagree).
+a failure, classified as
 
-Touching (A = 0 exactly) must give no contact, and an exact area below the rounding bound may give none.
+- *within dempoly's rounding bound*: a crossing computed twice, with a gap ∝ 1/sin θ (shallow
+  crossings), or a small overlap far from P's first vertex, the origin of the sums (h ≫ the overlap's
+  size): relative area errors ε·s²/(A·sin θ);
+- *edges coincident to within rounding* (beyond that bound, up to half the area: a turned stack of flush
+  squares, `clipping.coincident_edges`): whether such an edge is inside the other polygon is decided
+  separately for P's edges and for Q's, from distances that are all rounding noise, and the two
+  decisions can disagree, so that a boundary piece is counted twice or not at all.
+
+Where GEOS itself misses the inherent bound against the exact result (it can lose such an overlap
+entirely), the exact result is the reference; how often is recorded. Touching (A = 0 exactly) must
+give no contact, and an exact area below the rounding bound may give none.
 """
 
 from __future__ import annotations
@@ -542,6 +550,16 @@ def test_clipping_batch_equals_reference(report, mode):
                 prop.check(0.0 if same else math.inf, _describe(p, q, kind, clipped_pairs=clipped), label)
 
     _run(batch, mode)
+    # What makes a batch of one different: numpy sums an (n, 1) array along axis 0 pairwise (the axis is
+    # contiguous), an (n, K >= 2) one element by element, as the reference's loop does.
+    rng = np.random.default_rng(SEED)
+    pairwise = 0
+    for _ in range(200):
+        x = rng.normal(size=16) * 10.0 ** rng.uniform(-8, 8, 16)
+        sequential = 0.0
+        for v in x:
+            sequential += v
+        pairwise += bool(x[:, None].sum(axis=0)[0] != sequential)
     with report.case(
         "clipping.batch",
         setup="overlap_batch on hypothesis-drawn batches of 1-12 pairs (all pair kinds, padding to the "
@@ -558,6 +576,7 @@ def test_clipping_batch_equals_reference(report, mode):
                 "why": "bit for bit: area, centroid, chord and normal equal (NaN where NaN), hit iff a "
                 "result",
                 "pairs": sum(pairs_seen.values()),
+                "diagnosis_numpy_sum_of_16_by_1_differs_from_sequential_in_200_draws": pairwise,
                 "pair_kinds": dict(pairs_seen),
                 **prop.summary(),
             },

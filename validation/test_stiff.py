@@ -424,20 +424,26 @@ def test_stiff_impact(report, mode):
         # Observation, not part of the verdict: a body faster than (its size + the wall's)/dt jumps
         # over a thin wall between two steps and is never seen in contact.
         thin = _wall_run(square_on_wall(Y, 1000.0 * predicted, wall_depth=SIDE)[0], dt)
-        speeds = [r["speed"] for r in rows]
+        rebounds = [r for r in rows if r["outcome"] == "rebound"]
+        blow_ups = [r for r in rows if r["outcome"] == "blow-up"]
         fig = _table_figure(
             None,
             {
-                "dempoly δ_max/D (rebound or last step before blow-up)": (
-                    speeds,
-                    [r["max_depth"] / SIDE for r in rows],
-                    "o-",
+                "dempoly δ_max/D, rebound": (
+                    [r["speed"] for r in rebounds],
+                    [r["max_depth"] / SIDE for r in rebounds],
+                    "o",
+                ),
+                "dempoly: SimulationBlowUp (overlap)": (
+                    [r["speed"] for r in blow_ups],
+                    [OVERLAP_LIMIT] * len(blow_ups),
+                    "rx",
                 ),
                 "ODE δ_max/D": (
-                    speeds[:6],
+                    [r["speed"] for r in rebounds],
                     [
-                        contact_ode(mass, Y, GAMMA, flat_law(SIDE, SIDE), v, SIDE).max_depth / SIDE
-                        for v in speeds[:6]
+                        contact_ode(mass, Y, GAMMA, flat_law(SIDE, SIDE), r["speed"], SIDE).max_depth / SIDE
+                        for r in rebounds
                     ],
                     "k:",
                 ),
