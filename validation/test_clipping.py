@@ -387,10 +387,21 @@ def test_clipping_single_pairs(report, mode):
         "points": "distance to each outline <= C*eps*s: the clip parameter's error moves a point along the "
         "line, not off it",
     }
+    theory = {
+        "shapely": "A = area(P ∩ Q), S = centroid(P ∩ Q): the exact values, which shapely (GEOS) computes "
+        "with its own, independent algorithm",
+        "symmetry": "P ∩ Q = Q ∩ P; the chord of (Q, P) is minus that of (P, Q) unless edges on both "
+        "outlines do not cancel (DESIGN.md §3), so the normals are opposite",
+        "bounds": "P ∩ Q lies in both: 0 < A <= min(area P, area Q); touching is no contact (DESIGN.md §3)",
+        "invariance": "the overlap of moved polygons is the moved overlap: A unchanged, S and n moved",
+        "normal": "n = (c_y, −c_x)/|c| for the chord c of the exact overlap; the centroid direction when "
+        "c = 0; NaN when the centroids coincide (DESIGN.md §3)",
+        "points": "a crossing point lies on an edge of P and on an edge of Q",
+    }
     geos = props.pop("geos")
     results = []
     for name, prop in props.items():
-        with report.case(f"clipping.{name}", setup=setups[name], theory=why[name]) as case:
+        with report.case(f"clipping.{name}", setup=setups[name], theory=theory[name]) as case:
             figure = None
             if name == "shapely" and scatter["area"]:
                 figure = _scatter_figure(scatter)
