@@ -1,0 +1,84 @@
+"""``python -m benchmarks [--quick] [--only SECTION ...] [--end-to-end] [--machine NAME]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from benchmarks import suite
+from benchmarks.report import write_figures, write_markdown
+from benchmarks.timing import machine
+
+SECTIONS = ("overlap", "h1", "profile", "scaling")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="fewer sizes and repeats (~2 minutes)")
+    parser.add_argument("--only", nargs="+", choices=SECTIONS, help="run only these sections")
+    parser.add_argument("--end-to-end", action="store_true", help="also build h1, h2, h3 with dempoly.heaps")
+    parser.add_argument("--heaps", nargs="+", default=["h1", "h2", "h3"], help="heaps for --end-to-end")
+    parser.add_argument("--base", type=int, default=100, help="heap base for --end-to-end (paper: 100)")
+    parser.add_argument("--machine", help="name of the results file (default: the host name)")
+    parser.add_argument(
+        "--out", type=Path, default=Path(__file__).parent / "results", help="results directory"
+    )
+    args = parser.parse_args(argv)
+
+    quick = args.quick
+    sections = args.only or list(SECTIONS)
+    results = {"mode": "quick" if quick else "full", "machine": machine(args.machine)}
+    start = time.perf_counter()
+    if "overlap" in sections:
+        print("overlap cost per 12-gon pair", flush=True)
+        results["overlap"] = suite.overlap_section(
+            pairs=2000 if quick else 6000, repeats=5 if quick else 11, reference_pairs=200 if quick else 500
+        )
+    if "h1" in sections:
+        print("h1 lattice against pymunk", flush=True)
+        steps = {"compiled": 20, "numpy": 5, "reference": 1, "pymunk": 20}
+        results["h1"] = suite.h1_section(repeats=3 if quick else 7, steps=steps)
+    if "profile" in sections:
+        print("profile of one h1 step", flush=True)
+        results["profile"] = suite.profile_section(
+            repeats=3 if quick else 5, calls={"compiled": 10, "numpy": 3, "reference": 1}
+        )
+    if "scaling" in sections:
+        print("step time against N", flush=True)
+        sizes = [100, 1000] if quick else [100, 316, 1000, 3162, 10000]
+        results["scaling"] = suite.scaling_section(
+            sizes,
+            repeats=3 if quick else 5,
+            reference_max=100 if quick else 1000,
+            steps_for=suite.default_steps,
+        )
+    if args.end_to_end:
+        print(f"end to end: {', '.join(args.heaps)} at base {args.base}", flush=True)
+        results["end_to_end"] = suite.end_to_end_section(args.heaps, args.base)
+    results["load_average_at_end"] = list(os.getloadavg())
+    results["total_wall_time_s"] = time.perf_counter() - start
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    stem = args.out / results["machine"]["name"]
+    if stem.with_suffix(".json").exists() and args.only:
+        # a partial run updates the sections it ran and keeps the others
+        old = json.loads(stem.with_suffix(".json").read_text())
+        old.update({k: v for k, v in results.items()})
+        results = old
+    stem.with_suffix(".json").write_text(json.dumps(results, indent=1))
+    write_markdown(results, stem.with_suffix(".md"))
+    figures = write_figures(results, stem)
+    print(
+        f"wrote {stem.with_suffix('.json')}, {stem.with_suffix('.md')} and {len(figures)} figures "
+        f"in {results['total_wall_time_s']:.0f} s",
+        flush=True,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,200 @@
+"""The markdown tables and PNG figures of a benchmark run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+__all__ = ["write_markdown", "write_figures"]
+
+
+def _spread(t: dict) -> str:
+    return f"±{100 * t['spread']:.0f} %"
+
+
+def write_markdown(results: dict, path: Path) -> None:
+    m = results["machine"]
+    lines = [
+        f"# dempoly benchmarks on `{m['name']}`",
+        "",
+        f"{m['cpu']}, {m['cpus']} CPUs (numba target {m['numba_cpu_target']}), {m['platform']}; Python "
+        f"{m['python']}; " + ", ".join(f"{k} {v}" for k, v in m["versions"].items() if v) + f"; commit "
+        f"{(m['git_commit'] or '?')[:10]}; {m['date_utc']}; mode {results['mode']}.",
+        "",
+        f"Load average at the start {m['load_average_at_start']}, "
+        f"at the end {results['load_average_at_end']}: "
+        "the machine is shared, so times are wall-clock medians over repeats with the spread (half the "
+        "interquartile range) beside them; *wall/CPU* > 1 means the process waited for a core.",
+        "",
+    ]
+    if "overlap" in results:
+        o = results["overlap"]
+        lines += [
+            f"## Overlap cost per 12-gon pair ({o['pairs']} shallow contacts, {o['overlapping']} overlap)",
+            "",
+            "| method | ns per pair | spread | relative to overlap_batch | wall/CPU |",
+            "| --- | ---: | ---: | ---: | ---: |",
+        ]
+        for name, r in o["methods"].items():
+            t = r["timing"]
+            lines.append(
+                f"| {name} | {r['ns_per_pair']:.0f} | {_spread(t)} | {r['relative_to_numpy_batch']:.3g} | "
+                f"{t['median_s'] / max(t['cpu_median_s'], 1e-12):.2f} |"
+            )
+        lines.append("")
+    if "h1" in results:
+        h = results["h1"]
+        lines += [
+            f"## h1 lattice at paper scale: {h['bodies']} bodies ({h['fixed']} fixed), dt {h['dt_s']:.3g} s",
+            "",
+            "| method | ms per step | spread | pymunk / this (median, min–max) | wall/CPU |",
+            "| --- | ---: | ---: | ---: | ---: |",
+        ]
+        for name, r in h["methods"].items():
+            t, p = r["timing"], r["pymunk_over_this"]
+            lines.append(
+                f"| {name} | {r['ms_per_step']:.3f} | {_spread(t)} | "
+                f"{p['median']:.2f} ({p['min']:.2f}–{p['max']:.2f}) | "
+                f"{t['median_s'] / max(t['cpu_median_s'], 1e-12):.2f} |"
+            )
+        for name, r in h["methods"].items():
+            for key, label in (("reference_over_this", "reference"), ("numpy_over_this", "numpy")):
+                if key in r:
+                    v = r[key]
+                    lines.append(
+                        f"\n{name} is {v['median']:.1f}× faster than dempoly {label} per step "
+                        f"(repeat by repeat: {v['min']:.1f}–{v['max']:.1f})."
+                    )
+        lines.append("")
+    if "scaling" in results:
+        s = results["scaling"]
+        lines += [
+            "## Step time against N",
+            "",
+            "| scene | bodies | engine | ms per step | µs per body-step | spread | contacts | rebuilds |",
+            "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |",
+        ]
+        for r in s["rows"]:
+            lines.append(
+                f"| {r['scene']} | {r['bodies']} | {r['engine']} | {r['ms_per_step']:.3f} | "
+                f"{r['us_per_body_step']:.3f} | "
+                f"{_spread(r['timing'])} | {r['contacts']} | {r['list_rebuilds_per_step']:.3f} |"
+            )
+        lines += ["", "Cost per body-step, largest over smallest across N (1 = linear scaling):", ""]
+        for k, v in s["flatness"].items():
+            lines.append(f"- {k}: {v['max_over_min_cost_per_body_step']:.2f} (N = {v['bodies']})")
+        lines.append(f"\nThe reference engine is timed up to {s['reference_max_bodies']} bodies only.\n")
+    if "profile" in results:
+        lines += ["## Where one h1 step goes (ms)", ""]
+        stages = list(next(iter(results["profile"].values()))["stages_ms"])
+        lines += [
+            "| engine | step | " + " | ".join(stages) + " | one neighbour-list rebuild |",
+            "| --- | ---: | " + " | ".join("---:" for _ in stages) + " | ---: |",
+        ]
+        for engine, r in results["profile"].items():
+            lines.append(
+                f"| {engine} | {r['step_ms']:.3f} | "
+                + " | ".join(f"{r['stages_ms'][k]:.3f}" for k in stages)
+                + f" | {r['neighbour_list_rebuild_ms']:.3f} |"
+            )
+        lines.append("")
+    if "end_to_end" in results:
+        e = results["end_to_end"]
+        lines += ["## End to end: the paper's heaps", ""]
+        if "pending" in e:
+            lines.append(f"Pending: {e['pending']}.")
+        else:
+            lines += [
+                "| heap | base | bodies | engine | steps | simulated s | wall s | steps/s | relaxed |",
+                "| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | --- |",
+            ]
+            for kind, r in e.items():
+                relaxed = r["relaxation"].get("reached", r["relaxation"].get("relaxed", "?"))
+                lines.append(
+                    f"| {kind} | {r['base']} | {r['bodies']} | {r['engine']} | {r['steps']} | "
+                    f"{r['simulated_time_s']:.3f} | {r['wall_time_s']:.1f} | {r['steps_per_s']:.0f} | "
+                    f"{relaxed} |"
+                )
+        lines.append("")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_figures(results: dict, stem: Path) -> list[Path]:
+    written = []
+    if "overlap" in results:
+        o = results["overlap"]["methods"]
+        fig, ax = plt.subplots(figsize=(7, 3))
+        names = list(o)
+        ax.barh(names, [o[k]["ns_per_pair"] for k in names], color="tab:blue")
+        ax.set_xscale("log")
+        ax.set_xlabel("ns per 12-gon pair (median)")
+        ax.invert_yaxis()
+        ax.set_title("Overlap of two 12-gons in shallow contact")
+        fig.tight_layout()
+        written.append(_save(fig, stem, "overlap"))
+    if "h1" in results:
+        h = results["h1"]["methods"]
+        fig, ax = plt.subplots(figsize=(7, 2.8))
+        names = list(h)
+        ax.barh(
+            names,
+            [h[k]["ms_per_step"] for k in names],
+            color=["tab:green" if "pymunk" in k else "tab:blue" for k in names],
+        )
+        ax.set_xscale("log")
+        ax.set_xlabel("ms per step (median)")
+        ax.invert_yaxis()
+        ax.set_title(f"h1 lattice, {results['h1']['bodies']} 12-gons")
+        fig.tight_layout()
+        written.append(_save(fig, stem, "h1"))
+    if "scaling" in results:
+        rows = results["scaling"]["rows"]
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        for scene, engine in sorted({(r["scene"], r["engine"]) for r in rows}):
+            sel = sorted(
+                (r for r in rows if r["scene"] == scene and r["engine"] == engine), key=lambda r: r["bodies"]
+            )
+            style = "-" if scene == "packing at rest" else "--"
+            n = [r["bodies"] for r in sel]
+            axes[0].loglog(n, [r["ms_per_step"] for r in sel], style, marker="o", label=f"{engine}, {scene}")
+            axes[1].semilogx(
+                n, [r["us_per_body_step"] for r in sel], style, marker="o", label=f"{engine}, {scene}"
+            )
+        axes[0].set_xlabel("bodies N")
+        axes[0].set_ylabel("ms per step")
+        axes[1].set_xlabel("bodies N")
+        axes[1].set_ylabel("µs per body-step")
+        axes[1].set_yscale("log")
+        axes[0].legend(fontsize=7)
+        fig.suptitle("Step time against N (12-gons of 1 mm)")
+        fig.tight_layout()
+        written.append(_save(fig, stem, "scaling"))
+    if "profile" in results:
+        p = results["profile"]
+        fig, ax = plt.subplots(figsize=(8, 2.8))
+        engines = list(p)
+        stages = list(next(iter(p.values()))["stages_ms"])
+        left = [0.0] * len(engines)
+        for stage in stages:
+            widths = [p[e]["stages_ms"][stage] / p[e]["step_ms"] for e in engines]
+            ax.barh(engines, widths, left=left, label=stage.split(" (")[0])
+            left = [a + b for a, b in zip(left, widths, strict=True)]
+        ax.set_xlabel("fraction of one h1 step")
+        ax.legend(fontsize=7, loc="lower right")
+        ax.set_title(
+            "Where one step goes: " + ", ".join(f"{e} {p[e]['step_ms']:.2f} ms" for e in engines), fontsize=9
+        )
+        fig.tight_layout()
+        written.append(_save(fig, stem, "profile"))
+    return written
+
+
+def _save(fig, stem: Path, name: str) -> Path:
+    path = stem.with_name(f"{stem.name}-{name}.png")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
