@@ -97,7 +97,11 @@ def _panel(ax, curves: dict, x: str, title: str, xlabel: str, slopes: dict | Non
     """One log–log panel: ``curves[name] = {x: [...], "error": [...]}``, one line per integrator."""
     for name, c in curves.items():
         colour, marker = STYLE[name]
-        ax.loglog(c[x], c["error"], marker=marker, color=colour, label=c.get("label", LABELS.get(name, name)))
+        # a blown-up run (error inf) is left out of the plot; it is listed in the case's details
+        xs, es = zip(
+            *[(a, e) for a, e in zip(c[x], c["error"], strict=True) if math.isfinite(a * e)], strict=True
+        )
+        ax.loglog(xs, es, marker=marker, color=colour, label=c.get("label", LABELS.get(name, name)))
     for name, p in (slopes or {}).items():
         c = curves[name]
         x0, e0 = c[x][-1], c["error"][-1]
@@ -325,7 +329,7 @@ def _collision_data(problem: str, mode: str) -> dict:
     theory, tau = _collision_theory(problem)
     loose, _ = _collision_theory.__wrapped__(problem, rtol=1e-10)
     phases = (np.arange(COLLISION_PHASES[mode]) + 0.5) / COLLISION_PHASES[mode]
-    data, evaluations = {}, {}
+    data, evaluations, blow_ups = {}, {}, []
     for name in INTEGRATORS:
         errors, walls, per_step = [], [], set()
         for n in COLLISION_N[mode]:
@@ -344,9 +348,16 @@ def _collision_data(problem: str, mode: str) -> dict:
                     )
                     calls = _counting(sim)
                     steps = math.ceil((t_touch + 1.25 * tau) / dt)
-                    sim.run(steps=1)
-                    after_first = calls[0]
-                    sim.run(steps=steps - 1)
+                    try:
+                        sim.run(steps=1)
+                        after_first = calls[0]
+                        sim.run(steps=steps - 1)
+                    except SimulationBlowUp as error:
+                        # beyond the scheme's stability (Gear at τ/dt = 8 on the damped corner):
+                        # recorded, and outside the fitted range τ/dt ≥ COLLISION_FIT_MIN
+                        blow_ups.append({"integrator": name, "n": n, "cause": error.cause})
+                        sq.append(math.inf)
+                        continue
                     per_step.add((calls[0] - after_first) / (steps - 1))
                     depth, rate = theory.state(steps * dt - t_touch)
                     y, v = sim.state.position[0, 1], sim.state.velocity[0, 1]
@@ -354,7 +365,8 @@ def _collision_data(problem: str, mode: str) -> dict:
                     sq.append(((v + rate) / SPEED) ** 2 + dy**2)
                     wall += sim.wall_time
             errors.append(math.sqrt(np.mean(sq)))
-            walls.append(wall / len(sq))
+            finite = sum(math.isfinite(e) for e in sq)
+            walls.append(wall / finite if finite else math.nan)
         data[name] = {
             "n": list(COLLISION_N[mode]),
             "dt": [tau / n for n in COLLISION_N[mode]],
@@ -379,6 +391,7 @@ def _collision_data(problem: str, mode: str) -> dict:
             "reference_error_rtol_1e-10_vs_1e-12": reference_error,
         },
         "phases": phases.tolist(),
+        "blow_ups": blow_ups,
     }
 
 
@@ -449,6 +462,7 @@ def test_integrator_collision(report, mode, problem):
                 "t_c_scene_s": d["t_c"],
                 "theory": d["theory"],
                 "error_ratio_verlet_over_gear6_at_finest_dt": ratio,
+                "blow_ups": d["blow_ups"],
             },
         )
         fig, ax = plt.subplots(figsize=(5, 4))
@@ -502,9 +516,10 @@ def test_work_precision_collision(report, mode, shape):
 
 
 # -- 3. twenty bodies ------------------------------------------------------------------------------
+# quick mode leaves out c0 = 3/20, whose errors here equal those of 3/16 to three digits (full mode)
 MANY = {
-    "quick": {"t_end": 2.0, "n": (10, 20, 40), "reference": 16 * 40},
-    "full": {"t_end": 4.0, "n": (10, 20, 40, 80, 160), "reference": 16 * 160},
+    "quick": {"t_end": 2.0, "n": (10, 20, 40), "reference": 16 * 40, "integrators": ("gear6", "verlet")},
+    "full": {"t_end": 4.0, "n": (10, 20, 40, 80, 160), "reference": 16 * 160, "integrators": INTEGRATORS},
 }
 RADIUS_12 = 0.5e-3
 
@@ -539,7 +554,7 @@ def _many_body_data(mode: str) -> dict:
     t_c = collision_time(_twenty_body_scene())
     t_end = cfg["t_end"] * t_c
     curves, references, evaluations, contacts = {}, {}, {}, {}
-    for name in INTEGRATORS:
+    for name in cfg["integrators"]:
         runs = {}
         for n in (*cfg["n"], cfg["reference"]):
             sim = Simulation(
@@ -565,7 +580,7 @@ def _many_body_data(mode: str) -> dict:
         }
         references[name] = ref
         evaluations[name] = sorted({runs[n][2] for n in runs})
-    spread = max(_rms_distance(references[a], references[b]) for a in INTEGRATORS for b in INTEGRATORS)
+    spread = max(_rms_distance(references[a], references[b]) for a in references for b in references)
     return {
         "curves": curves,
         "reference_spread": spread,
@@ -593,11 +608,12 @@ def test_integrator_many_body(report, mode):
         setup=f"20 12-gons (1 mm, μ = 0.5, γ_n = 0.1, gravity) on a jittered grid in a box with random "
         f"velocities (0.3 m/s) and spins; positions after {cfg['t_end']} t_c (t_c = collision_time of "
         f"the scene) at dt = t_c/n, n in {cfg['n']}, against a run of the same integrator at "
-        f"t_c/{cfg['reference']} (numpy engine). Error: RMS centroid distance / circumradius.",
+        f"t_c/{cfg['reference']} (numpy engine), integrators {cfg['integrators']}. Error: RMS centroid "
+        "distance / circumradius.",
         theory="Contacts open and close within the run: with damping the force jumps at every onset, "
         "and the tangential spring ξ ← ξ − k_t Y u_t dt is a first-order quadrature; every method is "
-        "expected first order. The references of the three integrators must agree far better than "
-        "the errors measured against them.",
+        "expected first order. The references of the integrators must agree far better than the "
+        "errors measured against them.",
     ) as case:
         d = _many_body_data(mode)
         curves = d["curves"]
@@ -670,12 +686,15 @@ def _box_height() -> float:
     return SIDE + FLIGHT * SPEED * _collision_theory_tau("flat_undamped")
 
 
-def _bounce(name: str, gamma_n: float, fraction: float, collisions: int, phase: float = 0.0) -> dict:
+def _bounce(
+    name: str, gamma_n: float, fraction: float, collisions: int, phase: float = 0.0, restitution: float = 1.0
+) -> dict:
     """A square face on between two walls, dt = t_c/fraction; kinetic energy after each collision.
 
     Returns the energies E_k / E_0 in free flight after each of ``collisions`` contacts (fewer if the
-    run blew up) and the SimulationBlowUp cause, if any. ``phase`` shifts the start by phase·dt of
-    flight, which moves the onset phases of all collisions.
+    run blew up or ran three times longer than the model needs, given its ``restitution``) and the
+    SimulationBlowUp cause, if any. ``phase`` shifts the start by phase·dt of flight, which moves the
+    onset phases of all collisions.
     """
     height = _box_height()
     scene = _wall_scene("flat", gamma_n, 0.5 * height, ceiling=height)
@@ -684,7 +703,8 @@ def _bounce(name: str, gamma_n: float, fraction: float, collisions: int, phase: 
     sim = Simulation(scene, dt, integrator=name, engine="reference", dt_check="ignore")
     e0 = sim.kinetic_energy()
     energies, touching, cause = [], False, None
-    limit = 3 * collisions * (FLIGHT + 1.5) * fraction
+    # steps the model needs: each flight is 1/e times longer than the one before, each contact ≈ t_c
+    limit = 3 * fraction * sum(FLIGHT / restitution**k + 1.5 for k in range(collisions))
     try:
         while len(energies) < collisions and sim.state.step < limit:
             sim.step()
@@ -770,8 +790,17 @@ def test_integrator_energy_drift(report, mode):
 
 STABILITY_GRID = (50, 30, 20, 15, 12, 10, 9, 8, 7, 6, 5.5, 5, 4.5, 4, 3.5, 3, 2.5, 2, 1.75, 1.5)
 STABILITY = {
-    "quick": {"grid": (50, 15, 10, 8, 6, 5, 4, 3, 2.5, 2, 1.75, 1.5), "collisions": 4, "phases": (0.0,)},
-    "full": {"grid": STABILITY_GRID, "collisions": 20, "phases": (0.0, 0.33, 0.67)},
+    "quick": {
+        "grid": (50, 15, 10, 8, 6, 5, 4, 3, 2.5, 2, 1.75, 1.5),
+        "collisions": {"undamped": 4, "damped": 4},
+        "phases": (0.0,),
+    },
+    # damped: ten collisions leave 0.8^10 ≈ 0.1 of the speed, and ten times longer flights
+    "full": {
+        "grid": STABILITY_GRID,
+        "collisions": {"undamped": 20, "damped": 10},
+        "phases": (0.0, 0.33, 0.67),
+    },
 }
 STABILITY_DAMPING = {"undamped": 0.0, "damped": GAMMA_PAPER}
 RESOLVED_STEPS = 4  # steps per contact below which the linear stability bound is not compared
@@ -800,8 +829,9 @@ def _stability_data(mode: str) -> dict:
         for name in INTEGRATORS:
             rows = []
             for fraction in cfg["grid"]:
-                runs = [_bounce(name, gamma_n, fraction, cfg["collisions"], p) for p in cfg["phases"]]
-                finished = all(r["cause"] is None and len(r["energies"]) == cfg["collisions"] for r in runs)
+                count = cfg["collisions"][damping]
+                runs = [_bounce(name, gamma_n, fraction, count, p, restitution) for p in cfg["phases"]]
+                finished = all(r["cause"] is None and len(r["energies"]) == count for r in runs)
                 # energy after the last collision against the model's E0·e^(2N)
                 growth = max(
                     (
