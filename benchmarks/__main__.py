@@ -13,7 +13,7 @@ from benchmarks import suite
 from benchmarks.report import write_figures, write_markdown
 from benchmarks.timing import machine
 
-SECTIONS = ("overlap", "h1", "profile", "scaling")
+SECTIONS = ("overlap", "h1", "profile", "scaling", "coldstart")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,6 +56,9 @@ def main(argv: list[str] | None = None) -> int:
             reference_max=100 if quick else 1000,
             steps_for=suite.default_steps,
         )
+    if "coldstart" in sections:
+        print("cold and warm start of the compiled engine", flush=True)
+        results["coldstart"] = suite.coldstart_section(repeats=1 if quick else 3)
     if args.end_to_end:
         print(f"end to end: {', '.join(args.heaps)} at base {args.base}", flush=True)
         results["end_to_end"] = suite.end_to_end_section(args.heaps, args.base)

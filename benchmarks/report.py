@@ -36,13 +36,15 @@ def write_markdown(results: dict, path: Path) -> None:
         lines += [
             f"## Overlap cost per 12-gon pair ({o['pairs']} shallow contacts, {o['overlapping']} overlap)",
             "",
-            "| method | ns per pair | spread | relative to overlap_batch | wall/CPU |",
-            "| --- | ---: | ---: | ---: | ---: |",
+            "| method | ns per pair | CPU ns per pair | spread | relative to overlap_batch | wall/CPU |",
+            "| --- | ---: | ---: | ---: | ---: | ---: |",
         ]
         for name, r in o["methods"].items():
             t = r["timing"]
             lines.append(
-                f"| {name} | {r['ns_per_pair']:.0f} | {_spread(t)} | {r['relative_to_numpy_batch']:.3g} | "
+                f"| {name} | {r['ns_per_pair']:.0f} | {1e9 * t['cpu_median_s'] / r['pairs']:.0f} | "
+                f"{_spread(t)} | "
+                f"{r['relative_to_numpy_batch']:.3g} | "
                 f"{t['median_s'] / max(t['cpu_median_s'], 1e-12):.2f} |"
             )
         lines.append("")
@@ -51,14 +53,14 @@ def write_markdown(results: dict, path: Path) -> None:
         lines += [
             f"## h1 lattice at paper scale: {h['bodies']} bodies ({h['fixed']} fixed), dt {h['dt_s']:.3g} s",
             "",
-            "| method | ms per step | spread | pymunk / this (median, min–max) | wall/CPU |",
-            "| --- | ---: | ---: | ---: | ---: |",
+            "| method | ms per step | CPU ms | spread | pymunk / this (min–max) | same, CPU | wall/CPU |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
         ]
         for name, r in h["methods"].items():
             t, p = r["timing"], r["pymunk_over_this"]
             lines.append(
-                f"| {name} | {r['ms_per_step']:.3f} | {_spread(t)} | "
-                f"{p['median']:.2f} ({p['min']:.2f}–{p['max']:.2f}) | "
+                f"| {name} | {r['ms_per_step']:.3f} | {1e3 * t['cpu_median_s']:.3f} | {_spread(t)} | "
+                f"{p['median']:.2f} ({p['min']:.2f}–{p['max']:.2f}) | {p['cpu_median']:.2f} | "
                 f"{t['median_s'] / max(t['cpu_median_s'], 1e-12):.2f} |"
             )
         for name, r in h["methods"].items():
@@ -67,7 +69,8 @@ def write_markdown(results: dict, path: Path) -> None:
                     v = r[key]
                     lines.append(
                         f"\n{name} is {v['median']:.1f}× faster than dempoly {label} per step "
-                        f"(repeat by repeat: {v['min']:.1f}–{v['max']:.1f})."
+                        f"(repeat by repeat: {v['min']:.1f}–{v['max']:.1f}; "
+                        f"from CPU time {v['cpu_median']:.1f}×)."
                     )
         lines.append("")
     if "scaling" in results:
@@ -75,13 +78,13 @@ def write_markdown(results: dict, path: Path) -> None:
         lines += [
             "## Step time against N",
             "",
-            "| scene | bodies | engine | ms per step | µs per body-step | spread | contacts | rebuilds |",
-            "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |",
+            "| scene | bodies | engine | ms/step | CPU ms | µs/body-step | spread | contacts | rebuilds |",
+            "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
         ]
         for r in s["rows"]:
             lines.append(
                 f"| {r['scene']} | {r['bodies']} | {r['engine']} | {r['ms_per_step']:.3f} | "
-                f"{r['us_per_body_step']:.3f} | "
+                f"{1e3 * r['timing']['cpu_median_s']:.3f} | {r['us_per_body_step']:.3f} | "
                 f"{_spread(r['timing'])} | {r['contacts']} | {r['list_rebuilds_per_step']:.3f} |"
             )
         lines += ["", "Cost per body-step, largest over smallest across N (1 = linear scaling):", ""]
@@ -100,6 +103,19 @@ def write_markdown(results: dict, path: Path) -> None:
                 f"| {engine} | {r['step_ms']:.3f} | "
                 + " | ".join(f"{r['stages_ms'][k]:.3f}" for k in stages)
                 + f" | {r['neighbour_list_rebuild_ms']:.3f} |"
+            )
+        lines.append("")
+    if "coldstart" in results and "pending" not in results["coldstart"]:
+        c = results["coldstart"]
+        lines += [
+            "## Compiled engine: start-up (fresh interpreter, numba cache on disk)",
+            "",
+            "| cache | import dempoly.engines.compiled (s) | first two steps incl. JIT or cache load (s) |",
+            "| --- | ---: | ---: |",
+        ]
+        for kind in ("cold", "warm"):
+            lines.append(
+                f"| {kind} | {c[kind]['import_s_median']:.2f} | {c[kind]['first_steps_s_median']:.2f} |"
             )
         lines.append("")
     if "end_to_end" in results:

@@ -13,7 +13,14 @@ from benchmarks.timing import Timing, measure, ratio
 from dempoly import Scene, Simulation, overlap, overlap_batch, suggest_dt
 from dempoly.engines import ENGINES
 
-__all__ = ["overlap_section", "scaling_section", "h1_section", "profile_section", "end_to_end_section"]
+__all__ = [
+    "overlap_section",
+    "scaling_section",
+    "h1_section",
+    "profile_section",
+    "coldstart_section",
+    "end_to_end_section",
+]
 
 
 def _engines() -> list[str]:
@@ -315,6 +322,51 @@ def profile_section(repeats: int, calls: dict[str, int]) -> dict:
         parts = ", ".join(f"{k.split(' (')[0]} {v:.3f}" for k, v in r["stages_ms"].items())
         print(f"  {engine:9s} step {r['step_ms']:.3f} ms: {parts}", flush=True)
     return out
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Cold start of the compiled engine
+# ---------------------------------------------------------------------------------------------------------
+
+
+def coldstart_section(repeats: int) -> dict:
+    """Seconds from a fresh interpreter to a compiled engine ready to step, with an empty and a warm cache.
+
+    Each run is a new Python process with ``NUMBA_CACHE_DIR`` pointing at a fresh directory (cold: every
+    kernel is compiled and written) and then at the same directory again (warm: loaded from disk). The
+    time is that of `dempoly.engines.compiled.warm_up` (two steps of a two-body scene with a wall), and
+    separately the import of dempoly with numba.
+    """
+    import json
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    if "compiled" not in ENGINES:
+        return {"pending": "numba is not available"}
+    code = (
+        "import time, json; t0 = time.perf_counter(); import dempoly.engines.compiled as c; "
+        "t1 = time.perf_counter(); w = c.warm_up(); "
+        "print(json.dumps({'import_s': t1 - t0, 'first_steps_s': w}))"
+    )
+    runs = {"cold": [], "warm": []}
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            for kind in ("cold", "warm"):
+                done = subprocess.run(
+                    [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600
+                )
+                runs[kind].append(json.loads(done.stdout.strip().splitlines()[-1]))
+    return {
+        kind: {
+            "first_steps_s_median": float(np.median([r["first_steps_s"] for r in rs])),
+            "import_s_median": float(np.median([r["import_s"] for r in rs])),
+            "runs": rs,
+        }
+        for kind, rs in runs.items()
+    }
 
 
 # ---------------------------------------------------------------------------------------------------------

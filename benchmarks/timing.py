@@ -31,6 +31,7 @@ class Timing(dict):
             spread=float((np.percentile(w, 75) - np.percentile(w, 25)) / (2 * np.median(w))),
             cpu_median_s=float(np.median(c)),
             repeats_s=[float(x) for x in w],
+            cpu_repeats_s=[float(x) for x in c],
             calls_per_repeat=int(calls),
             **extra,
         )
@@ -53,9 +54,19 @@ def measure(
 
 
 def ratio(slow: Timing, fast: Timing) -> dict:
-    """Median and range of slow/fast, repeat by repeat (the two measured alternately in one run)."""
+    """Median and range of slow/fast, repeat by repeat (the two measured alternately in one run).
+
+    ``cpu_median``: the same from the process's CPU time, which other processes on the machine do not
+    inflate (wall time does, whenever this process waits for a core).
+    """
     r = np.asarray(slow["repeats_s"]) / np.asarray(fast["repeats_s"])
-    return {"median": float(np.median(r)), "min": float(np.min(r)), "max": float(np.max(r))}
+    c = np.asarray(slow["cpu_repeats_s"]) / np.maximum(np.asarray(fast["cpu_repeats_s"]), 1e-12)
+    return {
+        "median": float(np.median(r)),
+        "min": float(np.min(r)),
+        "max": float(np.max(r)),
+        "cpu_median": float(np.median(c)),
+    }
 
 
 def _version(name: str) -> str | None:
