@@ -28,7 +28,8 @@ class SimulationBlowUp(DempolyError, RuntimeError):
     bodies : tuple of int
         The bodies involved (negative numbers are walls: ``-1 - wall_index``).
     cause : str
-        ``"non-finite"``, ``"overlap"``, ``"undefined-normal"`` or ``"energy"``.
+        ``"non-finite"``, ``"overlap"``, ``"undefined-normal"``, ``"energy"`` or ``"speed"``
+        (a body moves more than a quarter of the smallest radius in one step: contacts would be missed).
     """
 
     def __init__(self, message: str, *, step: int, bodies: tuple[int, ...], cause: str) -> None:

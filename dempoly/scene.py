@@ -19,13 +19,28 @@ from dempoly.geometry import (
 )
 from dempoly.state import Model, pad_polygons
 
-__all__ = ["Scene", "BodyRecord", "collision_time", "suggest_dt", "DT_SAFE_FRACTION", "DT_SUGGEST_FRACTION"]
+__all__ = [
+    "Scene",
+    "BodyRecord",
+    "collision_time",
+    "suggest_dt",
+    "DT_SAFE_FRACTION",
+    "DT_SUGGEST_FRACTION",
+    "DT_UNSTABLE_FRACTION",
+]
 
-# suggest_dt returns this fraction of the stiffest pair's collision time; a dt above
-# DT_SAFE_FRACTION of it warns. Gear6 resolves a flat collision to ~1e-6 in e at t_c/50 and becomes
-# unstable near t_c/7 (see validation/test_integrators.py for the measured limits).
+# suggest_dt returns DT_SUGGEST_FRACTION of the stiffest pair's collision time t_c; a dt above
+# DT_SAFE_FRACTION of it warns, and one above DT_UNSTABLE_FRACTION is refused unless
+# dt_check="ignore". Measured (validation stiff.dt, integrator.*, restitution): at t_c/50 the
+# restitution coefficient of a damped flat contact is resolved to ~1e-3 (the damping force jumps
+# when a contact opens, a first-order error ~0.6·(c/m)·dt); Gear6's step matrix for a linear contact
+# with γ_n = 0.1 has spectral radius > 1 above dt = 0.181 t_c, so a resting contact goes unstable.
 DT_SUGGEST_FRACTION = 1.0 / 50.0
 DT_SAFE_FRACTION = 1.0 / 15.0
+DT_UNSTABLE_FRACTION = 1.0 / 6.0
+# A rounded polygon's contact stiffens with depth (the chord of the overlap grows like sqrt(δ)): the
+# stiffness bound uses at least the chord of the bounding circle cut 1 % of its radius deep.
+ROUNDED_DEPTH_FRACTION = 0.01
 
 
 @dataclass
@@ -184,15 +199,20 @@ def _inradius(body: NDArray) -> float:
 def collision_time(scene: Scene) -> float:
     """Undamped duration (s) of the stiffest, lightest flat contact the scene can have.
 
-    A flat face of length s pressed by δ gives A = s δ, so F = (Y s / l) δ is linear with
-    k = Y s / l, and t_c = π sqrt(m_red / k) (ANALYTIC.md). The bound takes the longest edge,
-    the smallest characteristic length (two bodies of the smallest inradius) and the smallest
-    reduced mass in the scene, so no pair is stiffer or lighter.
+    A flat face of length s pressed by δ gives A ≈ s δ, so F = (Y s / l) δ is linear with
+    k = Y s / l, and t_c = π sqrt(m_red / k) (ANALYTIC.md). The bound takes the longest edge, the
+    smallest characteristic length (two bodies of the smallest inradius) and the smallest reduced
+    mass in the scene. Many-sided polygons behave round: their contact's chord, and so its
+    stiffness, grows with depth, so s is at least the chord of the bounding circle at a depth of
+    ROUNDED_DEPTH_FRACTION of its radius (0.28 R; a 12-gon's edge, 0.52 R, is longer). Deeper
+    rounded contacts (fast impacts) are stiffer still; choose dt for the impact speed there.
     """
     movable = [r for r in scene.bodies if not r.fixed]
     if not movable:
         return math.inf
     s_max = max(float(np.max(np.hypot(*(np.roll(r.vertices, -1, 0) - r.vertices).T))) for r in scene.bodies)
+    depth = ROUNDED_DEPTH_FRACTION
+    s_max = max(s_max, max(2.0 * r.radius * math.sqrt(2.0 * depth - depth**2) for r in scene.bodies))
     r_in = min(_inradius(r.vertices) for r in scene.bodies)
     # paper: 2(r + r) = 4 r_in for two bodies and 4 r_in for a wall; reduced: 4 r² / 2r = 2 r_in.
     l_min = (2.0 if scene.params.reduced else 4.0) * r_in

@@ -31,7 +31,14 @@ from dempoly.engines import UNAVAILABLE, fastest_engine, get_engine
 from dempoly.errors import InvalidParameterError, SimulationBlowUp, TimeStepError, TimeStepWarning
 from dempoly.integrators import get_integrator
 from dempoly.neighbors import NeighbourList
-from dempoly.scene import DT_SAFE_FRACTION, BodyRecord, Scene, collision_time
+from dempoly.scene import (
+    DT_SAFE_FRACTION,
+    DT_SUGGEST_FRACTION,
+    DT_UNSTABLE_FRACTION,
+    BodyRecord,
+    Scene,
+    collision_time,
+)
 from dempoly.state import ContactHistory, State
 
 __all__ = ["Simulation"]
@@ -138,19 +145,28 @@ class Simulation:
         method = "all" if (self.shortcuts and m.n_bodies <= 2) else self.neighbour_method
         self.neighbour_list = NeighbourList(m.radius, m.fixed, list(self.scene.walls), self.skin, method)
         self._inv_mass = m.inv_mass[:, None]
+        self._smallest_radius = float(np.min(m.radius))
         self._inv_inertia = m.inv_inertia
         self._gravity = np.where(m.fixed[:, None], 0.0, m.gravity[None, :])
         self._last: dict[str, NDArray] | None = None
         self._energy_reference: tuple[float, float] | None = None
 
     def _check_dt(self) -> None:
+        """Warn above DT_SAFE_FRACTION of t_c; refuse above DT_UNSTABLE_FRACTION (see dempoly.scene)."""
         t_c = collision_time(self.scene)
         if self.dt_check == "ignore" or not self.dt > DT_SAFE_FRACTION * t_c:
             return
         message = (
             f"dt = {self.dt:.3g} s is above {DT_SAFE_FRACTION:.3g} of the stiffest collision time "
-            f"t_c = {t_c:.3g} s; use dempoly.suggest_dt(scene) = {t_c / 50:.3g} s or smaller"
+            f"t_c = {t_c:.3g} s; use dempoly.suggest_dt(scene) = {DT_SUGGEST_FRACTION * t_c:.3g} s or smaller"
         )
+        if self.dt > DT_UNSTABLE_FRACTION * t_c:
+            # Beyond the integrator's linear stability a resting contact starts to bounce, and the
+            # energy it gains can stay too small to notice: refuse rather than compute nonsense.
+            raise TimeStepError(
+                f"{message}. Above {DT_UNSTABLE_FRACTION:.3g} t_c a resting contact is unstable "
+                "(Gear6's limit is 0.18 t_c); pass dt_check='ignore' to run anyway"
+            )
         if self.dt_check == "raise":
             raise TimeStepError(message)
         warnings.warn(message, TimeStepWarning, stacklevel=3)
@@ -283,6 +299,19 @@ class Simulation:
                 step=s.step,
                 bodies=bodies,
                 cause="non-finite",
+            )
+        # A body that moves more than a quarter of the smallest bounding radius in one step can pass
+        # through a thin partner between two force evaluations (tunnelling): contacts would be missed.
+        speed2 = s.qdot[:, 0] ** 2 + s.qdot[:, 1] ** 2
+        fastest = int(np.argmax(speed2)) if speed2.size else 0
+        if speed2.size and speed2[fastest] * self.dt**2 > (0.25 * self._smallest_radius) ** 2:
+            raise SimulationBlowUp(
+                f"step {s.step}: body {fastest} moves {np.sqrt(speed2[fastest]) * self.dt:.3g} m per step, "
+                f"more than a quarter of the smallest body's radius ({self._smallest_radius:.3g} m): "
+                f"contacts would be missed. Reduce dt (now {self.dt:.3g} s) or the speeds.",
+                step=s.step,
+                bodies=(fastest,),
+                cause="speed",
             )
         if s.step % 16 == 0 and math.isfinite(self.energy_growth):
             e0, scale = self._energy_reference

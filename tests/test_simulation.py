@@ -226,9 +226,9 @@ def test_too_large_dt_warns_or_raises():
     scene = agitated_scene(n=4)
     t_c = collision_time(scene)
     with pytest.warns(TimeStepWarning, match="suggest_dt"):
-        Simulation(scene, t_c / 3)
+        Simulation(scene, t_c / 10)
     with pytest.raises(TimeStepError, match="suggest_dt"):
-        Simulation(scene, t_c / 3, dt_check="raise")
+        Simulation(scene, t_c / 10, dt_check="raise")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         Simulation(scene, suggest_dt(scene))
@@ -293,3 +293,32 @@ def test_bad_scene_arguments():
         Scene(thickness=0)
     with pytest.raises(InvalidParameterError, match="no bodies"):
         Simulation(Scene(), 1e-6)
+
+
+def test_tunnelling_speed_is_caught():
+    scene = Scene(gravity=(0, 0))
+    scene.add_wall([(1e-3, -1e-2), (2e-3, -1e-2), (2e-3, 1e-2), (1e-3, 1e-2)])
+    scene.add_body(regular_polygon(4, 0.5e-3), (0.0, 0.0), velocity=(3600.0, 0.0))
+    sim = Simulation(scene, suggest_dt(scene))
+    with pytest.raises(SimulationBlowUp, match="per step") as info:
+        sim.step()
+    assert info.value.cause == "speed" and info.value.bodies == (0,)
+
+
+def test_dt_beyond_stability_is_refused_unless_ignored():
+    scene = agitated_scene(n=4)
+    t_c = collision_time(scene)
+    with pytest.raises(TimeStepError, match="unstable"):
+        Simulation(scene, t_c / 4)
+    Simulation(scene, t_c / 4, dt_check="ignore")
+
+
+def test_suggest_dt_accounts_for_rounded_contacts():
+    # a 256-gon's edge is short, but its contact chord grows with depth: the bound must not be the edge
+    scene = Scene()
+    scene.add_body(regular_polygon(256, 0.5e-3), (0, 0))
+    r = 0.5e-3
+    m = 5000 * 0.5 * 256 * r**2 * np.sin(2 * np.pi / 256)
+    r_in = r * np.cos(np.pi / 256)
+    chord = 2 * r * np.sqrt(2 * 0.01 - 0.01**2)
+    assert collision_time(scene) == pytest.approx(np.pi * np.sqrt(m / (1e7 * chord / (4 * r_in))), rel=1e-12)

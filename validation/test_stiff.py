@@ -48,6 +48,7 @@ from dempoly import (
     Scene,
     Simulation,
     SimulationBlowUp,
+    TimeStepError,
     TimeStepWarning,
     collision_time,
     regular_polygon,
@@ -903,8 +904,15 @@ def test_stiff_dt(report, mode):
             dt = f * t_c
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                sim = Simulation(scene, dt, engine=ENGINE)
-            warned = any(issubclass(w.category, TimeStepWarning) for w in caught)
+                try:
+                    sim = Simulation(scene, dt, engine=ENGINE)
+                    refused_default = None
+                except TimeStepError as error:  # beyond DT_UNSTABLE_FRACTION: refused by default
+                    refused_default = str(error)
+                    sim = Simulation(scene, dt, engine=ENGINE, dt_check="ignore")
+            warned = (
+                any(issubclass(w.category, TimeStepWarning) for w in caught) or refused_default is not None
+            )
             try:
                 Simulation(scene, dt, engine=ENGINE, dt_check="raise")
                 refused = False
@@ -926,12 +934,18 @@ def test_stiff_dt(report, mode):
             offset = abs(depth - equilibrium) / (0.5 * equilibrium)
             if outcome == "stable" and offset > 1.0:
                 outcome = "spurious motion, no exception"
+            if refused_default is not None:
+                # what a user gets with the default dt_check: a TimeStepError before any step; the run
+                # above (dt_check="ignore") shows what refusing prevents
+                outcome = f"refused (TimeStepError); with dt_check='ignore': {outcome}"
             good = warned == (f > DT_SAFE_FRACTION) and refused == warned
             if radius <= 1.0:
                 good &= outcome == "stable"
             else:
-                good &= outcome == "stable" or (
-                    outcome == "blow-up" and f"step {blown}" in message and "dt" in message
+                good &= (
+                    outcome == "stable"
+                    or outcome.startswith("refused")
+                    or (outcome == "blow-up" and f"step {blown}" in message and "dt" in message)
                 )
             ok &= good
             threshold = sim.energy_growth * (sim._energy_reference[1] if sim._energy_reference else math.nan)
@@ -949,6 +963,7 @@ def test_stiff_dt(report, mode):
                     "energy_check_threshold_J": threshold,
                     "TimeStepWarning": warned,
                     "TimeStepError": refused,
+                    "refused_by_default": refused_default,
                     "wall_time_s": time.perf_counter() - start,
                     "ok": good,
                 }
@@ -958,10 +973,15 @@ def test_stiff_dt(report, mode):
         )
         first = next((r["dt_over_t_c"] for r in rows if r["outcome"] == "blow-up"), None)
         spurious = [r["dt_over_t_c"] for r in rows if r["outcome"].startswith("spurious")]
+        refused_at = [r["dt_over_t_c"] for r in rows if r["outcome"].startswith("refused")]
         case.record(
-            measured={"first_blow_up_dt_over_t_c": first, "spurious_motion_at_dt_over_t_c": spurious},
+            measured={
+                "first_blow_up_dt_over_t_c": first,
+                "spurious_motion_at_dt_over_t_c": spurious,
+                "refused_at_dt_over_t_c": refused_at,
+            },
             expected={"gear6_linear_limit_dt_over_t_c": limit, "spurious_motion_at_dt_over_t_c": []},
-            tolerance="stable where rho <= 1; where rho > 1 SimulationBlowUp or rest",
+            tolerance="stable where rho <= 1; where rho > 1 refused, SimulationBlowUp or rest",
             passed=ok,
             details={
                 "why": "outcomes predicted from the linear step matrix (no tolerance: a classification); "
