@@ -1,0 +1,224 @@
+"""Figures of the heaps like the paper's: Fig. 2 (the heaps drawn) and Fig. 3 (stress along the base).
+
+Plotting sits outside the engine: these functions read heaps and profiles and never change them.
+Lengths are drawn in mm, stresses in Pa with compression positive, z vertical.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+
+from dempoly.heaps import SPACING, Heap  # noqa: E402
+from dempoly.stress import BaseProfile, particle_stress  # noqa: E402
+
+__all__ = [
+    "particle_pressure",
+    "draw_heap",
+    "plot_profiles",
+    "average_profiles",
+    "figure_heap",
+    "figure_stress",
+    "figure2",
+    "figure3",
+    "save",
+]
+
+_COLOURS = {"h1": "tab:blue", "h2": "tab:orange", "h3": "tab:green"}
+
+
+def particle_pressure(heap: Heap) -> np.ndarray:
+    """Pressure p = (S_xx + S_zz)/2 of each body in Pa, compression positive (`particle_stress`)."""
+    sigma = particle_stress(heap.sim)
+    return -0.5 * (sigma[:, 0, 0] + sigma[:, 1, 1])
+
+
+def draw_heap(heap: Heap, ax=None, *, forces: bool = True, pressure: bool = True, colorbar: bool = True):
+    """Draw a heap's particles (coloured by pressure), its floor and, optionally, its force network.
+
+    Only the heap (`Heap.particles`) and the floor under it are drawn; particles that rolled away are
+    left out. Force lines join the centres of touching particles (to the force point for a wall),
+    their width proportional to the normal force.
+    """
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 4))
+    sim = heap.sim
+    m = sim.model
+    members = heap.particles
+    pos = sim.state.position
+    x_lo, x_hi = pos[members, 0].min() - 2 * SPACING, pos[members, 0].max() + 2 * SPACING
+    floor = m.fixed & (pos[:, 0] > x_lo) & (pos[:, 0] < x_hi)
+    world = m.body_world_vertices(sim.state.q)
+    show = np.flatnonzero(members | floor)
+    polys = [world[k, : m.counts[k]] * 1e3 for k in show]
+    collection = PolyCollection(polys, edgecolors="0.3", linewidths=0.25)
+    if pressure:
+        p = particle_pressure(heap)
+        values = np.where(m.fixed[show], np.nan, p[show])
+        collection.set_array(np.ma.masked_invalid(values))
+        collection.set_cmap("viridis")
+        collection.set_clim(0.0, float(np.nanmax(values)) if np.isfinite(values).any() else 1.0)
+        cmap = collection.get_cmap().copy()
+        cmap.set_bad("0.55")
+        collection.set_cmap(cmap)
+    else:
+        collection.set_facecolors(np.where(m.fixed[show, None], [[0.55] * 3 + [1]], [[0.85] * 3 + [1]]))
+    ax.add_collection(collection)
+    for w in range(m.n_walls):
+        wall = m.walls[w, : m.wall_counts[w]].copy()
+        wall[:, 0] = np.clip(wall[:, 0], x_lo, x_hi)
+        ax.add_collection(PolyCollection([wall * 1e3], facecolors="0.3", edgecolors="0.1"))
+    if forces:
+        c = sim.contacts()
+        keep = members[c["i"]] | ((c["j"] >= 0) & members[np.maximum(c["j"], 0)])
+        start = pos[c["i"][keep]]
+        j = c["j"][keep]
+        end = np.where((j >= 0)[:, None], pos[np.maximum(j, 0)], c["point"][keep])
+        fn = np.maximum(c["fn"][keep], 0.0)
+        if fn.size:
+            width = 2.5 * fn / max(float(fn.max()), 1e-300)
+            ax.add_collection(
+                LineCollection(np.stack([start, end], axis=1) * 1e3, linewidths=width, colors="firebrick")
+            )
+    top = pos[members, 1].max() + 2 * SPACING
+    ax.set_xlim(x_lo * 1e3, x_hi * 1e3)
+    ax.set_ylim((heap.floor_level - 1.5 * SPACING) * 1e3, top * 1e3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("z (mm)")
+    if pressure and colorbar:
+        ax.figure.colorbar(
+            collection, ax=ax, shrink=0.8, label="pressure (S_xx+S_zz)/2 (Pa, compression > 0)"
+        )
+    return ax
+
+
+def average_profiles(profiles: Sequence[BaseProfile]) -> dict:
+    """Mean and spread over several profiles with the same bins (several seeds of one heap).
+
+    Returns ``x`` (m) and, for S_zz, S_xz, S_xx, phi_deg and antisymmetric, ``mean``, ``std``
+    (sample standard deviation over the profiles, 0 for one) and ``sem`` (standard error of the mean),
+    ignoring bins a profile left empty; ``n`` is the number of profiles averaged per bin. φ is
+    averaged as a number: fine at the base of a heap, where it stays well inside (0°, 180°).
+    """
+    x = profiles[0].x
+    for p in profiles[1:]:
+        if p.x.shape != x.shape or not np.allclose(p.x, x):
+            raise ValueError("profiles to average must have the same bins")
+    out: dict = {"x": x, "count": len(profiles)}
+    for key in ("S_zz", "S_xz", "S_xx", "phi_deg", "antisymmetric"):
+        data = np.array([getattr(p, key) for p in profiles], dtype=float)
+        finite = np.isfinite(data)
+        n = finite.sum(axis=0)
+        mean = np.where(n > 0, np.where(finite, data, 0.0).sum(axis=0) / np.maximum(n, 1), np.nan)
+        squares = np.where(finite, data - mean, 0.0) ** 2
+        std = np.where(n > 1, np.sqrt(squares.sum(axis=0) / np.maximum(n - 1, 1)), 0.0)
+        sem = np.where(n > 0, std / np.sqrt(np.maximum(n, 1)), np.nan)
+        out[key] = {"mean": mean, "std": std, "sem": sem, "n": n}
+    return out
+
+
+def plot_profiles(axes, label: str, profiles: Sequence[BaseProfile], colour: str | None = None) -> None:
+    """Plot S_zz and S_xz on ``axes[0]`` and φ on ``axes[1]``, the seed spread (±1 std) shaded."""
+    avg = average_profiles(profiles)
+    x = avg["x"] * 1e3
+    many = len(profiles) > 1
+    suffix = f" ({len(profiles)} seeds)" if many else ""
+    for key, style in (("S_zz", "-"), ("S_xz", "--")):
+        mean, std = avg[key]["mean"], avg[key]["std"]
+        axes[0].plot(x, mean, style, color=colour, marker="o", ms=3, label=f"{label} {key}{suffix}")
+        if many:
+            axes[0].fill_between(x, mean - std, mean + std, color=colour, alpha=0.2, lw=0)
+    mean, std = avg["phi_deg"]["mean"], avg["phi_deg"]["std"]
+    axes[1].plot(x, mean, "-", color=colour, marker="o", ms=3, label=f"{label}{suffix}")
+    if many:
+        axes[1].fill_between(x, mean - std, mean + std, color=colour, alpha=0.2, lw=0)
+
+
+def _label_stress_axes(axes, band: str) -> None:
+    axes[0].axhline(0.0, color="0.6", lw=0.5)
+    axes[0].set_xlabel("x (mm)")
+    axes[0].set_ylabel("stress (Pa, compression > 0)")
+    axes[0].set_title("S_zz (solid), S_xz (dashed) at the base")
+    axes[0].figure.suptitle(band, fontsize=9)
+    axes[0].legend(fontsize=7)
+    axes[1].axhline(90.0, color="0.6", lw=0.5)
+    axes[1].set_xlabel("x (mm)")
+    axes[1].set_ylabel("φ (degrees, counter-clockwise from horizontal)")
+    axes[1].set_title("major principal axis")
+    axes[1].legend(fontsize=7)
+
+
+def _band_text(profile: BaseProfile) -> str:
+    height = (profile.band[1] - profile.band[0]) * 1e3
+    return (
+        f"stress averaged over the particles in bins {profile.bin_width * 1e3:.2f} mm wide, "
+        f"centres less than {height:.2f} mm above the floor"
+    )
+
+
+def figure_heap(heap: Heap, title: str | None = None):
+    """One heap drawn with pressure colours and force network (a panel of Fig. 2)."""
+    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=120)
+    draw_heap(heap, ax)
+    s = heap.shape()
+    ax.set_title(
+        title
+        or f"{heap.kind}: {int(heap.particles.sum())} particles, base {heap.base}, "
+        f"μ = {heap.parameters['mu']}, slope {s['angle_deg']:.1f}°, t = {heap.sim.time:.3f} s"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def figure_stress(heap: Heap, profile: BaseProfile | None = None):
+    """S_zz, S_xz (and S_xx dotted) along the base of one heap, and φ (one heap's Fig. 3)."""
+    profile = heap.profile() if profile is None else profile
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=120)
+    colour = _COLOURS.get(heap.kind)
+    plot_profiles(axes, heap.kind, [profile], colour)
+    axes[0].plot(profile.x * 1e3, profile.S_xx, ":", color=colour, label=f"{heap.kind} S_xx")
+    _label_stress_axes(axes, _band_text(profile))
+    fig.tight_layout()
+    return fig
+
+
+def figure2(heaps: Mapping[str, Heap]):
+    """Fig. 2: the heaps (one per kind, e.g. the first seed) drawn one above the other."""
+    fig, axes = plt.subplots(len(heaps), 1, figsize=(9, 3.2 * len(heaps)), dpi=120, squeeze=False)
+    for ax, (kind, heap) in zip(axes[:, 0], heaps.items(), strict=True):
+        draw_heap(heap, ax)
+        s = heap.shape()
+        ax.set_title(
+            f"{kind}: {int(heap.particles.sum())} particles, μ = {heap.parameters['mu']}, "
+            f"slope {s['angle_deg']:.1f}°"
+        )
+    fig.tight_layout()
+    return fig
+
+
+def figure3(profiles: Mapping[str, Sequence[BaseProfile]]):
+    """Fig. 3: S_zz and S_xz along the base for each heap kind (left) and φ (right), seeds averaged."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), dpi=120)
+    first = None
+    for kind, group in profiles.items():
+        plot_profiles(axes, kind, group, _COLOURS.get(kind))
+        first = first or group[0]
+    _label_stress_axes(axes, _band_text(first))
+    fig.tight_layout()
+    return fig
+
+
+def save(fig, path: str | Path) -> Path:
+    """Write ``fig`` as PNG to ``path`` and close it."""
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
