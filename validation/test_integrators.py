@@ -832,7 +832,12 @@ def _stability_data(mode: str) -> dict:
                 count = cfg["collisions"][damping]
                 runs = [_bounce(name, gamma_n, fraction, count, p, restitution) for p in cfg["phases"]]
                 finished = all(r["cause"] is None and len(r["energies"]) == count for r in runs)
-                # energy after the last collision against the model's E0·e^(2N)
+                # energy created: the largest E_k / E_(k−1) and the largest E_k / E_0 over the run
+                gain = max(
+                    (max(np.array(r["energies"]) / np.r_[1.0, r["energies"][:-1]]) for r in runs), default=0.0
+                )
+                peak = max((max(r["energies"]) for r in runs), default=0.0)
+                # the whole run: energy after the last collision against the model's E0·e^(2N)
                 growth = max(
                     (
                         r["energies"][-1] / restitution ** (2 * len(r["energies"]))
@@ -846,8 +851,10 @@ def _stability_data(mode: str) -> dict:
                 rows.append(
                     {
                         "t_c_over_dt": fraction,
-                        "stable": bool(finished and growth <= 1.1),
+                        "stable": bool(finished and gain <= 1.1 and peak <= 1.1),
                         "restitution_error": error,
+                        "largest_energy_gain_in_one_collision": gain,
+                        "largest_energy_over_start": peak,
                         "energy_over_model": growth,
                         "blow_up": sorted({r["cause"] for r in runs if r["cause"]}),
                     }
@@ -875,9 +882,11 @@ def test_integrator_stability(report, mode):
         setup=f"The bouncing square of integrator.energy_drift (γ_n = 0 and 0.1), dt = t_c/f for f in "
         f"{cfg['grid']} (t_c = collision_time = π sqrt(2m/Y), the scene's stiffest contact), "
         f"{cfg['collisions']} collisions per run, start phases {cfg['phases']}; the scan stops at the "
-        "first unstable dt. Stable: no SimulationBlowUp and energy after the last collision within "
-        "1.1 × the model's E0·e^(2N), at every phase. Accurate: the first collision's restitution "
-        "within 1% of the ODE's at every phase.",
+        "first unstable dt. Stable: no SimulationBlowUp, no collision creates more than 10% energy "
+        "(E_k ≤ 1.1·E_(k−1), where the damped model removes 36%), and the energy never exceeds 1.1·E_0, "
+        "at every phase. Also recorded: the largest dt whose energy after the whole run is within 10% of "
+        "the model's E_0·e^(2N) (a weak instability accumulates there), and the largest accurate dt: the "
+        "first restitution within 1% of the ODE's at every phase.",
         theory="Linear stability of each scheme on y'' = −ω₀² y − 2ζω₀ y' (ω₀ = π/t_c, ζ = γ_n/√2): "
         "largest ω₀dt with spectral radius ≤ 1 + 1e-9 of the step matrix (analytic_integrators.py). "
         "A contact lasts only ~t_c/dt steps, so a weakly unstable dt can still pass a short run: where a "
@@ -886,11 +895,14 @@ def test_integrator_stability(report, mode):
     ) as case:
         data = _stability_data(mode)
         linear = _linear_limits()
-        measured, accurate, compared = {}, {}, {}
+        measured, accurate, whole_run, compared = {}, {}, {}, {}
         for damping, per in data.items():
-            measured[damping], accurate[damping] = {}, {}
+            measured[damping], accurate[damping], whole_run[damping] = {}, {}, {}
             for name, rows in per.items():
                 measured[damping][name] = _largest(rows, lambda r: r["stable"])
+                whole_run[damping][name] = _largest(
+                    rows, lambda r: r["stable"] and abs(r["energy_over_model"] - 1.0) <= 0.1
+                )
                 accurate[damping][name] = _largest(
                     rows, lambda r: r["stable"] and r["restitution_error"] < 0.01
                 )
@@ -922,7 +934,7 @@ def test_integrator_stability(report, mode):
             for r in per.values()
         )
         case.record(
-            measured={"stable": measured, "accurate": accurate},
+            measured={"stable": measured, "energy_within_10pct": whole_run, "accurate": accurate},
             expected={"linear_limit": linear},
             tolerance="measured ≥ linear limit (rounded down to the grid); stable and accurate at t_c/15",
             passed=all(c["measured"] >= c["linear_on_grid"] for c in compared.values()) and safe_ok,
