@@ -250,7 +250,7 @@ def _piece_sums(w, own, faces, n, planes, plane_list, m, collinear_inside):
     return total, mx, my, cx, cy
 
 
-@jit
+@inline
 def _overlap_pair(P, i, nP, Q, j, nQ, w, code, out):
     """`dempoly.overlap.overlap` of polygon P[i] (nP vertices) and Q[j] (nQ): into ``out``.
 
@@ -297,12 +297,14 @@ def _overlap_pair(P, i, nP, Q, j, nQ, w, code, out):
 
 
 @jit
-def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, rows, geometry):
+def _overlaps(
+    world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, ii, jj, area, point, normal, status
+):
     """Narrow phase over the candidate body pairs (ci, cj), then the body–wall pairs (wi, ww).
 
-    Writes, for each overlapping pair in that order, its candidate row (walls offset by len(ci)) into
-    ``rows`` and (area, S_x, S_y, n_x, n_y, status) into ``geometry``; returns the number of contacts and
-    how many of them are body pairs.
+    Writes each overlapping pair, in that order, as a contact: bodies ``ii``, ``jj`` (jj = −1 − w for wall
+    w), ``area``, force ``point``, ``normal`` and the `_overlap_pair` ``status``; returns the number of
+    contacts and how many of them are body pairs.
     """
     w = np.empty((_ROWS, max(world.shape[1], walls.shape[1])))
     code = np.empty(w.shape[1], dtype=np.int64)
@@ -314,22 +316,18 @@ def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, rows
         reach = radius[i] + radius[j]
         if not dx * dx + dy * dy < reach * reach:
             continue  # bounding circles apart: the polygons cannot overlap
-        status = _overlap_pair(world, i, counts[i], world, j, counts[j], w, code, out)
-        if status:
-            rows[hits] = c
-            for k in range(5):
-                geometry[hits, k] = out[k]
-            geometry[hits, 5] = status
+        found = _overlap_pair(world, i, counts[i], world, j, counts[j], w, code, out)
+        if found:
+            ii[hits], jj[hits], status[hits] = i, j, found
+            area[hits], point[hits, 0], point[hits, 1], normal[hits, 0], normal[hits, 1] = out[:5]
             hits += 1
     bodies = hits
     for c in range(wi.size):
         i, v = wi[c], ww[c]
-        status = _overlap_pair(world, i, counts[i], walls, v, wall_counts[v], w, code, out)
-        if status:
-            rows[hits] = ci.size + c
-            for k in range(5):
-                geometry[hits, k] = out[k]
-            geometry[hits, 5] = status
+        found = _overlap_pair(world, i, counts[i], walls, v, wall_counts[v], w, code, out)
+        if found:
+            ii[hits], jj[hits], status[hits] = i, -1 - v, found
+            area[hits], point[hits, 0], point[hits, 1], normal[hits, 0], normal[hits, 1] = out[:5]
             hits += 1
     return hits, bodies
 
@@ -375,7 +373,7 @@ def overlap_compiled(P, nP, Q, nQ) -> OverlapBatch:
 
 @jit
 def _forces(
-    ci, cj, bodies, geometry, q, qdot, mass, keys, springs, dt,
+    ci, cj, bodies, area, point, normal, q, qdot, mass, keys, springs, dt,
     Y, gamma_n, mu, k_t, reduced, tensile, friction, force, torque, f_n, xi,
 ):  # fmt: skip
     """`dempoly.contact.pair_force` for each contact, −F on i then +F on j, in the reference's order.
@@ -401,7 +399,7 @@ def _forces(
             if keys[at] == key:
                 xi0 = springs[at]
         fx, fy, torque_i, torque_j, fn, ft = contact.pair_force(
-            geometry[c, 0], geometry[c, 1], geometry[c, 2], geometry[c, 3], geometry[c, 4],
+            area[c], point[c, 0], point[c, 1], normal[c, 0], normal[c, 1],
             q[i, 0], q[i, 1], qdot[i, 0], qdot[i, 1], qdot[i, 2],
             cjx, cjy, vjx, vjy, wj,
             m_red, xi0, dt,
@@ -446,48 +444,39 @@ class CompiledEngine(Engine):
         _world_vertices(model.vertices, self._counts, q, np.cos(q[:, 2]), np.sin(q[:, 2]), self._world)
 
         ci, cj, wi, ww = candidates.i, candidates.j, candidates.wall_i, candidates.wall
-        rows = np.empty(ci.size + wi.size, dtype=np.int64)
-        geometry = np.empty((rows.size, 6))
+        k = ci.size + wi.size
+        ii, jj, status = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+        area, point, normal = np.empty(k), np.empty((k, 2)), np.empty((k, 2))
         hits, bodies = _overlaps(
             self._world, self._counts, q, model.radius, ci, cj, self._walls, self._wall_counts, wi, ww,
-            rows, geometry,
+            ii, jj, area, point, normal, status,
         )  # fmt: skip
         force = np.zeros((n, 2))
         torque = np.zeros(n)
         if hits == 0:
             return Evaluation(force, torque, ContactHistory(), empty_contacts())
-        rows, geometry = rows[:hits], geometry[:hits]
-        is_body = rows < ci.size
-        wall_rows = rows[~is_body] - ci.size
-        ii = np.concatenate((ci[rows[is_body]], wi[wall_rows]))
-        jj = np.concatenate((cj[rows[is_body]], -1 - ww[wall_rows]))
-        for c in np.flatnonzero(geometry[:, 5] == 2).tolist():
-            # One polygon contains the other: the reference's fallback normal (rare: a very deep overlap).
-            other = self._world[jj[c], : self._counts[jj[c]]] if c < bodies else None
-            if other is None:
-                w = -1 - jj[c]
-                other = self._walls[w, : self._wall_counts[w]]
-            geometry[c, 3:5] = overlap(self._world[ii[c], : self._counts[ii[c]]], other).normal
+        ii, jj, area, point, normal = ii[:hits], jj[:hits], area[:hits], point[:hits], normal[:hits]
+        for c in np.flatnonzero(status[:hits] == 2).tolist():
+            # A chord too short to tell whether one polygon contains the other: the reference decides.
+            i, j = ii[c], jj[c]
+            other = (
+                self._world[j, : self._counts[j]]
+                if j >= 0
+                else self._walls[-1 - j, : self._wall_counts[-1 - j]]
+            )
+            normal[c] = overlap(self._world[i, : self._counts[i]], other).normal
 
         keys = contact_keys(history.i, history.j) if friction else np.zeros(0, dtype=np.int64)
         springs = history.xi if friction else np.zeros(0)
         f_n, xi = np.empty(hits), np.empty(hits)
         _forces(
-            ii, jj, bodies, geometry, q, qdot, model.mass, keys, springs, float(dt),
+            ii, jj, bodies, area, point, normal, q, qdot, model.mass, keys, springs, float(dt),
             float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
             bool(friction), force, torque, f_n, xi,
         )  # fmt: skip
         if not rotation:
             torque[:] = 0.0
-        contacts = {
-            "i": ii,
-            "j": jj,
-            "area": geometry[:, 0].copy(),
-            "point": geometry[:, 1:3].copy(),
-            "normal": geometry[:, 3:5].copy(),
-            "fn": f_n,
-            "ft": xi,
-        }
+        contacts = {"i": ii, "j": jj, "area": area, "point": point, "normal": normal, "fn": f_n, "ft": xi}
         springs_now = ContactHistory.from_arrays(ii, jj, xi) if friction else ContactHistory()
         return Evaluation(force, torque, springs_now, contacts)
 
