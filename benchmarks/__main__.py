@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import sys
-import time
-from pathlib import Path
 
-from benchmarks import suite
-from benchmarks.report import write_figures, write_markdown
-from benchmarks.timing import machine
+# One BLAS thread, set before numpy loads: every timing here is of one core, like pymunk's. (Gear6 predicts
+# with a 6×6 by 6×3N matrix product; from N ≈ 3000 OpenBLAS splits it over threads, which on a shared
+# two-core machine costs more than it saves: 7 ms instead of 1 ms per step at N = 10⁴.)
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from benchmarks import suite  # noqa: E402
+from benchmarks.report import write_figures, write_markdown  # noqa: E402
+from benchmarks.timing import machine  # noqa: E402
 
 SECTIONS = ("overlap", "h1", "profile", "scaling", "coldstart")
 
@@ -32,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     quick = args.quick
     sections = args.only or list(SECTIONS)
     results = {"mode": "quick" if quick else "full", "machine": machine(args.machine)}
+    results["machine"]["blas_threads"] = os.environ.get("OPENBLAS_NUM_THREADS")
     start = time.perf_counter()
     if "overlap" in sections:
         print("overlap cost per 12-gon pair", flush=True)

@@ -89,7 +89,10 @@ def write_markdown(results: dict, path: Path) -> None:
             )
         lines += ["", "Cost per body-step, largest over smallest across N (1 = linear scaling):", ""]
         for k, v in s["flatness"].items():
-            lines.append(f"- {k}: {v['max_over_min_cost_per_body_step']:.2f} (N = {v['bodies']})")
+            lines.append(
+                f"- {k}: {v['max_over_min_cost_per_body_step']:.2f} (from CPU time "
+                f"{v['max_over_min_cpu_cost_per_body_step']:.2f}; N = {v['bodies']})"
+            )
         lines.append(f"\nThe reference engine is timed up to {s['reference_max_bodies']} bodies only.\n")
     if "profile" in results:
         lines += ["## Where one h1 step goes (ms)", ""]

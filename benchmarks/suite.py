@@ -105,9 +105,13 @@ def overlap_section(pairs: int, repeats: int, reference_pairs: int) -> dict:
 # ---------------------------------------------------------------------------------------------------------
 
 
-def _step_timing(scene: Scene, engine: str, steps: int, repeats: int, warm: int = 3) -> dict:
+def _step_timing(scene: Scene, engine: str, repeats: int, warm: int = 3, budget: float = 0.25) -> dict:
+    """Median step time; each repeat runs as many steps as take about ``budget`` s (1 to 300), so that
+    the neighbour-list rebuilds of a flowing scene fall into every engine's measurement alike."""
     sim = Simulation(scene, suggest_dt(scene), engine=engine, dt_check="ignore")
     sim.run(steps=warm)
+    one = measure(sim.step, 3)["median_s"]
+    steps = int(min(300, max(1, math.ceil(budget / one))))
     builds0, step0 = sim.neighbour_list.builds, sim.state.step
     t = measure(sim.step, repeats, calls=steps)
     c = sim.contacts()
@@ -115,15 +119,14 @@ def _step_timing(scene: Scene, engine: str, steps: int, repeats: int, warm: int 
         "timing": t,
         "ms_per_step": 1e3 * t["median_s"],
         "us_per_body_step": 1e6 * t["median_s"] / len(scene.bodies),
+        "cpu_us_per_body_step": 1e6 * t["cpu_median_s"] / len(scene.bodies),
         "contacts": int(len(c["i"])),
         "candidate_pairs": int(len(sim.neighbour_list._candidates.i)),
         "list_rebuilds_per_step": (sim.neighbour_list.builds - builds0) / max(sim.state.step - step0, 1),
     }
 
 
-def scaling_section(
-    sizes: list[int], repeats: int, reference_max: int, steps_for: Callable[[int, str], int]
-) -> dict:
+def scaling_section(sizes: list[int], repeats: int, reference_max: int) -> dict:
     """Step time and cost per body-step against N for a packing at rest and a falling stream."""
     out = []
     for kind, build in (("packing at rest", packing_at_rest), ("falling stream", falling_stream)):
@@ -132,7 +135,7 @@ def scaling_section(
             for engine in _engines():
                 if engine == "reference" and n > reference_max:
                     continue
-                row = _step_timing(scene, engine, steps_for(n, engine), repeats)
+                row = _step_timing(scene, engine, repeats)
                 row.update(scene=kind, bodies=len(scene.bodies), engine=engine)
                 out.append(row)
                 print(
@@ -146,9 +149,11 @@ def scaling_section(
             rows = [r for r in out if r["scene"] == kind and r["engine"] == engine]
             if len(rows) > 1:
                 cost = [r["us_per_body_step"] for r in rows]
+                cpu = [r["cpu_us_per_body_step"] for r in rows]
                 flat[f"{kind} / {engine}"] = {
                     "bodies": [r["bodies"] for r in rows],
                     "max_over_min_cost_per_body_step": max(cost) / min(cost),
+                    "max_over_min_cpu_cost_per_body_step": max(cpu) / min(cpu),
                 }
     return {"rows": out, "flatness": flat, "reference_max_bodies": reference_max}
 
@@ -228,24 +233,14 @@ def _narrow_phase(sim: Simulation) -> Callable[[], object]:
 
         eng = sim.engine
         ci, cj, wi, ww = c.i, c.j, c.wall_i, c.wall
-        rows = np.empty(ci.size + wi.size, dtype=np.int64)
-        geometry = np.empty((rows.size, 6))
+        size = ci.size + wi.size
+        out = [np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64), np.empty(size)]
+        out += [np.empty((size, 2)), np.empty((size, 2)), np.empty(size, dtype=np.int64)]
 
         def run():
             k._world_vertices(model.vertices, eng._counts, q, np.cos(q[:, 2]), np.sin(q[:, 2]), eng._world)
             return k._overlaps(
-                eng._world,
-                eng._counts,
-                q,
-                model.radius,
-                ci,
-                cj,
-                eng._walls,
-                eng._wall_counts,
-                wi,
-                ww,
-                rows,
-                geometry,
+                eng._world, eng._counts, q, model.radius, ci, cj, eng._walls, eng._wall_counts, wi, ww, *out
             )
 
         return run
@@ -400,9 +395,3 @@ def end_to_end_section(kinds: list[str], base: int) -> dict:
         rate = sim.state.step / wall
         print(f"  {kind} base {base}: {wall:.1f} s, {sim.state.step} steps, {rate:.0f} steps/s", flush=True)
     return out
-
-
-def default_steps(n: int, engine: str) -> int:
-    """Steps per repeat: about 0.2 s of work per repeat at the measured costs, at least one."""
-    per_step = {"compiled": 0.6e-6, "numpy": 2.5e-6, "reference": 120e-6}[engine] * 3 * n + 2e-4
-    return max(1, min(200, math.ceil(0.2 / per_step)))
