@@ -162,11 +162,14 @@ def _oscillator_data(mode: str) -> dict:
         data[damping] = {}
         for name, make in makers.items():
             runs = [_oscillator_run(make(), n, zeta) for n in OSC_STEPS[mode]]
+            # the loops take milliseconds: the fastest of three repeats is the cost, not the noise
+            walls = [min(r["wall"], *(_oscillator_run(make(), n, zeta)["wall"] for _ in range(2)))
+                     for r, n in zip(runs, OSC_STEPS[mode], strict=True)]  # fmt: skip
             data[damping][name] = {
                 "steps": list(OSC_STEPS[mode]),
                 "dt": [OSC_T / n for n in OSC_STEPS[mode]],
                 "error": [r["error"] for r in runs],
-                "wall": [r["wall"] for r in runs],
+                "wall": walls,
                 "evaluations_per_step": sorted({r["evaluations_per_step"] for r in runs}),
                 "start_evaluations": runs[0]["start_evaluations"],
             }
