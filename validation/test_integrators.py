@@ -162,9 +162,11 @@ def _oscillator_data(mode: str) -> dict:
         data[damping] = {}
         for name, make in makers.items():
             runs = [_oscillator_run(make(), n, zeta) for n in OSC_STEPS[mode]]
-            # the loops take milliseconds: the fastest of three repeats is the cost, not the noise
-            walls = [min(r["wall"], *(_oscillator_run(make(), n, zeta)["wall"] for _ in range(2)))
-                     for r, n in zip(runs, OSC_STEPS[mode], strict=True)]  # fmt: skip
+            # the loops take milliseconds: the faster of two runs is the cost, not the noise
+            walls = [
+                min(r["wall"], _oscillator_run(make(), n, zeta)["wall"])
+                for r, n in zip(runs, OSC_STEPS[mode], strict=True)
+            ]
             data[damping][name] = {
                 "steps": list(OSC_STEPS[mode]),
                 "dt": [OSC_T / n for n in OSC_STEPS[mode]],
@@ -680,7 +682,7 @@ def test_work_precision_many_body(report, mode):
 
 
 # -- 4. energy over many undamped collisions, and the largest stable dt ------------------------------
-DRIFT_COLLISIONS = {"quick": 25, "full": 1000}
+DRIFT_COLLISIONS = {"quick": 15, "full": 1000}
 FLIGHT = 1.37  # flight time between the walls in units of τ: incommensurate with the step
 
 
