@@ -43,6 +43,15 @@ CONCENTRIC_RTOL = 1e-12
 _POINT_RTOL = 1e-12
 # The smallest normal float: a clamp for denominators that is below every real one (see _clip_edge).
 _TINY = float(np.finfo(float).tiny)
+# A vertex closer to an edge's line than SNAP_ULPS·eps·(S + |o|) is on that line (its signed distance is
+# set to exactly 0), S being the largest local coordinate of the pair and o the local origin (P's first
+# vertex) in the world frame. Rounding moves a vertex by ~eps·(S + |o|) (the world rotation of the body
+# frame, then the shift to local coordinates), so edges that are flush up to rounding are then treated
+# as exactly collinear by both polygons' clips alike, and the collinear tie rule counts their shared
+# boundary once. Without it, a flush pair turned by a generic angle decides "inside" from rounding noise,
+# separately for each polygon, and counts the piece twice or not at all (clipping.coincident_edges).
+SNAP_ULPS = 32.0
+_EPS = float(np.finfo(float).eps)
 # Pairs per block in overlap_batch: the (m, S, block) work arrays stay in the L2 cache.
 _BLOCK = 4096
 
@@ -117,19 +126,23 @@ def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
     return v
 
 
-def _half_planes(vertices: list[list[float]]) -> list[tuple[float, float, float, float]]:
-    """The edges a→a+e of a CCW polygon as ``(a_x, a_y, e_x, e_y)``: its inside is cross(e, v − a) >= 0."""
+def _half_planes(vertices: list[list[float]], snap: float) -> list[tuple[float, float, float, float, float]]:
+    """The edges a→a+e of a CCW polygon as ``(a_x, a_y, e_x, e_y, s)``: inside is cross(e, v − a) >= 0.
+
+    ``s`` = snap²·|e|²: a vertex whose cross(e, v − a)² is at most s counts as on the line (SNAP_ULPS).
+    """
     n = len(vertices)
-    return [
-        (ax, ay, vertices[(k + 1) % n][0] - ax, vertices[(k + 1) % n][1] - ay)
-        for k, (ax, ay) in enumerate(vertices)
-    ]
+    planes = []
+    for k, (ax, ay) in enumerate(vertices):
+        ex, ey = vertices[(k + 1) % n][0] - ax, vertices[(k + 1) % n][1] - ay
+        planes.append((ax, ay, ex, ey, (snap * snap) * (ex * ex + ey * ey)))
+    return planes
 
 
 def _clip_edge(
     a: list[float],
     b: list[float],
-    planes: list[tuple[float, float, float, float]],
+    planes: list[tuple[float, float, float, float, float]],
     collinear_inside: bool,
 ) -> tuple[float, float]:
     """Cyrus–Beck: the part of the edge a→b inside the convex polygon with half-planes ``planes``.
@@ -140,15 +153,20 @@ def _clip_edge(
     1 − t >= d_b / (d_b − d_a). Written, like `overlap_batch`, with each denominator clamped to one
     sign, so that a plane counts only in its own bound and both implementations round alike.
 
-    An edge lying exactly on one of the planes' lines (d_a = d_b = 0) is inside only if
-    ``collinear_inside`` and both edges point the same way: a shared boundary piece is then counted
-    once (with P's edges), and polygons touching face to face have area 0.
+    A distance within rounding of 0 is snapped to 0 (SNAP_ULPS). An edge lying on one of the planes'
+    lines (d_a = d_b = 0) is inside only if ``collinear_inside`` and both edges point the same way: a
+    shared boundary piece is then counted once (with P's edges), and polygons touching face to face
+    have area 0.
     """
     ex, ey = b[0] - a[0], b[1] - a[1]
     t_in, s_out = -math.inf, math.inf
-    for cx, cy, fx, fy in planes:
+    for cx, cy, fx, fy, snap in planes:
         da = (a[1] - cy) * fx - (a[0] - cx) * fy  # cross(f, a − c), > 0 inside
         db = (b[1] - cy) * fx - (b[0] - cx) * fy
+        if da * da <= snap:
+            da = 0.0
+        if db * db <= snap:
+            db = 0.0
         if da == 0.0 and db == 0.0 and not (collinear_inside and ex * fx + ey * fy > 0):
             return 0.0, 0.0
         ahead = da - db
@@ -161,6 +179,12 @@ def _clip_edge(
     t_in = min(max(t_in, 0.0), 1.0)
     length = (min(max(s_out, -1.0), 0.0) + 1.0) - t_in
     return t_in, max(length, 0.0)
+
+
+def _snap_distance(p: list[list[float]], q: list[list[float]], origin: NDArray) -> float:
+    """SNAP_ULPS·eps·(S + |o|) in m: the distance from a line below which a vertex is on it."""
+    size = max(max(abs(x), abs(y)) for x, y in p + q)
+    return SNAP_ULPS * _EPS * (size + max(abs(float(origin[0])), abs(float(origin[1]))))
 
 
 def _box(vertices: list[list[float]]) -> tuple[float, float, float, float]:
@@ -189,6 +213,7 @@ def _pieces(
     other: list[list[float]],
     other_edges: list[int],
     collinear_inside: bool,
+    snap: float,
 ) -> list[tuple[int, float, float]]:
     """``(edge, t_in, length)`` of every edge of ``vertices`` that has a piece inside ``other``.
 
@@ -200,7 +225,7 @@ def _pieces(
     B) would leave that polygon through an edge that meets B, a facing one, and X would lie outside that
     edge's half-plane. Without such a vertex every half-plane is used.
     """
-    planes = _half_planes(other)
+    planes = _half_planes(other, snap)
     x0, y0, x1, y1 = _box(vertices)
     if any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in other):
         planes = [planes[k] for k in other_edges]
@@ -304,8 +329,9 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
         return None  # boxes apart or touching: no overlap, as in overlap_batch
 
     p_edges, q_edges = _facing(p, (qx0, qy0, qx1, qy1)), _facing(q, (px0, py0, px1, py1))
-    p_pieces = _pieces(p, p_edges, q, q_edges, collinear_inside=True)
-    q_pieces = _pieces(q, q_edges, p, p_edges, collinear_inside=False)
+    snap = _snap_distance(p, q, origin)
+    p_pieces = _pieces(p, p_edges, q, q_edges, collinear_inside=True, snap=snap)
+    q_pieces = _pieces(q, q_edges, p, p_edges, collinear_inside=False, snap=snap)
     sums_p = _piece_sums(p, p_pieces)
     sums_q = _piece_sums(q, q_pieces)
     cross, mx, my = (a + b for a, b in zip(sums_p, sums_q, strict=True))
@@ -566,6 +592,7 @@ def _clip_edges(
     window: _Window,
     planes: tuple[_Edges, NDArray],
     collinear_inside: bool,
+    snap: NDArray,
 ) -> _Pieces:
     """Cyrus–Beck clip of a window of edges of one polygon of each pair against the other's half-planes.
 
@@ -575,8 +602,9 @@ def _clip_edges(
     arrays; a half-plane that does not count gets distance 1 from every vertex, which bounds nothing.
     Returns the pieces in increasing edge number.
 
-    An edge collinear with a clipping edge (distance exactly 0 at both ends) is inside only if
-    ``collinear_inside`` and the two edges point the same way. Applied with True to P's edges and with
+    Distances within rounding of 0 are snapped to 0 (``snap`` (K,) in m, see SNAP_ULPS). An edge collinear
+    with a clipping edge (distance 0 at both ends) is inside only if ``collinear_inside`` and the two edges
+    point the same way. Applied with True to P's edges and with
     False to Q's, a shared boundary piece is counted once, and polygons touching face to face give area 0.
     """
     planes, valid = planes
@@ -591,6 +619,10 @@ def _clip_edges(
     np.subtract(vx, planes.ax[:, None], out=work)
     np.multiply(work, planes.ey[:, None], out=work)
     np.subtract(dist, work, out=dist)
+    # within rounding of the line: on it (SNAP_ULPS; the same test as in _clip_edge)
+    threshold = (snap * snap)[None, :] * (planes.ex * planes.ex + planes.ey * planes.ey)
+    np.multiply(dist, dist, out=work)
+    dist[work <= threshold[:, None, :]] = 0.0
     if not valid.all():
         np.copyto(dist, 1.0, where=~valid[:, None, :])
     da, db = dist[:, :-1], dist[:, 1:]
@@ -641,11 +673,23 @@ def _green_sums(c: _Pieces) -> NDArray:
     mid += c.t_in
     return np.stack(
         (
-            cross.sum(axis=0),
-            ((c.ax + mid * c.ex) * cross).sum(axis=0),
-            ((c.ay + mid * c.ey) * cross).sum(axis=0),
+            _sum_rows(cross),
+            _sum_rows((c.ax + mid * c.ex) * cross),
+            _sum_rows((c.ay + mid * c.ey) * cross),
         )
     )
+
+
+def _sum_rows(a: NDArray) -> NDArray:
+    """Σ over axis 0, row after row, as `_piece_sums` adds.
+
+    ``a.sum(axis=0)`` would do the same for two or more columns, but a single column is contiguous and
+    numpy sums it pairwise, which rounds differently from the reference (validation clipping.batch).
+    """
+    out = np.zeros(a.shape[1:])
+    for row in a:
+        out += row
+    return out
 
 
 def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> OverlapBatch:
@@ -705,17 +749,19 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
         q_planes = _Edges.of(qx, qy).as_half_planes(q_padded)
         p_window = _facing_window(px, py, ~p_padded, qx, qy)
         q_window = _facing_window(qx, qy, ~q_padded, px, py)
+        size = np.maximum.reduce([np.abs(v).max(axis=0) for v in (px, py, qx, qy)])
+        snap = SNAP_ULPS * _EPS * (size + np.maximum(np.abs(ox), np.abs(oy)))
         p_cut = _clip_edges(
-            px, py, p_window, _facing_planes(q_planes, ~q_padded, q_window, q_window.witness), True
+            px, py, p_window, _facing_planes(q_planes, ~q_padded, q_window, q_window.witness), True, snap
         )
         q_cut = _clip_edges(
-            qx, qy, q_window, _facing_planes(p_planes, ~p_padded, p_window, p_window.witness), False
+            qx, qy, q_window, _facing_planes(p_planes, ~p_padded, p_window, p_window.witness), False, snap
         )
         sums[:3, b] = _green_sums(p_cut)
         sums[:3, b] += _green_sums(q_cut)
         # The chord, DESIGN.md §3: the pieces of P's edges only.
-        sums[3, b] = (p_cut.length * p_cut.ex).sum(axis=0)
-        sums[4, b] = (p_cut.length * p_cut.ey).sum(axis=0)
+        sums[3, b] = _sum_rows(p_cut.length * p_cut.ex)
+        sums[4, b] = _sum_rows(p_cut.length * p_cut.ey)
 
     cross, mx, my, cx, cy = sums
     hit = cross > 0
