@@ -36,7 +36,7 @@ from numba.extending import register_jitable
 
 from dempoly import contact
 from dempoly.engines.base import Engine, Evaluation, empty_contacts, register_engine
-from dempoly.overlap import CHORD_RTOL, OverlapBatch, overlap
+from dempoly.overlap import CHORD_RTOL, SNAP_ULPS, OverlapBatch, overlap
 from dempoly.state import ContactHistory, contact_keys
 
 __all__ = ["CompiledEngine", "overlap_compiled", "warm_up"]
@@ -57,6 +57,7 @@ for _law in (
     register_jitable(_law)
 
 _TINY = float(np.finfo(float).tiny)  # the clamp of dempoly.overlap._clip_edge
+_EPS = float(np.finfo(float).eps)
 _DEPENDENCIES = [Path(__file__), Path(contact.__file__), Path(__file__).parents[1] / "overlap.py"]
 
 
@@ -128,9 +129,13 @@ _ROWS = 14
 
 @inline
 def _relative(V, b, count, ox, oy, w, row):
-    """Vertices of body ``b`` of V less (ox, oy) into w[row], w[row + 1]; edge vectors after; its box."""
+    """Vertices of body ``b`` of V less (ox, oy) into w[row], w[row + 1]; edge vectors after.
+
+    Returns the box of the relative vertices and their largest coordinate magnitude (for the snap).
+    """
     x0 = x1 = V[b, 0, 0] - ox
     y0 = y1 = V[b, 0, 1] - oy
+    size = 0.0
     for k in range(count):
         x = V[b, k, 0] - ox
         y = V[b, k, 1] - oy
@@ -140,11 +145,12 @@ def _relative(V, b, count, ox, oy, w, row):
         x1 = max(x1, x)
         y0 = min(y0, y)
         y1 = max(y1, y)
+        size = max(size, max(abs(x), abs(y)))
     for k in range(count):
         k1 = k + 1 if k + 1 < count else 0
         w[row + 2, k] = w[row, k1] - w[row, k]
         w[row + 3, k] = w[row + 1, k1] - w[row + 1, k]
-    return x0, y0, x1, y1
+    return x0, y0, x1, y1, size
 
 
 @inline
@@ -170,12 +176,14 @@ def _facing(w, row, count, x0, y0, x1, y1, code):
 
 
 @inline
-def _distances(vx, vy, w, planes, plane_list, m, out):
+def _distances(vx, vy, w, planes, plane_list, m, snap2, out):
     """cross(f_j, v − c_j) for the m half-planes (all, or those listed) of the other polygon, as in
-    `_clip_edge`, into row ``out``."""
+    `_clip_edge`, into row ``out``; a distance with d² <= snap²·|f_j|² is on the line: exactly 0."""
     for s in range(m):
         j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
-        w[out, s] = (vy - w[planes + 1, j]) * w[planes + 2, j] - (vx - w[planes, j]) * w[planes + 3, j]
+        fx, fy = w[planes + 2, j], w[planes + 3, j]
+        d = (vy - w[planes + 1, j]) * fx - (vx - w[planes, j]) * fy
+        w[out, s] = 0.0 if d * d <= snap2 * (fx * fx + fy * fy) else d
 
 
 @inline
@@ -215,7 +223,7 @@ def _clip(w, a_row, b_row, ex, ey, planes, plane_list, m, collinear_inside):
 
 
 @inline
-def _piece_sums(w, own, faces, n, planes, plane_list, m, collinear_inside):
+def _piece_sums(w, own, faces, n, planes, plane_list, m, collinear_inside, snap2):
     """Clip the facing edges of one polygon (rows ``own``…) against the other's half-planes.
 
     ``faces``: the number of facing edges listed in row own + 5; ``planes``: the other polygon's rows;
@@ -234,8 +242,8 @@ def _piece_sums(w, own, faces, n, planes, plane_list, m, collinear_inside):
         if last == k:
             near, far = far, near
         else:
-            _distances(ax, ay, w, planes, plane_list, m, near)
-        _distances(bx, by, w, planes, plane_list, m, far)
+            _distances(ax, ay, w, planes, plane_list, m, snap2, near)
+        _distances(bx, by, w, planes, plane_list, m, snap2, far)
         last = k1
         ex, ey = w[own + 2, k], w[own + 3, k]
         t_in, length = _clip(w, near, far, ex, ey, planes, plane_list, m, collinear_inside)
@@ -260,20 +268,23 @@ def _overlap_pair(P, i, nP, Q, j, nQ, w, code, out):
     vertex of the other lies in its box, else against all of them.
     """
     ox, oy = P[i, 0, 0], P[i, 0, 1]
-    px0, py0, px1, py1 = _relative(P, i, nP, ox, oy, w, _PX)
-    qx0, qy0, qx1, qy1 = _relative(Q, j, nQ, ox, oy, w, _QX)
+    px0, py0, px1, py1, p_size = _relative(P, i, nP, ox, oy, w, _PX)
+    qx0, qy0, qx1, qy1, q_size = _relative(Q, j, nQ, ox, oy, w, _QX)
     if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
         return 0  # boxes apart or touching: no overlap
     p_faces, p_witness = _facing(w, _PX, nP, qx0, qy0, qx1, qy1, code)
     q_faces, q_witness = _facing(w, _QX, nQ, px0, py0, px1, py1, code)
+    # dempoly.overlap._snap_distance: within rounding of an edge's line is on it
+    snap = SNAP_ULPS * _EPS * (max(p_size, q_size) + max(abs(ox), abs(oy)))
+    snap2 = snap * snap
     if q_witness:
-        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, _QFACE, q_faces, True)
+        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, _QFACE, q_faces, True, snap2)
     else:
-        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, -1, nQ, True)
+        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, -1, nQ, True, snap2)
     if p_witness:
-        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, _PFACE, p_faces, False)
+        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, _PFACE, p_faces, False, snap2)
     else:
-        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, -1, nP, False)
+        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, -1, nP, False, snap2)
     cross = total_p + total_q
     if not cross > 0.0:
         return 0
