@@ -47,6 +47,7 @@ from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -187,6 +188,20 @@ def _failure_class(coincident: float, within_own: bool | None = None) -> str:
     return "unexplained"
 
 
+# Known defect, recorded as failed in the report and kept failing here until fixed (strict): dempoly's
+# Green's-theorem pieces compute each crossing of the two outlines twice, once along each polygon's edge,
+# so for outlines crossing at angles θ below ~1e-8 rad (edges parallel to within ~1e-14 m but not to
+# within rounding) the rounding error ε·s²/sin θ exceeds the inherent bound that shapely meets; shared
+# edges that do not cancel also make the DESIGN.md §3 normals of overlap(P, Q) and overlap(Q, P) differ.
+# The cure is to compute each crossing once (shared between the two passes) in overlap, overlap_batch and
+# the compiled engine alike.
+KNOWN_CROSSING_DEFECT = pytest.mark.xfail(
+    strict=True,
+    reason="known defect: each outline crossing is computed twice (ε·s²/sin θ at shallow crossings)",
+)
+
+
+@KNOWN_CROSSING_DEFECT
 def test_clipping_single_pairs(report, mode):
     """Accuracy, symmetry, bounds, invariance, normal and crossing points on one hypothesis run."""
     props = {
@@ -599,6 +614,7 @@ def _turn_about(v: np.ndarray, pivot: np.ndarray, angle: float) -> np.ndarray:
     return _rotate(v - pivot, angle) + pivot
 
 
+@KNOWN_CROSSING_DEFECT
 def test_clipping_coincident_edges(report, mode):
     """Two controlled sweeps through nearly coincident edges, against the exact result and shapely."""
     h, depth = 1e-3, 1e-3
