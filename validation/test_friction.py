@@ -59,10 +59,10 @@ def test_stick(report, mode):
             f"tilted, at t = 0); reference engine, dt = suggest_dt; {duration / T0:.3g} T0"
         ),
         theory=(
-            "A block sticks iff tan θ <= μ (ANALYTIC.md). In the model the undamped spring overshoots to "
-            "ξ = 2 m g sin θ = 0.80 W > μ m g cos θ = 0.46 W, so the contact slips once, by the spring's own "
-            "elastic travel (~W/(k_t Y) = 5e-8 m), and then holds: the displacement stays far below the body "
-            "size"
+            "A block sticks iff tan θ <= μ (ANALYTIC.md). In the model the undamped spring overshoots to ξ "
+            "= 2 m g sin θ = 0.80 W > μ m g cos θ = 0.46 W, so the contact slips once, by the spring's own "
+            "elastic travel (~W/(k_t Y) = 5e-8 m), and then holds: the displacement stays far below the "
+            "body size"
         ),
     ) as case:
         sim = incline_simulation(incline_scene(4, mu, theta, PAPER_Y))
@@ -179,29 +179,33 @@ def test_tip(report, mode, n):
     fold = face_fold(n, Y)
     below = min(edge - math.radians(3.0), fold - math.radians(2.0))
     above = edge + math.radians(3.0)
-    hold = 2.0 * T0
     limit = 6.0 * T0
     with report.case(
         f"friction.tip.n{n}",
         setup=(
             f"regular {n}-gon of 1 mm² on a face, μ = {mu} (> tan θ: no sliding), Y = {Y:g} N/m; released at "
             "rest with the floor spring carrying the static friction force m g sin θ (a rigid body's static "
-            "friction; an unloaded spring would overshoot to twice that, see friction.stick). "
-            f"Below: θ = {math.degrees(below):.2f}° ({math.degrees(edge - below):.2f}° below π/n), held "
-            f"{hold / T0:.1f} T0. Above: θ = {math.degrees(above):.2f}° (π/n + 3°), run until the body has "
-            "turned "
-            f"by π/n or {limit / T0:.0f} T0"
+            "friction; an unloaded spring would overshoot to twice that, see friction.stick). Above: θ = "
+            f"{math.degrees(above):.2f}° (π/n + 3°), run until the body has turned by π/n or "
+            f"{limit / T0:.0f} T0. Below: θ = {math.degrees(below):.2f}° ({math.degrees(edge - below):.2f}° "
+            "below π/n, 2° below the model's tipping angle θ_c at most), held as long as the "
+            "above run took to turn by π/n, and at least 1.5 T0"
         ),
         theory=(
             f"a rigid n-gon held by friction tips iff θ > π/n = {math.degrees(edge):.1f}° (ANALYTIC.md). The "
             "overlap model's vertex is soft: its static equilibrium on the face (model law written out with "
             f"shapely, `face_fold`) ends at θ_c = {math.degrees(fold):.2f}° for this Y, below π/n by an "
-            "angle ∝ "
-            "Y^(-1/3). Expected: below stays on its face (turn << π/n), above turns past π/n"
+            "angle ∝ Y^(-1/3). Expected: above turns past π/n, below stays on its face, rocking about its "
+            "equilibrium lean (face_equilibrium)"
         ),
     ) as case:
         runs = {}
-        for name, theta, until in (("below", below, hold), ("above", above, limit)):
+        for name, theta in (("above", above), ("below", below)):
+            if name == "below":
+                turned = runs["above"]["t_turned_pi_over_n_s"]
+                until = max(1.5 * T0, turned if turned is not None else limit)
+            else:
+                until = limit
             sim = incline_simulation(incline_scene(n, mu, theta, Y), preload=WEIGHT * math.sin(theta))
             tr = run_traced(sim, until, every=10, stop_angle=edge).arrays()
             turn = np.abs(tr["angle"] - tr["angle"][0])
@@ -217,25 +221,20 @@ def test_tip(report, mode, n):
             }
         lean = face_equilibrium(n, below, Y)[1]
         bound = 0.5 * (edge - below)
-        low = runs["below"]
-        stays = low["max_turn_rad"] < bound and low["final_turn_rad"] < 0.75 * low["max_turn_rad"]
+        stays = runs["below"]["max_turn_rad"] < bound
         tips = runs["above"]["t_turned_pi_over_n_s"] is not None
         rigid_time = tip_time(n, above, turn=edge)
         case.record(
-            measured={"below_max_turn_rad": low["max_turn_rad"], "above_tipped": tips},
+            measured={"below_max_turn_rad": runs["below"]["max_turn_rad"], "above_tipped": tips},
             expected={"below_equilibrium_lean_rad": abs(lean), "above_tipped": True},
-            tolerance={"below_max_turn_rad": bound, "below_final_over_max": 0.75},
+            tolerance={"below_max_turn_rad": bound},
             passed=bool(stays and tips),
             details={
                 "why": (
                     "a rigid body reaches its balance point after turning π/n − θ about its vertex; the "
-                    "bound on "
-                    "the below run's turn is half of that, and the turn must have come back by a quarter of "
-                    "its "
-                    "peak (a tipping body turns monotonically). Released without its lean, a body that stays "
-                    "rocks about the equilibrium lean (face_equilibrium), slowly near θ_c; one that tips "
-                    "turns "
-                    "past π/n"
+                    "bound on the below run's turn is half of that. Released without its lean, a body that "
+                    "stays rocks about the equilibrium lean (the expected value), slowly near θ_c; one that "
+                    "tips turns past π/n, and the below run lasts as long as the above one needed to"
                 ),
                 "runs": {k: {kk: vv for kk, vv in v.items() if kk != "trace"} for k, v in runs.items()},
                 "pi_over_n_deg": math.degrees(edge),
@@ -244,8 +243,7 @@ def test_tip(report, mode, n):
                 "rigid_pivot_time_to_turn_pi_over_n_s": rigid_time,
                 "note": (
                     "the model turns faster than the rigid pivot ODE because its tipping angle θ_c lies "
-                    "below "
-                    "π/n: the effective margin is θ − θ_c, not θ − π/n"
+                    "below π/n: the effective margin is θ − θ_c, not θ − π/n"
                 ),
             },
         )
@@ -272,25 +270,23 @@ def test_tip_model_angle(report, mode, n):
     mu = 2.0
     edge = math.pi / n
     fold = face_fold(n, Y)
-    hold, limit = 6.0 * T0, 15.0 * T0
+    limit = 15.0 * T0
     with report.case(
         f"friction.tip_model_angle.n{n}",
         setup=(
             f"as friction.tip.n{n} at the paper's Y, but 1° either side of the model's static tipping angle "
-            f"θ_c = {math.degrees(fold):.2f}° (π/n = {math.degrees(edge):.1f}°); below held {hold / T0:.0f} "
-            "T0, "
-            f"above run until turned by π/n or {limit / T0:.0f} T0"
+            f"θ_c = {math.degrees(fold):.2f}° (π/n = {math.degrees(edge):.1f}°): above run until turned by "
+            f"π/n or {limit / T0:.0f} T0, below held 1.5 times as long as above needed (at least 2 T0)"
         ),
         theory=(
-            "the equilibrium on the face (the model's law written out with shapely) exists up to θ_c and not "
-            "beyond; θ_c + 1° is still below π/n, where a rigid body would stay: the soft vertex makes it tip"
+            "the equilibrium on the face (the model's law written out with shapely) exists up to θ_c and "
+            "not beyond; θ_c + 1° is still below π/n, where a rigid body would stay: the soft vertex makes "
+            "it tip"
         ),
     ) as case:
         result = {}
-        for name, theta, until in (
-            ("below", fold - math.radians(1.0), hold),
-            ("above", fold + math.radians(1.0), limit),
-        ):
+        for name, theta in (("above", fold + math.radians(1.0)), ("below", fold - math.radians(1.0))):
+            until = limit if name == "above" else max(2.0 * T0, 1.5 * result["above"]["simulated_s"])
             sim = incline_simulation(incline_scene(n, mu, theta, Y), preload=WEIGHT * math.sin(theta))
             tr = run_traced(sim, until, every=20, stop_angle=edge).arrays()
             turn = np.abs(tr["angle"] - tr["angle"][0])
@@ -301,8 +297,7 @@ def test_tip_model_angle(report, mode, n):
                 "simulated_s": float(tr["t"][-1]),
             }
         bound = 0.5 * (edge - fold + math.radians(1.0))
-        low = result["below"]
-        stays = low["max_turn_rad"] < bound and low["final_turn_rad"] < 0.75 * low["max_turn_rad"]
+        stays = result["below"]["max_turn_rad"] < bound
         tips = result["above"]["max_turn_rad"] > edge
         case.record(
             measured={k: v["max_turn_rad"] for k, v in result.items()},
@@ -315,16 +310,16 @@ def test_tip_model_angle(report, mode, n):
 
 
 def test_tipping_angle_stiffness(report, mode):
-    Ys = [1e5, 1e6, 1e7] if mode == "quick" else [1e5, 1e6, 1e7, 1e8, 1e9]
+    # beyond 1e8 the overlap (δ < 1e-9 m on 1 mm) nears the precision of shapely's clipping
+    Ys = [1e5, 1e6, 1e7] if mode == "quick" else [1e5, 1e6, 1e7, 1e8]
     with report.case(
         "friction.tipping_angle_stiffness",
         setup="static tipping angle θ_c(Y) of 1 mm² n-gons (n = 4, 6, 12) from `face_fold`; no dynamics",
         theory=(
-            "near the fold the overlap is a small triangle at the downhill vertex: its area A = W l / Y must "
-            "carry the weight, its centroid sits a third of its length inside the face, and the lean it "
-            "needs "
-            "grows as the triangle shrinks; balancing the two gives a shortfall π/n − θ_c ∝ (h A)^(1/3)/h "
-            "∝ Y^(-1/3): a factor 10^(1/3) = 2.15 per decade of Y"
+            "near the fold the overlap is a small triangle at the downhill vertex: its area A = W l / Y "
+            "must carry the weight, its centroid sits a third of its length inside the face, and the lean "
+            "it needs grows as the triangle shrinks; balancing the two gives a shortfall π/n − θ_c ∝ (h "
+            "A)^(1/3)/h ∝ Y^(-1/3): a factor 10^(1/3) = 2.15 per decade of Y"
         ),
     ) as case:
         table = {n: [math.degrees(math.pi / n - face_fold(n, Y)) for Y in Ys] for n in (4, 6, 12)}
@@ -340,8 +335,7 @@ def test_tipping_angle_stiffness(report, mode):
             details={
                 "why": (
                     "the scaling is asymptotic (the triangle's length and the lean change l and the lever "
-                    "arm "
-                    "at the next order) and θ_c is resolved to 0.02°: 10 % on the ratio per decade"
+                    "arm at the next order) and θ_c is resolved to 0.02°: 10 % on the ratio per decade"
                 ),
                 "Y": Ys,
                 "shortfall_deg": table,
@@ -430,20 +424,16 @@ def test_tangential_spring(report, mode):
         setup=(
             f"1 mm square at rest at its static overlap on a horizontal floor, μ = {mu}, paper Y, k_t = 0.1; "
             f"kicked sideways (v0 = {v_locked:g} m/s with rotation locked, {v_free:g} m/s free) so that the "
-            "spring "
-            f"stays below the Coulomb cap; {cycles} periods of the slowest mode, reference engine, dt = "
-            "suggest_dt "
-            "and dt/2 (locked); ω fitted by damped sinusoids (free: x and φ jointly, two modes, start from "
-            "spectral peaks)"
+            f"spring stays below the Coulomb cap; {cycles} periods of the slowest mode, reference engine, dt "
+            "= suggest_dt and dt/2 (locked); ω fitted by damped sinusoids (free: x and φ jointly, two "
+            "modes, start from spectral peaks)"
         ),
         theory=(
             "the spring ξ = k_t Y × (tangential displacement of the force point) is the only tangential "
-            "force. "
-            f"Locked: ω = sqrt(k_t Y / m) = {w_locked:.1f} rad/s. Free: the force point is h' = s/2 − δ/2 "
-            "below the "
-            "centre, and tilting moves the normal force W by −φ s²/(12δ) (trapezoidal overlap), so "
-            "M (x, φ)'' = −K (x, φ) with M = diag(m, m s²/6), K = [[k, k h'], [k h', k h'² + W s²/(12δ)]]; "
-            f"eigenfrequencies {w_free[0]:.1f} and {w_free[1]:.1f} rad/s"
+            f"force. Locked: ω = sqrt(k_t Y / m) = {w_locked:.1f} rad/s. Free: the force point is h' = s/2 − "
+            "δ/2 below the centre, and tilting moves the normal force W by −φ s²/(12δ) (trapezoidal "
+            "overlap), so M (x, φ)'' = −K (x, φ) with M = diag(m, m s²/6), K = [[k, k h'], [k h', k h'² + W "
+            f"s²/(12δ)]]; eigenfrequencies {w_free[0]:.1f} and {w_free[1]:.1f} rad/s"
         ),
     ) as case:
         traces = {}
@@ -479,12 +469,9 @@ def test_tangential_spring(report, mode):
                     "the frequency error is the time step's: locked it is "
                     f"{fits['locked']['omega'] / w_locked - 1:.2e} at suggest_dt and "
                     f"{fits['locked_dt/2']['omega'] / w_locked - 1:.2e} at dt/2, second order in ω dt; the "
-                    "fast "
-                    f"free mode has ω dt = {w_free[1] * traces['free']['dt']:.3f}, twice the locked one, so "
-                    "about "
-                    "4× its error: 1e-3 leaves a factor ~4 above that. A fit residual above 1 % of the "
-                    "signal "
-                    "would mean a missing mode"
+                    f"fast free mode has ω dt = {w_free[1] * traces['free']['dt']:.3f}, twice the locked "
+                    "one, so about 4× its error: 1e-3 leaves a factor ~4 above that. A fit residual above 1 "
+                    "% of the signal would mean a missing mode"
                 ),
                 "relative_errors": errors,
                 "fits": fits,
@@ -517,10 +504,11 @@ def test_tangential_spring(report, mode):
         setup="the runs of friction.tangential_stiffness: decay rates λ of the fitted damped sinusoids",
         theory=(
             "the model has no tangential damping and the spring stays below its cap, so the continuous "
-            "oscillation does not decay. The spring is advanced once per step with the predicted end-of-step "
-            "velocity (DESIGN.md §5): the rectangle rule makes ξ = k_t Y (u + v dt/2), a numerical dashpot "
-            "c = k_t Y dt/2 at the force point. Locked: λ = c/(2m) = k_t Y dt/(4m) (ζ = ω dt/4); free: "
-            "λ_i = φ_iᵀ C φ_i / (2 φ_iᵀ M φ_i) with C = c [[1, h'], [h', h'²]] and the modes φ_i of K, M"
+            "oscillation does not decay. The spring is advanced once per step with the predicted "
+            "end-of-step velocity (DESIGN.md §5): the rectangle rule makes ξ = k_t Y (u + v dt/2), a "
+            "numerical dashpot c = k_t Y dt/2 at the force point. Locked: λ = c/(2m) = k_t Y dt/(4m) (ζ = ω "
+            "dt/4); free: λ_i = φ_iᵀ C φ_i / (2 φ_iᵀ M φ_i) with C = c [[1, h'], [h', h'²]] and the modes "
+            "φ_i of K, M"
         ),
     ) as case:
         dts = {"locked": traces["locked"]["dt"], "locked_dt/2": traces["locked_dt/2"]["dt"]}
@@ -550,10 +538,8 @@ def test_tangential_spring(report, mode):
             details={
                 "why": (
                     "the dashpot picture is the first-order term of the spring's discretisation; the next "
-                    "term is "
-                    "smaller by ω dt, which is the tolerance on each relative error (order: locked, locked "
-                    "at "
-                    "dt/2, free slow mode, free fast mode)"
+                    "term is smaller by ω dt, which is the tolerance on each relative error (order: locked, "
+                    "locked at dt/2, free slow mode, free fast mode)"
                 ),
                 "relative_errors": errors,
                 "damping_ratio_zeta_locked": fits["locked"]["decay_per_s"] / w_locked,

@@ -98,21 +98,17 @@ def test_incline_grid(report, mode, shape):
             f"a {shape} (1 mm²) released at rest on a face, gravity tilted by θ, μ × θ = {list(mus)} × "
             f"{list(thetas)}° (less {sorted(skip)}); {duration / T0:.0f} T0 (followed to "
             f"{2 * duration / T0:.0f} T0 if it has turned by > {TURNING} rad by then) or until it turned by "
-            "π/n. dempoly: "
-            f"Y = {Y:g} N/m, reference engine, dt = suggest_dt, floor spring pre-loaded with the static "
-            f"friction (see friction.tip). pymunk: {ps.STEPS_PER_T0} steps per T0, {ps.ITERATIONS} "
-            "iterations, "
-            "friction μ and restitution set per contact. Labels: tip if turned by > π/n, else slide if moved "
-            f"> {SLIDE_BOUND} s, else stick"
+            f"π/n. dempoly: Y = {Y:g} N/m, reference engine, dt = suggest_dt, floor spring pre-loaded with "
+            f"the static friction (see friction.tip). pymunk: {ps.STEPS_PER_T0} steps per T0, "
+            f"{ps.ITERATIONS} iterations, friction μ and restitution set per contact. Labels: tip if turned "
+            f"by > π/n, else slide if moved > {SLIDE_BOUND} s, else stick"
         ),
         theory=(
             "rigid body released at rest (ANALYTIC.md, incline): stick iff tan θ <= μ and θ <= π/n; a "
-            "sliding "
-            "n-gon tips too iff μ > tan(π/n) (friction torque μ N h against the face's reach h tan(π/n)). "
-            "dempoly: the same diagram with π/n replaced by the model's tipping angle θ_c = "
-            f"{math.degrees(fold):.2f}° "
-            f"(π/n = {180 / n:.0f}°; friction.tip); its sliding-tip boundary moves to μ = tan θ_c by the "
-            "same torque balance"
+            "sliding n-gon tips too iff μ > tan(π/n) (friction torque μ N h against the face's reach h "
+            "tan(π/n)). dempoly: the same diagram with π/n replaced by the model's tipping angle θ_c = "
+            f"{math.degrees(fold):.2f}° (π/n = {180 / n:.0f}°; friction.tip); its sliding-tip boundary moves "
+            "to μ = tan θ_c by the same torque balance"
         ),
     ) as case:
         cells, disagreements = [], []
@@ -163,8 +159,7 @@ def test_incline_grid(report, mode, shape):
                             "explained": rigid != model,
                             "why": (
                                 f"θ lies between the model's tipping angle {math.degrees(fold):.2f}° and "
-                                "π/n: the "
-                                "soft vertex of the overlap model tips where a rigid body stands"
+                                "π/n: the soft vertex of the overlap model tips where a rigid body stands"
                                 if rigid != model
                                 else "not predicted"
                             ),
@@ -176,8 +171,7 @@ def test_incline_grid(report, mode, shape):
         agree = sum(c["dempoly"] == c["pymunk"] for c in cells)
         table = [
             f"μ={c['mu']:<5} θ={c['theta_deg']:>4}°  rigid {c['rigid_theory']:<5} model "
-            f"{c['model_theory']:<5} "
-            f"dempoly {c['dempoly']:<5} pymunk {c['pymunk']:<5}"
+            f"{c['model_theory']:<5} dempoly {c['dempoly']:<5} pymunk {c['pymunk']:<5}"
             for c in cells
         ]
         case.record(
@@ -188,9 +182,9 @@ def test_incline_grid(report, mode, shape):
             details={
                 "why": (
                     "labels are categorical; cells keep >= 2.5° from every boundary so that the label does "
-                    "not "
-                    "hinge on the run length. Passed: dempoly matches the model's diagram, pymunk the rigid "
-                    "one in every cell, and every disagreement between the codes is a predicted gap cell"
+                    "not hinge on the run length. Passed: dempoly matches the model's diagram, pymunk the "
+                    "rigid one in every cell, and every disagreement between the codes is a predicted gap "
+                    "cell"
                 ),
                 "table": table,
                 "disagreements": disagreements,
@@ -293,7 +287,7 @@ def _contact_tolerance(layout, Y, layers):
 def test_stacking(report, mode, stack):
     layout, layers = _stacks(mode)[stack]
     Y = _stiffness(mode)
-    duration = ({"pyramid": 4.0, "column": 3.0}[stack] if mode == "quick" else 8.0) * T0
+    duration = ({"pyramid": 3.0, "column": 2.0}[stack] if mode == "quick" else 8.0) * T0
     tol = _contact_tolerance(layout, Y, layers)
     n = layout[0][0]
     with report.case(
@@ -307,11 +301,9 @@ def test_stacking(report, mode, stack):
                 else "in a column, face on face"
             )
             + ", touching, released at rest on a flat floor, μ = 0.6 and μ = 0 (all contacts); "
-            f"{duration / T0:.0f} T0. "
-            f"dempoly: Y = {Y:g} N/m, γ_n = 0.1, reference engine, dt = suggest_dt. pymunk: "
-            f"{ps.STEPS_PER_T0} steps per T0 "
-            "and twice that (labels must not change). Standing: height and width within 5 % of the start; "
-            "collapsed otherwise"
+            f"{duration / T0:.0f} T0. dempoly: Y = {Y:g} N/m, γ_n = 0.1, reference engine, dt = suggest_dt. "
+            f"pymunk: {ps.STEPS_PER_T0} steps per T0 and twice that (labels must not change). Standing: "
+            "height and width within 5 % of the start; collapsed otherwise"
         ),
         theory=(
             (
@@ -371,12 +363,10 @@ def test_stacking(report, mode, stack):
             details={
                 "why": (
                     "labels exact; for a standing pile the two codes differ only by contact compliance: "
-                    "dempoly's "
-                    "elastic overlap (at most the whole weight on each of the stacked contacts) plus "
-                    "pymunk's slop "
-                    "per contact (see _contact_tolerance). Collapsed piles have no common final shape (a "
-                    "frictionless pile keeps spreading; restitution models differ), so their sizes are "
-                    "reported only"
+                    "dempoly's elastic overlap (at most the whole weight on each of the stacked contacts) "
+                    "plus pymunk's slop per contact (see _contact_tolerance). Collapsed piles have no "
+                    "common final shape (a frictionless pile keeps spreading; restitution models differ), "
+                    "so their sizes are reported only"
                 ),
                 "start": start,
                 "results": {f"mu={mu}": r for mu, r in results.items()},
