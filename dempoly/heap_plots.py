@@ -172,7 +172,7 @@ def figure_heap(heap: Heap, title: str | None = None):
     ax.set_title(
         title
         or f"{heap.kind}: {int(heap.particles.sum())} particles, base {heap.base}, "
-        f"μ = {heap.parameters['mu']}, slope {s['angle_deg']:.1f}°, t = {heap.sim.time:.3f} s"
+        f"μ = {heap.parameters['mu']}, slope {s['angle_height_base_deg']:.1f}°, t = {heap.sim.time:.3f} s"
     )
     fig.tight_layout()
     return fig
@@ -198,7 +198,7 @@ def figure2(heaps: Mapping[str, Heap]):
         s = heap.shape()
         ax.set_title(
             f"{kind}: {int(heap.particles.sum())} particles, μ = {heap.parameters['mu']}, "
-            f"slope {s['angle_deg']:.1f}°"
+            f"slope {s['angle_height_base_deg']:.1f}°"
         )
     fig.tight_layout()
     return fig

@@ -58,6 +58,7 @@ __all__ = [
     "ROW_HEIGHT",
     "angle_of_repose",
     "heap_cluster",
+    "heap_members",
     "carried",
     "surface_profile",
     "triangle_misfit",
@@ -119,17 +120,12 @@ class Heap:
 
     @property
     def particles(self) -> NDArray:
-        """(N,) bool: the particles the floor carries: every movable one except those that fell off it."""
-        return carried(self.sim, self.floor_level)
+        """(N,) bool: the heap's particles, `heap_members` (held together by their contacts)."""
+        return heap_members(self.sim)
 
     @property
-    def cluster(self) -> NDArray:
-        """(N,) bool: the heap proper (`heap_cluster`), without particles that rolled away from it."""
-        return heap_cluster(self.sim, self.floor_level)
-
-    @property
-    def fell_off(self) -> NDArray:
-        """(N,) bool: movable particles that fell off the floor's edge."""
+    def outside(self) -> NDArray:
+        """(N,) bool: movable particles that are not part of the heap (rolled away, fell off the floor)."""
         return ~self.sim.model.fixed & ~self.particles
 
     @property
@@ -170,8 +166,13 @@ class Heap:
         )
 
     def shape(self) -> dict:
-        """Angle of repose, base width and the departure from a triangle (`angle_of_repose`, …)."""
-        pos = self.sim.state.position[self.cluster]
+        """Slopes, base width and the departure from a triangle (`angle_of_repose`, `triangle_misfit`).
+
+        The heap's angle of repose (``summary()["angle_of_repose_deg"]``) is ``angle_height_base_deg``,
+        atan(2H/W): it uses the whole heap, so it stays meaningful for the few rows of a small heap,
+        where a fit to each flank (``angle_deg``, recorded too) has two or three points.
+        """
+        pos = self.sim.state.position[self.particles]
         angle = angle_of_repose(pos, self.floor_level)
         x, top = surface_profile(pos, self.floor_level)
         misfit = triangle_misfit(x, top)
@@ -194,15 +195,14 @@ class Heap:
             "dempoly_version": __version__,
             "n_particles": int(np.sum(self.particles)),
             "n_fixed": int(np.sum(sim.model.fixed)),
-            "n_fell_off": int(np.sum(self.fell_off)),
-            "n_in_cluster": int(np.sum(self.cluster)),
+            "n_outside": int(np.sum(self.outside)),
             "total_weight": weight,
             "total_weight_unit": "N",
             "base_vertical_force": vertical,
             "base_vertical_force_unit": "N",
             "base_vertical_force_relative_error": vertical / weight - 1.0,
             "base_horizontal_force": self.base_horizontal_force(),
-            "angle_of_repose_deg": shape["angle_deg"],
+            "angle_of_repose_deg": shape["angle_height_base_deg"],
             "shape": shape,
             "steps": int(sim.state.step),
             "simulated_time_s": float(sim.time),
@@ -222,8 +222,30 @@ class Heap:
 
 # -- shape measures ---------------------------------------------------------------------------------
 def carried(sim: Simulation, floor_level: float) -> NDArray:
-    """(N,) bool: movable particles not fallen below the floor's surface (those the floor carries)."""
+    """(N,) bool: movable particles not fallen below the floor's surface."""
     return ~sim.model.fixed & (sim.state.position[:, 1] > floor_level - SPACING)
+
+
+def heap_members(sim: Simulation) -> NDArray:
+    """(N,) bool: the heap, the largest group of movable particles joined by body–body contacts.
+
+    A particle that rolled away and touches only the floor, or fell off its edge, is not part of it:
+    its weight is not the heap's, and it does not hold up the heap's relaxation. Contacts with the
+    floor do not join (the floor would join every particle lying on it).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    m = sim.model
+    c = sim.contacts()
+    free = ~m.fixed
+    i, j = c["i"], c["j"]
+    link = (j >= 0) & free[i] & free[np.maximum(j, 0)]
+    n = m.n_bodies
+    graph = coo_matrix((np.ones(int(link.sum())), (i[link], j[link])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    counts = np.bincount(label[free], minlength=int(label.max()) + 1)
+    return free & (label == int(np.argmax(counts)))
 
 
 def heap_cluster(
@@ -270,14 +292,19 @@ def _base_width(positions: NDArray, floor_level: float) -> float:
 def angle_of_repose(positions: NDArray, floor_level: float, top_fraction: float = 0.2) -> dict:
     """Slope angle of the two flanks of a heap, in degrees, from its outermost particles.
 
-    ``positions`` are the heap's particles (`heap_cluster`). The heap is cut into horizontal bands one
+    ``positions`` are the heap's particles (`heap_members`). The heap is cut into horizontal bands one
     lattice row high (band k holds the centres nearest to the height of the k-th lattice row above a
     row resting on the floor); each band's outermost centres on the left and on the right are the
     flanks. A straight line x(z) is fitted to each flank through the bands below the top
     ``top_fraction`` of the height (the rounded apex), and the angle is atan(1/|dx/dz|). For h1 every
     band is one lattice row and the result is 30° exactly.
 
-    Returns ``angle_deg`` (mean of the flanks), ``angle_left_deg``, ``angle_right_deg``, ``rows``.
+    Also ``angle_height_base_deg`` = atan(2H/W), H the height of the highest centre above the lowest
+    layer's and W the lowest layer's centre span: the slope of the triangle with the heap's height and
+    base, which uses every row and so stays meaningful for small heaps (exactly 30° for h1 as well).
+
+    Returns ``angle_deg`` (mean of the flanks), ``angle_left_deg``, ``angle_right_deg``,
+    ``angle_height_base_deg``, ``rows``.
     """
     z0 = floor_level - 0.5 * SPACING  # where the centres of a row under the lowest one would sit
     band = np.rint((positions[:, 1] - z0) / ROW_HEIGHT).astype(int)
@@ -291,7 +318,13 @@ def angle_of_repose(positions: NDArray, floor_level: float, top_fraction: float 
     result = {"angle_deg": math.nan, "angle_left_deg": math.nan, "angle_right_deg": math.nan}
     result["rows"] = int(levels.size)
     if levels.size < 2:
+        result["angle_height_base_deg"] = math.nan
         return result
+    lowest = band == band.min()
+    height = float(positions[:, 1].max() - positions[lowest, 1].mean())
+    result["angle_height_base_deg"] = math.degrees(
+        math.atan2(2.0 * height, float(np.ptp(positions[lowest, 0])))
+    )
     use = levels <= levels.min() + (1.0 - top_fraction) * np.ptp(levels)
     if use.sum() < 2:
         use[:2] = True
@@ -310,7 +343,7 @@ def surface_profile(
 ) -> tuple[NDArray, NDArray]:
     """The heap's outline: height above the floor (m) of the highest centre in bins of ``width`` along x.
 
-    ``positions`` are the heap's particles (`heap_cluster`). Returns the centres and heights of the
+    ``positions`` are the heap's particles (`heap_members`). Returns the centres and heights of the
     bins that hold a particle.
     """
     x, z = positions[:, 0], positions[:, 1] - floor_level
@@ -681,7 +714,7 @@ def _poured(
 
         relaxation = relax(
             sim,
-            lambda: heap_cluster(sim, floor_level),
+            lambda: heap_members(sim),
             rows=rows,
             relax_energy=relax_energy,
             max_relax_time=max_relax_time,

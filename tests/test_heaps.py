@@ -20,6 +20,7 @@ from dempoly.heaps import (
     h1_positions,
     h2,
     heap_cluster,
+    heap_members,
     particle,
     triangle_misfit,
 )
@@ -162,6 +163,8 @@ def test_cluster_leaves_out_a_particle_that_rolled_away(small_h1):
     far = sim.add_body(particle(), (20 * SPACING, 0.5 * SPACING))
     after = heap_cluster(sim, small_h1.floor_level)
     assert not after[far] and after.sum() == 5
+    members = heap_members(sim)  # the same by contacts
+    assert not members[far] and members.sum() == 5
 
 
 def test_invalid_parameters_are_named():
