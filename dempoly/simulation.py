@@ -224,7 +224,10 @@ class Simulation:
         if c["i"].size == 0:
             return
         step = self.state.step + 1  # the step being computed
-        undefined = np.flatnonzero(~np.isfinite(c["normal"]).all(axis=1))
+        # one pass over the normals in the usual case; the offending contact is looked for only on failure
+        undefined = np.zeros(0, dtype=np.int64)
+        if not np.isfinite(c["normal"]).all():
+            undefined = np.flatnonzero(~np.isfinite(c["normal"]).all(axis=1))
         if undefined.size:
             k = undefined[0]
             raise SimulationBlowUp(
@@ -290,7 +293,12 @@ class Simulation:
 
     def _check_state(self) -> None:
         s = self.state
-        bad = ~(np.isfinite(s.q).all(axis=1) & np.isfinite(s.qdot).all(axis=1))
+        finite = np.isfinite(s.q).all() and np.isfinite(s.qdot).all()
+        bad = (
+            np.zeros(0, dtype=bool)
+            if finite
+            else ~(np.isfinite(s.q).all(axis=1) & np.isfinite(s.qdot).all(axis=1))
+        )
         if bad.any():
             bodies = tuple(int(b) for b in np.flatnonzero(bad)[:10])
             raise SimulationBlowUp(
