@@ -62,7 +62,6 @@ def main(argv: list[str] | None = None) -> int:
             sizes,
             repeats=3 if quick else 5,
             reference_max=100 if quick else 1000,
-            steps_for=suite.default_steps,
         )
     if "coldstart" in sections:
         print("cold and warm start of the compiled engine", flush=True)

@@ -60,7 +60,8 @@ def write_markdown(results: dict, path: Path) -> None:
             t, p = r["timing"], r["pymunk_over_this"]
             lines.append(
                 f"| {name} | {r['ms_per_step']:.3f} | {1e3 * t['cpu_median_s']:.3f} | {_spread(t)} | "
-                f"{p['median']:.2f} ({p['min']:.2f}–{p['max']:.2f}) | {p['cpu_median']:.2f} | "
+                f"{p['median']:.2f} ({p['min']:.2f}–{p['max']:.2f}) | "
+                f"{p.get('cpu_median', float('nan')):.2f} | "
                 f"{t['median_s'] / max(t['cpu_median_s'], 1e-12):.2f} |"
             )
         for name, r in h["methods"].items():
@@ -70,7 +71,7 @@ def write_markdown(results: dict, path: Path) -> None:
                     lines.append(
                         f"\n{name} is {v['median']:.1f}× faster than dempoly {label} per step "
                         f"(repeat by repeat: {v['min']:.1f}–{v['max']:.1f}; "
-                        f"from CPU time {v['cpu_median']:.1f}×)."
+                        f"from CPU time {v.get('cpu_median', float('nan')):.1f}×)."
                     )
         lines.append("")
     if "scaling" in results:
@@ -91,7 +92,7 @@ def write_markdown(results: dict, path: Path) -> None:
         for k, v in s["flatness"].items():
             lines.append(
                 f"- {k}: {v['max_over_min_cost_per_body_step']:.2f} (from CPU time "
-                f"{v['max_over_min_cpu_cost_per_body_step']:.2f}; N = {v['bodies']})"
+                f"{v.get('max_over_min_cpu_cost_per_body_step', float('nan')):.2f}; N = {v['bodies']})"
             )
         lines.append(f"\nThe reference engine is timed up to {s['reference_max_bodies']} bodies only.\n")
     if "profile" in results:
