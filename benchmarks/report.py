@@ -96,7 +96,7 @@ def write_markdown(results: dict, path: Path) -> None:
             )
         lines.append(f"\nThe reference engine is timed up to {s['reference_max_bodies']} bodies only.\n")
     if "profile" in results:
-        lines += ["## Where one h1 step goes (ms)", ""]
+        lines += ["## Where one h1 step goes (CPU ms; stages timed in turn, repeat by repeat)", ""]
         stages = list(next(iter(results["profile"].values()))["stages_ms"])
         lines += [
             "| engine | step | " + " | ".join(stages) + " | one neighbour-list rebuild |",
@@ -203,7 +203,7 @@ def write_figures(results: dict, stem: Path) -> list[Path]:
             widths = [p[e]["stages_ms"][stage] / p[e]["step_ms"] for e in engines]
             ax.barh(engines, widths, left=left, label=stage.split(" (")[0])
             left = [a + b for a, b in zip(left, widths, strict=True)]
-        ax.set_xlabel("fraction of one h1 step")
+        ax.set_xlabel("fraction of one h1 step (CPU time)")
         ax.legend(fontsize=7, loc="lower right")
         ax.set_title(
             "Where one step goes: " + ", ".join(f"{e} {p[e]['step_ms']:.2f} ms" for e in engines), fontsize=9

@@ -271,6 +271,7 @@ def _narrow_phase(sim: Simulation) -> Callable[[], object]:
 
 
 def _profile_engine(sim: Simulation, repeats: int, n: int) -> dict:
+    """Stage times (CPU-time medians; the stages measured in turn, repeat by repeat, to share the load)."""
     s, nl, dt = sim.state, sim.neighbour_list, sim.dt
     cand = nl.candidates(s.q[:, 0:2])
 
@@ -279,33 +280,40 @@ def _profile_engine(sim: Simulation, repeats: int, n: int) -> dict:
             s.q, s.qdot, cand, s.history, dt, friction=sim.friction, rotation=sim.rotation
         )
 
-    step = measure(sim.step, repeats, calls=n)
-    check = measure(lambda: nl.candidates(s.q[:, 0:2]), repeats, calls=max(n, 20))
+    t = _interleaved(
+        {
+            "step": (sim.step, n),
+            "check": (lambda: nl.candidates(s.q[:, 0:2]), max(n, 20)),
+            "narrow": (_narrow_phase(sim), n),
+            "evaluate": (evaluate, n),
+        },
+        repeats,
+    )
     rebuild = measure(lambda: nl._build(s.q[:, 0:2]), repeats, calls=max(1, n // 2))
-    narrow = measure(_narrow_phase(sim), repeats, calls=n)
-    whole = measure(evaluate, repeats, calls=n)
+    cpu = {k: v["cpu_median_s"] for k, v in t.items()}
     stages = {
-        "broad phase (neighbour-list check)": check["median_s"],
-        "overlap (narrow phase)": narrow["median_s"],
-        "forces (contact law, accumulation, contact table)": max(whole["median_s"] - narrow["median_s"], 0.0),
+        "broad phase (neighbour-list check)": cpu["check"],
+        "overlap (narrow phase)": cpu["narrow"],
+        "forces (contact law, accumulation, contact table)": max(cpu["evaluate"] - cpu["narrow"], 0.0),
         "integration and checks (Gear6, packing, blow-up checks)": max(
-            step["median_s"] - whole["median_s"] - check["median_s"], 0.0
+            cpu["step"] - cpu["evaluate"] - cpu["check"], 0.0
         ),
     }
     return {
-        "step_ms": 1e3 * step["median_s"],
+        "step_ms": 1e3 * cpu["step"],
         "stages_ms": {k: 1e3 * v for k, v in stages.items()},
-        "neighbour_list_rebuild_ms": 1e3 * rebuild["median_s"],
+        "neighbour_list_rebuild_ms": 1e3 * rebuild["cpu_median_s"],
         "candidate_pairs": int(cand.i.size),
-        "timings": {"step": step, "check": check, "rebuild": rebuild, "narrow": narrow, "evaluate": whole},
+        "timings": {**t, "rebuild": rebuild},
     }
 
 
 def profile_section(repeats: int, calls: dict[str, int]) -> dict:
     """Stage times of one h1 step per engine: broad phase, overlap, forces, integration.
 
-    Each stage is the engine's own code for it, timed on its own at the state after two steps; forces are
-    the engine's evaluation less its overlap stage, integration the step less evaluation and broad phase.
+    Each stage is the engine's own code for it, timed on its own at the state after two steps (CPU time);
+    forces are the engine's evaluation less its overlap stage, integration the step less evaluation and
+    broad phase.
     """
     scene = h1_lattice(100)
     dt = suggest_dt(scene)
