@@ -735,6 +735,11 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
         & (PY.min(axis=0) < QY.max(axis=0))
         & (QY.min(axis=0) < PY.max(axis=0))
     )
+    if rows.size == 0:  # nothing can overlap (or no pairs at all): skip the clipping machinery
+        zeros = np.zeros((K, 2))
+        return OverlapBatch(
+            area=np.zeros(K), centroid=zeros, normal=zeros.copy(), chord=zeros.copy(), hit=np.zeros(K, bool)
+        )
 
     sums = np.empty((5, len(rows)))
     block = max(min(_BLOCK, len(rows)), 1)
