@@ -26,7 +26,9 @@ SECTIONS = ("overlap", "h1", "profile", "scaling", "coldstart")
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer sizes and repeats (~2 minutes)")
-    parser.add_argument("--only", nargs="+", choices=SECTIONS, help="run only these sections")
+    parser.add_argument(
+        "--only", nargs="*", choices=SECTIONS, help="run only these sections (none: just --end-to-end)"
+    )
     parser.add_argument("--end-to-end", action="store_true", help="also build h1, h2, h3 with dempoly.heaps")
     parser.add_argument("--heaps", nargs="+", default=["h1", "h2", "h3"], help="heaps for --end-to-end")
     parser.add_argument("--base", type=int, default=100, help="heap base for --end-to-end (paper: 100)")
@@ -37,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     quick = args.quick
-    sections = args.only or list(SECTIONS)
+    sections = list(SECTIONS) if args.only is None else args.only
     results = {"mode": "quick" if quick else "full", "machine": machine(args.machine)}
     results["machine"]["blas_threads"] = os.environ.get("OPENBLAS_NUM_THREADS")
     start = time.perf_counter()
@@ -74,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / results["machine"]["name"]
-    if stem.with_suffix(".json").exists() and args.only:
+    if stem.with_suffix(".json").exists() and args.only is not None:
         # a partial run updates the sections it ran and keeps the others
         old = json.loads(stem.with_suffix(".json").read_text())
         old.update({k: v for k, v in results.items()})
