@@ -3,14 +3,19 @@
 - `h1`: 12-gons on a hexagonal lattice, the lowermost row of ``base`` particles fixed, each row three
   particles shorter than the one below (a 30° slope; 1717 particles for base 100), relaxed under gravity.
 - `h2`: the same particles dropped one by one from a point source above the middle onto a slightly
-  rough floor (fixed 12-gons at small random heights) until the heap's lowest layer is about ``base``
-  particles wide, then relaxed.
+  rough floor (fixed 12-gons at small random heights) until the heap's lowest layer holds about
+  ``base`` particles, then relaxed.
 - `h3`: the same onto a smooth floor (a wall).
 
 Each builder is a pure function of its parameters and seed: it returns a `Heap` (the final
 `Simulation` with what is needed to analyse it) and writes nothing. The particles are the paper's:
 regular 12-gons of 1 mm circumscribed diameter, ρ = 5000 kg/m³, Y = 1e7 N/m, γ_n = 0.1, k_t = 0.1,
 g = 9.81 m/s².
+
+The heap is the largest group of movable particles held together by their contacts (`heap_members`):
+a 12-gon rolls far on a smooth floor, and particles that rolled away or fell off the floor's edge are
+not part of it. Its angle of repose is atan(2H/W) from its height and the span of its lowest layer
+(`angle_of_repose`, which also fits each flank).
 
 Relaxation ends when the translational kinetic energy per particle, averaged over a window longer
 than the heap's slowest vibration, falls below ``relax_energy``·m·g·d (m the particle mass, d the
@@ -51,6 +56,7 @@ __all__ = [
     "build",
     "build_many",
     "default_engine",
+    "heap_dt",
     "particle",
     "SIDES",
     "CIRCUMRADIUS",
@@ -133,7 +139,7 @@ class Heap:
         return int(self.parameters["base"])
 
     def total_weight(self) -> float:
-        """Σ m g of the particles the floor carries, in N (per the scene's thickness)."""
+        """Σ m g of the heap's particles, in N (for the scene's thickness)."""
         m = self.sim.model
         return float(np.sum(m.mass[self.particles]) * np.hypot(*m.gravity))
 
@@ -384,8 +390,22 @@ def _check(base: int, mu: float, gamma_n: float, seed: int, minimum: int) -> Non
     ContactParams(mu=mu, gamma_n=gamma_n)  # validates by field name
 
 
-def _make_simulation(scene: Scene, dt: float | None, engine: str | None, integrator: str) -> Simulation:
-    dt = suggest_dt(scene) if dt is None else float(dt)
+def heap_dt(params: ContactParams, density: float = 5000.0) -> float:
+    """`suggest_dt` (s) for a heap of these particles: that of two free 12-gons meeting face to face.
+
+    A poured heap starts with one particle, whose only partner is the floor (reduced mass m, not m/2):
+    its own scene would suggest a time step √2 too long for the heap it becomes.
+    """
+    scene = Scene(params=params)
+    scene.add_body(particle(), (0.0, 0.0), density=density)
+    scene.add_body(particle(), (0.0, 2.0 * SPACING), density=density)
+    return suggest_dt(scene)
+
+
+def _make_simulation(
+    scene: Scene, dt: float | None, engine: str | None, integrator: str, density: float
+) -> Simulation:
+    dt = heap_dt(scene.params, density) if dt is None else float(dt)
     return Simulation(scene, dt, integrator=integrator, engine=engine or default_engine())
 
 
@@ -563,7 +583,7 @@ def h1(
     mu, gamma_n : friction coefficient (paper: 0, 0.3, 0.6) and damping constant (paper: 0.1).
     seed : seed of the jitter (unused when jitter = 0).
     Y, k_t, density : Young modulus (N/m), tangential stiffness ratio, density (kg/m³).
-    dt : time step in s; default `suggest_dt` (t_c/50).
+    dt : time step in s; default `heap_dt` (suggest_dt, t_c/50, of two particles).
     engine, integrator : default the fastest registered engine and Gear6.
     relax_energy, max_relax_time : relaxation criterion (see the module docstring); the cap on the
         simulated relaxation time defaults to 0.02 s + base·1 ms.
@@ -582,7 +602,7 @@ def h1(
     shape = particle()
     for c, f in zip(centres, fixed, strict=True):
         scene.add_body(shape, c, density=density, fixed=bool(f))
-    sim = _make_simulation(scene, dt, engine, integrator)
+    sim = _make_simulation(scene, dt, engine, integrator, density)
     rows = math.ceil(base / 3)
     bar = _Progress(progress, int(max_relax_time / sim.dt), f"h1 base {base}")
     try:
@@ -674,9 +694,9 @@ def _poured(
         velocity=(0.0, -drop_speed),
         density=density,
     )
-    sim = _make_simulation(scene, dt, engine, integrator)
+    sim = _make_simulation(scene, dt, engine, integrator, density)
     dropped = 1
-    check_every = 25  # steps between looks at the source (≈ 60 µs: the stream moves 0.03 d at 0.5 m/s)
+    check_every = 25  # steps between looks at the source (~0.1 ms: the stream moves ~d/50)
     look_every = 100  # steps between looks at the heap (its top, its lowest layer)
     clear = 2.0 * CIRCUMRADIUS * 1.05
     steps_per_particle = clear / max(drop_speed, 0.05) / sim.dt

@@ -7,7 +7,7 @@ from concurrent.futures import Executor, ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from dempoly import InvalidParameterError
+from dempoly import ContactParams, InvalidParameterError, Scene, suggest_dt
 from dempoly.engines import ENGINES
 from dempoly.heaps import (
     ROW_HEIGHT,
@@ -20,6 +20,7 @@ from dempoly.heaps import (
     h1_positions,
     h2,
     heap_cluster,
+    heap_dt,
     heap_members,
     particle,
     triangle_misfit,
@@ -31,6 +32,13 @@ class SerialExecutor(Executor):
 
     def map(self, fn, *iterables, timeout=None, chunksize=1):
         return [fn(*args) for args in zip(*iterables, strict=True)]
+
+
+def two_particles():
+    scene = Scene(params=ContactParams(mu=0.6))
+    scene.add_body(particle(), (0.0, 0.0))
+    scene.add_body(particle(), (5 * SPACING, 0.0))
+    return scene
 
 
 @pytest.fixture(scope="module")
@@ -133,6 +141,8 @@ def test_h2_pours_deterministically_from_the_seed():
     kwargs = {"base": 4, "max_particles": 2, "max_relax_time": 0.002}
     a, b, c = h2(seed=5, **kwargs), h2(seed=5, **kwargs), h2(seed=6, **kwargs)
     assert a.construction["dropped"] == 2
+    # the time step is that of the heap to be, not of the lone first particle
+    assert a.sim.dt == heap_dt(ContactParams(mu=0.6)) == pytest.approx(suggest_dt(two_particles()))
     assert np.array_equal(a.sim.state.q, b.sim.state.q)
     assert not np.array_equal(a.sim.state.q, c.sim.state.q)
     floor = a.sim.model.fixed
