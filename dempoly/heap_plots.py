@@ -83,7 +83,9 @@ def draw_heap(heap: Heap, ax=None, *, forces: bool = True, pressure: bool = True
         end = np.where((j >= 0)[:, None], pos[np.maximum(j, 0)], c["point"][keep])
         fn = np.maximum(c["fn"][keep], 0.0)
         if fn.size:
-            width = 2.5 * fn / max(float(fn.max()), 1e-300)
+            # thinner lines in bigger heaps, so that the particles' colours still show
+            widest = 2.5 * min(1.0, float(np.sqrt(150.0 / max(int(members.sum()), 1))))
+            width = widest * fn / max(float(fn.max()), 1e-300)
             ax.add_collection(
                 LineCollection(np.stack([start, end], axis=1) * 1e3, linewidths=width, colors="firebrick")
             )
