@@ -1,17 +1,19 @@
 """The compiled engine: the reference engine's loop over pairs, compiled with numba.
 
 Per candidate pair the kernel does what `ReferenceEngine` does — bounding circles, the overlap of
-`dempoly.overlap.overlap` (relative coordinates, Cyrus–Beck clipping of the edges whose bounding box
-meets the other polygon's, Green's-theorem sums in edge order), the contact law `dempoly.contact.pair_force`
-(the same function, compiled by numba rather than copied), −F on i then +F on j, body pairs before walls —
-with the same floating-point operations in the same order, so that the two engines agree to the last bit.
-Numba compiles without ``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
+`dempoly.overlap.overlap` (relative coordinates, the facing edges of each polygon clipped against the
+other's facing half-planes by Cyrus–Beck, distances within rounding of a line snapped to it,
+Green's-theorem sums in edge order), the contact law `dempoly.contact.pair_force` (the same function,
+compiled by numba rather than copied), −F on i then +F on j, body pairs before walls — with the same
+floating-point operations in the same order, so that the two engines agree to the last bit. Numba
+compiles without ``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
 
 What is saved is only work that cannot change a result: each vertex's distances from the other polygon's
-edge lines are computed once for the two edges that share it, and a half-plane enters the clip of an edge
-only where an end of the edge lies outside it (elsewhere its bound is provably inactive after clamping,
-see `_clip`). The rare pair where one polygon contains the other (no chord; the normal falls back to the
-centroid direction) is handed to the reference `overlap`.
+edge lines are computed once for the two edges that share it, a half-plane's quotient is formed only
+where an end of the edge lies outside it (elsewhere its bound is provably inactive after clamping, see
+`_clip`), the perimeter test for "one polygon contains the other" is cleared with a bound instead of
+hypotenuses, and the rare pairs that the bound cannot clear take their normal from the reference
+`overlap` itself.
 
 Stages of `CompiledEngine.evaluate`: world vertices (`_world_vertices`), narrow phase (`_overlaps`),
 fallback normals, contact law and accumulation (`_forces`). JIT compilation is cached on disk (numba's
@@ -119,8 +121,8 @@ def _world_vertices(body, counts, q, cos, sin, out):
 
 # Rows of the (14, width) work array `w` of _overlap_pair: plain indices into one array rather than views,
 # since a view made per pair costs numba two atomic reference-count updates. Each polygon has rows for its
-# relative vertices x, y and edge vectors e_x, e_y (closed), then one for the outcodes of its vertices and
-# one for the list of its facing edges; two rows hold an edge's end distances.
+# relative vertices x, y and edge vectors e_x, e_y (closed), a spare row (the outcodes live in an integer
+# array) and the list of its facing edges; two rows hold an edge's end distances.
 _PX, _PY, _PEX, _PEY, _PCODE, _PFACE = range(6)
 _QX, _QY, _QEX, _QEY, _QCODE, _QFACE = range(6, 12)
 _D0, _D1 = 12, 13
