@@ -77,7 +77,9 @@ def _fit_order(resolution, errors) -> float:
 
 def _local_orders(resolution, errors) -> list[float]:
     r, e = np.asarray(resolution, float), np.asarray(errors, float)
-    return [round(float(x), 3) for x in np.log(e[:-1] / e[1:]) / np.log(r[1:] / r[:-1])]
+    # a blown-up run has error inf; its orders come out inf or nan, which the report keeps as such
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return [round(float(x), 3) for x in np.log(e[:-1] / e[1:]) / np.log(r[1:] / r[:-1])]
 
 
 def _counting(sim: Simulation) -> list[int]:
@@ -496,7 +498,10 @@ def test_work_precision_collision(report, mode, shape):
             p: d["curves"]["verlet"]["error"][-1] / d["curves"]["gear6"]["error"][-1] for p, d in data.items()
         }
         cost = {
-            p: {k: float(np.sum(c["wall"]) / np.sum(np.array(c["n"]) * 1.25)) for k, c in d["curves"].items()}
+            p: {
+                k: float(np.nansum(c["wall"]) / np.sum(np.array(c["n"]) * 1.25))
+                for k, c in d["curves"].items()
+            }
             for p, d in data.items()
         }
         case.record(
