@@ -19,10 +19,16 @@ that records ``passed=False`` fails its test through the assertion. Either way i
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
-from dempoly_report import Report
+
+# validation/ is a package (its test modules share names with tests/, e.g. test_heaps.py); its helper
+# modules (dempoly_report, analytic_*, strategies_*, ...) are imported by their plain names.
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from dempoly_report import Report  # noqa: E402
 
 
 def pytest_addoption(parser):
