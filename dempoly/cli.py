@@ -134,6 +134,8 @@ def _heap_parameters(args: argparse.Namespace, kind: str) -> dict:
     }
     if args.dt is not None:
         parameters["dt"] = args.dt
+    if args.max_relax_time is not None:
+        parameters["max_relax_time"] = args.max_relax_time
     return parameters
 
 
@@ -267,6 +269,12 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument("--engine", default=None, help="engine (default: the fastest available)")
     heap.add_argument("--integrator", default="gear6", help="gear6 (default), gear6-3/20 or verlet")
     heap.add_argument("--dt", type=float, default=None, help="time step in s (default: suggest_dt)")
+    heap.add_argument(
+        "--max-relax-time",
+        type=float,
+        default=None,
+        help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
+    )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
     heap.set_defaults(func=_heap)
 

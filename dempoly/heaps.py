@@ -55,6 +55,7 @@ __all__ = [
     "BUILDERS",
     "build",
     "build_many",
+    "continue_relaxation",
     "default_engine",
     "heap_dt",
     "particle",
@@ -517,8 +518,34 @@ def relax(
         "kinetic_energy_per_particle_J": trans,
         "rotational_energy_per_particle_J": rot,
         "window_steps": window,
+        "rows": rows,
         "relaxation_time_s": sim.time - start,
     }
+
+
+def continue_relaxation(heap: Heap, max_relax_time: float, relax_energy: float | None = None) -> Heap:
+    """Relax a built (or reloaded, `dempoly.cli.load_heap`) heap further, for up to ``max_relax_time`` s.
+
+    Stops as soon as the heap's criterion (or ``relax_energy``) is met, as `relax` does; the heap's
+    ``relaxation`` record then describes the whole relaxation (its time is the sum) and its
+    ``wall_time_s`` grows by the time spent here.
+    """
+    start = time.perf_counter()
+    energy = heap.parameters["relax_energy"] if relax_energy is None else relax_energy
+    rows = heap.relaxation.get("rows", math.ceil(heap.base / 3))
+    before = heap.relaxation.get("relaxation_time_s", 0.0)
+    record = relax(
+        heap.sim,
+        lambda: heap_members(heap.sim),
+        rows=rows,
+        relax_energy=energy,
+        max_relax_time=max_relax_time,
+    )
+    record["relaxation_time_s"] += before
+    record["continued_for_s"] = record["relaxation_time_s"] - before
+    heap.relaxation = record
+    heap.wall_time_s += time.perf_counter() - start
+    return heap
 
 
 def _parameters(kind: str, **kw) -> dict:
@@ -526,8 +553,15 @@ def _parameters(kind: str, **kw) -> dict:
 
 
 def _default_relax_time(base: int) -> float:
-    """Cap on the relaxation time (s): a few hundred periods of the slowest mode, growing with the base."""
-    return 0.02 + 0.001 * base
+    """Cap on the relaxation time (s): 0.02 s + 1e-4 s·base².
+
+    The viscous normal damping takes the energy out of a vibration of frequency ω at a rate
+    ~(c/m)(ω/ω₀)²; the slowest mode of a heap of n rows has ω ≈ ω₀π/(2n), so its decay time grows as
+    n² ∝ base²: about 0.13 s per e-fold of its energy at base 100 (34 rows, c/m = γ_n·sqrt(Y/2m)
+    ≈ 3.7e3/s), and a heap at rest needs several. Measured: base 16 relaxes in 0.02 s; base 100 at
+    μ = 0.3 is still 3.8 % off its weight at 0.13 s.
+    """
+    return 0.02 + 1e-4 * base * base
 
 
 # -- h1 ---------------------------------------------------------------------------------------------
@@ -586,7 +620,7 @@ def h1(
     dt : time step in s; default `heap_dt` (suggest_dt, t_c/50, of two particles).
     engine, integrator : default the fastest registered engine and Gear6.
     relax_energy, max_relax_time : relaxation criterion (see the module docstring); the cap on the
-        simulated relaxation time defaults to 0.02 s + base·1 ms.
+        simulated relaxation time defaults to 0.02 s + 1e-4 s·base² (`_default_relax_time`).
     progress : show a tqdm bar (None: on a terminal only).
     """
     _check(base, mu, gamma_n, seed, minimum=4)
@@ -663,7 +697,8 @@ def _poured(
         raise InvalidParameterError(f"roughness must be in [0, 0.5) particle spacings, got {roughness!r}")
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
-    max_relax_time = 0.3 + 0.005 * base if max_relax_time is None else float(max_relax_time)
+    # the h1 cap plus 0.3 s for the avalanches and rolling that follow the last drop
+    max_relax_time = 0.3 + _default_relax_time(base) if max_relax_time is None else float(max_relax_time)
     # A heap at the h1 angle (30°) holds base²/6 particles and flatter heaps fewer, but particles that
     # roll away or off the floor's edge are poured too: the cap is three times that.
     max_particles = math.ceil(base * base / 6 * 3) if max_particles is None else int(max_particles)
@@ -803,7 +838,7 @@ def h2(
     one as soon as the previous one is clear of the source, until the heap's lowest layer holds
     ``base`` particles (paper §3.2: "the number of particles in the lowermost layer was again about
     100"; or until ``max_particles``, default 3·base²/6, are poured); then the heap relaxes. The
-    relaxation cap defaults to 0.3 s + base·5 ms: a poured heap goes on avalanching for a while.
+    relaxation cap defaults to 0.3 s more than h1's: a poured heap goes on avalanching for a while.
     The point source follows the heap's top, 1.5 d above its highest particle, so that particles meet
     the apex at about ``drop_speed`` (default 0.2 m/s; at 0.5 m/s and more the impacts scatter the
     particles over the floor instead of building a heap).

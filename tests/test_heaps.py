@@ -15,6 +15,7 @@ from dempoly.heaps import (
     angle_of_repose,
     build,
     build_many,
+    continue_relaxation,
     default_engine,
     h1,
     h1_positions,
@@ -135,6 +136,16 @@ def test_h1_is_a_pure_function_and_jitter_uses_the_seed():
     d = h1(base=4, max_relax_time=0.002, jitter=1e-6, seed=2)
     assert not np.array_equal(c.sim.state.q, d.sim.state.q)
     assert np.array_equal(c.sim.state.q, h1(base=4, max_relax_time=0.002, jitter=1e-6, seed=1).sim.state.q)
+
+
+def test_relaxation_can_be_continued():
+    heap = h1(base=7, mu=0.3, max_relax_time=0.002)
+    assert not heap.relaxation["reached"]
+    steps = heap.sim.state.step
+    continue_relaxation(heap, max_relax_time=0.05)
+    assert heap.relaxation["reached"]
+    assert heap.sim.state.step > steps
+    assert heap.relaxation["relaxation_time_s"] == pytest.approx(heap.sim.time)
 
 
 def test_h2_pours_deterministically_from_the_seed():
