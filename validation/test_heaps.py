@@ -44,15 +44,15 @@ FRICTION_TOLERANCE = 0.10  # "changes little": by less than a tenth of the peak 
 
 
 def _jobs(settings: dict) -> dict[str, tuple[str, dict]]:
-    jobs = {
-        "h1 mu=0": ("h1", {"base": settings["h1_base"], "mu": 0.0}),
-        "h1 mu=0.3": ("h1", {"base": settings["h1_base"], "mu": 0.3}),
-        "h1 mu=0.6": ("h1", {"base": settings["h1_base"], "mu": 0.6}),
-        "h1 mu=0 jittered": ("h1", {"base": settings["h1_base"], "mu": 0.0, "jitter": JITTER, "seed": 1}),
-    }
-    for kind in ("h2", "h3"):
+    # the poured heaps first: they take longest, and the pool of two then finishes sooner
+    jobs = {}
+    for kind in ("h3", "h2"):
         for seed in range(settings["seeds"]):
             jobs[f"{kind} seed {seed}"] = (kind, {"base": settings["random_base"], "mu": 0.6, "seed": seed})
+    jobs["h1 mu=0"] = ("h1", {"base": settings["h1_base"], "mu": 0.0})
+    jobs["h1 mu=0.3"] = ("h1", {"base": settings["h1_base"], "mu": 0.3})
+    jobs["h1 mu=0.6"] = ("h1", {"base": settings["h1_base"], "mu": 0.6})
+    jobs["h1 mu=0 jittered"] = ("h1", {"base": settings["h1_base"], "mu": 0.0, "jitter": JITTER, "seed": 1})
     return jobs
 
 
