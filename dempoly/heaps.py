@@ -685,12 +685,15 @@ def _poured(
     relax_energy: float,
     max_relax_time: float | None,
     drop_speed: float,
+    clearance: float,
     roughness: float,
     floor_width: float,
     max_particles: int | None,
     progress: bool | None,
 ) -> Heap:
     _check(base, mu, gamma_n, seed, minimum=4)
+    if not clearance >= 1.1:
+        raise InvalidParameterError(f"clearance must be >= 1.1 particle spacings, got {clearance!r}")
     if not drop_speed >= 0:
         raise InvalidParameterError(f"drop_speed must be >= 0 m/s, got {drop_speed!r}")
     if not 0 <= roughness < 0.5:
@@ -716,11 +719,11 @@ def _poured(
         scene.add_wall([(-half, -SPACING), (half, -SPACING), (half, 0.0), (-half, 0.0)])
         floor_level = 0.0
     # The point source sits above the middle, `clearance` above the centre of the heap's highest
-    # particle (it rises with the heap, never falls), so that every particle meets the apex at about
-    # drop_speed whatever the heap's size (it falls about clearance − d before it touches). A particle
+    # particle (it rises with the heap, never falls), so that every particle meets the apex at the same
+    # speed whatever the heap's size (it falls about clearance − d before it touches). A particle
     # leaves it as soon as no body is within 1.05 circumscribed diameters: the stream is as dense as
     # it can be, and the pouring rate is about drop_speed / (1.05·2R).
-    clearance = 1.5 * SPACING
+    clearance = clearance * SPACING
     source = np.array([0.0, floor_level + 0.5 * SPACING + clearance])
     # The scene must not be empty when the simulation starts: the first particle leaves the source.
     first = scene.add_body(
@@ -780,8 +783,9 @@ def _poured(
     parameters = _parameters(
         kind, base=int(base), mu=mu, gamma_n=gamma_n, seed=int(seed), Y=Y, k_t=k_t, density=density,
         dt=sim.dt, engine=sim.engine_name, integrator=integrator, relax_energy=relax_energy,
-        max_relax_time=max_relax_time, drop_speed=drop_speed, roughness=roughness,
-        floor_width=floor_width, max_particles=max_particles, sides=SIDES, circumradius_m=CIRCUMRADIUS,
+        max_relax_time=max_relax_time, drop_speed=drop_speed, clearance=clearance / SPACING,
+        roughness=roughness, floor_width=floor_width, max_particles=max_particles, sides=SIDES,
+        circumradius_m=CIRCUMRADIUS,
         gravity=GRAVITY,
     )  # fmt: skip
     construction = {
@@ -825,6 +829,7 @@ def h2(
     relax_energy: float = 1e-9,
     max_relax_time: float | None = None,
     drop_speed: float = 0.2,
+    clearance: float = 8.0,
     roughness: float = 0.1,
     floor_width: float = 3.0,
     max_particles: int | None = None,
@@ -839,18 +844,24 @@ def h2(
     ``base`` particles (paper §3.2: "the number of particles in the lowermost layer was again about
     100"; or until ``max_particles``, default 3·base²/6, are poured); then the heap relaxes. The
     relaxation cap defaults to 0.3 s more than h1's: a poured heap goes on avalanching for a while.
-    The point source follows the heap's top, 1.5 d above its highest particle, so that particles meet
-    the apex at about ``drop_speed`` (default 0.2 m/s; at 0.5 m/s and more the impacts scatter the
-    particles over the floor instead of building a heap).
+    The point source follows the heap's top, ``clearance``·d above the centre of its highest particle,
+    so that particles meet the apex at about sqrt(drop_speed² + 2g(clearance − 1)d) whatever the heap's
+    size, and pour at about drop_speed / (1.05·2R) particles per second. The defaults, 0.2 m/s and
+    8 d, give impacts at 0.4 m/s, four times sqrt(g d): the paper's "rather large impact velocity"
+    (§4), which it holds responsible for the random heaps' smaller angles. Measured (μ = 0.6, two
+    seeds): at base 16, 21° and 30° with a fall of half a diameter (0.22 m/s), 24° and 18° with the
+    default; at base 31 the gentle fall builds heaps of 30° and 35°. A faster stream (drop_speed
+    0.5 m/s and more) scatters a small heap over the floor instead.
 
-    The paper does not say which μ its random heaps used; the default is its largest, 0.6, because
-    frictionless 12-gons poured onto a floor flow apart instead of forming a heap.
+    The paper does not say which μ its random heaps used; the default is its largest, 0.6: it is the
+    tangential force that "is able to stabilize heaps for polygonal particles ... even on smooth
+    surfaces" (§2.2).
     Other parameters as in `h1`.
     """
     return _poured(
         "h2", base, mu, gamma_n, seed, Y=Y, k_t=k_t, density=density, dt=dt, engine=engine,
         integrator=integrator, relax_energy=relax_energy, max_relax_time=max_relax_time,
-        drop_speed=drop_speed, roughness=roughness, floor_width=floor_width,
+        drop_speed=drop_speed, clearance=clearance, roughness=roughness, floor_width=floor_width,
         max_particles=max_particles, progress=progress,
     )  # fmt: skip
 
@@ -870,6 +881,7 @@ def h3(
     relax_energy: float = 1e-9,
     max_relax_time: float | None = None,
     drop_speed: float = 0.2,
+    clearance: float = 8.0,
     floor_width: float = 3.0,
     max_particles: int | None = None,
     progress: bool | None = False,
@@ -882,7 +894,7 @@ def h3(
     return _poured(
         "h3", base, mu, gamma_n, seed, Y=Y, k_t=k_t, density=density, dt=dt, engine=engine,
         integrator=integrator, relax_energy=relax_energy, max_relax_time=max_relax_time,
-        drop_speed=drop_speed, roughness=0.0, floor_width=floor_width,
+        drop_speed=drop_speed, clearance=clearance, roughness=0.0, floor_width=floor_width,
         max_particles=max_particles, progress=progress,
     )  # fmt: skip
 
