@@ -40,12 +40,21 @@ def particle_pressure(heap: Heap) -> np.ndarray:
     return -0.5 * (sigma[:, 0, 0] + sigma[:, 1, 1])
 
 
-def draw_heap(heap: Heap, ax=None, *, forces: bool = True, pressure: bool = True, colorbar: bool = True):
+def draw_heap(
+    heap: Heap,
+    ax=None,
+    *,
+    forces: bool = True,
+    pressure: bool = True,
+    colorbar: bool = True,
+    xlim: tuple[float, float] | None = None,
+    colorbar_label: str = "pressure (S_xx+S_zz)/2 (Pa, compression > 0)",
+):
     """Draw a heap's particles (coloured by pressure), its floor and, optionally, its force network.
 
     Only the heap (`Heap.particles`) and the floor under it are drawn; particles that rolled away are
     left out. Force lines join the centres of touching particles (to the force point for a wall),
-    their width proportional to the normal force.
+    their width proportional to the normal force. ``xlim`` (m) fixes the drawn range of x.
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(8, 4))
@@ -53,7 +62,10 @@ def draw_heap(heap: Heap, ax=None, *, forces: bool = True, pressure: bool = True
     m = sim.model
     members = heap.particles
     pos = sim.state.position
-    x_lo, x_hi = pos[members, 0].min() - 2 * SPACING, pos[members, 0].max() + 2 * SPACING
+    if xlim is None:
+        x_lo, x_hi = pos[members, 0].min() - 2 * SPACING, pos[members, 0].max() + 2 * SPACING
+    else:
+        x_lo, x_hi = xlim
     floor = m.fixed & (pos[:, 0] > x_lo) & (pos[:, 0] < x_hi)
     world = m.body_world_vertices(sim.state.q)
     show = np.flatnonzero(members | floor)
@@ -96,9 +108,7 @@ def draw_heap(heap: Heap, ax=None, *, forces: bool = True, pressure: bool = True
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("z (mm)")
     if pressure and colorbar:
-        ax.figure.colorbar(
-            collection, ax=ax, shrink=0.8, label="pressure (S_xx+S_zz)/2 (Pa, compression > 0)"
-        )
+        ax.figure.colorbar(collection, ax=ax, shrink=0.8, label=colorbar_label)
     return ax
 
 
@@ -193,10 +203,11 @@ def figure_stress(heap: Heap, profile: BaseProfile | None = None):
 
 
 def figure2(heaps: Mapping[str, Heap]):
-    """Fig. 2: the heaps (one per kind, e.g. the first seed) drawn one above the other."""
+    """Fig. 2: the heaps (one per kind, e.g. the first seed) drawn one above the other, on one x scale."""
     fig, axes = plt.subplots(len(heaps), 1, figsize=(9, 3.2 * len(heaps)), dpi=120, squeeze=False)
+    half = max(float(np.abs(h.sim.state.position[h.particles, 0]).max()) for h in heaps.values())
     for ax, (kind, heap) in zip(axes[:, 0], heaps.items(), strict=True):
-        draw_heap(heap, ax)
+        draw_heap(heap, ax, xlim=(-half - 2 * SPACING, half + 2 * SPACING), colorbar_label="pressure (Pa)")
         s = heap.shape()
         ax.set_title(
             f"{kind}: {int(heap.particles.sum())} particles, μ = {heap.parameters['mu']}, "
