@@ -8,13 +8,14 @@ Q (X_b − X_a for two crossings) and n = (c_y, −c_x)/|c|, pointing from P int
 polygon contains the other) n points from the centroid of P to that of Q; when that is undefined too
 (concentric polygons) n is NaN and the engine decides what to do (geometry never raises for it).
 
-Two implementations with the same results (to ~1e-12 relative):
+Two implementations with the same results, to the last bit:
 
-- :func:`overlap` — the readable reference for one pair: Sutherland–Hodgman clipping, the shoelace formula,
-  Cyrus–Beck clipping of P's edges for the chord.
-- :func:`overlap_batch` — many pairs at once with numpy, without variable-length clipping: by Green's
-  theorem the boundary of O consists of the pieces of P's edges inside Q and the pieces of Q's edges inside
-  P, and each piece adds to the area and centroid integrals on its own.
+- :func:`overlap` — one pair: the single source of the per-pair geometry, `dempoly.pair_overlap` (facing
+  edges clipped Cyrus–Beck against the other's half-planes, Green's-theorem sums), run as Python, plus
+  the readable extras (the crossing points and the overlap polygon). The compiled engine compiles the
+  same `dempoly.pair_overlap` functions.
+- :func:`overlap_batch` — many pairs at once with numpy, its vectorized twin: the same arithmetic in the
+  same order on (edges, pairs) arrays.
 
 Both work in coordinates relative to P's first vertex, so that precision depends on the size of the
 polygons, not on their distance from the world origin. Vertices are in m, areas in m².
@@ -29,28 +30,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dempoly import pair_overlap as pair_overlap_module
 from dempoly.errors import InvalidPolygonError
-from dempoly.geometry import polygon_centroid
+from dempoly.pair_overlap import CHORD_RTOL, CONCENTRIC_RTOL, SNAP_ULPS, pair_overlap
 
 __all__ = ["CHORD_RTOL", "CONCENTRIC_RTOL", "Overlap", "OverlapBatch", "overlap", "overlap_batch"]
 
-# A closed loop of edges sums to zero only up to rounding, so "c = 0" (one polygon inside the other) is
-# judged relative to P's perimeter: a few thousand ulps, far below any real chord.
-CHORD_RTOL = 1e-12
-# Centroid separation, relative to P's size, below which the polygons count as concentric (normal NaN).
-CONCENTRIC_RTOL = 1e-12
 # Intersection points closer than this (relative to the pair's size) are one point.
 _POINT_RTOL = 1e-12
-# The smallest normal float: a clamp for denominators that is below every real one (see _clip_edge).
+# The clamp of dempoly.pair_overlap.clip_edge for denominators, and the machine epsilon of the snap.
 _TINY = float(np.finfo(float).tiny)
-# A vertex closer to an edge's line than SNAP_ULPS·eps·(S + |o|) is on that line (its signed distance is
-# set to exactly 0), S being the largest local coordinate of the pair and o the local origin (P's first
-# vertex) in the world frame. Rounding moves a vertex by ~eps·(S + |o|) (the world rotation of the body
-# frame, then the shift to local coordinates), so edges that are flush up to rounding are then treated
-# as exactly collinear by both polygons' clips alike, and the collinear tie rule counts their shared
-# boundary once. Without it, a flush pair turned by a generic angle decides "inside" from rounding noise,
-# separately for each polygon, and counts the piece twice or not at all (clipping.coincident_edges).
-SNAP_ULPS = 32.0
 _EPS = float(np.finfo(float).eps)
 # Pairs per block in overlap_batch: the (m, S, block) work arrays stay in the L2 cache.
 _BLOCK = 4096
@@ -115,10 +104,6 @@ class OverlapBatch:
 # ---------------------------------------------------------------------------------------------------------
 
 
-def _size(poly: NDArray) -> float:
-    return float(np.max(np.ptp(poly, axis=0)))
-
-
 def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
     v = np.asarray(vertices, dtype=float)
     if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
@@ -126,154 +111,11 @@ def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
     return v
 
 
-def _half_planes(vertices: list[list[float]], snap: float) -> list[tuple[float, float, float, float, float]]:
-    """The edges a→a+e of a CCW polygon as ``(a_x, a_y, e_x, e_y, s)``: inside is cross(e, v − a) >= 0.
-
-    ``s`` = snap²·|e|²: a vertex whose cross(e, v − a)² is at most s counts as on the line (SNAP_ULPS).
-    """
-    n = len(vertices)
-    planes = []
-    for k, (ax, ay) in enumerate(vertices):
-        ex, ey = vertices[(k + 1) % n][0] - ax, vertices[(k + 1) % n][1] - ay
-        planes.append((ax, ay, ex, ey, (snap * snap) * (ex * ex + ey * ey)))
-    return planes
-
-
-def _clip_edge(
-    a: list[float],
-    b: list[float],
-    planes: list[tuple[float, float, float, float, float]],
-    collinear_inside: bool,
-) -> tuple[float, float]:
-    """Cyrus–Beck: the part of the edge a→b inside the convex polygon with half-planes ``planes``.
-
-    Returns ``(t_in, length)``: the piece is a + t (b − a) for t_in <= t <= t_in + length; length 0
-    means no piece. Along the edge the signed distance from a half-plane is d(t) = d_a + t (d_b − d_a):
-    a plane the edge enters (d_a < d_b) demands t >= d_a / (d_a − d_b), one it leaves demands
-    1 − t >= d_b / (d_b − d_a). Written, like `overlap_batch`, with each denominator clamped to one
-    sign, so that a plane counts only in its own bound and both implementations round alike.
-
-    A distance within rounding of 0 is snapped to 0 (SNAP_ULPS). An edge lying on one of the planes'
-    lines (d_a = d_b = 0) is inside only if ``collinear_inside`` and both edges point the same way: a
-    shared boundary piece is then counted once (with P's edges), and polygons touching face to face
-    have area 0.
-    """
+def _piece_ends(vertices: NDArray, k: int, t_in: float, length: float) -> tuple[tuple, tuple]:
+    """Start and end point of the piece a + t e, t_in <= t <= t_in + length, of edge k (a→a+e)."""
+    a, b = vertices[k], vertices[(k + 1) % len(vertices)]
     ex, ey = b[0] - a[0], b[1] - a[1]
-    t_in, s_out = -math.inf, math.inf
-    for cx, cy, fx, fy, snap in planes:
-        da = (a[1] - cy) * fx - (a[0] - cx) * fy  # cross(f, a − c), > 0 inside
-        db = (b[1] - cy) * fx - (b[0] - cx) * fy
-        if da * da <= snap:
-            da = 0.0
-        if db * db <= snap:
-            db = 0.0
-        if da == 0.0 and db == 0.0 and not (collinear_inside and ex * fx + ey * fy > 0):
-            return 0.0, 0.0
-        ahead = da - db
-        enter = da / (ahead if ahead < -_TINY else -_TINY)
-        leave = db / (ahead if ahead > _TINY else _TINY)
-        if enter > t_in:
-            t_in = enter
-        if leave < s_out:
-            s_out = leave
-    t_in = min(max(t_in, 0.0), 1.0)
-    length = (min(max(s_out, -1.0), 0.0) + 1.0) - t_in
-    return t_in, max(length, 0.0)
-
-
-def _snap_distance(p: list[list[float]], q: list[list[float]], origin: NDArray) -> float:
-    """SNAP_ULPS·eps·(S + |o|) in m: the distance from a line below which a vertex is on it."""
-    size = max(max(abs(x), abs(y)) for x, y in p + q)
-    return SNAP_ULPS * _EPS * (size + max(abs(float(origin[0])), abs(float(origin[1]))))
-
-
-def _box(vertices: list[list[float]]) -> tuple[float, float, float, float]:
-    """Bounding box (x_min, y_min, x_max, y_max) of a vertex list."""
-    xs = [v[0] for v in vertices]
-    ys = [v[1] for v in vertices]
-    return min(xs), min(ys), max(xs), max(ys)
-
-
-def _facing(vertices: list[list[float]], box: tuple[float, float, float, float]) -> list[int]:
-    """The edges k (from vertex k to k + 1) of a polygon whose bounding boxes meet ``box``."""
-    x0, y0, x1, y1 = box
-    n = len(vertices)
-    out = []
-    for k in range(n):
-        a, b = vertices[k], vertices[(k + 1) % n]
-        if max(a[0], b[0]) < x0 or min(a[0], b[0]) > x1 or max(a[1], b[1]) < y0 or min(a[1], b[1]) > y1:
-            continue
-        out.append(k)
-    return out
-
-
-def _pieces(
-    vertices: list[list[float]],
-    edges: list[int],
-    other: list[list[float]],
-    other_edges: list[int],
-    collinear_inside: bool,
-    snap: float,
-) -> list[tuple[int, float, float]]:
-    """``(edge, t_in, length)`` of every edge of ``vertices`` that has a piece inside ``other``.
-
-    Only the edges that face each other take part: ``edges`` of this polygon and ``other_edges`` of the
-    other one are those whose bounding boxes meet the other polygon's box B (`_facing`), in a shallow
-    contact two to four of twelve each. An edge elsewhere has no piece inside the other polygon. And when
-    a vertex Y of the other polygon lies in B, a half-plane whose edge misses B never binds inside B: if
-    a point X of B were inside the facing half-planes but outside the other polygon, the segment YX (in
-    B) would leave that polygon through an edge that meets B, a facing one, and X would lie outside that
-    edge's half-plane. Without such a vertex every half-plane is used.
-    """
-    planes = _half_planes(other, snap)
-    x0, y0, x1, y1 = _box(vertices)
-    if any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in other):
-        planes = [planes[k] for k in other_edges]
-    n = len(vertices)
-    out = []
-    for k in edges:
-        t_in, length = _clip_edge(vertices[k], vertices[(k + 1) % n], planes, collinear_inside)
-        if length > 0.0:
-            out.append((k, t_in, length))
-    return out
-
-
-def _piece_sums(
-    vertices: list[list[float]], pieces: list[tuple[int, float, float]]
-) -> tuple[float, float, float]:
-    """Σ p×q and Σ m (p×q) over the pieces p→q along a polygon's edges (m: the piece's midpoint).
-
-    On the edge a→a+e a piece from t0 to t1 has p×q = (t1 − t0) a×e and midpoint a + (t0 + t1)/2 e.
-    Summed in edge order, as `overlap_batch` sums, so that both give the same bits.
-    """
-    n = len(vertices)
-    total = mx = my = 0.0
-    for k, t_in, length in pieces:
-        ax, ay = vertices[k]
-        ex, ey = vertices[(k + 1) % n][0] - ax, vertices[(k + 1) % n][1] - ay
-        cross = (ax * ey - ay * ex) * length
-        mid = length * 0.5 + t_in
-        total += cross
-        mx += (ax + mid * ex) * cross
-        my += (ay + mid * ey) * cross
-    return total, mx, my
-
-
-def _piece_ends(vertices: list[list[float]], piece: tuple[int, float, float]) -> tuple[tuple, tuple]:
-    """Start and end point of a piece ``(edge, t_in, length)``."""
-    k, t_in, length = piece
-    ax, ay = vertices[k]
-    ex, ey = vertices[(k + 1) % len(vertices)][0] - ax, vertices[(k + 1) % len(vertices)][1] - ay
-    return (ax + t_in * ex, ay + t_in * ey), (ax + (t_in + length) * ex, ay + (t_in + length) * ey)
-
-
-def _fallback_normal(p: NDArray, q: NDArray) -> NDArray:
-    """Direction from P's centroid to Q's (DESIGN.md §3: one polygon contains the other), or NaN."""
-    d = polygon_centroid(q) - polygon_centroid(p)
-    length = float(np.hypot(d[0], d[1]))
-    if length <= CONCENTRIC_RTOL * _size(p):
-        return np.full(2, np.nan)
-    return d / length
+    return (a[0] + t_in * ex, a[1] + t_in * ey), (a[0] + (t_in + length) * ex, a[1] + (t_in + length) * ey)
 
 
 def _unique_points(points: list[tuple[float, float]], tol: float) -> list[tuple[float, float]]:
@@ -302,10 +144,11 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
     Notes
     -----
     1. The outline of O = P ∩ Q consists of the pieces of P's edges inside Q and the pieces of Q's edges
-       inside P. Each edge is clipped to the other polygon on its own (Cyrus–Beck, `_clip_edge`), and
+       inside P. Each edge is clipped to the other polygon on its own (Cyrus–Beck,
+       `pair_overlap.clip_edge`), and
        only where the polygons face each other: the edges of each whose bounding boxes meet the other's
        box are clipped, and they are clipped against the half-planes of the other's such edges only
-       (`_pieces` says why that is exact).
+       (`pair_overlap.facing_edges` says why that is exact).
     2. Green's theorem gives A = ½ ∮ x × dx and A·S = ⅓ ∮ x (x × dx): a straight piece p→q adds ½ p×q
        to A and (p+q)(p×q)/6 to A·S, so the pieces need not be joined into a polygon first.
     3. The chord c (DESIGN.md §3) is the sum of the pieces of P's edges; n = (c_y, −c_x)/|c| points out
@@ -320,60 +163,39 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
     """
     P = _as_polygon(P, "P")
     Q = _as_polygon(Q, "Q")
-    origin = P[0]
-    # Relative to P's first vertex: precision then depends on the polygons' size, not on their place.
-    p, q = (P - origin).tolist(), (Q - origin).tolist()
-    px0, py0, px1, py1 = _box(p)
-    qx0, qy0, qx1, qy1 = _box(q)
-    if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
-        return None  # boxes apart or touching: no overlap, as in overlap_batch
-
-    p_edges, q_edges = _facing(p, (qx0, qy0, qx1, qy1)), _facing(q, (px0, py0, px1, py1))
-    snap = _snap_distance(p, q, origin)
-    p_pieces = _pieces(p, p_edges, q, q_edges, collinear_inside=True, snap=snap)
-    q_pieces = _pieces(q, q_edges, p, p_edges, collinear_inside=False, snap=snap)
-    sums_p = _piece_sums(p, p_pieces)
-    sums_q = _piece_sums(q, q_pieces)
-    cross, mx, my = (a + b for a, b in zip(sums_p, sums_q, strict=True))
-    if not cross > 0.0:
+    w, code, out, pieces = pair_overlap_module.work_arrays(max(len(P), len(Q)))
+    if not pair_overlap(P[None], 0, len(P), Q[None], 0, len(Q), w, code, out, pieces):
         return None
-    area = 0.5 * cross
-    sx, sy = 2.0 * mx / (3.0 * cross), 2.0 * my / (3.0 * cross)
+    area, sx, sy, nx, ny, cx, cy = (float(v) for v in out[:7])
 
-    n = len(p)
-    cx = cy = 0.0
+    # The readable extras: crossing points and the overlap polygon, from the pieces the geometry used,
+    # in coordinates relative to P's first vertex as the pieces are.
+    origin = P[0]
+    p, q = P - origin, Q - origin
     ends, corners = [], []
-    for piece in p_pieces:
-        k, t_in, length = piece
-        cx += length * (p[(k + 1) % n][0] - p[k][0])
-        cy += length * (p[(k + 1) % n][1] - p[k][1])
-        start, stop = _piece_ends(p, piece)
+    p_pieces = [(int(k), float(t), float(n)) for k, t, n in pieces[0, : int(out[7])]]
+    for k, t_in, length in p_pieces:
+        start, stop = _piece_ends(p, k, t_in, length)
         # A piece end strictly inside its edge is where P's outline enters (start) or leaves (stop) Q.
         if t_in > 0.0:
             ends.append(start)
         if t_in + length < 1.0:
             ends.append(stop)
         corners += [start, stop]
-    for piece in q_pieces:
-        corners += _piece_ends(q, piece)
+    for k, t_in, length in pieces[1, : int(out[8])]:
+        corners += _piece_ends(q, int(k), float(t_in), float(length))
 
-    perimeter = sum(math.hypot(p[(k + 1) % n][0] - p[k][0], p[(k + 1) % n][1] - p[k][1]) for k in range(n))
-    length = float(np.hypot(cx, cy))
-    if length > CHORD_RTOL * perimeter:
-        normal = np.array([cy / length, -cx / length])
-    else:
-        normal = _fallback_normal(np.array(p), np.array(q))
-
-    tol = _POINT_RTOL * max(px1 - px0, py1 - py0, qx1 - qx0, qy1 - qy0)
+    tol = _POINT_RTOL * max(*np.ptp(p, axis=0), *np.ptp(q, axis=0))
     # Listed along P's outline from an entry they come as X_a, X_b (, X_a', X_b', ...): c = X_b − X_a.
     if p_pieces and p_pieces[0][1] == 0.0 and len(ends) > 1:
         ends = ends[1:] + ends[:1]
     corners = _unique_points(corners, tol)
-    corners.sort(key=lambda v: math.atan2(v[1] - sy, v[0] - sx))
+    lx, ly = sx - origin[0], sy - origin[1]
+    corners.sort(key=lambda v: math.atan2(v[1] - ly, v[0] - lx))
     return Overlap(
         area=area,
-        centroid=np.array([sx, sy]) + origin,
-        normal=normal,
+        centroid=np.array([sx, sy]),
+        normal=np.array([nx, ny]),
         points=np.array(_unique_points(ends, tol), dtype=float).reshape(-1, 2) + origin,
         polygon=np.array(corners, dtype=float).reshape(-1, 2) + origin,
         chord=np.array([cx, cy]),
@@ -460,8 +282,9 @@ class _Window:
     kept : (W − 1, K) bool
         The window edges whose boxes meet the other polygon's box (the others must come out empty).
     order : (W − 1, K) int
-        Flat indices of the window edges in increasing edge number, the order in which `_piece_sums`
-        adds them (a window that wraps past edge n − 1 holds edges n − 1 … before 0 …).
+        Flat indices of the window edges in increasing edge number, the order in which
+        `pair_overlap.piece_sums` adds them (a window that wraps past edge n − 1 holds edges n − 1 …
+        before 0 …).
     witness : (K,) bool
         Some vertex of this polygon lies in the other polygon's box.
     """
@@ -478,10 +301,10 @@ def _facing_window(x: NDArray, y: NDArray, real: NDArray, other_x: NDArray, othe
 
     ``x, y`` (n + 1, K): closed vertex lists; ``real`` (n, K): edges that are not padding; ``other_x,
     other_y``: the other polygons' closed vertex lists. The edges kept are those of the reference
-    `_facing`, so that both clip the same edges against the same half-planes; in a shallow contact they
-    are two to four neighbouring edges of twelve. Each pair gets a window of W consecutive vertices
-    (cyclically, starting at the first kept edge after a skipped one) that spans its kept edges, W being
-    the largest span in the batch plus one.
+    `pair_overlap.facing_edges`, so that both clip the same edges against the same half-planes; in a
+    shallow contact they are two to four neighbouring edges of twelve. Each pair gets a window of W
+    consecutive vertices (cyclically, starting at the first kept edge after a skipped one) that spans its
+    kept edges, W being the largest span in the batch plus one.
     """
     n, pairs = x.shape[0] - 1, x.shape[1]
     # Cohen–Sutherland outcodes against the other box: an edge misses the box exactly when both of its
@@ -523,8 +346,8 @@ def _facing_planes(
 
     ``planes`` (m, K): every half-plane of the other polygons; ``real`` (m, K): the edges that are not
     padding; ``window``: their facing edges; ``witness`` (K,): a vertex of the other polygon lies in the
-    clipped polygon's box (see `_pieces` for why the facing half-planes then suffice). Returns the chosen
-    half-planes, (S, K), and which of them count (the rest are slots to ignore).
+    clipped polygon's box (see `pair_overlap.facing_edges` for why the facing half-planes then
+    suffice). Returns the chosen half-planes, (S, K), and which of them count (the rest are slots to ignore).
     """
     if witness.all():
         index, valid = window.edge, window.kept
@@ -598,8 +421,9 @@ def _clip_edges(
 
     ``x, y`` (n + 1, K): closed vertex lists of the clipped polygons; ``window``: the edges to clip (see
     `_facing_window`); ``planes``: the half-planes of the other polygons to clip against, (S, K), and which
-    of them count (`_facing_planes`). The arithmetic is that of `_clip_edge`, term by term, on (S, W, K)
-    arrays; a half-plane that does not count gets distance 1 from every vertex, which bounds nothing.
+    of them count (`_facing_planes`). The arithmetic is that of `pair_overlap.clip_edge`, term by term,
+    on (S, W, K) arrays; a half-plane that does not count gets distance 1 from every vertex, which bounds
+    nothing.
     Returns the pieces in increasing edge number.
 
     Distances within rounding of 0 are snapped to 0 (``snap`` (K,) in m, see SNAP_ULPS). An edge collinear
@@ -612,14 +436,14 @@ def _clip_edges(
     ax, ay, ex, ey = vx[:-1], vy[:-1], vx[1:] - vx[:-1], vy[1:] - vy[:-1]
     dist, work, ahead, on_line = _SCRATCH.take(planes.ax.shape[0], *window.vertex.shape)
     # dist[j, w, k] = cross(f_j, v_w − c_j): signed distance (times |f_j|) of window vertex w from
-    # half-plane j in pair k, in the same form and order as in _clip_edge, so that a vertex shared with the
+    # half-plane j in pair k, in the same form and order as in clip_edge, so that a vertex shared with the
     # other polygon gives exactly 0 (cross(e, e) = 0) and coincident edges are recognised as ties.
     np.subtract(vy, planes.ay[:, None], out=dist)
     np.multiply(dist, planes.ex[:, None], out=dist)
     np.subtract(vx, planes.ax[:, None], out=work)
     np.multiply(work, planes.ey[:, None], out=work)
     np.subtract(dist, work, out=dist)
-    # within rounding of the line: on it (SNAP_ULPS; the same test as in _clip_edge)
+    # within rounding of the line: on it (SNAP_ULPS; the same test as in pair_overlap.clip_edge)
     threshold = (snap * snap)[None, :] * (planes.ex * planes.ex + planes.ey * planes.ey)
     np.multiply(dist, dist, out=work)
     dist[work <= threshold[:, None, :]] = 0.0
@@ -641,7 +465,7 @@ def _clip_edges(
         np.divide(db, ahead, out=ahead)
         s_out = ahead.min(axis=0, initial=np.inf)
     np.clip(t_in, 0.0, 1.0, out=t_in)
-    # length = (min(max(s_out, −1), 0) + 1) − t_in as in _clip_edge; a negative length is an empty piece.
+    # length = (min(max(s_out, −1), 0) + 1) − t_in as in clip_edge; a negative length is an empty piece.
     length = np.clip(s_out, -1.0, 0.0, out=s_out)
     length += 1.0
     length -= t_in
@@ -664,7 +488,7 @@ def _green_sums(c: _Pieces) -> NDArray:
     On an edge a→a+e, with p = a + t0 e and q = a + t1 e: p×q = (t1 − t0) a×e and p + q = 2 m with
     m = a + (t0 + t1)/2 e, so every sum needs only the piece's length and start along its edge. Then
     A = ½ Σ p×q and S = Σ (p+q)(p×q) / (6A) = ⅔ Σ m (p×q) / Σ p×q. Summed over the edges in order, as
-    `_piece_sums` sums (an empty piece adds an exact zero).
+    `pair_overlap.piece_sums` sums (an empty piece adds an exact zero).
     """
     cross = c.ax * c.ey
     cross -= c.ay * c.ex
@@ -681,7 +505,7 @@ def _green_sums(c: _Pieces) -> NDArray:
 
 
 def _sum_rows(a: NDArray) -> NDArray:
-    """Σ over axis 0, row after row, as `_piece_sums` adds.
+    """Σ over axis 0, row after row, as `pair_overlap.piece_sums` adds.
 
     ``a.sum(axis=0)`` would do the same for two or more columns, but a single column is contiguous and
     numpy sums it pairwise, which rounds differently from the reference (validation clipping.batch).

@@ -29,16 +29,15 @@ as unavailable with the reason, and the other engines work as before.
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 
 import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from dempoly import contact
+from dempoly import contact, pair_overlap
 from dempoly.engines.base import Engine, Evaluation, empty_contacts, register_engine
-from dempoly.overlap import CHORD_RTOL, SNAP_ULPS, OverlapBatch, overlap
+from dempoly.overlap import OverlapBatch
 from dempoly.state import ContactHistory, contact_keys
 
 __all__ = ["CompiledEngine", "overlap_compiled", "warm_up"]
@@ -58,9 +57,22 @@ for _law in (
 ):
     register_jitable(_law)
 
-_TINY = float(np.finfo(float).tiny)  # the clamp of dempoly.overlap._clip_edge
-_EPS = float(np.finfo(float).eps)
-_DEPENDENCIES = [Path(__file__), Path(contact.__file__), Path(__file__).parents[1] / "overlap.py"]
+# The per-pair geometry likewise: dempoly.pair_overlap's functions, inlined into the kernels (a call per
+# piece of geometry would cost more than the arithmetic it does).
+for _stage in (
+    pair_overlap.work_arrays,
+    pair_overlap.relative_vertices,
+    pair_overlap.facing_edges,
+    pair_overlap.line_distances,
+    pair_overlap.clip_edge,
+    pair_overlap.piece_sums,
+    pair_overlap.polygon_centroid_rel,
+    pair_overlap.contained_normal,
+    pair_overlap.pair_overlap,
+):
+    register_jitable(_stage)
+
+_DEPENDENCIES = [Path(__file__), Path(contact.__file__), Path(pair_overlap.__file__)]
 
 
 def _install_cache_locator() -> None:
@@ -119,209 +131,15 @@ def _world_vertices(body, counts, q, cos, sin, out):
             out[b, k, 1] = s * body[b, k, 0] + c * body[b, k, 1] + y
 
 
-# Rows of the (14, width) work array `w` of _overlap_pair: plain indices into one array rather than views,
-# since a view made per pair costs numba two atomic reference-count updates. Each polygon has rows for its
-# relative vertices x, y and edge vectors e_x, e_y (closed), a spare row (the outcodes live in an integer
-# array) and the list of its facing edges; two rows hold an edge's end distances.
-_PX, _PY, _PEX, _PEY, _PCODE, _PFACE = range(6)
-_QX, _QY, _QEX, _QEY, _QCODE, _QFACE = range(6, 12)
-_D0, _D1 = 12, 13
-_ROWS = 14
-
-
-@inline
-def _relative(V, b, count, ox, oy, w, row):
-    """Vertices of body ``b`` of V less (ox, oy) into w[row], w[row + 1]; edge vectors after.
-
-    Returns the box of the relative vertices and their largest coordinate magnitude (for the snap).
-    """
-    x0 = x1 = V[b, 0, 0] - ox
-    y0 = y1 = V[b, 0, 1] - oy
-    size = 0.0
-    for k in range(count):
-        x = V[b, k, 0] - ox
-        y = V[b, k, 1] - oy
-        w[row, k] = x
-        w[row + 1, k] = y
-        x0 = min(x0, x)
-        x1 = max(x1, x)
-        y0 = min(y0, y)
-        y1 = max(y1, y)
-        size = max(size, max(abs(x), abs(y)))
-    for k in range(count):
-        k1 = k + 1 if k + 1 < count else 0
-        w[row + 2, k] = w[row, k1] - w[row, k]
-        w[row + 3, k] = w[row + 1, k1] - w[row + 1, k]
-    return x0, y0, x1, y1, size
-
-
-@inline
-def _facing(w, row, count, x0, y0, x1, y1, code):
-    """The facing edges of one polygon (rows ``row``…) into row + 5: those whose boxes meet the box.
-
-    As `dempoly.overlap._facing`, by Cohen–Sutherland outcodes (``code``: work array): an edge misses the
-    box exactly when both of its ends lie beyond the same side. Returns the number of facing edges and
-    whether a vertex lies in the box.
-    """
-    inside = 0
-    for k in range(count):
-        x, y = w[row, k], w[row + 1, k]
-        c = np.int64(x < x0) | (np.int64(x > x1) << 1) | (np.int64(y < y0) << 2) | (np.int64(y > y1) << 3)
-        code[k] = c
-        inside |= np.int64(c == 0)
-    faces = 0
-    for k in range(count):
-        k1 = k + 1 if k + 1 < count else 0
-        w[row + 5, faces] = k  # written always, kept only when the edge faces the box
-        faces += np.int64((code[k] & code[k1]) == 0)
-    return faces, inside != 0
-
-
-@inline
-def _distances(vx, vy, w, planes, plane_list, m, snap2, out):
-    """cross(f_j, v − c_j) for the m half-planes (all, or those listed) of the other polygon, as in
-    `_clip_edge`, into row ``out``; a distance with d² <= snap²·|f_j|² is on the line: exactly 0."""
-    for s in range(m):
-        j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
-        fx, fy = w[planes + 2, j], w[planes + 3, j]
-        d = (vy - w[planes + 1, j]) * fx - (vx - w[planes, j]) * fy
-        w[out, s] = 0.0 if d * d <= snap2 * (fx * fx + fy * fy) else d
-
-
-@inline
-def _clip(w, a_row, b_row, ex, ey, planes, plane_list, m, collinear_inside):
-    """`dempoly.overlap._clip_edge` for one edge, from its ends' distances in rows ``a_row``, ``b_row``.
-
-    Returns ``(t_in, length)``. The reference takes t_in = clamp(max_j enter_j, 0, 1) and
-    s_out = clamp(min_j leave_j, −1, 0); enter_j = da/min(da − db, −tiny) is <= 0 unless da < 0 and
-    leave_j = db/max(da − db, tiny) is >= 0 unless db < 0, so the other quotients cannot change the clamped
-    bounds and are not formed. An edge with both ends outside one half-plane is empty (the reference finds
-    length <= 0 for it). Where a quotient is formed it is the reference's expression, operand for operand.
-    """
-    t_in = -math.inf
-    s_out = math.inf
-    for s in range(m):
-        a = w[a_row, s]
-        b = w[b_row, s]
-        if a < 0.0:
-            if b < 0.0:
-                return 0.0, 0.0
-            ahead = a - b
-            enter = a / (ahead if ahead < -_TINY else -_TINY)
-            if enter > t_in:
-                t_in = enter
-        elif b < 0.0:
-            ahead = a - b
-            leave = b / (ahead if ahead > _TINY else _TINY)
-            if leave < s_out:
-                s_out = leave
-        elif a == 0.0 and b == 0.0:
-            j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
-            if not (collinear_inside and ex * w[planes + 2, j] + ey * w[planes + 3, j] > 0):
-                return 0.0, 0.0
-    t_in = min(max(t_in, 0.0), 1.0)
-    length = (min(max(s_out, -1.0), 0.0) + 1.0) - t_in
-    return t_in, max(length, 0.0)
-
-
-@inline
-def _piece_sums(w, own, faces, n, planes, plane_list, m, collinear_inside, snap2):
-    """Clip the facing edges of one polygon (rows ``own``…) against the other's half-planes.
-
-    ``faces``: the number of facing edges listed in row own + 5; ``planes``: the other polygon's rows;
-    ``plane_list``: its row listing the ``m`` half-planes to use, or −1 for all of them. Returns
-    Σ p×q, Σ m_x (p×q), Σ m_y (p×q) over the pieces inside (`dempoly.overlap._piece_sums`) and the sum
-    (c_x, c_y) of the pieces' vectors. An edge end's distances are computed once for the two facing edges
-    that share it (rows _D0, _D1 swap roles).
-    """
-    total = mx = my = cx = cy = 0.0
-    last = -1  # the vertex whose distances row `near` holds
-    near, far = _D0, _D1
-    for f in range(faces):
-        k = np.int64(w[own + 5, f])
-        k1 = k + 1 if k + 1 < n else 0
-        ax, ay, bx, by = w[own, k], w[own + 1, k], w[own, k1], w[own + 1, k1]
-        if last == k:
-            near, far = far, near
-        else:
-            _distances(ax, ay, w, planes, plane_list, m, snap2, near)
-        _distances(bx, by, w, planes, plane_list, m, snap2, far)
-        last = k1
-        ex, ey = w[own + 2, k], w[own + 3, k]
-        t_in, length = _clip(w, near, far, ex, ey, planes, plane_list, m, collinear_inside)
-        if length > 0.0:
-            cross = (ax * ey - ay * ex) * length
-            mid = length * 0.5 + t_in
-            total += cross
-            mx += (ax + mid * ex) * cross
-            my += (ay + mid * ey) * cross
-            cx += length * ex
-            cy += length * ey
-    return total, mx, my, cx, cy
-
-
-@inline
-def _overlap_pair(P, i, nP, Q, j, nQ, w, code, out):
-    """`dempoly.overlap.overlap` of polygon P[i] (nP vertices) and Q[j] (nQ): into ``out``.
-
-    Returns 0 (no overlap), 1 (overlap; out = area, S_x, S_y, n_x, n_y, c_x, c_y) or 2 (overlap with a
-    chord so short that one polygon may contain the other: the normal is left to the reference `overlap`).
-    As in `_pieces`, each polygon's facing edges are clipped against the other's facing half-planes when a
-    vertex of the other lies in its box, else against all of them.
-    """
-    ox, oy = P[i, 0, 0], P[i, 0, 1]
-    px0, py0, px1, py1, p_size = _relative(P, i, nP, ox, oy, w, _PX)
-    qx0, qy0, qx1, qy1, q_size = _relative(Q, j, nQ, ox, oy, w, _QX)
-    if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
-        return 0  # boxes apart or touching: no overlap
-    p_faces, p_witness = _facing(w, _PX, nP, qx0, qy0, qx1, qy1, code)
-    q_faces, q_witness = _facing(w, _QX, nQ, px0, py0, px1, py1, code)
-    # dempoly.overlap._snap_distance: within rounding of an edge's line is on it
-    snap = SNAP_ULPS * _EPS * (max(p_size, q_size) + max(abs(ox), abs(oy)))
-    snap2 = snap * snap
-    if q_witness:
-        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, _QFACE, q_faces, True, snap2)
-    else:
-        total_p, mx_p, my_p, cx, cy = _piece_sums(w, _PX, p_faces, nP, _QX, -1, nQ, True, snap2)
-    if p_witness:
-        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, _PFACE, p_faces, False, snap2)
-    else:
-        total_q, mx_q, my_q, _, _ = _piece_sums(w, _QX, q_faces, nQ, _PX, -1, nP, False, snap2)
-    cross = total_p + total_q
-    if not cross > 0.0:
-        return 0
-    out[5] = cx
-    out[6] = cy
-    out[0] = 0.5 * cross
-    out[1] = 2.0 * (mx_p + mx_q) / (3.0 * cross) + ox
-    out[2] = 2.0 * (my_p + my_q) / (3.0 * cross) + oy
-    # The reference takes the direction from the centroids when |c| <= CHORD_RTOL · perimeter (one polygon
-    # contains the other); Σ (|e_x| + |e_y|) >= perimeter clears all other pairs without a hypotenuse, and
-    # the few it cannot clear get the reference's own decision (status 2).
-    bound = 0.0
-    for k in range(nP):
-        bound += abs(w[_PEX, k]) + abs(w[_PEY, k])
-    length = np.hypot(cx, cy)
-    if length > 2.0 * CHORD_RTOL * bound:
-        out[3] = cy / length
-        out[4] = -cx / length
-        return 1
-    return 2
-
-
 @jit
-def _overlaps(
-    world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, ii, jj, area, point, normal, status
-):
+def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, ii, jj, area, point, normal):
     """Narrow phase over the candidate body pairs (ci, cj), then the body–wall pairs (wi, ww).
 
     Writes each overlapping pair, in that order, as a contact: bodies ``ii``, ``jj`` (jj = −1 − w for wall
-    w), ``area``, force ``point``, ``normal`` and the `_overlap_pair` ``status``; returns the number of
+    w), ``area``, force ``point`` and ``normal`` (`dempoly.pair_overlap.pair_overlap`); returns the number of
     contacts and how many of them are body pairs.
     """
-    w = np.empty((_ROWS, max(world.shape[1], walls.shape[1])))
-    code = np.empty(w.shape[1], dtype=np.int64)
-    out = np.empty(7)
+    w, code, out, pieces = pair_overlap.work_arrays(max(world.shape[1], walls.shape[1]))
     hits = 0
     for c in range(ci.size):
         i, j = ci[c], cj[c]
@@ -329,17 +147,15 @@ def _overlaps(
         reach = radius[i] + radius[j]
         if not dx * dx + dy * dy < reach * reach:
             continue  # bounding circles apart: the polygons cannot overlap
-        found = _overlap_pair(world, i, counts[i], world, j, counts[j], w, code, out)
-        if found:
-            ii[hits], jj[hits], status[hits] = i, j, found
+        if pair_overlap.pair_overlap(world, i, counts[i], world, j, counts[j], w, code, out, pieces):
+            ii[hits], jj[hits] = i, j
             area[hits], point[hits, 0], point[hits, 1], normal[hits, 0], normal[hits, 1] = out[:5]
             hits += 1
     bodies = hits
     for c in range(wi.size):
         i, v = wi[c], ww[c]
-        found = _overlap_pair(world, i, counts[i], walls, v, wall_counts[v], w, code, out)
-        if found:
-            ii[hits], jj[hits], status[hits] = i, -1 - v, found
+        if pair_overlap.pair_overlap(world, i, counts[i], walls, v, wall_counts[v], w, code, out, pieces):
+            ii[hits], jj[hits] = i, -1 - v
             area[hits], point[hits, 0], point[hits, 1], normal[hits, 0], normal[hits, 1] = out[:5]
             hits += 1
     return hits, bodies
@@ -347,14 +163,11 @@ def _overlaps(
 
 @jit
 def _overlap_many(P, nP, Q, nQ, result):
-    """`_overlap_pair` for pairs (P[k], Q[k]); result[k] = (area, S_x, S_y, n_x, n_y, c_x, c_y, status)."""
-    w = np.empty((_ROWS, max(P.shape[1], Q.shape[1])))
-    code = np.empty(w.shape[1], dtype=np.int64)
-    out = np.empty(7)
+    """`pair_overlap` for pairs (P[k], Q[k]); result[k] = (area, S_x, S_y, n_x, n_y, c_x, c_y, hit)."""
+    w, code, out, pieces = pair_overlap.work_arrays(max(P.shape[1], Q.shape[1]))
     for k in range(P.shape[0]):
-        status = _overlap_pair(P, k, nP[k], Q, k, nQ[k], w, code, out)
-        result[k, 7] = status
-        if status:
+        if pair_overlap.pair_overlap(P, k, nP[k], Q, k, nQ[k], w, code, out, pieces):
+            result[k, 7] = 1.0
             for c in range(7):
                 result[k, c] = out[c]
 
@@ -363,20 +176,18 @@ def overlap_compiled(P, nP, Q, nQ) -> OverlapBatch:
     """Overlaps of K polygon pairs with the compiled kernel: `overlap_batch`'s interface and results.
 
     Parameters and result as `dempoly.overlap.overlap_batch` (padded (K, n_max, 2) vertices in m and
-    vertex counts); the arithmetic is the reference `overlap`'s, pair by pair, so every field is the same
-    to the last bit. For the engine's own loop see `_overlaps`; this is the entry point for tests and
-    benchmarks.
+    vertex counts); the arithmetic is that of `dempoly.pair_overlap`, compiled, so every field is the
+    same to the last bit as the reference `overlap`'s. For the engine's own loop see `_overlaps`; this is
+    the entry point for tests and benchmarks.
     """
     P, Q = np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(Q, dtype=float)
     nP, nQ = np.asarray(nP, dtype=np.int64), np.asarray(nQ, dtype=np.int64)
     result = np.zeros((len(P), 8))
     _overlap_many(P, nP, Q, nQ, result)
-    hit = result[:, 7] > 0
-    for k in np.flatnonzero(result[:, 7] == 2).tolist():
-        result[k, 3:5] = overlap(P[k, : nP[k]], Q[k, : nQ[k]]).normal
     return OverlapBatch(
-        area=result[:, 0], centroid=result[:, 1:3], normal=result[:, 3:5], chord=result[:, 5:7], hit=hit
-    )
+        area=result[:, 0], centroid=result[:, 1:3], normal=result[:, 3:5], chord=result[:, 5:7],
+        hit=result[:, 7] > 0,
+    )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -458,27 +269,17 @@ class CompiledEngine(Engine):
 
         ci, cj, wi, ww = candidates.i, candidates.j, candidates.wall_i, candidates.wall
         k = ci.size + wi.size
-        ii, jj, status = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+        ii, jj = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
         area, point, normal = np.empty(k), np.empty((k, 2)), np.empty((k, 2))
         hits, bodies = _overlaps(
             self._world, self._counts, q, model.radius, ci, cj, self._walls, self._wall_counts, wi, ww,
-            ii, jj, area, point, normal, status,
+            ii, jj, area, point, normal,
         )  # fmt: skip
         force = np.zeros((n, 2))
         torque = np.zeros(n)
         if hits == 0:
             return Evaluation(force, torque, ContactHistory(), empty_contacts())
         ii, jj, area, point, normal = ii[:hits], jj[:hits], area[:hits], point[:hits], normal[:hits]
-        for c in np.flatnonzero(status[:hits] == 2).tolist():
-            # A chord too short to tell whether one polygon contains the other: the reference decides.
-            i, j = ii[c], jj[c]
-            other = (
-                self._world[j, : self._counts[j]]
-                if j >= 0
-                else self._walls[-1 - j, : self._wall_counts[-1 - j]]
-            )
-            normal[c] = overlap(self._world[i, : self._counts[i]], other).normal
-
         keys = contact_keys(history.i, history.j) if friction else np.zeros(0, dtype=np.int64)
         springs = history.xi if friction else np.zeros(0)
         f_n, xi = np.empty(hits), np.empty(hits)
