@@ -1,4 +1,7 @@
-"""The ``dempoly`` command: ``dempoly demo`` and ``dempoly heap h1|h2|h3|all``.
+"""The ``dempoly`` command: ``dempoly demo``, ``dempoly heap h1|h2|h3|all`` and ``dempoly warm-up``.
+
+``dempoly warm-up`` compiles the compiled engine's kernels into numba's disk cache (or loads them) and
+says how long that took: for installers and CI, so that the first real run starts at once.
 
 ``dempoly heap KIND`` builds one heap of the paper's §3 (`dempoly.heaps`) and writes to ``--out``:
 
@@ -231,6 +234,21 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warm_up(args: argparse.Namespace) -> int:
+    from dempoly.engines import UNAVAILABLE
+
+    if "compiled" in UNAVAILABLE:
+        print(f"dempoly warm-up: the compiled engine is not available: {UNAVAILABLE['compiled']}")
+        return 1
+    from dempoly.engines import compiled
+
+    cached = compiled._cached()
+    seconds = compiled.ensure_compiled()
+    what = "loaded from numba's disk cache" if cached else "compiled into numba's disk cache"
+    print(f"dempoly warm-up: the compiled engine's kernels {what} in {seconds:.1f} s")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dempoly`` console script."""
     parser = argparse.ArgumentParser(prog="dempoly", description="2D polygonal DEM after Matuttis & Luding")
@@ -277,6 +295,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
     heap.set_defaults(func=_heap)
+
+    warm = sub.add_parser(
+        "warm-up",
+        help="compile the compiled engine once into numba's disk cache (for installers and CI)",
+    )
+    warm.set_defaults(func=_warm_up)
 
     args = parser.parse_args(argv)
     return args.func(args)

@@ -214,6 +214,7 @@ class Heap:
             "steps": int(sim.state.step),
             "simulated_time_s": float(sim.time),
             "wall_time_s": float(self.wall_time_s),
+            "compile_time_s": _compile_time(),
             "relaxation": self.relaxation,
             "relaxation_criterion_reached": bool(self.relaxation["reached"]),
             "construction": self.construction,
@@ -401,6 +402,24 @@ def heap_dt(params: ContactParams, density: float = 5000.0) -> float:
     scene.add_body(particle(), (0.0, 0.0), density=density)
     scene.add_body(particle(), (0.0, 2.0 * SPACING), density=density)
     return suggest_dt(scene)
+
+
+def _compile_first(engine: str | None) -> None:
+    """Compile (or load) the compiled engine before the clock starts: its one-off cost is reported as
+    ``compile_time_s``, apart from the build's ``wall_time_s``."""
+    if (engine or default_engine()) == "compiled":
+        from dempoly.engines.compiled import ensure_compiled
+
+        ensure_compiled()
+
+
+def _compile_time() -> float:
+    """Seconds the compiled engine took to compile or load in this process (0 if it was not used)."""
+    try:
+        from dempoly.engines import compiled
+    except ImportError:
+        return 0.0
+    return float(compiled.COMPILE_TIME or 0.0)
 
 
 def _make_simulation(
@@ -624,6 +643,7 @@ def h1(
     progress : show a tqdm bar (None: on a terminal only).
     """
     _check(base, mu, gamma_n, seed, minimum=4)
+    _compile_first(engine)
     start = time.perf_counter()
     max_relax_time = _default_relax_time(base) if max_relax_time is None else float(max_relax_time)
     scene = Scene(params=ContactParams(Y=Y, gamma_n=gamma_n, mu=mu, k_t=k_t))
@@ -698,6 +718,7 @@ def _poured(
         raise InvalidParameterError(f"drop_speed must be >= 0 m/s, got {drop_speed!r}")
     if not 0 <= roughness < 0.5:
         raise InvalidParameterError(f"roughness must be in [0, 0.5) particle spacings, got {roughness!r}")
+    _compile_first(engine)
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     # the h1 cap plus 0.3 s for the avalanches and rolling that follow the last drop

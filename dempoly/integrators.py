@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from dempoly.errors import InvalidParameterError
 
-__all__ = ["Gear6", "Verlet", "get_integrator", "INTEGRATORS"]
+__all__ = ["Gear6", "Verlet", "get_integrator", "INTEGRATORS", "predict"]
 
 AccelFn = Callable[[NDArray, NDArray], NDArray]
 
@@ -104,18 +104,39 @@ class Gear6:
         return {"gear_r2_r5": higher}
 
     def step(
-        self, q: NDArray, qdot: NDArray, extra: dict[str, NDArray], accel: AccelFn, dt: float
-    ) -> tuple[NDArray, NDArray, dict[str, NDArray]]:
-        """Advance ``(q, qdot)`` by one step of length ``dt`` (s); returns new arrays."""
-        r = np.empty((6,) + q.shape)
-        r[0] = q
-        r[1] = qdot * dt
-        r[2:] = extra["gear_r2_r5"]
-        predicted = np.tensordot(self.pascal, r, axes=1)
-        a = accel(predicted[0], predicted[1] / dt)
-        delta = a * (0.5 * dt * dt) - predicted[2]
-        corrected = predicted + self.corrector.reshape((6,) + (1,) * q.ndim) * delta
-        return corrected[0], corrected[1] / dt, {"gear_r2_r5": corrected[2:]}
+        self, q: NDArray, qdot: NDArray, extra: dict[str, NDArray], accel: AccelFn, dt: float, has_aux=False
+    ) -> tuple:
+        """Advance ``(q, qdot)`` by one step of length ``dt`` (s); returns new arrays ``(q, qdot, extra)``.
+
+        With ``has_aux``, ``accel`` returns ``(qddot, aux)`` and the step returns ``aux`` of its force
+        evaluation as a fourth value (the contacts of the step, for the simulation).
+        """
+        r0, r1 = q, qdot * dt
+        r2, r3, r4, r5 = extra["gear_r2_r5"]
+        p0, p1, p2, p3, p4, p5 = predict(r0, r1, r2, r3, r4, r5)
+        a, aux = _split(accel(p0, p1 / dt), has_aux)
+        delta = a * (0.5 * dt * dt) - p2
+        c0, c1, c2, c3, c4, c5 = self.corrector.tolist()
+        higher = np.stack((p2 + c2 * delta, p3 + c3 * delta, p4 + c4 * delta, p5 + c5 * delta))
+        out = p0 + c0 * delta, (p1 + c1 * delta) / dt, {"gear_r2_r5": higher}
+        return (*out, aux) if has_aux else out
+
+
+def predict(r0, r1, r2, r3, r4, r5):
+    """Gear's predictor: r_k^p = Σ_{l>=k} C(l, k) r_l, the Pascal-triangle sums written out.
+
+    Written out, summed left to right, rather than a matrix product: a BLAS product may reorder the sums
+    (and multithreads on large arrays, which costs more than it saves), and the compiled engine must do
+    the same operations in the same order to stay bit-identical. Works on scalars and arrays alike.
+    """
+    return (
+        r0 + r1 + r2 + r3 + r4 + r5,
+        r1 + 2.0 * r2 + 3.0 * r3 + 4.0 * r4 + 5.0 * r5,
+        r2 + 3.0 * r3 + 6.0 * r4 + 10.0 * r5,
+        r3 + 4.0 * r4 + 10.0 * r5,
+        r4 + 5.0 * r5,
+        r5,
+    )
 
 
 class Verlet:
@@ -136,14 +157,20 @@ class Verlet:
         return {"verlet_accel": accel(q, qdot)}
 
     def step(
-        self, q: NDArray, qdot: NDArray, extra: dict[str, NDArray], accel: AccelFn, dt: float
-    ) -> tuple[NDArray, NDArray, dict[str, NDArray]]:
-        """Advance ``(q, qdot)`` by one step of length ``dt`` (s); returns new arrays."""
+        self, q: NDArray, qdot: NDArray, extra: dict[str, NDArray], accel: AccelFn, dt: float, has_aux=False
+    ) -> tuple:
+        """Advance ``(q, qdot)`` by one step of length ``dt`` (s); returns new arrays (see `Gear6.step`)."""
         a0 = extra["verlet_accel"]
         half = qdot + (0.5 * dt) * a0
         q_new = q + dt * half
-        a1 = accel(q_new, qdot + dt * a0)
-        return q_new, half + (0.5 * dt) * a1, {"verlet_accel": a1}
+        a1, aux = _split(accel(q_new, qdot + dt * a0), has_aux)
+        out = q_new, half + (0.5 * dt) * a1, {"verlet_accel": a1}
+        return (*out, aux) if has_aux else out
+
+
+def _split(result, has_aux: bool) -> tuple:
+    """``(qddot, aux)`` from what an acceleration function returned."""
+    return result if has_aux else (result, None)
 
 
 INTEGRATORS = {"gear6": Gear6, "verlet": Verlet}

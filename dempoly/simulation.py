@@ -1,15 +1,21 @@
 """The simulation: one step as a short sequence of named stages (DESIGN.md §8).
 
-A step of the Gear integrator is *predict → broad phase → narrow phase and contact law →
-correct*; the integrator owns predict and correct and calls `Simulation._accelerations` once,
-which runs the other stages:
+A step of the Gear integrator is *predict → broad phase → narrow phase → contact law → correct*;
+the integrator owns predict and correct and calls `Simulation._accelerations` once, which runs the
+other stages and returns the accelerations with the evaluation they came from:
 
 1. ``broad phase``: candidate pairs from the neighbour list (`dempoly.neighbors`);
-2. ``narrow phase + contact law``: the engine's ``evaluate`` (overlaps, forces, torques, springs);
+2. ``narrow phase``: the engine's `narrow_phase` (which pairs overlap: area, force point, normal);
 3. ``checks``: overlaps too deep or normals undefined raise `SimulationBlowUp`;
-4. ``accelerations``: F/m + g and τ/I for the bodies that move.
+4. ``contact law``: the engine's `contact_law` (forces, torques, the tangential springs);
+5. ``accelerations``: F/m + g and τ/I for the bodies that move.
 
-After the step: non-finite values and energy growth are checked, observers are called.
+After the step: non-finite values, speeds and energy growth are checked, observers are called.
+
+With the compiled engine, `run` hands whole runs of steps to `CompiledEngine.run_steps`, which does
+the same stages in compiled code, in the same order and with the same checks; it comes back to
+Python to rebuild the neighbour list, to call observers and the progress bar, and to raise (the
+failing step is then redone here, so that the error is the one this module raises).
 """
 
 from __future__ import annotations
@@ -28,8 +34,9 @@ from numpy.typing import ArrayLike, NDArray
 from dempoly._version import __version__
 from dempoly.contact import ContactParams
 from dempoly.engines import UNAVAILABLE, fastest_engine, get_engine
+from dempoly.engines.base import Contacts, Evaluation
 from dempoly.errors import InvalidParameterError, SimulationBlowUp, TimeStepError, TimeStepWarning
-from dempoly.integrators import get_integrator
+from dempoly.integrators import Gear6, Verlet, get_integrator
 from dempoly.neighbors import NeighbourList
 from dempoly.scene import (
     DT_SAFE_FRACTION,
@@ -75,6 +82,9 @@ class Simulation:
         The scale is the larger of the initial kinetic energy and Σ m|g|·(mean bounding radius).
     dt_check : {"warn", "raise", "ignore"}
         What to do when dt exceeds DT_SAFE_FRACTION of the stiffest collision time.
+    threads : int or None
+        Threads for the compiled engine's parallel stages; None: ``DEMPOLY_THREADS`` or one per core.
+        Results are bit-identical for any number.
     """
 
     def __init__(
@@ -90,6 +100,7 @@ class Simulation:
         max_overlap_fraction: float = 0.1,
         energy_growth: float = 1.0,
         dt_check: str = "warn",
+        threads: int | None = None,
     ) -> None:
         if not isinstance(dt, int | float) or not math.isfinite(dt) or dt <= 0:
             raise InvalidParameterError(f"dt must be a positive time step in s, got {dt!r}")
@@ -118,6 +129,7 @@ class Simulation:
         self.max_overlap_fraction = float(max_overlap_fraction)
         self.energy_growth = float(energy_growth)
         self.dt_check = dt_check
+        self.threads = threads
         self.observers: list[tuple[Observer, int]] = []
         self.wall_time = 0.0
         b = scene.bodies
@@ -132,7 +144,7 @@ class Simulation:
         """(Re)derive everything that depends on the set of bodies."""
         self.model = self.scene.model()
         m = self.model
-        self.engine = self._engine_class(m)
+        self.engine = self._engine_class(m, threads=self.threads)
         self.friction = m.params.friction or not self.shortcuts
         self._has_gravity = bool(np.any(m.gravity != 0.0)) or not self.shortcuts
         if self.shortcuts:
@@ -148,7 +160,7 @@ class Simulation:
         self._smallest_radius = float(np.min(m.radius))
         self._inv_inertia = m.inv_inertia
         self._gravity = np.where(m.fixed[:, None], 0.0, m.gravity[None, :])
-        self._last: dict[str, NDArray] | None = None
+        self._last: Contacts | None = None
         self._energy_reference: tuple[float, float] | None = None
 
     def _check_dt(self) -> None:
@@ -202,61 +214,66 @@ class Simulation:
         return out
 
     # -- the stages of one force evaluation ---------------------------------------------------------
-    def _accelerations(self, y: NDArray, ydot: NDArray) -> NDArray:
+    def _accelerations(self, y: NDArray, ydot: NDArray) -> tuple[NDArray, Evaluation]:
+        """The packed accelerations at packed coordinates ``y`` and rates ``ydot``, and the evaluation."""
         s = self.state
         q = self._unpack(y, s.q)
         qdot = self._unpack(ydot, s.qdot)
         candidates = self.neighbour_list.candidates(q[:, 0:2])  # 1. broad phase
-        ev = self.engine.evaluate(  # 2. narrow phase and contact law
-            q, qdot, candidates, s.history, self.dt, friction=self.friction, rotation=self.rotation
+        geometry = self.engine.narrow_phase(q, candidates)  # 2. narrow phase
+        self._check_contacts(geometry)  # 3. checks
+        ev = self.engine.contact_law(  # 4. contact law
+            geometry, q, qdot, s.history, self.dt, friction=self.friction, rotation=self.rotation
         )
-        self._check_contacts(ev.contacts)  # 3. checks
-        accel = np.zeros_like(q)  # 4. accelerations
+        accel = np.zeros_like(q)  # 5. accelerations
         accel[:, 0:2] = ev.force * self._inv_mass
         if self._has_gravity:
             accel[:, 0:2] += self._gravity
         if self.rotation:
             accel[:, 2] = ev.torque * self._inv_inertia
-        self._pending = ev
-        return self._pack(accel)
+        return self._pack(accel), ev
 
-    def _check_contacts(self, c: dict[str, NDArray]) -> None:
-        if c["i"].size == 0:
+    def _accelerations_only(self, y: NDArray, ydot: NDArray) -> NDArray:
+        return self._accelerations(y, ydot)[0]
+
+    def _check_contacts(self, c) -> None:
+        """Normals undefined or overlaps deeper than ``max_overlap_fraction`` raise SimulationBlowUp."""
+        if len(c) == 0:
             return
         step = self.state.step + 1  # the step being computed
         # one pass over the normals in the usual case; the offending contact is looked for only on failure
         undefined = np.zeros(0, dtype=np.int64)
-        if not np.isfinite(c["normal"]).all():
-            undefined = np.flatnonzero(~np.isfinite(c["normal"]).all(axis=1))
+        if not np.isfinite(c.normal).all():
+            undefined = np.flatnonzero(~np.isfinite(c.normal).all(axis=1))
         if undefined.size:
             k = undefined[0]
             raise SimulationBlowUp(
-                f"step {step}: bodies {c['i'][k]} and {c['j'][k]} overlap concentrically, so the "
+                f"step {step}: {_pair_name(c, k)} overlap concentrically, so the "
                 "contact normal is undefined (DESIGN.md §3); the overlap is too deep to mean anything. "
                 "Reduce dt or the impact speed, or increase Y.",
                 step=step,
-                bodies=(c["i"][k], c["j"][k]),
+                bodies=(int(c.i[k]), int(c.partner[k])),
                 cause="undefined-normal",
             )
         a = self.model.area
-        j = c["j"]
-        smaller = np.where(j >= 0, np.minimum(a[c["i"]], a[np.maximum(j, 0)]), a[c["i"]])
-        ratio = c["area"] / smaller
+        j = c.j
+        smaller = np.where(j >= 0, np.minimum(a[c.i], a[np.maximum(j, 0)]), a[c.i])
+        ratio = c.area / smaller
         k = int(np.argmax(ratio))
         if ratio[k] > self.max_overlap_fraction:
             raise SimulationBlowUp(
-                f"step {step}: the overlap of bodies {c['i'][k]} and {c['j'][k]} is "
+                f"step {step}: the overlap of {_pair_name(c, k)} is "
                 f"{ratio[k]:.1%} of the smaller polygon (limit {self.max_overlap_fraction:.1%}): too deep "
                 "to mean anything. Reduce dt or the impact speed, increase Y, or raise max_overlap_fraction.",
                 step=step,
-                bodies=(c["i"][k], c["j"][k]),
+                bodies=(int(c.i[k]), int(c.partner[k])),
                 cause="overlap",
             )
 
     # -- stepping -----------------------------------------------------------------------------------
     def _start_integrator(self) -> None:
         s = self.state
-        fresh = self.integrator.init(self._pack(s.q), self._pack(s.qdot), self._accelerations, self.dt)
+        fresh = self.integrator.init(self._pack(s.q), self._pack(s.qdot), self._accelerations_only, self.dt)
         zeros = np.zeros_like(s.q)
         fresh = {
             k: self._unpack(v, np.broadcast_to(zeros, v.shape[:-1] + zeros.shape)) for k, v in fresh.items()
@@ -270,26 +287,111 @@ class Simulation:
         self._new_rows = np.zeros(0, dtype=np.int64)
 
     def step(self) -> None:
-        """Advance the simulation by one time step dt."""
+        """Advance the simulation by one time step dt (in Python, whatever the engine)."""
         s = self.state
-        if not s.extra or getattr(self, "_new_rows", np.zeros(0)).size:
-            self._start_integrator()
-        if self._energy_reference is None:
-            self._energy_reference = self._energy_scale()
+        self._prepare()
         extra = {k: self._pack(v) for k, v in s.extra.items()}
-        y, ydot, extra = self.integrator.step(
-            self._pack(s.q), self._pack(s.qdot), extra, self._accelerations, self.dt
+        y, ydot, extra, ev = self.integrator.step(
+            self._pack(s.q), self._pack(s.qdot), extra, self._accelerations, self.dt, has_aux=True
         )
         q = self._unpack(y, s.q)
         qdot = self._unpack(ydot, s.qdot)
         s.extra = {k: self._unpack(v, s.extra[k]) for k, v in extra.items()}
         s.q, s.qdot = q, qdot
-        s.history = self._pending.history
-        self._last = self._pending.contacts
+        s.history = ev.history
+        self._last = ev.contacts
         s.step += 1
         # steps·dt rather than a running sum, so that a run split by save/load ends bit-identical
         s.time = s.step * self.dt
         self._check_state()
+
+    def _prepare(self) -> None:
+        """Start the integrator (at the first step, or for bodies just added) and the energy reference."""
+        if not self.state.extra or getattr(self, "_new_rows", np.zeros(0)).size:
+            self._start_integrator()
+        if self._energy_reference is None:
+            self._energy_reference = self._energy_scale()
+
+    def _compiled_path(self) -> bool:
+        """Whether `run` can hand whole runs of steps to the engine (the compiled engine, a built-in
+        integrator)."""
+        return hasattr(self.engine, "run_steps") and type(self.integrator) in (Gear6, Verlet)
+
+    def _advance(self, steps: int) -> None:
+        """``steps`` steps: in compiled runs where the engine can, else one `step` at a time."""
+        if not self._compiled_path():
+            for _ in range(steps):
+                self.step()
+            return
+        from dempoly.engines import compiled
+
+        done = 0
+        while done < steps:
+            self._prepare()
+            run = self._step_run()
+            k, why = self.engine.run_steps(steps - done, run)
+            self._take(run, k)
+            done += k
+            if why == compiled.REBUILD:
+                self.neighbour_list.candidates(run.qp[:, 0:2].copy())
+            elif why in (compiled.UNDEFINED_NORMAL, compiled.DEEP_OVERLAP):
+                self.step()  # raises the named error (or, should the checks disagree, takes the step)
+                done += 1
+            elif why in (compiled.NON_FINITE, compiled.TOO_FAST, compiled.ENERGY):
+                self._check_state()  # raises the named error, or finds the energy within its bound
+
+    def _step_run(self):
+        """The state and settings in the form `CompiledEngine.run_steps` advances (copies)."""
+        from dempoly.engines.compiled import StepRun
+
+        s, m = self.state, self.model
+        n = m.n_bodies
+        gear = isinstance(self.integrator, Gear6)
+        extra = np.zeros((4, n, 3))
+        if gear:
+            extra[:] = s.extra["gear_r2_r5"]
+        else:
+            extra[0] = s.extra["verlet_accel"]
+        move = np.zeros(3 * n, dtype=bool)
+        move[self._moving] = True
+        e0, scale = self._energy_reference
+        nl = self.neighbour_list
+        if nl._candidates is None:
+            nl.candidates(s.q[:, 0:2])
+        corrector = getattr(self.integrator, "corrector", np.zeros(6))
+        return StepRun(
+            gear=gear, corrector=np.ascontiguousarray(corrector, dtype=float), dt=self.dt,
+            q=np.array(s.q, dtype=float), qdot=np.array(s.qdot, dtype=float),
+            extra=extra, move=move.reshape(n, 3),
+            inv_mass=np.ascontiguousarray(self._inv_mass[:, 0]),
+            inv_inertia=np.ascontiguousarray(self._inv_inertia, dtype=float),
+            gravity=np.ascontiguousarray(self._gravity, dtype=float), has_gravity=self._has_gravity,
+            rotation=self.rotation, body_area=np.ascontiguousarray(m.area, dtype=float),
+            candidates=nl._candidates, reference=np.ascontiguousarray(nl._reference, dtype=float),
+            half_skin2=(0.5 * nl.skin) ** 2, check_list=nl.method != "all",
+            history=s.history, friction=self.friction, max_overlap=self.max_overlap_fraction,
+            quarter_radius2=(0.25 * self._smallest_radius) ** 2, first_step=s.step,
+            energy_check=math.isfinite(self.energy_growth), e0=float(e0),
+            allowed=float(self.energy_growth * scale) if math.isfinite(self.energy_growth) else 0.0,
+            accel=np.empty((n, 3)), predicted=np.empty((6, n, 3)), qp=np.empty((n, 3)), vp=np.empty((n, 3)),
+            contacts=None,
+        )  # fmt: skip
+
+    def _take(self, run, steps: int) -> None:
+        """Take the state of a compiled run of ``steps`` steps."""
+        if run.contacts is not None:
+            self._last = run.contacts
+        if steps == 0:
+            return
+        s = self.state
+        s.q, s.qdot = run.q, run.qdot
+        if isinstance(self.integrator, Gear6):
+            s.extra = {"gear_r2_r5": run.extra}
+        else:
+            s.extra = {"verlet_accel": run.extra[0].copy()}
+        s.history = run.history
+        s.step += steps
+        s.time = s.step * self.dt
 
     def _check_state(self) -> None:
         s = self.state
@@ -348,7 +450,7 @@ class Simulation:
         movable = ~m.fixed
         ke = self.kinetic_energy()
         c = self._evaluate_now().contacts
-        stored = float(np.sum(np.maximum(c["fn"], 0.0) * np.sqrt(2.0 * c["area"])))
+        stored = float(np.sum(np.maximum(c.fn, 0.0) * np.sqrt(2.0 * c.area)))
         weight = float(np.sum(m.mass[movable])) * float(np.hypot(*m.gravity))
         scale = max(ke, weight * float(np.mean(m.radius)), stored, 1e-300)
         return ke + self.potential_energy() + stored, scale
@@ -386,13 +488,21 @@ class Simulation:
             bar = tqdm(total=int(steps), unit="step", desc=f"dempoly {self.engine_name}", leave=False)
         start = _time.perf_counter()
         try:
-            for _ in range(int(steps)):
-                self.step()
+            remaining = int(steps)
+            while remaining:
+                # up to the next step at which an observer or the progress bar is due
+                chunk = remaining
+                for _, every in watch:
+                    chunk = min(chunk, every - self.state.step % every)
+                if bar is not None:
+                    chunk = min(chunk, 100 - self.state.step % 100)
+                self._advance(chunk)
+                remaining -= chunk
                 for fn, every in watch:
                     if self.state.step % every == 0:
                         fn(self)
-                if bar is not None and self.state.step % 100 == 0:
-                    bar.update(100)
+                if bar is not None:
+                    bar.update(chunk)
         finally:
             self.wall_time += _time.perf_counter() - start
             if bar is not None:
@@ -411,21 +521,19 @@ class Simulation:
         """Simulated time in s."""
         return self.state.time
 
-    def contacts(self) -> dict[str, NDArray]:
-        """The contacts open at the last force evaluation.
+    def contacts(self) -> Contacts:
+        """The contacts open at the last force evaluation, as a `Contacts` table (a copy).
 
-        Returns a dict of arrays: ``i``, ``j`` (j = −1 − w for wall w), ``area`` (m²), ``point``
-        (K, 2) force points S_ij (m), ``normal`` (K, 2) from i into j, ``fn``, ``ft`` (N): normal
-        and tangential force on j, and ``force`` (K, 2) = fn·n + ft·t on j (i gets −force).
-        With Gear the last evaluation is at the predicted state of the last step. Before any
-        step, the forces are evaluated at the current state (springs as stored).
+        Fields ``i``, ``j`` (−1 for a wall), ``wall`` (the wall's index, −1 for body pairs), ``area``
+        (m²), ``point`` (K, 2) force points S_ij (m), ``normal`` (K, 2) from i into j, ``fn``, ``ft``
+        (N): normal and tangential force on j; ``force`` (K, 2) = fn·n + ft·t on j (i gets −force).
+        ``contacts()["fn"]`` reads a field by name too. With Gear the last evaluation is at the
+        predicted state of the last step. Before any step, the forces are evaluated at the current
+        state (springs as stored).
         """
         if self._last is None:
             self._last = self._evaluate_now().contacts
-        c = {k: v.copy() for k, v in self._last.items()}
-        n = c["normal"]
-        c["force"] = c["fn"][:, None] * n + c["ft"][:, None] * np.column_stack((-n[:, 1], n[:, 0]))
-        return c
+        return self._last.copy()
 
     def _evaluate_now(self):
         """A force evaluation at the current state that changes nothing (springs are not advanced)."""
@@ -549,3 +657,10 @@ class Simulation:
         if omega is not None:
             self.state.qdot[index, 2] = omega
         self._energy_reference = None
+
+
+def _pair_name(c: Contacts, k: int) -> str:
+    """'bodies 3 and 7' or 'body 3 and wall 0' for contact k."""
+    if c.wall[k] >= 0:
+        return f"body {c.i[k]} and wall {c.wall[k]}"
+    return f"bodies {c.i[k]} and {c.j[k]}"

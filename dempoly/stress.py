@@ -115,13 +115,16 @@ def floor_forces(
 
     Notes
     -----
-    `Simulation.contacts` gives the force on j; i receives its negative. A wall is j = −1 − w, so the
-    wall pushes body i with −force; a floor body as i pushes j with +force, as j it pushes i with −force.
+    `Simulation.contacts` gives the force on j; i receives its negative. A wall contact has j = −1 and
+    its wall's index in ``wall``; the wall pushes body i with −force; a floor body as i pushes j with
+    +force, as j it pushes i with −force.
     """
     floor = sim.model.fixed if floor is None else np.asarray(floor, dtype=bool)
     c = sim.contacts()
-    i, j = c["i"], c["j"]
-    wall_floor = j < 0 if walls is None else np.isin(-1 - j, np.asarray(walls, dtype=np.int64)) & (j < 0)
+    i, j = c.i, c.j
+    wall_floor = c.wall >= 0
+    if walls is not None:
+        wall_floor &= np.isin(c.wall, np.asarray(walls, dtype=np.int64))
     j_floor = wall_floor | ((j >= 0) & floor[np.maximum(j, 0)])
     i_floor = floor[i]
     keep = i_floor ^ j_floor  # two floor bodies never touch in a way that matters

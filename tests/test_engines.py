@@ -174,7 +174,7 @@ def test_compiled_cache_is_keyed_on_the_contact_law(tmp_path, monkeypatch):
     assert ours, "the dependency-aware cache locators are not installed"
     locator = next(
         loc
-        for loc in (c.from_function(compiled._forces.py_func, compiled.__file__) for c in ours)
+        for loc in (c.from_function(compiled._law.py_func, compiled.__file__) for c in ours)
         if loc is not None
     )
     law = tmp_path / "contact.py"
@@ -185,3 +185,63 @@ def test_compiled_cache_is_keyed_on_the_contact_law(tmp_path, monkeypatch):
     assert locator.get_source_stamp() != before
     # a function from another file is left to numba's own locators
     assert all(c.from_function(overlap, sys.modules["dempoly.overlap"].__file__) is None for c in ours)
+
+
+@pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
+@pytest.mark.parametrize("integrator", ["gear6", "verlet"])
+def test_whole_compiled_steps_are_the_reference_for_any_thread_count(integrator):
+    """Many steps in one compiled call (neighbour-list rebuilds, springs opening and closing, walls)
+    give the reference engine's trajectory to the last bit, with one thread and with two."""
+    runs = {}
+    for name, threads in (("reference", None), ("compiled", 1), ("compiled", 2)):
+        scene = agitated_scene(n=24, mu=0.4)
+        sim = Simulation(scene, suggest_dt(scene), integrator, engine=name, threads=threads)
+        sim.run(steps=400)
+        runs[name, threads] = sim
+    ref = runs["reference", None]
+    assert ref.neighbour_list.builds >= 2 and len(ref.state.history) > 5
+    for key in (("compiled", 1), ("compiled", 2)):
+        fast = runs[key]
+        assert fast.engine.threads == key[1]
+        assert np.array_equal(fast.state.q, ref.state.q), key
+        assert np.array_equal(fast.state.qdot, ref.state.qdot), key
+        for k in ref.state.extra:
+            assert np.array_equal(fast.state.extra[k], ref.state.extra[k]), (key, k)
+        assert np.array_equal(fast.state.history.i, ref.state.history.i), key
+        assert np.array_equal(fast.state.history.j, ref.state.history.j), key
+        assert np.array_equal(fast.state.history.xi, ref.state.history.xi), key
+        a, b = fast.contacts(), ref.contacts()
+        for field in a.keys():
+            assert np.array_equal(a[field], b[field]), (key, field)
+
+
+@pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
+def test_threads_are_checked_and_read_from_the_environment(monkeypatch):
+    import numba
+
+    scene = agitated_scene(n=4)
+    with pytest.raises(InvalidParameterError, match="threads = 0"):
+        Simulation(scene, 1e-6, engine="compiled", threads=0)
+    with pytest.raises(InvalidParameterError, match="NUMBA_NUM_THREADS"):
+        Simulation(scene, 1e-6, engine="compiled", threads=numba.config.NUMBA_NUM_THREADS + 1)
+    monkeypatch.setenv("DEMPOLY_THREADS", "1")
+    assert Simulation(scene, 1e-6, engine="compiled").engine.threads == 1
+
+
+@pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
+def test_a_cold_compile_says_so_first_and_warm_up_caches(tmp_path):
+    """In a fresh numba cache the first run prints one line before compiling (off a terminal too);
+    `dempoly warm-up` then finds the kernels in the cache."""
+    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    first = subprocess.run(
+        [sys.executable, "-m", "dempoly.cli", "warm-up"], capture_output=True, text=True, timeout=600, env=env
+    )
+    assert first.returncode == 0, first.stderr
+    assert "compiling the compiled engine once" in first.stderr
+    assert "compiled into numba's disk cache" in first.stdout
+    again = subprocess.run(
+        [sys.executable, "-m", "dempoly.cli", "warm-up"], capture_output=True, text=True, timeout=600, env=env
+    )
+    assert again.returncode == 0, again.stderr
+    assert "compiling" not in again.stderr
+    assert "loaded from numba's disk cache" in again.stdout

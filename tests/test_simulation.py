@@ -19,6 +19,7 @@ from dempoly import (
     suggest_dt,
 )
 from dempoly.engines import ENGINES
+from dempoly.engines.base import Contacts
 
 SIZE = 1e-3  # particle diameter in the test scenes (m)
 
@@ -189,10 +190,24 @@ def test_contacts_table():
     sim = Simulation(agitated_scene(n=20), 2e-6)
     sim.run(steps=200)
     c = sim.contacts()
-    assert set(c) >= {"i", "j", "area", "point", "normal", "fn", "ft", "force"}
-    assert np.any(c["j"] < 0)  # walls are marked j = −1 − w
+    assert isinstance(c, Contacts)
+    assert set(c.keys()) == {"i", "j", "wall", "area", "point", "normal", "fn", "ft"}
+    walls = c.wall >= 0
+    assert walls.any() and (~walls).any()
+    # the wall's index in a field of its own; j = −1 for wall contacts, a body for the others
+    assert np.all(c.j[walls] == -1) and np.all(c.wall[~walls] == -1) and np.all(c.j[~walls] > c.i[~walls])
+    assert np.all(c.wall[walls] < len(sim.scene.walls))
     np.testing.assert_allclose(np.hypot(*c["normal"].T), 1.0, rtol=1e-12)
     assert np.all(c["area"] > 0)
+    # the dict-style reads of earlier versions, and the force on j
+    assert c["fn"] is c.fn
+    t = np.column_stack((-c.normal[:, 1], c.normal[:, 0]))
+    np.testing.assert_array_equal(c["force"], c.fn[:, None] * c.normal + c.ft[:, None] * t)
+    with pytest.raises(KeyError, match="fields"):
+        c["nonsense"]
+    # a copy: changing it does not change the simulation's table
+    c.fn[:] = 0.0
+    assert np.any(sim.contacts().fn != 0.0)
 
 
 # -- failure instead of silence ---------------------------------------------------------------------

@@ -1,26 +1,31 @@
-"""The compiled engine: the reference engine's loop over pairs, compiled with numba.
+"""The compiled engine: the reference engine's stages, and whole runs of steps, compiled with numba.
 
-Per candidate pair the kernel does what `ReferenceEngine` does — bounding circles, the overlap of
-`dempoly.overlap.overlap` (relative coordinates, the facing edges of each polygon clipped against the
-other's facing half-planes by Cyrus–Beck, distances within rounding of a line snapped to it,
-Green's-theorem sums in edge order), the contact law `dempoly.contact.pair_force` (the same function,
-compiled by numba rather than copied), −F on i then +F on j, body pairs before walls — with the same
-floating-point operations in the same order, so that the two engines agree to the last bit. Numba
-compiles without ``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
+Nothing of the physics is copied here: the per-pair geometry is `dempoly.pair_overlap`, the contact law
+`dempoly.contact.pair_force` and Gear's predictor `dempoly.integrators.predict`, each compiled from its
+own source (`register_jitable`). The kernels do the reference engine's floating-point operations in the
+reference engine's order — bounding circles, the overlap of each candidate pair, body pairs before
+walls, −F on i then +F on j — so that the engines agree to the last bit. Numba compiles without
+``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
 
-What is saved is only work that cannot change a result: each vertex's distances from the other polygon's
-edge lines are computed once for the two edges that share it, a half-plane's quotient is formed only
-where an end of the edge lies outside it (elsewhere its bound is provably inactive after clamping, see
-`_clip`), the perimeter test for "one polygon contains the other" is cleared with a bound instead of
-hypotenuses, and the rare pairs that the bound cannot clear take their normal from the reference
-`overlap` itself.
+Two ways in:
 
-Stages of `CompiledEngine.evaluate`: world vertices (`_world_vertices`), narrow phase (`_overlaps`),
-fallback normals, contact law and accumulation (`_forces`). JIT compilation is cached on disk (numba's
-``cache=True``): in ``__pycache__`` next to this file, or numba's user-wide cache directory when that is
-not writable, or ``NUMBA_CACHE_DIR``. The cache is keyed on the sources of this module and of the modules
-whose code is compiled into it (`dempoly.contact`, `dempoly.overlap`), so editing the contact law
-recompiles the kernels.
+- `CompiledEngine.evaluate` (the engine interface: `narrow_phase`, then `contact_law`), used for a
+  single force evaluation, e.g. Gear's start or `Simulation.contacts` before a step;
+- `CompiledEngine.run_steps`: many steps inside one compiled call (`_run`): predictor, neighbour-list
+  validity test, narrow phase, contact law, force accumulation, corrector, tangential history and the
+  blow-up checks, for Gear6 and Verlet. It returns to Python only when the neighbour list must be
+  rebuilt, when a check fails (Python then redoes that step and raises the named error), or when the
+  steps asked for are done (observers, the progress bar).
+
+The narrow phase and the contact law run in parallel over pairs (numba ``prange``; `set_threads`): each
+pair's result goes to its own slot, and forces are accumulated afterwards in one serial pass in the
+reference's order, so a run is bit-identical for any number of threads.
+
+JIT compilation is cached on disk (numba's ``cache=True``): in ``__pycache__`` next to this file, or
+numba's user-wide cache directory when that is not writable, or ``NUMBA_CACHE_DIR``. The cache is keyed
+on the sources of this module and of the modules compiled into it, so editing the contact law recompiles
+the kernels. Before a cold compile a line on stderr says so (`ensure_compiled`); `dempoly warm-up`
+compiles ahead of time.
 
 Importing this module raises ImportError when numba is missing; `dempoly.engines` then lists the engine
 as unavailable with the reason, and the other engines work as before.
@@ -29,22 +34,28 @@ as unavailable with the reason, and the other engines work as before.
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
+import time
 from pathlib import Path
 
 import numba
 import numpy as np
+from numba import prange
 from numba.extending import register_jitable
 
-from dempoly import contact, pair_overlap
-from dempoly.engines.base import Engine, Evaluation, empty_contacts, register_engine
+from dempoly import contact, integrators, pair_overlap
+from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
+from dempoly.errors import InvalidParameterError
 from dempoly.overlap import OverlapBatch
 from dempoly.state import ContactHistory, contact_keys
 
-__all__ = ["CompiledEngine", "overlap_compiled", "warm_up"]
+__all__ = ["CompiledEngine", "StepRun", "ensure_compiled", "overlap_compiled", "set_threads", "warm_up"]
 
-# The contact law is compiled from dempoly.contact itself: registering each function lets numba compile
-# calls to it inside the kernels, while it stays an ordinary Python function for the other engines.
-for _law in (
+# The contact law, the per-pair geometry and Gear's predictor are compiled from their own modules:
+# registering each function lets numba compile calls to it inside the kernels, while it stays an
+# ordinary Python function for the other engines.
+for _function in (
     contact.cross,
     contact.characteristic_length,
     contact.wall_characteristic_length,
@@ -54,12 +65,6 @@ for _law in (
     contact.relative_velocity,
     contact.tangential_spring,
     contact.pair_force,
-):
-    register_jitable(_law)
-
-# The per-pair geometry likewise: dempoly.pair_overlap's functions, inlined into the kernels (a call per
-# piece of geometry would cost more than the arithmetic it does).
-for _stage in (
     pair_overlap.work_arrays,
     pair_overlap.relative_vertices,
     pair_overlap.facing_edges,
@@ -69,10 +74,21 @@ for _stage in (
     pair_overlap.polygon_centroid_rel,
     pair_overlap.contained_normal,
     pair_overlap.pair_overlap,
+    integrators.predict,
 ):
-    register_jitable(_stage)
+    register_jitable(_function)
 
-_DEPENDENCIES = [Path(__file__), Path(contact.__file__), Path(pair_overlap.__file__)]
+_DEPENDENCIES = [
+    Path(__file__),
+    Path(contact.__file__),
+    Path(pair_overlap.__file__),
+    Path(integrators.__file__),
+]
+
+# What `_run` reports in info[0] when it stops early.
+DONE, REBUILD, UNDEFINED_NORMAL, DEEP_OVERLAP, NON_FINITE, TOO_FAST, ENERGY = range(7)
+# Columns of the contact-law slots: force on j (x, y), torques on i and j, F_n, ξ.
+_LAW_COLUMNS = 6
 
 
 def _install_cache_locator() -> None:
@@ -113,52 +129,280 @@ def _install_cache_locator() -> None:
 
 _install_cache_locator()
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+parallel_jit = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 
 
 # ---------------------------------------------------------------------------------------------------------
-# Narrow phase: the reference overlap, pair by pair
+# The stages of one force evaluation
 # ---------------------------------------------------------------------------------------------------------
 
 
 @jit
-def _world_vertices(body, counts, q, cos, sin, out):
-    """World vertices of every body: R(angle)·body vertices + position, as `Model.body_world_vertices`."""
+def _world_vertices(body, counts, q, out):
+    """World vertices of every body: R(angle)·body vertices + position, as `Model.body_world_vertices`.
+
+    numba's cos and sin call the same C library as numpy's, so the vertices are the same bits.
+    """
     for b in range(body.shape[0]):
-        c, s, x, y = cos[b], sin[b], q[b, 0], q[b, 1]
+        c, s, x, y = np.cos(q[b, 2]), np.sin(q[b, 2]), q[b, 0], q[b, 1]
         for k in range(body.shape[1]):
             out[b, k, 0] = c * body[b, k, 0] - s * body[b, k, 1] + x
             out[b, k, 1] = s * body[b, k, 0] + c * body[b, k, 1] + y
 
 
-@jit
-def _overlaps(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, ii, jj, area, point, normal):
-    """Narrow phase over the candidate body pairs (ci, cj), then the body–wall pairs (wi, ww).
+@parallel_jit
+def _narrow(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, threads, hit, slots):
+    """Narrow phase over the candidate body pairs (ci, cj), then the body–wall pairs (wi, ww), in parallel.
 
-    Writes each overlapping pair, in that order, as a contact: bodies ``ii``, ``jj`` (jj = −1 − w for wall
-    w), ``area``, force ``point`` and ``normal`` (`dempoly.pair_overlap.pair_overlap`); returns the number of
-    contacts and how many of them are body pairs.
+    Candidate k's result goes to its own slot: ``hit[k]`` and ``slots[k]`` = (area, S_x, S_y, n_x, n_y)
+    (`dempoly.pair_overlap.pair_overlap`). Pairs whose bounding circles are apart are skipped. The
+    pairs are dealt out in 4·``threads`` chunks (numba's own thread count is a dynamic global, which
+    would keep the kernel out of the disk cache).
     """
-    w, code, out, pieces = pair_overlap.work_arrays(max(world.shape[1], walls.shape[1]))
-    hits = 0
-    for c in range(ci.size):
-        i, j = ci[c], cj[c]
-        dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
-        reach = radius[i] + radius[j]
-        if not dx * dx + dy * dy < reach * reach:
-            continue  # bounding circles apart: the polygons cannot overlap
-        if pair_overlap.pair_overlap(world, i, counts[i], world, j, counts[j], w, code, out, pieces):
-            ii[hits], jj[hits] = i, j
-            area[hits], point[hits, 0], point[hits, 1], normal[hits, 0], normal[hits, 1] = out[:5]
-            hits += 1
-    bodies = hits
-    for c in range(wi.size):
-        i, v = wi[c], ww[c]
-        if pair_overlap.pair_overlap(world, i, counts[i], walls, v, wall_counts[v], w, code, out, pieces):
-            ii[hits], jj[hits] = i, -1 - v
-            area[hits], point[hits, 0], point[hits, 1], normal[hits, 0], normal[hits, 1] = out[:5]
-            hits += 1
-    return hits, bodies
+    bodies = ci.size
+    total = bodies + wi.size
+    width = max(world.shape[1], walls.shape[1])
+    chunks = min(total, 4 * threads)
+    for chunk in prange(chunks):
+        w, code, out, pieces = pair_overlap.work_arrays(width)
+        for k in range(chunk * total // chunks, (chunk + 1) * total // chunks):
+            if k < bodies:
+                i, j = ci[k], cj[k]
+                dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
+                reach = radius[i] + radius[j]
+                found = False
+                if dx * dx + dy * dy < reach * reach:
+                    found = pair_overlap.pair_overlap(
+                        world, i, counts[i], world, j, counts[j], w, code, out, pieces
+                    )
+            else:
+                i, v = wi[k - bodies], ww[k - bodies]
+                found = pair_overlap.pair_overlap(
+                    world, i, counts[i], walls, v, wall_counts[v], w, code, out, pieces
+                )
+            hit[k] = found
+            if found:
+                for c in range(5):
+                    slots[k, c] = out[c]
+
+
+@jit
+def _compact(ci, cj, wi, ww, hit, slots, ii, jj, area, point, normal):
+    """The hits of `_narrow` as contacts, in candidate order (j = −1 − w for wall w); returns how many."""
+    bodies = ci.size
+    n = 0
+    for k in range(hit.size):
+        if hit[k]:
+            if k < bodies:
+                ii[n], jj[n] = ci[k], cj[k]
+            else:
+                ii[n], jj[n] = wi[k - bodies], -1 - ww[k - bodies]
+            area[n] = slots[k, 0]
+            point[n, 0], point[n, 1] = slots[k, 1], slots[k, 2]
+            normal[n, 0], normal[n, 1] = slots[k, 3], slots[k, 4]
+            n += 1
+    return n
+
+
+@parallel_jit
+def _law(
+    n, ii, jj, area, point, normal, q, qdot, mass, keys, springs, dt,
+    Y, gamma_n, mu, k_t, reduced, tensile, friction, law,
+):  # fmt: skip
+    """`dempoly.contact.pair_force` for the first ``n`` contacts, in parallel, into ``law`` (n, 6).
+
+    ``keys``, ``springs``: the sorted contact keys and ξ of the springs open before this step.
+    """
+    for c in prange(n):
+        i = ii[c]
+        wall = jj[c] < 0
+        if wall:
+            j = 0
+            cjx = cjy = vjx = vjy = wj = 0.0
+            m_red = mass[i]
+        else:
+            j = jj[c]
+            cjx, cjy, vjx, vjy, wj = q[j, 0], q[j, 1], qdot[j, 0], qdot[j, 1], qdot[j, 2]
+            m_red = contact.reduced_mass(mass[i], mass[j])
+        xi0 = 0.0
+        if friction and keys.size:
+            key = np.int64(i) * (1 << 32) + (np.int64(jj[c]) % (1 << 32))
+            at = min(np.searchsorted(keys, key), keys.size - 1)
+            if keys[at] == key:
+                xi0 = springs[at]
+        fx, fy, torque_i, torque_j, fn, ft = contact.pair_force(
+            area[c], point[c, 0], point[c, 1], normal[c, 0], normal[c, 1],
+            q[i, 0], q[i, 1], qdot[i, 0], qdot[i, 1], qdot[i, 2],
+            cjx, cjy, vjx, vjy, wj,
+            m_red, xi0, dt,
+            Y, gamma_n, mu, k_t, reduced, tensile, wall, friction,
+        )  # fmt: skip
+        law[c, 0], law[c, 1], law[c, 2], law[c, 3], law[c, 4], law[c, 5] = fx, fy, torque_i, torque_j, fn, ft
+
+
+@jit
+def _accumulate(n, ii, jj, law, rotation, force, torque):
+    """Sum the contacts' forces into ``force`` and ``torque`` (zeroed first): −F on i then +F on j, contact
+    by contact, as the reference engine adds them."""
+    force[:] = 0.0
+    torque[:] = 0.0
+    for c in range(n):
+        i, j = ii[c], jj[c]
+        force[i, 0] -= law[c, 0]
+        force[i, 1] -= law[c, 1]
+        torque[i] += law[c, 2]
+        if j >= 0:
+            force[j, 0] += law[c, 0]
+            force[j, 1] += law[c, 1]
+            torque[j] += law[c, 3]
+    if not rotation:
+        torque[:] = 0.0
+
+
+@jit
+def _sorted_history(n, ii, jj, law, keys, springs):
+    """The springs of the first ``n`` contacts sorted by `dempoly.state.contact_keys`; returns how many."""
+    raw = np.empty(n, dtype=np.int64)
+    for c in range(n):
+        raw[c] = np.int64(ii[c]) * (1 << 32) + (np.int64(jj[c]) % (1 << 32))
+    order = np.argsort(raw)  # keys are unique: any sort gives the stable sort's order
+    for c in range(n):
+        keys[c] = raw[order[c]]
+        springs[c] = law[order[c], 5]
+    return n
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Whole steps
+# ---------------------------------------------------------------------------------------------------------
+
+
+@jit
+def _run(
+    steps, gear, corrector, dt, q, qdot, extra, move,
+    body, counts, radius, mass, inv_mass, inv_inertia, gravity, has_gravity, rotation, body_area,
+    walls, wall_counts,
+    ci, cj, wi, ww, reference, half_skin2, check_list,
+    keys, springs, n_springs,
+    Y, gamma_n, mu, k_t, reduced, tensile, friction,
+    max_overlap, quarter_radius2, first_step, energy_check, e0, allowed,
+    world, hit, slots, ii, jj, area, point, normal, law, force, torque, accel,
+    predicted, qp, vp, threads, n_contacts, info,
+):  # fmt: skip
+    """Advance ``steps`` steps of Gear6 (``gear``) or Verlet in place; returns the number of steps done.
+
+    The operations are those of `dempoly.integrators` on the packed coordinates (only the degrees of
+    freedom with ``move`` change) and of `Simulation._accelerations`, `Simulation._check_contacts` and
+    `Simulation._check_state`, in the same order. ``info[0]`` says why it stopped: DONE, REBUILD (the
+    predicted positions ``qp`` left the neighbour list's skin: the step is not taken), UNDEFINED_NORMAL
+    or DEEP_OVERLAP (the step is not taken), NON_FINITE, TOO_FAST, ENERGY (the step is taken, the state
+    fails a check). ``n_contacts[0]`` and the contact arrays describe the last force evaluation; the
+    springs (``keys``, ``springs``, ``n_springs[0]``) are those after the last step.
+    """
+    nb = q.shape[0]
+    half_dt2 = 0.5 * dt * dt
+    half_dt = 0.5 * dt
+    for s in range(steps):
+        # 1. predict (Gear) or drift (Verlet)
+        for b in range(nb):
+            for d in range(3):
+                if not move[b, d]:
+                    qp[b, d], vp[b, d] = q[b, d], qdot[b, d]
+                elif gear:
+                    p0, p1, p2, p3, p4, p5 = integrators.predict(
+                        q[b, d],
+                        qdot[b, d] * dt,
+                        extra[0, b, d],
+                        extra[1, b, d],
+                        extra[2, b, d],
+                        extra[3, b, d],
+                    )
+                    predicted[0, b, d], predicted[1, b, d], predicted[2, b, d] = p0, p1, p2
+                    predicted[3, b, d], predicted[4, b, d], predicted[5, b, d] = p3, p4, p5
+                    qp[b, d], vp[b, d] = p0, p1 / dt
+                else:
+                    half = qdot[b, d] + half_dt * extra[0, b, d]
+                    predicted[0, b, d] = half
+                    qp[b, d] = q[b, d] + dt * half
+                    vp[b, d] = qdot[b, d] + dt * extra[0, b, d]
+        # 2. broad phase: is the neighbour list still valid at the predicted positions?
+        if check_list:
+            moved = 0.0
+            for b in range(nb):
+                dx, dy = qp[b, 0] - reference[b, 0], qp[b, 1] - reference[b, 1]
+                moved = max(moved, dx * dx + dy * dy)
+            if not moved <= half_skin2:
+                info[0] = REBUILD
+                return s
+        # 3. narrow phase and 4. checks of the contacts
+        _world_vertices(body, counts, qp, world)
+        _narrow(world, counts, qp, radius, ci, cj, walls, wall_counts, wi, ww, threads, hit, slots)
+        n = _compact(ci, cj, wi, ww, hit, slots, ii, jj, area, point, normal)
+        n_contacts[0] = n
+        for c in range(n):
+            if not (np.isfinite(normal[c, 0]) and np.isfinite(normal[c, 1])):
+                info[0] = UNDEFINED_NORMAL
+                return s
+        for c in range(n):
+            j = jj[c]
+            smaller = min(body_area[ii[c]], body_area[j]) if j >= 0 else body_area[ii[c]]
+            if area[c] / smaller > max_overlap:
+                info[0] = DEEP_OVERLAP
+                return s
+        # 5. contact law and accumulation
+        _law(
+            n, ii, jj, area, point, normal, qp, vp, mass, keys[: n_springs[0]], springs[: n_springs[0]], dt,
+            Y, gamma_n, mu, k_t, reduced, tensile, friction, law,
+        )  # fmt: skip
+        _accumulate(n, ii, jj, law, rotation, force, torque)
+        # 6. accelerations and 7. correct
+        for b in range(nb):
+            accel[b, 0] = force[b, 0] * inv_mass[b]
+            accel[b, 1] = force[b, 1] * inv_mass[b]
+            if has_gravity:
+                accel[b, 0] += gravity[b, 0]
+                accel[b, 1] += gravity[b, 1]
+            accel[b, 2] = torque[b] * inv_inertia[b] if rotation else 0.0
+            for d in range(3):
+                if not move[b, d]:
+                    continue
+                if gear:
+                    delta = accel[b, d] * half_dt2 - predicted[2, b, d]
+                    q[b, d] = predicted[0, b, d] + corrector[0] * delta
+                    qdot[b, d] = (predicted[1, b, d] + corrector[1] * delta) / dt
+                    for k in range(4):
+                        extra[k, b, d] = predicted[k + 2, b, d] + corrector[k + 2] * delta
+                else:
+                    q[b, d] = qp[b, d]
+                    qdot[b, d] = predicted[0, b, d] + half_dt * accel[b, d]
+                    extra[0, b, d] = accel[b, d]
+        n_springs[0] = _sorted_history(n, ii, jj, law, keys, springs) if friction else 0
+        # 8. checks of the new state
+        step = first_step + s + 1
+        fastest = 0.0
+        for b in range(nb):
+            for d in range(3):
+                if not (np.isfinite(q[b, d]) and np.isfinite(qdot[b, d])):
+                    info[0] = NON_FINITE
+                    return s + 1
+            fastest = max(fastest, qdot[b, 0] * qdot[b, 0] + qdot[b, 1] * qdot[b, 1])
+        if fastest * (dt * dt) > quarter_radius2:
+            info[0] = TOO_FAST
+            return s + 1
+        if energy_check and step % 16 == 0:
+            e = 0.0
+            for b in range(nb):
+                if inv_mass[b] > 0.0:
+                    e += 0.5 * mass[b] * (qdot[b, 0] * qdot[b, 0] + qdot[b, 1] * qdot[b, 1])
+                    e -= mass[b] * (q[b, 0] * gravity[b, 0] + q[b, 1] * gravity[b, 1])
+                if inv_inertia[b] > 0.0:
+                    e += 0.5 / inv_inertia[b] * qdot[b, 2] * qdot[b, 2]
+            # the bound is checked again in Python, with numpy's sums, before anything is raised
+            if e - e0 > 0.999999 * allowed:
+                info[0] = ENERGY
+                return s + 1
+    info[0] = DONE
+    return steps
 
 
 @jit
@@ -177,8 +421,7 @@ def overlap_compiled(P, nP, Q, nQ) -> OverlapBatch:
 
     Parameters and result as `dempoly.overlap.overlap_batch` (padded (K, n_max, 2) vertices in m and
     vertex counts); the arithmetic is that of `dempoly.pair_overlap`, compiled, so every field is the
-    same to the last bit as the reference `overlap`'s. For the engine's own loop see `_overlaps`; this is
-    the entry point for tests and benchmarks.
+    same to the last bit as the reference `overlap`'s. This is the entry point for tests and benchmarks.
     """
     P, Q = np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(Q, dtype=float)
     nP, nQ = np.asarray(nP, dtype=np.int64), np.asarray(nQ, dtype=np.int64)
@@ -191,114 +434,65 @@ def overlap_compiled(P, nP, Q, nQ) -> OverlapBatch:
 
 
 # ---------------------------------------------------------------------------------------------------------
-# Contact law and accumulation
+# Threads, compilation
 # ---------------------------------------------------------------------------------------------------------
 
 
-@jit
-def _forces(
-    ci, cj, bodies, area, point, normal, q, qdot, mass, keys, springs, dt,
-    Y, gamma_n, mu, k_t, reduced, tensile, friction, force, torque, f_n, xi,
-):  # fmt: skip
-    """`dempoly.contact.pair_force` for each contact, −F on i then +F on j, in the reference's order.
+def set_threads(threads: int | None) -> int:
+    """The number of threads the compiled kernels use from now on (in this thread); returns it.
 
-    ``ci, cj``: the contacts' bodies (cj = −1 − w for a wall; the first ``bodies`` are body pairs);
-    ``keys``, ``springs``: the sorted contact keys and ξ of the open springs (`ContactHistory`).
+    ``None`` takes ``DEMPOLY_THREADS`` from the environment, else numba's default (one per core, or
+    ``NUMBA_NUM_THREADS``). Results do not depend on it (see the module docstring).
     """
-    for c in range(ci.size):
-        i = ci[c]
-        wall = c >= bodies
-        if wall:
-            j = 0
-            cjx = cjy = vjx = vjy = wj = 0.0
-            m_red = mass[i]
-        else:
-            j = cj[c]
-            cjx, cjy, vjx, vjy, wj = q[j, 0], q[j, 1], qdot[j, 0], qdot[j, 1], qdot[j, 2]
-            m_red = contact.reduced_mass(mass[i], mass[j])
-        xi0 = 0.0
-        if friction and keys.size:
-            key = np.int64(i) * (1 << 32) + (np.int64(cj[c]) % (1 << 32))
-            at = min(np.searchsorted(keys, key), keys.size - 1)
-            if keys[at] == key:
-                xi0 = springs[at]
-        fx, fy, torque_i, torque_j, fn, ft = contact.pair_force(
-            area[c], point[c, 0], point[c, 1], normal[c, 0], normal[c, 1],
-            q[i, 0], q[i, 1], qdot[i, 0], qdot[i, 1], qdot[i, 2],
-            cjx, cjy, vjx, vjy, wj,
-            m_red, xi0, dt,
-            Y, gamma_n, mu, k_t, reduced, tensile, wall, friction,
-        )  # fmt: skip
-        force[i, 0] -= fx
-        force[i, 1] -= fy
-        torque[i] += torque_i
-        if not wall:
-            force[j, 0] += fx
-            force[j, 1] += fy
-            torque[j] += torque_j
-        f_n[c] = fn
-        xi[c] = ft
+    if threads is None:
+        threads = int(os.environ.get("DEMPOLY_THREADS", "0") or 0) or numba.config.NUMBA_NUM_THREADS
+    if not isinstance(threads, int | np.integer) or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+        raise InvalidParameterError(
+            f"threads = {threads!r}: use a whole number from 1 to {numba.config.NUMBA_NUM_THREADS} "
+            "(NUMBA_NUM_THREADS, the cores numba may use)"
+        )
+    numba.set_num_threads(int(threads))
+    return int(threads)
 
 
-# ---------------------------------------------------------------------------------------------------------
-# The engine
-# ---------------------------------------------------------------------------------------------------------
+_KERNELS = (_world_vertices, _narrow, _compact, _law, _accumulate, _sorted_history, _run)
+# Seconds the kernels took to compile or load in this process (None: not yet).
+COMPILE_TIME: float | None = None
+# Measured on a 2-core machine (benchmarks: start-up); said before a cold compile.
+_COLD_COMPILE_SECONDS = 40
 
 
-@register_engine
-class CompiledEngine(Engine):
-    """The reference engine's algorithm compiled with numba (see the module docstring)."""
+def _cached() -> bool:
+    """Whether every kernel has a fresh compiled version in numba's disk cache."""
+    try:
+        return all(len(k._cache._cache_file._load_index()) > 0 for k in _KERNELS)
+    except Exception:  # pragma: no cover - numba internals changed: assume a compile is due
+        return False
 
-    name = "compiled"
 
-    def __init__(self, model) -> None:
-        super().__init__(model)
-        self._world = np.empty_like(model.vertices)
-        self._walls = np.ascontiguousarray(model.walls, dtype=float)
-        self._wall_counts = np.asarray(model.wall_counts, dtype=np.int64)
-        self._counts = np.asarray(model.counts, dtype=np.int64)
+def ensure_compiled(announce: bool = True) -> float:
+    """Compile the kernels, or load them from the disk cache, once per process; returns the seconds taken.
 
-    def evaluate(self, q, qdot, candidates, history, dt, *, friction, rotation):
-        model = self.model
-        p = model.params
-        n = model.n_bodies
-        q = np.ascontiguousarray(q)
-        qdot = np.ascontiguousarray(qdot)
-        # numpy's cos and sin, as in Model.body_world_vertices, so that the vertices are the same bits
-        _world_vertices(model.vertices, self._counts, q, np.cos(q[:, 2]), np.sin(q[:, 2]), self._world)
-
-        ci, cj, wi, ww = candidates.i, candidates.j, candidates.wall_i, candidates.wall
-        k = ci.size + wi.size
-        ii, jj = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
-        area, point, normal = np.empty(k), np.empty((k, 2)), np.empty((k, 2))
-        hits, bodies = _overlaps(
-            self._world, self._counts, q, model.radius, ci, cj, self._walls, self._wall_counts, wi, ww,
-            ii, jj, area, point, normal,
-        )  # fmt: skip
-        force = np.zeros((n, 2))
-        torque = np.zeros(n)
-        if hits == 0:
-            return Evaluation(force, torque, ContactHistory(), empty_contacts())
-        ii, jj, area, point, normal = ii[:hits], jj[:hits], area[:hits], point[:hits], normal[:hits]
-        keys = contact_keys(history.i, history.j) if friction else np.zeros(0, dtype=np.int64)
-        springs = history.xi if friction else np.zeros(0)
-        f_n, xi = np.empty(hits), np.empty(hits)
-        _forces(
-            ii, jj, bodies, area, point, normal, q, qdot, model.mass, keys, springs, float(dt),
-            float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
-            bool(friction), force, torque, f_n, xi,
-        )  # fmt: skip
-        if not rotation:
-            torque[:] = 0.0
-        contacts = {"i": ii, "j": jj, "area": area, "point": point, "normal": normal, "fn": f_n, "ft": xi}
-        springs_now = ContactHistory.from_arrays(ii, jj, xi) if friction else ContactHistory()
-        return Evaluation(force, torque, springs_now, contacts)
+    Before a cold compile, one line on stderr (on a terminal and off it) says what is happening and
+    about how long it takes; `dempoly warm-up` does this ahead of time.
+    """
+    global COMPILE_TIME
+    if COMPILE_TIME is not None:
+        return COMPILE_TIME
+    COMPILE_TIME = 0.0  # the warm-up scene below builds a CompiledEngine too
+    if announce and not _cached():
+        print(
+            f"dempoly: compiling the compiled engine once (about {_COLD_COMPILE_SECONDS} s on 2 cores); "
+            "later runs load it from numba's disk cache",
+            file=sys.stderr,
+            flush=True,
+        )
+    COMPILE_TIME = warm_up()
+    return COMPILE_TIME
 
 
 def warm_up() -> float:
     """Compile (or load from the disk cache) every kernel on a two-body scene; returns the time taken in s."""
-    import time
-
     from dempoly.geometry import regular_polygon
     from dempoly.scene import Scene
     from dempoly.simulation import Simulation
@@ -308,5 +502,158 @@ def warm_up() -> float:
     scene.add_wall([(-2e-3, -1e-3), (2e-3, -1e-3), (2e-3, 0.0), (-2e-3, 0.0)])
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 0.49e-3))
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 1.45e-3))
-    Simulation(scene, 1e-6, engine="compiled").run(steps=2)
+    for integrator in ("gear6", "verlet"):
+        Simulation(scene, 1e-6, integrator, engine="compiled").run(steps=2)
+    overlap_compiled(np.zeros((0, 3, 2)), np.zeros(0, np.int64), np.zeros((0, 3, 2)), np.zeros(0, np.int64))
     return time.perf_counter() - start
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The engine
+# ---------------------------------------------------------------------------------------------------------
+
+
+class _Buffers:
+    """Work arrays of one engine, sized for a candidate list (reused while it lasts)."""
+
+    def __init__(self, n_bodies: int, width: int, candidates: int, springs: int) -> None:
+        self.candidates = candidates
+        self.world = np.empty((n_bodies, width, 2))
+        self.hit = np.zeros(candidates, dtype=np.bool_)
+        self.slots = np.empty((candidates, 5))
+        self.ii, self.jj = np.empty(candidates, dtype=np.int64), np.empty(candidates, dtype=np.int64)
+        self.area, self.point, self.normal = (
+            np.empty(candidates),
+            np.empty((candidates, 2)),
+            np.empty((candidates, 2)),
+        )
+        self.law = np.empty((candidates, _LAW_COLUMNS))
+        self.force, self.torque = np.empty((n_bodies, 2)), np.empty(n_bodies)
+        size = max(candidates, springs)
+        self.keys, self.springs = np.empty(size, dtype=np.int64), np.empty(size)
+
+
+@register_engine
+class CompiledEngine(Engine):
+    """The reference engine's algorithm compiled with numba (see the module docstring).
+
+    Parameters
+    ----------
+    model : Model
+        Body constants, walls, contact parameters.
+    threads : int or None
+        Threads of the parallel stages (see `set_threads`).
+    """
+
+    name = "compiled"
+
+    def __init__(self, model, threads: int | None = None) -> None:
+        super().__init__(model)
+        self.threads = set_threads(threads)
+        ensure_compiled()
+        self._body = np.ascontiguousarray(model.vertices, dtype=float)
+        self._walls = np.ascontiguousarray(model.walls, dtype=float)
+        self._wall_counts = np.asarray(model.wall_counts, dtype=np.int64)
+        self._counts = np.asarray(model.counts, dtype=np.int64)
+        self._radius = np.ascontiguousarray(model.radius, dtype=float)
+        self._mass = np.ascontiguousarray(model.mass, dtype=float)
+        self._width = max(self._body.shape[1], self._walls.shape[1])
+        self._buffers: _Buffers | None = None
+
+    def _buffers_for(self, candidates, springs: int = 0) -> _Buffers:
+        k = candidates.i.size + candidates.wall_i.size
+        b = self._buffers
+        if b is None or b.candidates < k or b.keys.size < springs:
+            b = self._buffers = _Buffers(self.model.n_bodies, self._width, max(k, 1), springs)
+        return b
+
+    def narrow_phase(self, q, candidates):
+        numba.set_num_threads(self.threads)
+        q = np.ascontiguousarray(q, dtype=float)
+        b = self._buffers_for(candidates)
+        _world_vertices(self._body, self._counts, q, b.world)
+        c = candidates
+        k = c.i.size + c.wall_i.size
+        _narrow(
+            b.world, self._counts, q, self._radius, c.i, c.j, self._walls, self._wall_counts,
+            c.wall_i, c.wall, self.threads, b.hit[:k], b.slots[:k],
+        )  # fmt: skip
+        n = _compact(
+            c.i, c.j, c.wall_i, c.wall, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal
+        )
+        return ContactGeometry.from_encoded(
+            b.ii[:n].copy(), b.jj[:n].copy(), b.area[:n].copy(), b.point[:n].copy(), b.normal[:n].copy()
+        )
+
+    def contact_law(self, geometry, q, qdot, history, dt, *, friction, rotation):
+        numba.set_num_threads(self.threads)
+        p = self.model.params
+        g = geometry
+        n = len(g)
+        ii, jj = g.i, np.ascontiguousarray(g.partner)
+        keys = contact_keys(history.i, history.j) if friction else np.zeros(0, dtype=np.int64)
+        springs = np.ascontiguousarray(history.xi, dtype=float) if friction else np.zeros(0)
+        law = np.empty((n, _LAW_COLUMNS))
+        _law(
+            n, ii, jj, g.area, np.ascontiguousarray(g.point), np.ascontiguousarray(g.normal),
+            np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qdot, dtype=float), self._mass,
+            keys, springs, float(dt), float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t),
+            bool(p.reduced), bool(p.tensile), bool(friction), law,
+        )  # fmt: skip
+        force, torque = np.empty((self.model.n_bodies, 2)), np.empty(self.model.n_bodies)
+        _accumulate(n, ii, jj, law, bool(rotation), force, torque)
+        contacts = Contacts.of(g, law[:, 4].copy(), law[:, 5].copy())
+        springs_now = ContactHistory.from_arrays(ii, jj, law[:, 5]) if friction else ContactHistory()
+        return Evaluation(force, torque, springs_now, contacts)
+
+    def run_steps(self, steps: int, run: StepRun) -> tuple[int, int]:
+        """Advance ``run`` (the state and settings of a `Simulation`) by up to ``steps`` steps in one
+        compiled call; returns ``(steps done, why it stopped)`` (DONE, REBUILD, …, see `_run`)."""
+        numba.set_num_threads(self.threads)
+        p = self.model.params
+        c = run.candidates
+        b = self._buffers_for(c, len(run.history))
+        k = c.i.size + c.wall_i.size
+        h = run.history
+        n_springs = np.array([len(h)], dtype=np.int64)
+        b.keys[: len(h)] = contact_keys(h.i, h.j)
+        b.springs[: len(h)] = h.xi
+        n_contacts = np.zeros(1, dtype=np.int64)
+        info = np.zeros(1, dtype=np.int64)
+        done = _run(
+            steps, run.gear, run.corrector, run.dt, run.q, run.qdot, run.extra, run.move,
+            self._body, self._counts, self._radius, self._mass, run.inv_mass, run.inv_inertia, run.gravity,
+            run.has_gravity, run.rotation, run.body_area, self._walls, self._wall_counts,
+            c.i, c.j, c.wall_i, c.wall, run.reference, run.half_skin2, run.check_list,
+            b.keys, b.springs, n_springs,
+            float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
+            run.friction, run.max_overlap, run.quarter_radius2, run.first_step, run.energy_check, run.e0,
+            run.allowed, b.world, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal, b.law,
+            b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, self.threads, n_contacts, info,
+        )  # fmt: skip
+        n, m = int(n_contacts[0]), int(n_springs[0])
+        if n_contacts[0] or done:
+            g = ContactGeometry.from_encoded(
+                b.ii[:n].copy(), b.jj[:n].copy(), b.area[:n].copy(), b.point[:n].copy(), b.normal[:n].copy()
+            )
+            run.contacts = Contacts.of(g, b.law[:n, 4].copy(), b.law[:n, 5].copy())
+        if done:
+            keys = b.keys[:m]
+            run.history = ContactHistory(keys >> 32, _partner(keys), b.springs[:m].copy())
+        return int(done), int(info[0])
+
+
+def _partner(keys: np.ndarray) -> np.ndarray:
+    """The partner j of `contact_keys` (j = −1 − w for walls), from the low 32 bits."""
+    low = keys & ((1 << 32) - 1)
+    return np.where(low >= 1 << 31, low - (1 << 32), low)
+
+
+class StepRun:
+    """The state and settings of a `Simulation` in the form `CompiledEngine.run_steps` advances in place.
+
+    Built by `Simulation` from its state (copies), read back after the call.
+    """
+
+    def __init__(self, **fields) -> None:
+        self.__dict__.update(fields)

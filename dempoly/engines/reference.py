@@ -1,9 +1,10 @@
 """The reference engine: a plain loop over candidate pairs that reads like the paper.
 
-For each pair whose bounding circles overlap: intersect the two polygons (`dempoly.overlap`),
-apply the contact law (`dempoly.contact.pair_force`) at the overlap's centroid, and add the force
-to j and its negative to i. This is the twin that the fast engines are checked against; keep it
-simple rather than fast.
+Narrow phase: for each candidate pair whose bounding circles overlap, intersect the two polygons with
+the per-pair geometry of `dempoly.pair_overlap` (the same functions the compiled engine compiles), body
+pairs first, then the contacts with walls. Contact law: for each contact, `dempoly.contact.pair_force` at
+the overlap's centroid, −F added to i and +F to j. This is the twin that the fast engines are checked
+against; keep it simple rather than fast.
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from dempoly.contact import pair_force, reduced_mass
-from dempoly.engines.base import CONTACT_FIELDS, Engine, Evaluation, empty_contacts, register_engine
-from dempoly.overlap import overlap
+from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
+from dempoly.pair_overlap import pair_overlap, work_arrays
 from dempoly.state import ContactHistory
 
 __all__ = ["ReferenceEngine"]
@@ -24,26 +25,48 @@ class ReferenceEngine(Engine):
 
     name = "reference"
 
-    def evaluate(self, q, qdot, candidates, history, dt, *, friction, rotation):
+    def narrow_phase(self, q, candidates):
+        model = self.model
+        world = model.body_world_vertices(q)
+        w, code, out, pieces = work_arrays(max(world.shape[1], model.walls.shape[1]))
+        rows = []
+        for i, j in zip(candidates.i.tolist(), candidates.j.tolist(), strict=True):
+            dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
+            reach = model.radius[i] + model.radius[j]
+            if not dx * dx + dy * dy < reach * reach:
+                continue  # bounding circles apart: the polygons cannot overlap
+            if pair_overlap(world, i, model.counts[i], world, j, model.counts[j], w, code, out, pieces):
+                rows.append((i, j, out[0], out[1:3].copy(), out[3:5].copy()))
+        for i, v in zip(candidates.wall_i.tolist(), candidates.wall.tolist(), strict=True):
+            if pair_overlap(
+                world, i, model.counts[i], model.walls, v, model.wall_counts[v], w, code, out, pieces
+            ):
+                rows.append((i, -1 - v, out[0], out[1:3].copy(), out[3:5].copy()))
+        if not rows:
+            return ContactGeometry.empty()
+        i, j, area, point, normal = zip(*rows, strict=True)
+        return ContactGeometry.from_encoded(i, j, area, np.array(point), np.array(normal))
+
+    def contact_law(self, geometry, q, qdot, history, dt, *, friction, rotation):
         model = self.model
         p = model.params
-        world = model.body_world_vertices(q)
         springs = history.as_dict() if friction else {}
         force = np.zeros((model.n_bodies, 2))
         torque = np.zeros(model.n_bodies)
-        rows = []
-
-        def apply(i, j, ov, wall):
+        fn, ft = np.zeros(len(geometry)), np.zeros(len(geometry))
+        g = geometry
+        for c, (i, j, key) in enumerate(zip(g.i.tolist(), g.j.tolist(), g.partner.tolist(), strict=True)):
+            wall = j < 0
             if wall:
                 cj, vj, m_red = (0.0, 0.0), (0.0, 0.0, 0.0), model.mass[i]
             else:
                 cj, vj = q[j, :2], qdot[j]
                 m_red = reduced_mass(model.mass[i], model.mass[j])
-            fx, fy, torque_i, torque_j, f_n, xi = pair_force(
-                ov.area, ov.centroid[0], ov.centroid[1], ov.normal[0], ov.normal[1],
+            fx, fy, torque_i, torque_j, fn[c], ft[c] = pair_force(
+                g.area[c], g.point[c, 0], g.point[c, 1], g.normal[c, 0], g.normal[c, 1],
                 q[i, 0], q[i, 1], qdot[i, 0], qdot[i, 1], qdot[i, 2],
                 cj[0], cj[1], vj[0], vj[1], vj[2],
-                m_red, springs.get((i, j), 0.0), dt,
+                m_red, springs.get((i, key), 0.0), dt,
                 p.Y, p.gamma_n, p.mu, p.k_t, p.reduced, p.tensile, wall, friction,
             )  # fmt: skip
             force[i] -= (fx, fy)
@@ -51,28 +74,8 @@ class ReferenceEngine(Engine):
             if not wall:
                 force[j] += (fx, fy)
                 torque[j] += torque_j
-            rows.append((i, j, ov.area, ov.centroid, ov.normal, f_n, xi))
-
-        for i, j in zip(candidates.i.tolist(), candidates.j.tolist(), strict=True):
-            gap = np.hypot(*(q[j, :2] - q[i, :2]))
-            if gap >= model.radius[i] + model.radius[j]:
-                continue  # bounding circles apart: the polygons cannot overlap
-            ov = overlap(world[i, : model.counts[i]], world[j, : model.counts[j]])
-            if ov is not None:
-                apply(i, j, ov, wall=False)
-
-        for i, w in zip(candidates.wall_i.tolist(), candidates.wall.tolist(), strict=True):
-            ov = overlap(world[i, : model.counts[i]], model.walls[w, : model.wall_counts[w]])
-            if ov is not None:
-                apply(i, -1 - w, ov, wall=True)
-
         if not rotation:
             torque[:] = 0.0
-        if not rows:
-            return Evaluation(force, torque, ContactHistory(), empty_contacts())
-        columns = dict(zip(CONTACT_FIELDS, zip(*rows, strict=True), strict=True))
-        contacts = {name: np.array(values) for name, values in columns.items()}
-        contacts["i"] = contacts["i"].astype(np.int64)
-        contacts["j"] = contacts["j"].astype(np.int64)
-        springs_now = ContactHistory.from_arrays(contacts["i"], contacts["j"], contacts["ft"])
-        return Evaluation(force, torque, springs_now if friction else ContactHistory(), contacts)
+        contacts = Contacts.of(g, fn, ft)
+        springs_now = ContactHistory.from_arrays(g.i, g.partner, ft) if friction else ContactHistory()
+        return Evaluation(force, torque, springs_now, contacts)
