@@ -304,18 +304,15 @@ def pair_overlap(P, i, nP, Q, j, nQ, w, code, out, pieces):
     q_faces, q_witness = facing_edges(w, QX, nQ, px0, py0, px1, py1, code)
     snap = SNAP_ULPS * _EPS * (max(p_size, q_size) + max(abs(ox), abs(oy)))
     snap2 = snap * snap
-    if q_witness:
-        total_p, mx_p, my_p, cx, cy, n_p = piece_sums(
-            w, PX, p_faces, nP, QX, QFACE, q_faces, True, snap2, pieces, 0
-        )
-    else:
-        total_p, mx_p, my_p, cx, cy, n_p = piece_sums(w, PX, p_faces, nP, QX, -1, nQ, True, snap2, pieces, 0)
-    if p_witness:
-        total_q, mx_q, my_q, _, _, n_q = piece_sums(
-            w, QX, q_faces, nQ, PX, PFACE, p_faces, False, snap2, pieces, 1
-        )
-    else:
-        total_q, mx_q, my_q, _, _, n_q = piece_sums(w, QX, q_faces, nQ, PX, -1, nP, False, snap2, pieces, 1)
+    # the other polygon's facing half-planes suffice when one of its vertices lies in this one's box
+    q_planes, q_m = (QFACE, q_faces) if q_witness else (-1, nQ)
+    p_planes, p_m = (PFACE, p_faces) if p_witness else (-1, nP)
+    total_p, mx_p, my_p, cx, cy, n_p = piece_sums(
+        w, PX, p_faces, nP, QX, q_planes, q_m, True, snap2, pieces, 0
+    )
+    total_q, mx_q, my_q, _, _, n_q = piece_sums(
+        w, QX, q_faces, nQ, PX, p_planes, p_m, False, snap2, pieces, 1
+    )
     cross = total_p + total_q
     if not cross > 0.0:
         return False

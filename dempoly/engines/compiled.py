@@ -37,11 +37,13 @@ import hashlib
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numba
 import numpy as np
 from numba import prange
+from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
 from dempoly import contact, integrators, pair_overlap
@@ -66,6 +68,16 @@ for _function in (
     contact.tangential_spring,
     contact.pair_force,
     pair_overlap.work_arrays,
+    pair_overlap.pair_overlap,
+    integrators.predict,
+):
+    register_jitable(_function)
+# The stages of one pair's overlap are inlined into `pair_overlap` by numba itself: as calls, each
+# passing its arrays, they cost more than the arithmetic they do (528 against ~150 ns per candidate
+# pair in the h1 lattice). Numba's pedantic check of the inlined code warns about variable scopes it
+# cannot follow; the code is correct (the engines are bit-identical to the Python run of the same
+# source), so that warning is silenced for this module's kernels.
+for _function in (
     pair_overlap.relative_vertices,
     pair_overlap.facing_edges,
     pair_overlap.line_distances,
@@ -73,10 +85,9 @@ for _function in (
     pair_overlap.piece_sums,
     pair_overlap.polygon_centroid_rel,
     pair_overlap.contained_normal,
-    pair_overlap.pair_overlap,
-    integrators.predict,
 ):
-    register_jitable(_function)
+    register_jitable(inline="always")(_function)
+warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
 _DEPENDENCIES = [
     Path(__file__),
@@ -150,6 +161,37 @@ def _world_vertices(body, counts, q, out):
             out[b, k, 1] = s * body[b, k, 0] + c * body[b, k, 1] + y
 
 
+# Kernels without numba's reference counting: they allocate nothing, and every array they pass on would
+# otherwise be counted with atomic operations, pair by pair (a third of the narrow phase's time).
+bare_jit = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+
+
+@bare_jit
+def _narrow_range(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, start, stop, w, code, out,
+                  pieces, hit, slots):  # fmt: skip
+    """Candidates ``start`` to ``stop`` of `_narrow` (one thread's share), with its own work arrays."""
+    bodies = ci.size
+    for k in range(start, stop):
+        if k < bodies:
+            i, j = ci[k], cj[k]
+            dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
+            reach = radius[i] + radius[j]
+            found = False
+            if dx * dx + dy * dy < reach * reach:
+                found = pair_overlap.pair_overlap(
+                    world, i, counts[i], world, j, counts[j], w, code, out, pieces
+                )
+        else:
+            i, v = wi[k - bodies], ww[k - bodies]
+            found = pair_overlap.pair_overlap(
+                world, i, counts[i], walls, v, wall_counts[v], w, code, out, pieces
+            )
+        hit[k] = found
+        if found:
+            for c in range(5):
+                slots[k, c] = out[c]
+
+
 @parallel_jit
 def _narrow(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, threads, hit, slots):
     """Narrow phase over the candidate body pairs (ci, cj), then the body–wall pairs (wi, ww), in parallel.
@@ -159,31 +201,15 @@ def _narrow(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, thread
     pairs are dealt out in 4·``threads`` chunks (numba's own thread count is a dynamic global, which
     would keep the kernel out of the disk cache).
     """
-    bodies = ci.size
-    total = bodies + wi.size
+    total = ci.size + wi.size
     width = max(world.shape[1], walls.shape[1])
     chunks = min(total, 4 * threads)
     for chunk in prange(chunks):
         w, code, out, pieces = pair_overlap.work_arrays(width)
-        for k in range(chunk * total // chunks, (chunk + 1) * total // chunks):
-            if k < bodies:
-                i, j = ci[k], cj[k]
-                dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
-                reach = radius[i] + radius[j]
-                found = False
-                if dx * dx + dy * dy < reach * reach:
-                    found = pair_overlap.pair_overlap(
-                        world, i, counts[i], world, j, counts[j], w, code, out, pieces
-                    )
-            else:
-                i, v = wi[k - bodies], ww[k - bodies]
-                found = pair_overlap.pair_overlap(
-                    world, i, counts[i], walls, v, wall_counts[v], w, code, out, pieces
-                )
-            hit[k] = found
-            if found:
-                for c in range(5):
-                    slots[k, c] = out[c]
+        _narrow_range(
+            world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww,
+            chunk * total // chunks, (chunk + 1) * total // chunks, w, code, out, pieces, hit, slots,
+        )  # fmt: skip
 
 
 @jit
@@ -455,7 +481,7 @@ def set_threads(threads: int | None) -> int:
     return int(threads)
 
 
-_KERNELS = (_world_vertices, _narrow, _compact, _law, _accumulate, _sorted_history, _run)
+_KERNELS = (_world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate, _sorted_history, _run)
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
 # Measured on a 2-core machine (benchmarks: start-up); said before a cold compile.
