@@ -17,9 +17,9 @@ Two ways in:
   rebuilt, when a check fails (Python then redoes that step and raises the named error), or when the
   steps asked for are done (observers, the progress bar).
 
-The narrow phase and the contact law run in parallel over pairs (numba ``prange``; `set_threads`): each
-pair's result goes to its own slot, and forces are accumulated afterwards in one serial pass in the
-reference's order, so a run is bit-identical for any number of threads.
+The narrow phase, nine tenths of a step, runs in parallel over pairs (numba ``prange``; `set_threads`):
+each pair's result goes to its own slot, and the contact law and the accumulation of forces follow in
+one serial pass in the reference's order, so a run is bit-identical for any number of threads.
 
 JIT compilation is cached on disk (numba's ``cache=True``): in ``__pycache__`` next to this file, or
 numba's user-wide cache directory when that is not writable, or ``NUMBA_CACHE_DIR``. The cache is keyed
@@ -188,7 +188,7 @@ def _narrow_range(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, 
             )
         hit[k] = found
         if found:
-            for c in range(5):
+            for c in range(7):
                 slots[k, c] = out[c]
 
 
@@ -196,20 +196,23 @@ def _narrow_range(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, 
 def _narrow(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, threads, hit, slots):
     """Narrow phase over the candidate body pairs (ci, cj), then the body–wall pairs (wi, ww), in parallel.
 
-    Candidate k's result goes to its own slot: ``hit[k]`` and ``slots[k]`` = (area, S_x, S_y, n_x, n_y)
-    (`dempoly.pair_overlap.pair_overlap`). Pairs whose bounding circles are apart are skipped. The
-    pairs are dealt out in 4·``threads`` chunks (numba's own thread count is a dynamic global, which
-    would keep the kernel out of the disk cache).
+    Candidate k's result goes to its own slot: ``hit[k]`` and ``slots[k]`` = (area, S_x, S_y, n_x, n_y,
+    c_x, c_y) (`dempoly.pair_overlap.pair_overlap`). Pairs whose bounding circles are apart are skipped. The
+    candidates are cut into 4·``threads`` blocks dealt out in turn (thread t takes blocks t, t + threads,
+    …): candidates are sorted by body, and the bottom of a heap, where most pairs overlap, would
+    otherwise fall to one thread (h1 lattice, 2 threads: 0.75 ms in halves, 0.45 ms dealt out). The
+    thread count is an argument: numba's own is a dynamic global, which keeps a kernel out of the cache.
     """
     total = ci.size + wi.size
     width = max(world.shape[1], walls.shape[1])
-    chunks = min(total, 4 * threads)
-    for chunk in prange(chunks):
+    blocks = 4 * threads
+    for t in prange(threads):
         w, code, out, pieces = pair_overlap.work_arrays(width)
-        _narrow_range(
-            world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww,
-            chunk * total // chunks, (chunk + 1) * total // chunks, w, code, out, pieces, hit, slots,
-        )  # fmt: skip
+        for block in range(t, blocks, threads):
+            _narrow_range(
+                world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww,
+                block * total // blocks, (block + 1) * total // blocks, w, code, out, pieces, hit, slots,
+            )  # fmt: skip
 
 
 @jit
@@ -230,16 +233,17 @@ def _compact(ci, cj, wi, ww, hit, slots, ii, jj, area, point, normal):
     return n
 
 
-@parallel_jit
+@jit
 def _law(
     n, ii, jj, area, point, normal, q, qdot, mass, keys, springs, dt,
     Y, gamma_n, mu, k_t, reduced, tensile, friction, law,
 ):  # fmt: skip
-    """`dempoly.contact.pair_force` for the first ``n`` contacts, in parallel, into ``law`` (n, 6).
+    """`dempoly.contact.pair_force` for the first ``n`` contacts into ``law`` (n, 6).
 
-    ``keys``, ``springs``: the sorted contact keys and ξ of the springs open before this step.
+    ``keys``, ``springs``: the sorted contact keys and ξ of the springs open before this step. Serial: at
+    ~15 ns a contact it costs less than a second parallel region per step would (h1 lattice: 0.03 ms).
     """
-    for c in prange(n):
+    for c in range(n):
         i = ii[c]
         wall = jj[c] < 0
         if wall:
@@ -431,32 +435,34 @@ def _run(
     return steps
 
 
-@jit
-def _overlap_many(P, nP, Q, nQ, result):
-    """`pair_overlap` for pairs (P[k], Q[k]); result[k] = (area, S_x, S_y, n_x, n_y, c_x, c_y, hit)."""
-    w, code, out, pieces = pair_overlap.work_arrays(max(P.shape[1], Q.shape[1]))
-    for k in range(P.shape[0]):
-        if pair_overlap.pair_overlap(P, k, nP[k], Q, k, nQ[k], w, code, out, pieces):
-            result[k, 7] = 1.0
-            for c in range(7):
-                result[k, c] = out[c]
-
-
 def overlap_compiled(P, nP, Q, nQ) -> OverlapBatch:
     """Overlaps of K polygon pairs with the compiled kernel: `overlap_batch`'s interface and results.
 
     Parameters and result as `dempoly.overlap.overlap_batch` (padded (K, n_max, 2) vertices in m and
     vertex counts); the arithmetic is that of `dempoly.pair_overlap`, compiled, so every field is the
-    same to the last bit as the reference `overlap`'s. This is the entry point for tests and benchmarks.
+    same to the last bit as the reference `overlap`'s. This is the entry point for tests and benchmarks;
+    it runs the engine's own narrow-phase kernel (`_narrow_range`) on the pairs (P[k], Q[k]), so the
+    pair code is compiled once.
     """
-    P, Q = np.ascontiguousarray(P, dtype=float), np.ascontiguousarray(Q, dtype=float)
-    nP, nQ = np.asarray(nP, dtype=np.int64), np.asarray(nQ, dtype=np.int64)
-    result = np.zeros((len(P), 8))
-    _overlap_many(P, nP, Q, nQ, result)
-    return OverlapBatch(
-        area=result[:, 0], centroid=result[:, 1:3], normal=result[:, 3:5], chord=result[:, 5:7],
-        hit=result[:, 7] > 0,
+    ensure_compiled()
+    P, Q = np.asarray(P, dtype=float), np.asarray(Q, dtype=float)
+    K, width = len(P), max(P.shape[1], Q.shape[1])
+    polygons = np.zeros((2 * K, width, 2))
+    polygons[:K, : P.shape[1]], polygons[K:, : Q.shape[1]] = P, Q
+    counts = np.concatenate((np.asarray(nP, dtype=np.int64), np.asarray(nQ, dtype=np.int64)))
+    # at the origin with infinite bounding circles: every pair passes the circle test
+    q, radius = np.zeros((2 * K, 3)), np.full(2 * K, np.inf)
+    first, second = np.arange(K, dtype=np.int64), np.arange(K, 2 * K, dtype=np.int64)
+    none = np.zeros(0, dtype=np.int64)
+    hit, slots = np.zeros(K, dtype=np.bool_), np.zeros((K, 7))
+    _narrow_range(
+        polygons, counts, q, radius, first, second, np.zeros((0, width, 2)), none, none, none, 0, K,
+        *pair_overlap.work_arrays(width), hit, slots,
     )  # fmt: skip
+    slots[~hit] = 0.0
+    return OverlapBatch(
+        area=slots[:, 0], centroid=slots[:, 1:3], normal=slots[:, 3:5], chord=slots[:, 5:7], hit=hit
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -485,7 +491,7 @@ _KERNELS = (_world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
 # Measured on a 2-core machine (benchmarks: start-up); said before a cold compile.
-_COLD_COMPILE_SECONDS = 40
+_COLD_COMPILE_SECONDS = 20
 
 
 def _cached() -> bool:
@@ -513,7 +519,9 @@ def ensure_compiled(announce: bool = True) -> float:
             file=sys.stderr,
             flush=True,
         )
-    COMPILE_TIME = warm_up()
+    with warnings.catch_warnings():  # also where a caller (pytest) has reset the filters
+        warnings.simplefilter("ignore", NumbaIRAssumptionWarning)
+        COMPILE_TIME = warm_up()
     return COMPILE_TIME
 
 
@@ -530,7 +538,6 @@ def warm_up() -> float:
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 1.45e-3))
     for integrator in ("gear6", "verlet"):
         Simulation(scene, 1e-6, integrator, engine="compiled").run(steps=2)
-    overlap_compiled(np.zeros((0, 3, 2)), np.zeros(0, np.int64), np.zeros((0, 3, 2)), np.zeros(0, np.int64))
     return time.perf_counter() - start
 
 
@@ -546,7 +553,7 @@ class _Buffers:
         self.candidates = candidates
         self.world = np.empty((n_bodies, width, 2))
         self.hit = np.zeros(candidates, dtype=np.bool_)
-        self.slots = np.empty((candidates, 5))
+        self.slots = np.empty((candidates, 7))
         self.ii, self.jj = np.empty(candidates, dtype=np.int64), np.empty(candidates, dtype=np.int64)
         self.area, self.point, self.normal = (
             np.empty(candidates),
