@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import os
 
-# One BLAS thread, set before numpy loads: every timing here is of one core, like pymunk's. (Gear6 predicts
-# with a 6×6 by 6×3N matrix product; from N ≈ 3000 OpenBLAS splits it over threads, which on a shared
-# two-core machine costs more than it saves: 7 ms instead of 1 ms per step at N = 10⁴.)
+# One BLAS thread, set before numpy loads, as in earlier runs (Gear6's predictor was a 6×6 by 6×3N matrix
+# product, which OpenBLAS split over threads from N ≈ 3000; it is written out now and uses no BLAS). The
+# compiled engine's own threads are chosen per measurement (`threads=`).
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
@@ -34,6 +34,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--base", type=int, default=100, help="heap base for --end-to-end (paper: 100)")
     parser.add_argument("--machine", help="name of the results file (default: the host name)")
     parser.add_argument(
+        "--before",
+        type=Path,
+        help="results JSON of an earlier commit on this machine, set beside the new figures in the report",
+    )
+    parser.add_argument(
         "--out", type=Path, default=Path(__file__).parent / "results", help="results directory"
     )
     args = parser.parse_args(argv)
@@ -50,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     if "h1" in sections:
         print("h1 lattice against pymunk", flush=True)
-        steps = {"compiled": 20, "numpy": 5, "reference": 1, "pymunk": 20}
+        steps = {"compiled": 50, "numpy": 5, "reference": 1, "pymunk": 20}
         results["h1"] = suite.h1_section(repeats=3 if quick else 7, steps=steps)
     if "profile" in sections:
         print("profile of one h1 step", flush=True)
@@ -71,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.end_to_end:
         print(f"end to end: {', '.join(args.heaps)} at base {args.base}", flush=True)
         results["end_to_end"] = suite.end_to_end_section(args.heaps, args.base)
+    if args.before is not None:
+        before = json.loads(args.before.read_text())
+        results["before"] = {"file": args.before.name, **before}
     results["load_average_at_end"] = list(os.getloadavg())
     results["total_wall_time_s"] = time.perf_counter() - start
 

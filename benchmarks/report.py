@@ -140,7 +140,82 @@ def write_markdown(results: dict, path: Path) -> None:
                     f"{relaxed} |"
                 )
         lines.append("")
+    if "before" in results:
+        lines += _before_and_after(results)
     path.write_text("\n".join(lines) + "\n")
+
+
+def _pick(results: dict, *keys, default=None):
+    for key in keys:
+        if not isinstance(results, dict) or key not in results:
+            return default
+        results = results[key]
+    return results
+
+
+def _h1_compiled(results: dict, threads: str) -> float | None:
+    """ms per h1 step of the compiled engine: on 1 thread, on all ('many'), or as measured ('any')."""
+    for name, row in _pick(results, "h1", "methods", default={}).items():
+        if not name.startswith("dempoly compiled"):
+            continue
+        if (
+            threads == "any"
+            or (threads == "1" and "1 thread" in name)
+            or (threads == "many" and "threads" in name)
+        ):
+            return row["ms_per_step"]
+    return None
+
+
+def _before_and_after(results: dict) -> list[str]:
+    """The headline figures of an earlier commit's run on this machine beside this run's."""
+    b = results["before"]
+    commit = (_pick(b, "machine", "git_commit") or "?")[:10]
+    now = (_pick(results, "machine", "git_commit") or "?")[:10]
+
+    def fmt(v, unit=""):
+        return "–" if v is None else f"{v:.3g}{unit}"
+
+    def ratio_of(r, name, key):
+        return _pick(r, "h1", "methods", name, key, "median")
+
+    compiled_now = [
+        n for n in _pick(results, "h1", "methods", default={}) if n.startswith("dempoly compiled")
+    ]
+    rows = [
+        ("narrow phase, compiled kernel, ns per 12-gon pair (overlap section)",
+         _pick(b, "overlap", "methods", "compiled kernel (numba)", "ns_per_pair"),
+         _pick(results, "overlap", "methods", "compiled kernel (numba)", "ns_per_pair")),
+        ("h1 lattice, compiled, ms per step, 1 thread", _h1_compiled(b, "any"), _h1_compiled(results, "1")),
+        ("h1 lattice, compiled, ms per step, all threads", None, _h1_compiled(results, "many")),
+        ("h1 lattice, pymunk (10 iterations), ms per step",
+         _pick(b, "h1", "methods", "pymunk (10 iterations)", "ms_per_step"),
+         _pick(results, "h1", "methods", "pymunk (10 iterations)", "ms_per_step")),
+        ("h1 lattice, pymunk / compiled (1 thread)", ratio_of(b, "dempoly compiled", "pymunk_over_this"),
+         ratio_of(results, compiled_now[0], "pymunk_over_this") if compiled_now else None),
+        ("h1 lattice, pymunk / compiled (all threads)", None,
+         ratio_of(results, compiled_now[-1], "pymunk_over_this") if len(compiled_now) > 1 else None),
+        ("h1 lattice, reference / numpy", ratio_of(b, "dempoly numpy", "reference_over_this"),
+         ratio_of(results, "dempoly numpy", "reference_over_this")),
+        ("cold compile of the compiled engine, s", _pick(b, "coldstart", "cold", "first_steps_s_median"),
+         _pick(results, "coldstart", "cold", "first_steps_s_median")),
+    ]  # fmt: skip
+    for kind in ("h1", "h2", "h3"):
+        old, new = _pick(b, "end_to_end", kind), _pick(results, "end_to_end", kind)
+        if old or new:
+            base = (new or old)["base"]
+            rows.append(
+                (f"`dempoly heap {kind} --base {base}` end to end, s",
+                 _pick(old or {}, "wall_time_s"), _pick(new or {}, "wall_time_s"))
+            )  # fmt: skip
+    lines = [
+        f"## Before and after: commit {commit} (`{b['file']}`) and {now}, on this machine",
+        "",
+        "| figure | before | now |",
+        "| --- | ---: | ---: |",
+    ]
+    lines += [f"| {name} | {fmt(old)} | {fmt(new)} |" for name, old, new in rows]
+    return lines + [""]
 
 
 def write_figures(results: dict, stem: Path) -> list[Path]:

@@ -110,18 +110,26 @@ def _step_timing(scene: Scene, engine: str, repeats: int, warm: int = 3, budget:
     the neighbour-list rebuilds of a flowing scene fall into every engine's measurement alike."""
     sim = Simulation(scene, suggest_dt(scene), engine=engine, dt_check="ignore")
     sim.run(steps=warm)
-    one = measure(sim.step, 3)["median_s"]
+    one = measure(lambda: sim.run(steps=1), 3)["median_s"]
     steps = int(min(300, max(1, math.ceil(budget / one))))
     builds0, step0 = sim.neighbour_list.builds, sim.state.step
-    t = measure(sim.step, repeats, calls=steps)
+    # `run` as a user calls it: for the compiled engine, whole runs of steps in one compiled call
+    wall, cpu = [], []
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        sim.run(steps=steps)
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+    t = Timing.of(wall, cpu, steps)
     c = sim.contacts()
     return {
         "timing": t,
         "ms_per_step": 1e3 * t["median_s"],
         "us_per_body_step": 1e6 * t["median_s"] / len(scene.bodies),
         "cpu_us_per_body_step": 1e6 * t["cpu_median_s"] / len(scene.bodies),
-        "contacts": int(len(c["i"])),
+        "contacts": int(len(c)),
         "candidate_pairs": int(len(sim.neighbour_list._candidates.i)),
+        "threads": sim.engine.threads,
         "list_rebuilds_per_step": (sim.neighbour_list.builds - builds0) / max(sim.state.step - step0, 1),
     }
 
@@ -180,40 +188,81 @@ def pymunk_space(scene: Scene):
     return space
 
 
+def _runner(sim: Simulation, steps: int) -> tuple[Callable[[], object], int]:
+    """``steps`` steps of ``sim`` per call, as a user runs them (`Simulation.run`); (fn, steps)."""
+    return (lambda: sim.run(steps=steps)), steps
+
+
+def _engine_variants() -> list[tuple[str, str, int | None]]:
+    """(label, engine, threads): the compiled engine on one thread and on every core, then the others."""
+    out = []
+    if "compiled" in ENGINES:
+        import numba
+
+        out.append(("dempoly compiled, 1 thread", "compiled", 1))
+        cores = numba.config.NUMBA_NUM_THREADS
+        if cores > 1:
+            out.append((f"dempoly compiled, {cores} threads", "compiled", cores))
+    return out + [(f"dempoly {e}", e, None) for e in ("numpy", "reference") if e in ENGINES]
+
+
 def h1_section(repeats: int, steps: dict[str, int]) -> dict:
-    """One step of the paper-scale h1 lattice per engine and pymunk's step, measured in turn."""
+    """Steps of the paper-scale h1 lattice per engine and pymunk's step, measured in turn.
+
+    dempoly runs ``steps[engine]`` steps per call of `Simulation.run` (the compiled engine: in one
+    compiled call), pymunk as many calls of ``space.step``; times are per step.
+    """
     scene = h1_lattice(100)
     dt = suggest_dt(scene)
     methods, sims = {}, {}
-    for engine in _engines():
-        sim = Simulation(scene, dt, engine=engine)
+    for label, engine, threads in _engine_variants():
+        sim = Simulation(scene, dt, engine=engine, threads=threads)
         sim.run(steps=2)
-        sims[engine] = sim
-        methods[f"dempoly {engine}"] = (sim.step, steps[engine])
+        sims[label] = sim
+        fn, calls = _runner(sim, steps[engine])
+        methods[label] = (fn, 1, calls)
     space = pymunk_space(scene)
     for _ in range(2):
         space.step(dt)
-    methods["pymunk (10 iterations)"] = (lambda: space.step(dt), steps["pymunk"])
-    timings = _interleaved(methods, repeats)
+    methods["pymunk (10 iterations)"] = (lambda: space.step(dt), steps["pymunk"], steps["pymunk"])
+    timings = _interleaved({k: (fn, calls) for k, (fn, calls, _) in methods.items()}, repeats)
+    # per step: a dempoly call runs `steps` steps
+    timings = {
+        k: Timing.of(
+            [x * methods[k][1] / methods[k][2] for x in t["repeats_s"]],
+            [x * methods[k][1] / methods[k][2] for x in t["cpu_repeats_s"]],
+            1,
+        )
+        for k, t in timings.items()
+    }
     pym = timings["pymunk (10 iterations)"]
     rows = {}
     for name, t in timings.items():
         rows[name] = {"ms_per_step": 1e3 * t["median_s"], "timing": t, "pymunk_over_this": ratio(pym, t)}
+        if name in sims:
+            rows[name]["us_per_body_step"] = 1e6 * t["median_s"] / len(scene.bodies)
     if "dempoly reference" in timings and "dempoly numpy" in timings:
         rows["dempoly numpy"]["reference_over_this"] = ratio(
             timings["dempoly reference"], timings["dempoly numpy"]
         )
-    if "dempoly compiled" in timings and "dempoly numpy" in timings:
-        rows["dempoly compiled"]["numpy_over_this"] = ratio(
-            timings["dempoly numpy"], timings["dempoly compiled"]
-        )
-    c = sims[_engines()[0]].contacts()
+    for name in rows:
+        if name.startswith("dempoly compiled") and "dempoly numpy" in timings:
+            rows[name]["numpy_over_this"] = ratio(timings["dempoly numpy"], timings[name])
+    first = next(iter(sims.values()))
+    # the engines' trajectories agree to the last bit: the same state after the same number of steps
+    same = {
+        name: bool(np.array_equal(sim.state.q, first.state.q))
+        for name, sim in sims.items()
+        if sim.state.step == first.state.step
+    }
     return {
         "bodies": len(scene.bodies),
         "fixed": int(sum(r.fixed for r in scene.bodies)),
         "dt_s": dt,
-        "contacts": int(len(c["i"])),
+        "contacts": int(len(first.contacts())),
+        "candidate_pairs": int(first.neighbour_list._candidates.i.size),
         "methods": rows,
+        "bit_identical_where_steps_agree": same,
     }
 
 
@@ -222,81 +271,84 @@ def h1_section(repeats: int, steps: dict[str, int]) -> dict:
 # ---------------------------------------------------------------------------------------------------------
 
 
-def _narrow_phase(sim: Simulation) -> Callable[[], object]:
-    """The engine's overlap stage alone, as its `evaluate` runs it."""
-    model, s = sim.model, sim.state
-    q = s.q
-    c = sim.neighbour_list.candidates(q[:, 0:2])
-    name = sim.engine_name
-    if name == "compiled":
-        from dempoly.engines import compiled as k
+def _compiled_stages(sim: Simulation, cand) -> dict[str, tuple[Callable[[], object], int]]:
+    """The compiled engine's kernels of one step, each on its own, at the current state."""
+    from dempoly.engines import compiled as k
 
-        eng = sim.engine
-        ci, cj, wi, ww = c.i, c.j, c.wall_i, c.wall
-        size = ci.size + wi.size
-        out = [np.empty(size, dtype=np.int64), np.empty(size, dtype=np.int64), np.empty(size)]
-        out += [np.empty((size, 2)), np.empty((size, 2)), np.empty(size, dtype=np.int64)]
+    eng, s, p = sim.engine, sim.state, sim.model.params
+    q, qdot = s.q.copy(), s.qdot.copy()
+    b = eng._buffers_for(cand)
+    m = cand.i.size + cand.wall_i.size
+    keys, springs = np.zeros(0, dtype=np.int64), np.zeros(0)
 
-        def run():
-            k._world_vertices(model.vertices, eng._counts, q, np.cos(q[:, 2]), np.sin(q[:, 2]), eng._world)
-            return k._overlaps(
-                eng._world, eng._counts, q, model.radius, ci, cj, eng._walls, eng._wall_counts, wi, ww, *out
-            )
+    def world():
+        k._world_vertices(eng._body, eng._counts, q, b.world)
 
-        return run
-    if name == "numpy":
+    def narrow():
+        k._narrow(
+            b.world, eng._counts, q, eng._radius, cand.i, cand.j, eng._walls, eng._wall_counts,
+            cand.wall_i, cand.wall, eng.threads, b.hit[:m], b.slots[:m],
+        )  # fmt: skip
+        return k._compact(
+            cand.i,
+            cand.j,
+            cand.wall_i,
+            cand.wall,
+            b.hit[:m],
+            b.slots[:m],
+            b.ii,
+            b.jj,
+            b.area,
+            b.point,
+            b.normal,
+        )
 
-        def run():
-            world = model.body_world_vertices(q)
-            i, j = c.i, c.j
-            d = q[j, :2] - q[i, :2]
-            near = d[:, 0] ** 2 + d[:, 1] ** 2 < (model.radius[i] + model.radius[j]) ** 2
-            i, j = i[near], j[near]
-            overlap_batch(world[i], model.counts[i], world[j], model.counts[j])
-            return overlap_batch(
-                world[c.wall_i], model.counts[c.wall_i], model.walls[c.wall], model.wall_counts[c.wall]
-            )
+    world()
+    n = narrow()
 
-        return run
+    def law():
+        k._law(
+            n, b.ii, b.jj, b.area, b.point, b.normal, q, qdot, eng._mass, keys, springs, sim.dt, p.Y,
+            p.gamma_n, p.mu, p.k_t, p.reduced, p.tensile, sim.friction, b.law,
+        )  # fmt: skip
+        k._accumulate(n, b.ii, b.jj, b.law, sim.rotation, b.force, b.torque)
 
-    def run():
-        world = model.body_world_vertices(q)
-        for i, j in zip(c.i.tolist(), c.j.tolist(), strict=True):
-            if np.hypot(*(q[j, :2] - q[i, :2])) < model.radius[i] + model.radius[j]:
-                overlap(world[i, : model.counts[i]], world[j, : model.counts[j]])
-        for i, w in zip(c.wall_i.tolist(), c.wall.tolist(), strict=True):
-            overlap(world[i, : model.counts[i]], model.walls[w, : model.wall_counts[w]])
-
-    return run
+    return {"world vertices": (world, 20), "narrow": (narrow, 20), "law": (law, 20)}
 
 
 def _profile_engine(sim: Simulation, repeats: int, n: int) -> dict:
-    """Stage times (CPU-time medians; the stages measured in turn, repeat by repeat, to share the load)."""
+    """Stage times (CPU-time medians; the stages measured in turn, repeat by repeat, to share the load).
+
+    Python engines: the engine's own `narrow_phase` and `contact_law`; the compiled engine: its kernels
+    (world vertices, narrow phase with compaction, contact law with accumulation). The step is
+    `Simulation.run` per step; integration and checks are the step less the stages.
+    """
     s, nl, dt = sim.state, sim.neighbour_list, sim.dt
     cand = nl.candidates(s.q[:, 0:2])
+    steps = max(n, 1)
+    methods = {"step": (lambda: sim.run(steps=steps), 1), "check": (lambda: nl.candidates(s.q[:, 0:2]), 20)}
+    if sim.engine_name == "compiled":
+        methods.update(_compiled_stages(sim, cand))
+    else:
+        geometry = sim.engine.narrow_phase(s.q, cand)
 
-    def evaluate():
-        return sim.engine.evaluate(
-            s.q, s.qdot, cand, s.history, dt, friction=sim.friction, rotation=sim.rotation
-        )
+        def law():
+            return sim.engine.contact_law(
+                geometry, s.q, s.qdot, s.history, dt, friction=sim.friction, rotation=sim.rotation
+            )
 
-    t = _interleaved(
-        {
-            "step": (sim.step, n),
-            "check": (lambda: nl.candidates(s.q[:, 0:2]), max(n, 20)),
-            "narrow": (_narrow_phase(sim), n),
-            "evaluate": (evaluate, n),
-        },
-        repeats,
-    )
+        methods.update({"narrow": (lambda: sim.engine.narrow_phase(s.q, cand), n), "law": (law, n)})
+    t = _interleaved(methods, repeats)
     rebuild = measure(lambda: nl._build(s.q[:, 0:2]), repeats, calls=max(1, n // 2))
     cpu = {k: v["cpu_median_s"] for k, v in t.items()}
+    cpu["step"] /= steps
+    narrow = cpu["narrow"] + cpu.get("world vertices", 0.0)
     stages = {
         "broad phase (neighbour-list check)": cpu["check"],
-        "overlap (narrow phase)": cpu["narrow"],
-        "forces (contact law, accumulation, contact table)": max(cpu["evaluate"] - cpu["narrow"], 0.0),
-        "integration and checks (Gear6, packing, blow-up checks)": max(
-            cpu["step"] - cpu["evaluate"] - cpu["check"], 0.0
+        "overlap (narrow phase)": narrow,
+        "forces (contact law, accumulation, contact table)": cpu["law"],
+        "integration and checks (Gear6, blow-up checks, springs)": max(
+            cpu["step"] - narrow - cpu["law"] - (0.0 if sim.engine_name == "compiled" else cpu["check"]), 0.0
         ),
     }
     return {
@@ -304,22 +356,21 @@ def _profile_engine(sim: Simulation, repeats: int, n: int) -> dict:
         "stages_ms": {k: 1e3 * v for k, v in stages.items()},
         "neighbour_list_rebuild_ms": 1e3 * rebuild["cpu_median_s"],
         "candidate_pairs": int(cand.i.size),
+        "threads": sim.engine.threads,
         "timings": {**t, "rebuild": rebuild},
     }
 
 
 def profile_section(repeats: int, calls: dict[str, int]) -> dict:
-    """Stage times of one h1 step per engine: broad phase, overlap, forces, integration.
+    """Stage times of one h1 step per engine: broad phase, overlap, forces, integration (CPU time).
 
-    Each stage is the engine's own code for it, timed on its own at the state after two steps (CPU time);
-    forces are the engine's evaluation less its overlap stage, integration the step less evaluation and
-    broad phase.
+    The compiled engine on one thread (CPU time of the parallel stages would add the threads' times).
     """
     scene = h1_lattice(100)
     dt = suggest_dt(scene)
     out = {}
     for engine in _engines():
-        sim = Simulation(scene, dt, engine=engine)
+        sim = Simulation(scene, dt, engine=engine, threads=1 if engine == "compiled" else None)
         sim.run(steps=2)
         out[engine] = r = _profile_engine(sim, repeats, calls[engine])
         parts = ", ".join(f"{k.split(' (')[0]} {v:.3f}" for k, v in r["stages_ms"].items())
@@ -337,8 +388,8 @@ def coldstart_section(repeats: int) -> dict:
 
     Each run is a new Python process with ``NUMBA_CACHE_DIR`` pointing at a fresh directory (cold: every
     kernel is compiled and written) and then at the same directory again (warm: loaded from disk). The
-    time is that of `dempoly.engines.compiled.warm_up` (two steps of a two-body scene with a wall), and
-    separately the import of dempoly with numba.
+    time is that of `dempoly.engines.compiled.ensure_compiled` (what `dempoly warm-up` runs: two steps of
+    a two-body scene with a wall, Gear6 and Verlet), and separately the import of dempoly with numba.
     """
     import json
     import os
@@ -350,7 +401,7 @@ def coldstart_section(repeats: int) -> dict:
         return {"pending": "numba is not available"}
     code = (
         "import time, json; t0 = time.perf_counter(); import dempoly.engines.compiled as c; "
-        "t1 = time.perf_counter(); w = c.warm_up(); "
+        "t1 = time.perf_counter(); w = c.ensure_compiled(); "
         "print(json.dumps({'import_s': t1 - t0, 'first_steps_s': w}))"
     )
     runs = {"cold": [], "warm": []}
@@ -378,7 +429,11 @@ def coldstart_section(repeats: int) -> dict:
 
 
 def end_to_end_section(kinds: list[str], base: int) -> dict:
-    """Build heaps with `dempoly.heaps` at the given base: wall time, steps, steps per second."""
+    """Build heaps with `dempoly.heaps` at the given base: wall time, steps, steps per second.
+
+    ``wall_time_s`` is the whole call; ``build_wall_time_s`` the heap's own clock, which starts after the
+    compiled engine is compiled or loaded (``compile_time_s``, once per process).
+    """
     try:
         from dempoly import heaps
     except ImportError as error:
@@ -393,6 +448,9 @@ def end_to_end_section(kinds: list[str], base: int) -> dict:
             "base": base,
             "bodies": len(sim.scene.bodies),
             "engine": sim.engine_name,
+            "threads": sim.engine.threads,
+            "build_wall_time_s": heap.wall_time_s,
+            "compile_time_s": heap.summary()["compile_time_s"],
             "steps": int(sim.state.step),
             "simulated_time_s": float(sim.time),
             "wall_time_s": wall,

@@ -245,3 +245,27 @@ def test_a_cold_compile_says_so_first_and_warm_up_caches(tmp_path):
     assert again.returncode == 0, again.stderr
     assert "compiling" not in again.stderr
     assert "loaded from numba's disk cache" in again.stdout
+
+
+@pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
+def test_a_process_pool_after_a_parallel_run_works():
+    """A parallel compiled run, then a forked process pool (as `dempoly heap all` and the validation heaps
+    start one): the workers run and give the parent's result (GNU OpenMP would kill them)."""
+    code = (
+        "from concurrent.futures import ProcessPoolExecutor\n"
+        "import sys; sys.path.insert(0, 'tests')\n"
+        "from dempoly_test_scenes import agitated_scene\n"
+        "from dempoly import Simulation, suggest_dt\n"
+        "def job(threads):\n"
+        "    s = agitated_scene(n=10)\n"
+        "    sim = Simulation(s, suggest_dt(s), engine='compiled', threads=threads)\n"
+        "    return sim.run(steps=60).state.q.tobytes().hex()\n"
+        "if __name__ == '__main__':\n"
+        "    here = job(2)\n"
+        "    with ProcessPoolExecutor(2) as pool:\n"
+        "        there = list(pool.map(job, [1, 2]))\n"
+        "    print('same' if there == [here, here] else 'different')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("same"), done.stdout + done.stderr

@@ -89,6 +89,16 @@ for _function in (
     register_jitable(inline="always")(_function)
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
+# The threading layer of the parallel kernels: a fork-safe one (TBB where installed, else numba's own
+# workqueue), unless the user chose one. GNU OpenMP, numba's usual choice on Linux, kills any child a
+# process forks after its first parallel region ("fork() called from a process already using GNU
+# OpenMP"), so a process pool started after a parallel run (`dempoly heap all`, the validation heaps)
+# would die; its threads also spin while they wait, which on a machine whose other core is busy made a
+# two-thread h1 step 7.8 ms instead of 1.2 ms. With threads=1 no parallel region runs at all. Set
+# before numba starts its threading layer, at the first parallel kernel.
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "forksafe"
+
 _DEPENDENCIES = [
     Path(__file__),
     Path(contact.__file__),
@@ -330,6 +340,7 @@ def _run(
     springs (``keys``, ``springs``, ``n_springs[0]``) are those after the last step.
     """
     nb = q.shape[0]
+    w1, code1, out1, pieces1 = pair_overlap.work_arrays(max(world.shape[1], walls.shape[1]))
     half_dt2 = 0.5 * dt * dt
     half_dt = 0.5 * dt
     for s in range(steps):
@@ -366,7 +377,13 @@ def _run(
                 return s
         # 3. narrow phase and 4. checks of the contacts
         _world_vertices(body, counts, qp, world)
-        _narrow(world, counts, qp, radius, ci, cj, walls, wall_counts, wi, ww, threads, hit, slots)
+        if threads > 1:
+            _narrow(world, counts, qp, radius, ci, cj, walls, wall_counts, wi, ww, threads, hit, slots)
+        else:  # no parallel region at all: no threading layer to start or to wait for
+            _narrow_range(
+                world, counts, qp, radius, ci, cj, walls, wall_counts, wi, ww, 0, hit.size, w1, code1, out1,
+                pieces1, hit, slots,
+            )  # fmt: skip
         n = _compact(ci, cj, wi, ww, hit, slots, ii, jj, area, point, normal)
         n_contacts[0] = n
         for c in range(n):
@@ -607,10 +624,22 @@ class CompiledEngine(Engine):
         _world_vertices(self._body, self._counts, q, b.world)
         c = candidates
         k = c.i.size + c.wall_i.size
-        _narrow(
-            b.world, self._counts, q, self._radius, c.i, c.j, self._walls, self._wall_counts,
-            c.wall_i, c.wall, self.threads, b.hit[:k], b.slots[:k],
-        )  # fmt: skip
+        args = (
+            b.world,
+            self._counts,
+            q,
+            self._radius,
+            c.i,
+            c.j,
+            self._walls,
+            self._wall_counts,
+            c.wall_i,
+            c.wall,
+        )
+        if self.threads > 1:
+            _narrow(*args, self.threads, b.hit[:k], b.slots[:k])
+        else:
+            _narrow_range(*args, 0, k, *pair_overlap.work_arrays(self._width), b.hit[:k], b.slots[:k])
         n = _compact(
             c.i, c.j, c.wall_i, c.wall, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal
         )
