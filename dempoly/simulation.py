@@ -85,6 +85,17 @@ class Simulation:
     threads : int or None
         Threads for the compiled engine's parallel stages; None: ``DEMPOLY_THREADS`` or one per core.
         Results are bit-identical for any number.
+
+    Attributes
+    ----------
+    state : State
+        Coordinates, rates, integrator history and tangential springs.
+    wall_time : float
+        Wall-clock seconds spent in `run` (the compiled engine's one-off compilation is not in it: see
+        `dempoly.engines.compiled.COMPILE_TIME`).
+    force_evaluations : int
+        Force evaluations so far: one per step, those of the integrator's start, and those of
+        `contacts` or the energy reference before the first step.
     """
 
     def __init__(
@@ -132,6 +143,9 @@ class Simulation:
         self.threads = threads
         self.observers: list[tuple[Observer, int]] = []
         self.wall_time = 0.0
+        # every force evaluation: the steps', the integrator's start, and those of `contacts` or the
+        # energy reference (what error-per-work comparisons count)
+        self.force_evaluations = 0
         b = scene.bodies
         q = np.array([[*r.position, r.angle] for r in b], dtype=float).reshape(-1, 3)
         qdot = np.array([[*r.velocity, r.omega] for r in b], dtype=float).reshape(-1, 3)
@@ -219,6 +233,7 @@ class Simulation:
         s = self.state
         q = self._unpack(y, s.q)
         qdot = self._unpack(ydot, s.qdot)
+        self.force_evaluations += 1
         candidates = self.neighbour_list.candidates(q[:, 0:2])  # 1. broad phase
         geometry = self.engine.narrow_phase(q, candidates)  # 2. narrow phase
         self._check_contacts(geometry)  # 3. checks
@@ -330,6 +345,7 @@ class Simulation:
             self._prepare()
             run = self._step_run()
             k, why = self.engine.run_steps(steps - done, run)
+            self.force_evaluations += run.evaluations
             self._take(run, k)
             done += k
             if why == compiled.REBUILD:
@@ -374,7 +390,7 @@ class Simulation:
             energy_check=math.isfinite(self.energy_growth), e0=float(e0),
             allowed=float(self.energy_growth * scale) if math.isfinite(self.energy_growth) else 0.0,
             accel=np.empty((n, 3)), predicted=np.empty((6, n, 3)), qp=np.empty((n, 3)), vp=np.empty((n, 3)),
-            contacts=None,
+            contacts=None, evaluations=0,
         )  # fmt: skip
 
     def _take(self, run, steps: int) -> None:
@@ -538,6 +554,7 @@ class Simulation:
     def _evaluate_now(self):
         """A force evaluation at the current state that changes nothing (springs are not advanced)."""
         s = self.state
+        self.force_evaluations += 1
         return self.engine.evaluate(
             s.q, s.qdot, self.neighbour_list.candidates(s.q[:, 0:2]), s.history, self.dt,
             friction=self.friction, rotation=self.rotation,

@@ -82,17 +82,15 @@ def _local_orders(resolution, errors) -> list[float]:
         return [round(float(x), 3) for x in np.log(e[:-1] / e[1:]) / np.log(r[1:] / r[:-1])]
 
 
-def _counting(sim: Simulation) -> list[int]:
-    """Count the engine's force evaluations of ``sim`` (the premise of error-per-work comparisons)."""
-    calls = [0]
-    evaluate = sim.engine.evaluate
+class _counting:
+    """The force evaluations of ``sim`` so far as ``calls[0]`` (the premise of error-per-work comparisons):
+    `Simulation.force_evaluations`, which the Python step and the compiled engine's runs both count."""
 
-    def counted(*args, **kwargs):
-        calls[0] += 1
-        return evaluate(*args, **kwargs)
+    def __init__(self, sim: Simulation) -> None:
+        self.sim = sim
 
-    sim.engine.evaluate = counted
-    return calls
+    def __getitem__(self, index: int) -> int:
+        return self.sim.force_evaluations
 
 
 def _panel(ax, curves: dict, x: str, title: str, xlabel: str, slopes: dict | None = None) -> None:
@@ -510,8 +508,8 @@ def test_work_precision_collision(report, mode, shape):
             tolerance=0,
             passed=one_each,
             details={
-                "why": "one evaluation per step is the premise of the comparison; counted by wrapping "
-                "the engine's evaluate.",
+                "why": "one evaluation per step is the premise of the comparison; counted by "
+                "Simulation.force_evaluations (the Python step and the compiled runs count each one).",
                 "error_ratio_verlet_over_gear6_at_finest_dt": ratio,
                 "approx_wall_time_per_step_s": cost,
                 "wall_time_s": {p: {k: c["wall"] for k, c in d["curves"].items()} for p, d in data.items()},

@@ -415,7 +415,7 @@ def test_stiff_impact(report, mode):
                     and run.cause == "overlap"
                     and "overlap" in run.message
                     and f"step {run.steps}" in run.message
-                    and "0 and -1" in run.message
+                    and "body 0 and wall 0" in run.message
                 )
                 e_theory = None
             else:

@@ -337,7 +337,8 @@ def _run(
     predicted positions ``qp`` left the neighbour list's skin: the step is not taken), UNDEFINED_NORMAL
     or DEEP_OVERLAP (the step is not taken), NON_FINITE, TOO_FAST, ENERGY (the step is taken, the state
     fails a check). ``n_contacts[0]`` and the contact arrays describe the last force evaluation; the
-    springs (``keys``, ``springs``, ``n_springs[0]``) are those after the last step.
+    springs (``keys``, ``springs``, ``n_springs[0]``) are those after the last step; ``info[1]`` counts
+    the force evaluations.
     """
     nb = q.shape[0]
     w1, code1, out1, pieces1 = pair_overlap.work_arrays(max(world.shape[1], walls.shape[1]))
@@ -386,6 +387,7 @@ def _run(
             )  # fmt: skip
         n = _compact(ci, cj, wi, ww, hit, slots, ii, jj, area, point, normal)
         n_contacts[0] = n
+        info[1] += 1  # a force evaluation (the steps stopped before it, for a rebuild, have none)
         for c in range(n):
             if not (np.isfinite(normal[c, 0]) and np.isfinite(normal[c, 1])):
                 info[0] = UNDEFINED_NORMAL
@@ -681,7 +683,7 @@ class CompiledEngine(Engine):
         b.keys[: len(h)] = contact_keys(h.i, h.j)
         b.springs[: len(h)] = h.xi
         n_contacts = np.zeros(1, dtype=np.int64)
-        info = np.zeros(1, dtype=np.int64)
+        info = np.zeros(2, dtype=np.int64)
         done = _run(
             steps, run.gear, run.corrector, run.dt, run.q, run.qdot, run.extra, run.move,
             self._body, self._counts, self._radius, self._mass, run.inv_mass, run.inv_inertia, run.gravity,
@@ -694,6 +696,7 @@ class CompiledEngine(Engine):
             b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, self.threads, n_contacts, info,
         )  # fmt: skip
         n, m = int(n_contacts[0]), int(n_springs[0])
+        run.evaluations = int(info[1])
         if n_contacts[0] or done:
             g = ContactGeometry.from_encoded(
                 b.ii[:n].copy(), b.jj[:n].copy(), b.area[:n].copy(), b.point[:n].copy(), b.normal[:n].copy()
