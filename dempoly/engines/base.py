@@ -93,7 +93,7 @@ class ContactGeometry:
 
 
 @dataclass(frozen=True)
-class Contacts:
+class Contacts(ContactGeometry):
     """The contacts of one force evaluation, with their forces (K rows; the table `Simulation.contacts`
     returns).
 
@@ -109,12 +109,6 @@ class Contacts:
     ``contacts["force"]`` is `force`.
     """
 
-    i: NDArray[np.int64]
-    j: NDArray[np.int64]
-    wall: NDArray[np.int64]
-    area: NDArray[np.float64]
-    point: NDArray[np.float64]
-    normal: NDArray[np.float64]
     fn: NDArray[np.float64]
     ft: NDArray[np.float64]
 
@@ -135,11 +129,6 @@ class Contacts:
         n = self.normal
         return self.fn[:, None] * n + self.ft[:, None] * np.column_stack((-n[:, 1], n[:, 0]))
 
-    @property
-    def partner(self) -> NDArray[np.int64]:
-        """j for a body partner, −1 − w for wall w (the key of the tangential history)."""
-        return np.where(self.wall >= 0, -1 - self.wall, self.j)
-
     def __getitem__(self, name: str) -> NDArray:
         if name == "force":
             return self.force
@@ -154,9 +143,6 @@ class Contacts:
     def copy(self) -> Contacts:
         """A copy whose arrays share nothing with this table."""
         return Contacts(*(getattr(self, f.name).copy() for f in fields(self)))
-
-    def __len__(self) -> int:
-        return int(self.i.size)
 
 
 @dataclass(frozen=True)
