@@ -120,6 +120,29 @@ def test_square_corner_first_into_face_gives_delta_squared(delta):
     np.testing.assert_allclose(b.normal[0], [0.0, -1.0], atol=1e-12)
 
 
+@pytest.mark.xfail(strict=True, reason="known defect: each outline crossing is computed twice")
+@pytest.mark.parametrize("theta", [1e-13, 1e-12, 1e-11, 1e-10, 1e-9])
+def test_shallow_crossing_of_side_by_side_squares(theta):
+    # Two squares 1 mm across (side a = 0.707 mm) side by side, overlapping by 1e-6 a, the right one turned
+    # by theta about its top-left corner: its top and bottom edges cross P's at the angle theta. Each
+    # crossing computed once from one polygon's clip keeps the error at the inherent eps*s*L_O however
+    # small theta (a crossing computed twice put the area off by half: 7.5e-13 for 5.0e-13 m^2).
+    from validation.strategies_polygons import exact_overlap
+
+    P = regular_polygon(4, 0.5e-3, np.pi / 4)
+    a = float(np.ptp(P[:, 0]))
+    Q = P + [a * (1.0 - 1e-6), 0.0]
+    c, s = np.cos(theta), np.sin(theta)
+    Q = (Q - Q[1]) @ np.array([[c, -s], [s, c]]).T + Q[1]
+    exact = exact_overlap(P, Q)
+    assert exact.area == pytest.approx(5.0e-13, rel=1e-3)
+    inherent = 8.0 * np.finfo(float).eps * size(np.vstack([P, Q])) * exact.perimeter
+    for first, second in ((P, Q), (Q, P)):
+        o = overlap(first, second)
+        assert abs(o.area - exact.area) <= inherent
+        assert abs(batch([(first, second)]).area[0] - exact.area) <= inherent
+
+
 @pytest.mark.parametrize("swap", [False, True])
 def test_one_inside_the_other_falls_back_to_centroid_direction(swap):
     big = rect(0.0, 0.0, 4.0, 2.0)
