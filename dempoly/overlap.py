@@ -111,13 +111,6 @@ def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
     return v
 
 
-def _piece_ends(vertices: NDArray, k: int, t_in: float, length: float) -> tuple[tuple, tuple]:
-    """Start and end point of the piece a + t e, t_in <= t <= t_in + length, of edge k (a→a+e)."""
-    a, b = vertices[k], vertices[(k + 1) % len(vertices)]
-    ex, ey = b[0] - a[0], b[1] - a[1]
-    return (a[0] + t_in * ex, a[1] + t_in * ey), (a[0] + (t_in + length) * ex, a[1] + (t_in + length) * ey)
-
-
 def _unique_points(points: list[tuple[float, float]], tol: float) -> list[tuple[float, float]]:
     """``points`` without repeats, in order: one crossing can end two pieces (at a vertex)."""
     kept: list[tuple[float, float]] = []
@@ -168,26 +161,25 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
         return None
     area, sx, sy, nx, ny, cx, cy = (float(v) for v in out[:7])
 
-    # The readable extras: crossing points and the overlap polygon, from the pieces the geometry used,
-    # in coordinates relative to P's first vertex as the pieces are.
+    # The readable extras: crossing points and the overlap polygon, from the pieces of O's outline that
+    # the geometry summed (ends explicit, in coordinates relative to P's first vertex).
     origin = P[0]
     p, q = P - origin, Q - origin
     ends, corners = [], []
-    p_pieces = [(int(k), float(t), float(n)) for k, t, n in pieces[0, : int(out[7])]]
-    for k, t_in, length in p_pieces:
-        start, stop = _piece_ends(p, k, t_in, length)
-        # A piece end strictly inside its edge is where P's outline enters (start) or leaves (stop) Q.
-        if t_in > 0.0:
-            ends.append(start)
-        if t_in + length < 1.0:
-            ends.append(stop)
-        corners += [start, stop]
-    for k, t_in, length in pieces[1, : int(out[8])]:
-        corners += _piece_ends(q, int(k), float(t_in), float(length))
+    p_pieces = pieces[0, : int(out[7])]
+    for _, px, py, qx, qy, l_in, l_out in p_pieces.tolist():
+        # An end on one of Q's lines (not at P's vertex) is where P's outline enters or leaves Q.
+        if l_in >= 0:
+            ends.append((px, py))
+        if l_out >= 0:
+            ends.append((qx, qy))
+        corners += [(px, py), (qx, qy)]
+    for _, px, py, qx, qy, _, _ in pieces[1, : int(out[8])].tolist():
+        corners += [(px, py), (qx, qy)]
 
     tol = _POINT_RTOL * max(*np.ptp(p, axis=0), *np.ptp(q, axis=0))
     # Listed along P's outline from an entry they come as X_a, X_b (, X_a', X_b', ...): c = X_b − X_a.
-    if p_pieces and p_pieces[0][1] == 0.0 and len(ends) > 1:
+    if len(p_pieces) and p_pieces[0, 5] < 0 and len(ends) > 1:
         ends = ends[1:] + ends[:1]
     corners = _unique_points(corners, tol)
     lx, ly = sx - origin[0], sy - origin[1]

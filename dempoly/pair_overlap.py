@@ -81,7 +81,7 @@ def work_arrays(width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
         np.empty((ROWS, width)),
         np.empty(width, dtype=np.int64),
         np.empty(OUT_SIZE),
-        np.empty((2, width, 3)),
+        np.empty((2, 2 * width + 2, 7)),
     )
 
 
@@ -156,93 +156,228 @@ def clip_edge(w, a_row, b_row, ex, ey, planes, plane_list, m, collinear_inside):
     """Cyrus–Beck: the part of the edge a→a+e inside the other polygon, from its ends' distances.
 
     ``a_row``, ``b_row``: rows of w holding the distances of a and b from the m half-planes. Returns
-    ``(t_in, length)``: the piece is a + t e for t_in <= t <= t_in + length (length 0: no piece).
+    ``(t_in, t_out, l_in, l_out)``: the piece is a + t e for t_in <= t <= t_out (none unless
+    t_out > t_in); l_in (l_out) is the other polygon's edge whose line the piece starts (ends) on, or −1
+    where it starts at a (ends at b), no plane binding inside the edge.
 
     Along the edge d(t) = d_a + t (d_b − d_a): a plane the edge enters (d_a < 0 <= d_b) demands
     t >= d_a / (d_a − d_b); one it leaves demands 1 − t >= d_b / (d_b − d_a). Each denominator is clamped
     to one sign (by ±tiny), as `dempoly.overlap.overlap_batch` does on whole arrays, so that a plane
     counts only in its own bound; a quotient is formed only where an end lies outside the plane, since
-    elsewhere it cannot change the clamped bounds. Both ends outside one plane: empty.
+    elsewhere it cannot change the clamped bounds. Of equal bounds the first plane binds. Both ends
+    outside one plane: empty.
 
     An edge on a plane's line (d_a = d_b = 0) is inside only if ``collinear_inside`` and both edges
-    point the same way: applied with True to P's edges and False to Q's, a shared boundary piece is
-    counted once, and polygons touching face to face have area 0.
+    point the same way; polygons touching face to face have area 0.
     """
     t_in = -math.inf
     s_out = math.inf
+    s_in = -1
+    s_leave = -1
     for s in range(m):
         a = w[a_row, s]
         b = w[b_row, s]
         if a < 0.0:
             if b < 0.0:
-                return 0.0, 0.0
+                return 1.0, 0.0, -1, -1
             ahead = a - b
             enter = a / (ahead if ahead < -_TINY else -_TINY)
             if enter > t_in:
                 t_in = enter
+                s_in = s
         elif b < 0.0:
             ahead = a - b
             leave = b / (ahead if ahead > _TINY else _TINY)
             if leave < s_out:
                 s_out = leave
+                s_leave = s
         elif a == 0.0 and b == 0.0:
             j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
             if not (collinear_inside and ex * w[planes + 2, j] + ey * w[planes + 3, j] > 0):
-                return 0.0, 0.0
-    t_in = min(max(t_in, 0.0), 1.0)
-    length = (min(max(s_out, -1.0), 0.0) + 1.0) - t_in
-    return t_in, max(length, 0.0)
+                return 1.0, 0.0, -1, -1
+    l_in = -1
+    if t_in > 0.0:
+        l_in = np.int64(w[plane_list, s_in]) if plane_list >= 0 else s_in
+    l_out = -1
+    if s_out < 0.0:
+        l_out = np.int64(w[plane_list, s_leave]) if plane_list >= 0 else s_leave
+    return min(max(t_in, 0.0), 1.0), min(max(s_out, -1.0), 0.0) + 1.0, l_in, l_out
 
 
-def piece_sums(w, own, faces, n, planes, plane_list, m, collinear_inside, snap2, pieces, side):
-    """Clip the facing edges of one polygon (rows ``own``…) against the other's half-planes.
+def piece_sums(w, faces, n, plane_list, m, snap2, pieces):
+    """Clip P's facing edges against Q's half-planes: the pieces of P's outline inside Q.
 
-    ``faces``: the number of facing edges listed in row own + 5; ``planes``: the other polygon's rows;
-    ``plane_list``: its row listing the ``m`` half-planes to use, or −1 for all of them. The pieces go to
-    ``pieces[side]``. Returns Σ p×q, Σ m_x (p×q), Σ m_y (p×q) over the pieces p→q inside (m: the piece's
-    midpoint), the sum (c_x, c_y) of the pieces' vectors, and the number of pieces.
+    ``faces``: the number of P's facing edges (row PFACE); ``plane_list``: Q's row listing the ``m``
+    half-planes to use, or −1 for all of them. Each piece p→q goes to ``pieces[0]`` as (edge, p_x, p_y,
+    q_x, q_y, l_in, l_out) (`clip_edge`): an end on one of Q's lines is the crossing a + t e, computed
+    here once and shared with Q's side of the contour (`chain_sums`); an end at P's vertex is that
+    vertex itself, so that consecutive pieces meet exactly. Returns Σ p×q, Σ (p_x + q_x)(p×q),
+    Σ (p_y + q_y)(p×q), the chord Σ (q − p) and the number of pieces, summed in edge order.
 
-    On the edge a→a+e a piece from t0 to t1 has p×q = (t1 − t0) a×e and midpoint a + (t0 + t1)/2 e, so
-    every sum needs only the piece's length and start. An edge end's distances are computed once for the
-    two facing edges that share it (rows D0, D1 swap roles).
+    An edge end's distances are computed once for the two facing edges that share it (rows D0, D1 swap
+    roles).
     """
     total = mx = my = cx = cy = 0.0
     count = 0
     last = -1  # the vertex whose distances row `near` holds
     near, far = D0, D1
     for f in range(faces):
-        k = np.int64(w[own + 5, f])
+        k = np.int64(w[PFACE, f])
         k1 = k + 1 if k + 1 < n else 0
-        ax, ay, bx, by = w[own, k], w[own + 1, k], w[own, k1], w[own + 1, k1]
+        ax, ay, bx, by = w[PX, k], w[PY, k], w[PX, k1], w[PY, k1]
         if last == k:
             near, far = far, near
         else:
-            line_distances(ax, ay, w, planes, plane_list, m, snap2, near)
-        line_distances(bx, by, w, planes, plane_list, m, snap2, far)
+            line_distances(ax, ay, w, QX, plane_list, m, snap2, near)
+        line_distances(bx, by, w, QX, plane_list, m, snap2, far)
         last = k1
-        ex, ey = w[own + 2, k], w[own + 3, k]
-        t_in, length = clip_edge(w, near, far, ex, ey, planes, plane_list, m, collinear_inside)
-        if length > 0.0:
-            cross = (ax * ey - ay * ex) * length
-            mid = length * 0.5 + t_in
+        ex, ey = w[PEX, k], w[PEY, k]
+        t_in, t_out, l_in, l_out = clip_edge(w, near, far, ex, ey, QX, plane_list, m, True)
+        if t_out > t_in:
+            px, py = (ax, ay) if l_in < 0 else (ax + t_in * ex, ay + t_in * ey)
+            qx, qy = (bx, by) if l_out < 0 else (ax + t_out * ex, ay + t_out * ey)
+            dx, dy = qx - px, qy - py
+            cross = px * dy - py * dx
             total += cross
-            mx += (ax + mid * ex) * cross
-            my += (ay + mid * ey) * cross
-            cx += length * ex
-            cy += length * ey
-            pieces[side, count, 0] = k
-            pieces[side, count, 1] = t_in
-            pieces[side, count, 2] = length
+            mx += (px + qx) * cross
+            my += (py + qy) * cross
+            cx += dx
+            cy += dy
+            pieces[0, count, 0] = k
+            pieces[0, count, 1] = px
+            pieces[0, count, 2] = py
+            pieces[0, count, 3] = qx
+            pieces[0, count, 4] = qy
+            pieces[0, count, 5] = l_in
+            pieces[0, count, 6] = l_out
             count += 1
     return total, mx, my, cx, cy, count
 
 
-def polygon_centroid_rel(w, row, n):
-    """Centroid (x, y) of the polygon in rows ``row``… (relative coordinates), by the shoelace sums."""
+def vertex_plane(x, y, w, plane_list, m, nQ, snap2, leaving):
+    """Q's edge whose line the point (x, y) of P lies on: where P's outline leaves Q (``leaving``) or
+    joins it at a vertex of P rather than at a crossing (`chain_sums`).
+
+    The nearest of Q's m half-planes (all, or those listed in row ``plane_list``) by d²/|f|², the first of
+    equals; its snapped distance is 0 unless rounding has put the vertex off Q's outline. At a vertex
+    c_{j+1} of Q (on the lines of edges j and j + 1 alike) the contour leaves along edge j + 1 and
+    arrives along edge j, so the neighbour on that side is taken when its snapped distance is 0 too.
+    """
+    line_distances(x, y, w, QX, plane_list, m, snap2, PCODE)
+    best = math.inf
+    plane = 0
+    for s in range(m):
+        j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
+        fx, fy = w[QEX, j], w[QEY, j]
+        d = w[PCODE, s]
+        near = d * d / (fx * fx + fy * fy)
+        if near < best:
+            best = near
+            plane = j
+    if best == 0.0:
+        other = (plane + 1 if plane + 1 < nQ else 0) if leaving else (plane - 1 if plane > 0 else nQ - 1)
+        fx, fy = w[QEX, other], w[QEY, other]
+        d = (y - w[QY, other]) * fx - (x - w[QX, other]) * fy
+        if d * d <= snap2 * (fx * fx + fy * fy):
+            plane = other
+    return plane
+
+
+def _add_segment(pieces, count, edge, px, py, qx, qy, k_in, k_out):
+    """Store the piece p→q of Q's edge ``edge`` in ``pieces[1]`` (while there is room); p×q.
+
+    As p×(q − p): the difference first, so that a short piece far from the origin of the sums keeps the
+    rounding of the Green's sums at ~eps·|p|·|q − p| (the inherent eps·s·L_O over the contour).
+    """
+    if count < pieces.shape[1]:
+        pieces[1, count, 0] = edge
+        pieces[1, count, 1] = px
+        pieces[1, count, 2] = py
+        pieces[1, count, 3] = qx
+        pieces[1, count, 4] = qy
+        pieces[1, count, 5] = k_in
+        pieces[1, count, 6] = k_out
+    return px * (qy - py) - py * (qx - px)
+
+
+def chain_sums(w, nP, nQ, count, plane_list, m, snap2, pieces):
+    """Q's side of the contour of O: between P's pieces, the chains of Q's outline that join them.
+
+    Where P's outline leaves Q (the end E of a P piece on Q's edge L) the contour of O follows Q's
+    outline forward to where P's outline comes back (the start N of the next P piece, on Q's edge L'):
+    E → c_{L+1} → … → c_{L'} → N, or E → N when L' = L (for convex polygons the chain between an exit
+    and an entry on one edge is that edge's segment; the rest of Q's outline is outside P). E and N are
+    the very points of P's pieces, so the contour closes exactly: each crossing of the two outlines is
+    computed once (`piece_sums`) and Green's sums cannot see a gap, however shallow the crossing.
+    Consecutive pieces that meet at a vertex of P need no chain. An end at a vertex of P with no plane
+    binding lies on Q's line `vertex_plane`. The chain pieces go to ``pieces[1]`` (edge, p, q, P's edge
+    at p or −1, P's edge at q or −1), in order. Returns Σ p×q, Σ (p_x + q_x)(p×q), Σ (p_y + q_y)(p×q)
+    and the number of chain pieces.
+    """
+    total = mx = my = 0.0
+    stored = 0
+    for i in range(count):
+        nxt = i + 1 if i + 1 < count else 0
+        k = np.int64(pieces[0, i, 0])
+        kn = np.int64(pieces[0, nxt, 0])
+        l_out = np.int64(pieces[0, i, 6])
+        l_in = np.int64(pieces[0, nxt, 5])
+        if l_out < 0 and l_in < 0 and kn == (k + 1 if k + 1 < nP else 0):
+            continue  # the pieces meet at P's vertex b_k inside Q
+        ex, ey = pieces[0, i, 3], pieces[0, i, 4]
+        nx, ny = pieces[0, nxt, 1], pieces[0, nxt, 2]
+        L = l_out if l_out >= 0 else vertex_plane(ex, ey, w, plane_list, m, nQ, snap2, True)
+        Ln = l_in if l_in >= 0 else vertex_plane(nx, ny, w, plane_list, m, nQ, snap2, False)
+        steps = 1 if L == Ln else (Ln - L + nQ if Ln < L else Ln - L) + 1
+        for s in range(steps):
+            e = L + s
+            e = e - nQ if e >= nQ else e
+            e1 = e + 1 if e + 1 < nQ else 0
+            px, py = (ex, ey) if s == 0 else (w[QX, e], w[QY, e])
+            qx, qy = (nx, ny) if s == steps - 1 else (w[QX, e1], w[QY, e1])
+            cross = _add_segment(
+                pieces, stored, e, px, py, qx, qy, k if s == 0 else -1, kn if s == steps - 1 else -1
+            )
+            stored += 1
+            total += cross
+            mx += (px + qx) * cross
+            my += (py + qy) * cross
+    return total, mx, my, min(stored, pieces.shape[1])
+
+
+def contained_sums(w, nP, nQ, snap2, pieces):
+    """P's outline has no piece inside Q: Q's whole outline if every vertex of Q is inside P (snapped
+    distances >= 0), else nothing (the polygons are apart or touch). As `chain_sums` returns.
+    """
+    for l in range(nQ):
+        line_distances(w[QX, l], w[QY, l], w, PX, -1, nP, snap2, D0)
+        for s in range(nP):
+            if w[D0, s] < 0.0:
+                return 0.0, 0.0, 0.0, 0
+    total = mx = my = 0.0
+    for l in range(nQ):
+        l1 = l + 1 if l + 1 < nQ else 0
+        px, py, qx, qy = w[QX, l], w[QY, l], w[QX, l1], w[QY, l1]
+        cross = _add_segment(pieces, l, l, px, py, qx, qy, -1, -1)
+        total += cross
+        mx += (px + qx) * cross
+        my += (py + qy) * cross
+    return total, mx, my, nQ
+
+
+def polygon_centroid(V, b, n):
+    """Centroid of polygon ``b`` of V (n vertices), by the shoelace sums, relative to its first vertex.
+
+    From the world vertices less the first one (rounded once each): a small or thin polygon far from the
+    pair's local origin keeps its centroid to its own size's precision (the speck or needle inside a
+    large polygon, whose centroid orients the fallback normal).
+    """
+    x00, y00 = V[b, 0, 0], V[b, 0, 1]
     area2 = sx = sy = 0.0
     for k in range(n):
         k1 = k + 1 if k + 1 < n else 0
-        x0, y0, x1, y1 = w[row, k], w[row + 1, k], w[row, k1], w[row + 1, k1]
+        x0, y0 = V[b, k, 0] - x00, V[b, k, 1] - y00
+        x1, y1 = V[b, k1, 0] - x00, V[b, k1, 1] - y00
         c = x0 * y1 - x1 * y0
         area2 += c
         sx += (x0 + x1) * c
@@ -250,7 +385,7 @@ def polygon_centroid_rel(w, row, n):
     return sx / (3.0 * area2), sy / (3.0 * area2)
 
 
-def contained_normal(w, nP, nQ, cx, cy, length):
+def contained_normal(P, i, nP, Q, j, nQ, w, cx, cy, length):
     """The normal of an overlap whose chord is short (DESIGN.md §3), as ``(n_x, n_y)``.
 
     The chord's own direction unless |c| <= CHORD_RTOL·perimeter(P); then one polygon contains the other
@@ -265,9 +400,10 @@ def contained_normal(w, nP, nQ, cx, cy, length):
         y0, y1 = min(y0, w[PY, k]), max(y1, w[PY, k])
     if length > CHORD_RTOL * perimeter:
         return cy / length, -cx / length
-    px, py = polygon_centroid_rel(w, PX, nP)
-    qx, qy = polygon_centroid_rel(w, QX, nQ)
-    dx, dy = qx - px, qy - py
+    px, py = polygon_centroid(P, i, nP)
+    qx, qy = polygon_centroid(Q, j, nQ)
+    dx = (Q[j, 0, 0] - P[i, 0, 0]) + (qx - px)
+    dy = (Q[j, 0, 1] - P[i, 0, 1]) + (qy - py)
     gap = math.hypot(dx, dy)
     if gap <= CONCENTRIC_RTOL * max(x1 - x0, y1 - y0):
         return math.nan, math.nan
@@ -300,28 +436,24 @@ def pair_overlap(P, i, nP, Q, j, nQ, w, code, out, pieces):
     qx0, qy0, qx1, qy1, q_size = relative_vertices(Q, j, nQ, ox, oy, w, QX)
     if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
         return False  # boxes apart or touching: no overlap
-    p_faces, p_witness = facing_edges(w, PX, nP, qx0, qy0, qx1, qy1, code)
+    p_faces, _ = facing_edges(w, PX, nP, qx0, qy0, qx1, qy1, code)
     q_faces, q_witness = facing_edges(w, QX, nQ, px0, py0, px1, py1, code)
     snap = SNAP_ULPS * _EPS * (max(p_size, q_size) + max(abs(ox), abs(oy)))
     snap2 = snap * snap
-    if q_witness:
-        total_p, mx_p, my_p, cx, cy, n_p = piece_sums(
-            w, PX, p_faces, nP, QX, QFACE, q_faces, True, snap2, pieces, 0
-        )
+    plane_list, m = (QFACE, q_faces) if q_witness else (-1, nQ)
+    total_p, mx_p, my_p, cx, cy, n_p = piece_sums(w, p_faces, nP, plane_list, m, snap2, pieces)
+    if n_p > 0:
+        total_q, mx_q, my_q, n_q = chain_sums(w, nP, nQ, n_p, plane_list, m, snap2, pieces)
+    elif qx0 >= px0 and qx1 <= px1 and qy0 >= py0 and qy1 <= py1:
+        total_q, mx_q, my_q, n_q = contained_sums(w, nP, nQ, snap2, pieces)
     else:
-        total_p, mx_p, my_p, cx, cy, n_p = piece_sums(w, PX, p_faces, nP, QX, -1, nQ, True, snap2, pieces, 0)
-    if p_witness:
-        total_q, mx_q, my_q, _, _, n_q = piece_sums(
-            w, QX, q_faces, nQ, PX, PFACE, p_faces, False, snap2, pieces, 1
-        )
-    else:
-        total_q, mx_q, my_q, _, _, n_q = piece_sums(w, QX, q_faces, nQ, PX, -1, nP, False, snap2, pieces, 1)
+        return False  # no piece of P inside Q and Q not inside P's box: apart or touching
     cross = total_p + total_q
     if not cross > 0.0:
         return False
     out[0] = 0.5 * cross
-    out[1] = 2.0 * (mx_p + mx_q) / (3.0 * cross) + ox
-    out[2] = 2.0 * (my_p + my_q) / (3.0 * cross) + oy
+    out[1] = (mx_p + mx_q) / (3.0 * cross) + ox
+    out[2] = (my_p + my_q) / (3.0 * cross) + oy
     out[5] = cx
     out[6] = cy
     out[7] = n_p
@@ -336,5 +468,5 @@ def pair_overlap(P, i, nP, Q, j, nQ, w, code, out, pieces):
         out[3] = cy / length
         out[4] = -cx / length
     else:
-        out[3], out[4] = contained_normal(w, nP, nQ, cx, cy, length)
+        out[3], out[4] = contained_normal(P, i, nP, Q, j, nQ, w, cx, cy, length)
     return True

@@ -66,7 +66,11 @@ for _stage in (
     pair_overlap.line_distances,
     pair_overlap.clip_edge,
     pair_overlap.piece_sums,
-    pair_overlap.polygon_centroid_rel,
+    pair_overlap.vertex_plane,
+    pair_overlap._add_segment,
+    pair_overlap.chain_sums,
+    pair_overlap.contained_sums,
+    pair_overlap.polygon_centroid,
     pair_overlap.contained_normal,
     pair_overlap.pair_overlap,
 ):
