@@ -333,16 +333,20 @@ def _facing_window(x: NDArray, y: NDArray, real: NDArray, other_x: NDArray, othe
 
 def _facing_planes(
     planes: _Edges, real: NDArray, window: _Window, witness: NDArray
-) -> tuple[_Edges, NDArray]:
+) -> tuple[_Edges, NDArray, NDArray]:
     """The half-planes to clip against: the other polygon's facing edges where ``witness``, else all.
 
     ``planes`` (m, K): every half-plane of the other polygons; ``real`` (m, K): the edges that are not
     padding; ``window``: their facing edges; ``witness`` (K,): a vertex of the other polygon lies in the
     clipped polygon's box (see `pair_overlap.facing_edges` for why the facing half-planes then
-    suffice). Returns the chosen half-planes, (S, K), and which of them count (the rest are slots to ignore).
+    suffice). Returns the chosen half-planes, (S, K), which of them count (the rest are slots to ignore)
+    and their edge numbers. The slots run in increasing edge number, as the reference lists them, so
+    that of equal bounds the same plane binds in both (`pair_overlap.clip_edge`).
     """
+    facing = window.edge.ravel().take(window.order)
+    kept = window.kept.ravel().take(window.order)
     if witness.all():
-        index, valid = window.edge, window.kept
+        index, valid = facing, kept
     else:
         m = planes.ax.shape[0]
         rows = max(m, window.edge.shape[0])
@@ -351,23 +355,31 @@ def _facing_planes(
             real, ((0, rows - m), (0, 0))
         )
         w = window.edge.shape[0]
-        index[:w, witness] = window.edge[:, witness]
+        index[:w, witness] = facing[:, witness]
         valid[:, witness] = False
-        valid[:w, witness] = window.kept[:, witness]
+        valid[:w, witness] = kept[:, witness]
     flat = index * witness.size + np.arange(witness.size)
-    return _Edges(*(h.ravel().take(flat) for h in (planes.ax, planes.ay, planes.ex, planes.ey))), valid
+    chosen = _Edges(*(h.ravel().take(flat) for h in (planes.ax, planes.ay, planes.ex, planes.ey)))
+    return chosen, valid, index
 
 
 @dataclass(frozen=True)
 class _Pieces:
-    """Clipped edges a→a+e (all (S, K)): the piece inside is a + t e for t_in <= t <= t_in + length."""
+    """The pieces p→q of P's window edges inside Q, all (S, K), in increasing edge number.
 
-    ax: NDArray
-    ay: NDArray
-    ex: NDArray
-    ey: NDArray
-    t_in: NDArray
-    length: NDArray
+    ``edge``: the edge numbers (the reference's: a padded polygon's closing edge is n − 1); ``l_in``,
+    ``l_out``: Q's edge whose line the piece starts (ends) on, −1 at P's own vertex (`pair_overlap.
+    clip_edge`); ``exists``: the piece is not empty.
+    """
+
+    edge: NDArray
+    px: NDArray
+    py: NDArray
+    qx: NDArray
+    qy: NDArray
+    l_in: NDArray
+    l_out: NDArray
+    exists: NDArray
 
     def reordered(self, order: NDArray) -> _Pieces:
         """The pieces with their rows taken in ``order`` (flat indices, (S, K)), column by column."""
@@ -401,31 +413,44 @@ class _Scratch(threading.local):
 _SCRATCH = _Scratch()
 
 
+def _reference_edges(edge: NDArray, counts: NDArray, n: int) -> NDArray:
+    """Edge numbers of the closed (n + 1, K) lists as the reference numbers them: the closing edge of a
+    padded polygon is n − 1 there and counts − 1 in `pair_overlap`."""
+    return np.where(edge == n - 1, counts - 1, edge)
+
+
 def _clip_edges(
     x: NDArray,
     y: NDArray,
     window: _Window,
-    planes: tuple[_Edges, NDArray],
-    collinear_inside: bool,
+    planes: tuple[_Edges, NDArray, NDArray],
     snap: NDArray,
+    counts: NDArray,
+    other_counts: NDArray,
+    other_width: int,
 ) -> _Pieces:
-    """Cyrus–Beck clip of a window of edges of one polygon of each pair against the other's half-planes.
+    """Cyrus–Beck clip of a window of edges of P in each pair against Q's half-planes.
 
-    ``x, y`` (n + 1, K): closed vertex lists of the clipped polygons; ``window``: the edges to clip (see
-    `_facing_window`); ``planes``: the half-planes of the other polygons to clip against, (S, K), and which
-    of them count (`_facing_planes`). The arithmetic is that of `pair_overlap.clip_edge`, term by term,
-    on (S, W, K) arrays; a half-plane that does not count gets distance 1 from every vertex, which bounds
-    nothing.
-    Returns the pieces in increasing edge number.
+    ``x, y`` (n + 1, K): closed vertex lists of P; ``window``: the edges to clip (see `_facing_window`);
+    ``planes``: Q's half-planes to clip against, (S, K), which of them count and their edge numbers
+    (`_facing_planes`); ``counts``, ``other_counts``: the vertex counts of P and Q; ``other_width``: Q's
+    padded vertex count. The arithmetic is that
+    of `pair_overlap.clip_edge` and `pair_overlap.piece_sums`, term by term, on (S, W, K) arrays; a
+    half-plane that does not count gets distance 1 from every vertex, which bounds nothing. Returns the
+    pieces in increasing edge number.
 
     Distances within rounding of 0 are snapped to 0 (``snap`` (K,) in m, see SNAP_ULPS). An edge collinear
-    with a clipping edge (distance 0 at both ends) is inside only if ``collinear_inside`` and the two edges
-    point the same way. Applied with True to P's edges and with
-    False to Q's, a shared boundary piece is counted once, and polygons touching face to face give area 0.
+    with a clipping edge (distance 0 at both ends) is inside only if the two edges point the same way, so
+    that polygons touching face to face give area 0.
     """
-    planes, valid = planes
+    planes, valid, index = planes
     vx, vy = x.ravel().take(window.vertex), y.ravel().take(window.vertex)
-    ax, ay, ex, ey = vx[:-1], vy[:-1], vx[1:] - vx[:-1], vy[1:] - vy[:-1]
+    ax, ay, bx, by = vx[:-1], vy[:-1], vx[1:], vy[1:]
+    if planes.ax.shape[0] == 0 or ax.shape[0] == 0:  # no facing edge in the whole block: no piece
+        none = np.full(ax.shape, -1)
+        edge = _reference_edges(window.edge, counts, x.shape[0] - 1)
+        return _Pieces(edge, ax, ay, bx, by, none, none, np.zeros(ax.shape, bool)).reordered(window.order)
+    ex, ey = bx - ax, by - ay
     dist, work, ahead, on_line = _SCRATCH.take(planes.ax.shape[0], *window.vertex.shape)
     # dist[j, w, k] = cross(f_j, v_w − c_j): signed distance (times |f_j|) of window vertex w from
     # half-plane j in pair k, in the same form and order as in clip_edge, so that a vertex shared with the
@@ -435,7 +460,7 @@ def _clip_edges(
     np.subtract(vx, planes.ax[:, None], out=work)
     np.multiply(work, planes.ey[:, None], out=work)
     np.subtract(dist, work, out=dist)
-    # within rounding of the line: on it (SNAP_ULPS; the same test as in pair_overlap.clip_edge)
+    # within rounding of the line: on it (SNAP_ULPS; the same test as in pair_overlap.line_distances)
     threshold = (snap * snap)[None, :] * (planes.ex * planes.ex + planes.ey * planes.ey)
     np.multiply(dist, dist, out=work)
     dist[work <= threshold[:, None, :]] = 0.0
@@ -447,51 +472,176 @@ def _clip_edges(
     # t >= da / (da − db); one it leaves demands, seen from the far end, 1 − t >= db / (db − da). Clamping
     # each denominator to one sign makes a plane count only in its own bound without masks: for the other
     # bound the quotient is hugely negative (that end is inside: no constraint), hugely positive (both ends
-    # outside: empty) or −0 (the end is on the line; the other bound, or the tie below, decides).
+    # outside: empty) or −0 (the end is on the line; the other bound, or the tie below, decides). The
+    # first plane of equal bounds binds (argmax, argmin), as in clip_edge.
     quotient = work[:, :-1]
+    pairs = np.arange(x.shape[1])
     with np.errstate(divide="ignore", over="ignore"):
         np.minimum(ahead, -_TINY, out=quotient)
         np.divide(da, quotient, out=quotient)
-        t_in = quotient.max(axis=0, initial=-np.inf)
+        binding_in = quotient.argmax(axis=0)
+        t_in = np.take_along_axis(quotient, binding_in[None], axis=0)[0]
         np.maximum(ahead, _TINY, out=ahead)
         np.divide(db, ahead, out=ahead)
-        s_out = ahead.min(axis=0, initial=np.inf)
+        binding_out = ahead.argmin(axis=0)
+        s_out = np.take_along_axis(ahead, binding_out[None], axis=0)[0]
+    m, w = other_counts, other_width
+    l_in = np.where(t_in > 0.0, _reference_edges(index[binding_in, pairs], m, w), -1)
+    l_out = np.where(s_out < 0.0, _reference_edges(index[binding_out, pairs], m, w), -1)
     np.clip(t_in, 0.0, 1.0, out=t_in)
-    # length = (min(max(s_out, −1), 0) + 1) − t_in as in clip_edge; a negative length is an empty piece.
-    length = np.clip(s_out, -1.0, 0.0, out=s_out)
-    length += 1.0
-    length -= t_in
-    np.maximum(length, 0.0, out=length)
-    length *= window.kept
+    t_out = np.clip(s_out, -1.0, 0.0, out=s_out)
+    t_out += 1.0
+    exists = (t_out > t_in) & window.kept
 
     np.equal(dist, 0.0, out=on_line)
     if on_line.any():
         j, s, k = np.nonzero(on_line[:, :-1] & on_line[:, 1:])
-        if collinear_inside:
-            same_way = ex[s, k] * planes.ex[j, k] + ey[s, k] * planes.ey[j, k] > 0
-            s, k = s[~same_way], k[~same_way]
-        length[s, k] = 0.0
-    return _Pieces(ax, ay, ex, ey, t_in, length).reordered(window.order)
+        same_way = ex[s, k] * planes.ex[j, k] + ey[s, k] * planes.ey[j, k] > 0
+        exists[s[~same_way], k[~same_way]] = False
+    # The ends: P's vertex itself where no plane binds, else the crossing a + t e, computed once.
+    px = np.where(l_in < 0, ax, ax + t_in * ex)
+    py = np.where(l_in < 0, ay, ay + t_in * ey)
+    qx = np.where(l_out < 0, bx, ax + t_out * ex)
+    qy = np.where(l_out < 0, by, ay + t_out * ey)
+    edge = _reference_edges(window.edge, counts, x.shape[0] - 1)
+    return _Pieces(edge, px, py, qx, qy, l_in, l_out, exists).reordered(window.order)
+
+
+def _vertex_planes(
+    x: NDArray,
+    y: NDArray,
+    cols: NDArray,
+    planes: tuple[_Edges, NDArray, NDArray],
+    snap: NDArray,
+    qx: NDArray,
+    qy: NDArray,
+    nQ: NDArray,
+    leaving: bool,
+) -> NDArray:
+    """`pair_overlap.vertex_plane` for the points (x, y) (N,) of pairs ``cols`` (N,): Q's edge whose line
+    each lies on. ``planes``: as for `_clip_edges`; ``qx, qy``: Q's closed vertex lists."""
+    planes, valid, index = planes
+    fx, fy = planes.ex[:, cols], planes.ey[:, cols]
+    d = (y - planes.ay[:, cols]) * fx - (x - planes.ax[:, cols]) * fy
+    f2 = fx * fx + fy * fy
+    d = np.where(d * d <= (snap * snap)[cols] * f2, 0.0, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        near = np.where(valid[:, cols], d * d / f2, np.inf)
+    best = near.argmin(axis=0)
+    plane = _reference_edges(index[best, cols], nQ[cols], qx.shape[0] - 1)
+    m = nQ[cols]
+    other = np.where(plane + 1 < m, plane + 1, 0) if leaving else np.where(plane > 0, plane - 1, m - 1)
+    other1 = np.where(other + 1 < m, other + 1, 0)
+    K = qx.shape[1]
+    cx, cy = qx.ravel().take(other * K + cols), qy.ravel().take(other * K + cols)
+    gx = qx.ravel().take(other1 * K + cols) - cx
+    gy = qy.ravel().take(other1 * K + cols) - cy
+    e = (y - cy) * gx - (x - cx) * gy
+    tied = (near[best, np.arange(cols.size)] == 0.0) & (e * e <= (snap * snap)[cols] * (gx * gx + gy * gy))
+    return np.where(tied, other, plane)
+
+
+def _chain_sums(
+    c: _Pieces,
+    nP: NDArray,
+    nQ: NDArray,
+    qx: NDArray,
+    qy: NDArray,
+    planes: tuple[_Edges, NDArray, NDArray],
+    snap: NDArray,
+) -> NDArray:
+    """Q's side of the contour, `pair_overlap.chain_sums` on arrays: Σ p×q, Σ (p_x + q_x)(p×q) and
+    Σ (p_y + q_y)(p×q) over the chains of Q's outline between P's pieces ``c``, (3, K), in the
+    reference's order (pieces in order, each chain from its start)."""
+    rows, K = c.exists.shape
+    col = np.arange(K)
+    sums = np.zeros((3, K))
+    if rows == 0:
+        return sums
+    # The next piece of each (cyclically): its index, from the last row back.
+    running = np.argmax(c.exists, axis=0)
+    following = np.empty((rows, K), dtype=np.int64)
+    for i in range(rows - 1, -1, -1):
+        following[i] = running
+        running = np.where(c.exists[i], i, running)
+    nxt = following * K + col
+    k_next = c.edge.ravel().take(nxt)
+    l_in = c.l_in.ravel().take(nxt)
+    joined = (c.l_out < 0) & (l_in < 0) & (k_next == np.where(c.edge + 1 < nP, c.edge + 1, 0))
+    chain = c.exists & ~joined
+    if not chain.any():
+        return sums
+    ex, ey = c.qx, c.qy
+    nx, ny = c.px.ravel().take(nxt), c.py.ravel().take(nxt)
+    L, Ln = c.l_out.copy(), l_in.copy()
+    for plane, px, py, leaving in ((L, ex, ey, True), (Ln, nx, ny, False)):
+        i, k = np.nonzero(chain & (plane < 0))
+        if i.size:
+            plane[i, k] = _vertex_planes(px[i, k], py[i, k], k, planes, snap, qx, qy, nQ, leaving)
+    steps = np.where(L == Ln, 1, np.where(Ln < L, Ln - L + nQ, Ln - L) + 1)
+    qxf, qyf = qx.ravel(), qy.ravel()
+    for i in range(rows):
+        active = chain[i]
+        if not active.any():
+            continue
+        for s in range(int(steps[i][active].max())):
+            on = active & (s < steps[i])
+            e = L[i] + s
+            e = np.where(e >= nQ, e - nQ, e)
+            e1 = np.where(e + 1 < nQ, e + 1, 0)
+            first, last = s == 0, s == steps[i] - 1
+            px = ex[i] if first else qxf.take(e * K + col)
+            py = ey[i] if first else qyf.take(e * K + col)
+            sx = np.where(last, nx[i], qxf.take(e1 * K + col))
+            sy = np.where(last, ny[i], qyf.take(e1 * K + col))
+            cross = px * (sy - py) - py * (sx - px)
+            sums[0] += np.where(on, cross, 0.0)
+            sums[1] += np.where(on, (px + sx) * cross, 0.0)
+            sums[2] += np.where(on, (py + sy) * cross, 0.0)
+    return sums
+
+
+def _contained_sums(
+    px: NDArray, py: NDArray, qx: NDArray, qy: NDArray, nQ: NDArray, snap: NDArray
+) -> NDArray:
+    """`pair_overlap.contained_sums` for pairs with no piece of P inside Q and Q's box inside P's: Q's
+    whole outline where every vertex of Q is inside P, (3, K). ``px, py, qx, qy``: closed vertex lists.
+    Padded vertices and edges repeat real ones, which changes no verdict."""
+    K = qx.shape[1]
+    sums = np.zeros((3, K))
+    p = _Edges.of(px, py)
+    d = (qy[:-1, None] - p.ay[None]) * p.ex[None] - (qx[:-1, None] - p.ax[None]) * p.ey[None]
+    threshold = (snap * snap)[None, None, :] * (p.ex * p.ex + p.ey * p.ey)[None]
+    inside = ((d >= 0.0) | (d * d <= threshold)).all(axis=(0, 1))
+    col = np.arange(K)
+    for l in range(qx.shape[0] - 1):
+        on = inside & (l < nQ)
+        l1 = np.where(l + 1 < nQ, l + 1, 0)
+        ax, ay = qx[l], qy[l]
+        bx, by = qx.ravel().take(l1 * K + col), qy.ravel().take(l1 * K + col)
+        cross = ax * (by - ay) - ay * (bx - ax)
+        sums[0] += np.where(on, cross, 0.0)
+        sums[1] += np.where(on, (ax + bx) * cross, 0.0)
+        sums[2] += np.where(on, (ay + by) * cross, 0.0)
+    return sums
 
 
 def _green_sums(c: _Pieces) -> NDArray:
-    """Σ p×q and Σ m (p×q) (x and y) over the clipped pieces p→q of the edges, m their midpoints; (3, K).
-
-    On an edge a→a+e, with p = a + t0 e and q = a + t1 e: p×q = (t1 − t0) a×e and p + q = 2 m with
-    m = a + (t0 + t1)/2 e, so every sum needs only the piece's length and start along its edge. Then
-    A = ½ Σ p×q and S = Σ (p+q)(p×q) / (6A) = ⅔ Σ m (p×q) / Σ p×q. Summed over the edges in order, as
-    `pair_overlap.piece_sums` sums (an empty piece adds an exact zero).
+    """Σ p×q, Σ (p_x + q_x)(p×q), Σ (p_y + q_y)(p×q) and the chord Σ (q − p) (x and y) over P's pieces
+    p→q, (5, K); p×q as p×(q − p) (`pair_overlap.piece_sums`). Then A = ½ Σ p×q and
+    S = Σ (p+q)(p×q) / (3 Σ p×q). Summed over the edges in order, as the reference sums (an empty piece
+    adds an exact zero).
     """
-    cross = c.ax * c.ey
-    cross -= c.ay * c.ex
-    cross *= c.length
-    mid = c.length * 0.5
-    mid += c.t_in
+    dx, dy = c.qx - c.px, c.qy - c.py
+    cross = c.px * dy - c.py * dx
+    cross = np.where(c.exists, cross, 0.0)
     return np.stack(
         (
             _sum_rows(cross),
-            _sum_rows((c.ax + mid * c.ex) * cross),
-            _sum_rows((c.ay + mid * c.ey) * cross),
+            _sum_rows(np.where(c.exists, (c.px + c.qx) * cross, 0.0)),
+            _sum_rows(np.where(c.exists, (c.py + c.qy) * cross, 0.0)),
+            _sum_rows(np.where(c.exists, dx, 0.0)),
+            _sum_rows(np.where(c.exists, dy, 0.0)),
         )
     )
 
@@ -566,31 +716,31 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
         ox, oy = PX[0, r], PY[0, r]
         px, py, qx, qy = _closed(PX, r, ox), _closed(PY, r, oy), _closed(QX, r, ox), _closed(QY, r, oy)
         p_padded, q_padded = _padded_edges(nP[r], n), _padded_edges(nQ[r], m)
-        p_planes = _Edges.of(px, py).as_half_planes(p_padded)
         q_planes = _Edges.of(qx, qy).as_half_planes(q_padded)
         p_window = _facing_window(px, py, ~p_padded, qx, qy)
         q_window = _facing_window(qx, qy, ~q_padded, px, py)
         size = np.maximum.reduce([np.abs(v).max(axis=0) for v in (px, py, qx, qy)])
         snap = SNAP_ULPS * _EPS * (size + np.maximum(np.abs(ox), np.abs(oy)))
-        p_cut = _clip_edges(
-            px, py, p_window, _facing_planes(q_planes, ~q_padded, q_window, q_window.witness), True, snap
-        )
-        q_cut = _clip_edges(
-            qx, qy, q_window, _facing_planes(p_planes, ~p_padded, p_window, p_window.witness), False, snap
-        )
-        sums[:3, b] = _green_sums(p_cut)
-        sums[:3, b] += _green_sums(q_cut)
-        # The chord, DESIGN.md §3: the pieces of P's edges only.
-        sums[3, b] = _sum_rows(p_cut.length * p_cut.ex)
-        sums[4, b] = _sum_rows(p_cut.length * p_cut.ey)
+        planes = _facing_planes(q_planes, ~q_padded, q_window, q_window.witness)
+        n_p, n_q = nP[r], nQ[r]
+        cut = _clip_edges(px, py, p_window, planes, snap, n_p, n_q, m)
+        sums[:, b] = _green_sums(cut)
+        sums[:3, b] += _chain_sums(cut, n_p, n_q, qx, qy, planes, snap)
+        # No piece of P inside Q: Q inside P, or apart (pair_overlap.contained_sums).
+        alone = ~cut.exists.any(axis=0)
+        alone &= (qx.min(axis=0) >= px.min(axis=0)) & (qx.max(axis=0) <= px.max(axis=0))
+        alone &= (qy.min(axis=0) >= py.min(axis=0)) & (qy.max(axis=0) <= py.max(axis=0))
+        if alone.any():
+            k = np.flatnonzero(alone)
+            sums[:3, b][:, k] += _contained_sums(px[:, k], py[:, k], qx[:, k], qy[:, k], n_q[k], snap[k])
 
     cross, mx, my, cx, cy = sums
     hit = cross > 0
     rows, cross, mx, my, cx, cy = (a[hit] for a in (rows, cross, mx, my, cx, cy))
     area, centroid, normal, chord = np.zeros(K), np.zeros((K, 2)), np.zeros((K, 2)), np.zeros((K, 2))
     area[rows] = 0.5 * cross
-    centroid[rows, 0] = 2.0 * mx / (3.0 * cross) + PX[0, rows]
-    centroid[rows, 1] = 2.0 * my / (3.0 * cross) + PY[0, rows]
+    centroid[rows, 0] = mx / (3.0 * cross) + PX[0, rows]
+    centroid[rows, 1] = my / (3.0 * cross) + PY[0, rows]
     chord[rows, 0], chord[rows, 1] = cx, cy
     length = np.hypot(cx, cy)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -395,7 +395,7 @@ def contained_normal(P, i, nP, Q, j, nQ, w, cx, cy, length):
     x0 = x1 = w[PX, 0]
     y0 = y1 = w[PY, 0]
     for k in range(nP):
-        perimeter += math.hypot(w[PEX, k], w[PEY, k])
+        perimeter += np.hypot(w[PEX, k], w[PEY, k])
         x0, x1 = min(x0, w[PX, k]), max(x1, w[PX, k])
         y0, y1 = min(y0, w[PY, k]), max(y1, w[PY, k])
     if length > CHORD_RTOL * perimeter:
@@ -404,7 +404,7 @@ def contained_normal(P, i, nP, Q, j, nQ, w, cx, cy, length):
     qx, qy = polygon_centroid(Q, j, nQ)
     dx = (Q[j, 0, 0] - P[i, 0, 0]) + (qx - px)
     dy = (Q[j, 0, 1] - P[i, 0, 1]) + (qy - py)
-    gap = math.hypot(dx, dy)
+    gap = np.hypot(dx, dy)
     if gap <= CONCENTRIC_RTOL * max(x1 - x0, y1 - y0):
         return math.nan, math.nan
     return dx / gap, dy / gap

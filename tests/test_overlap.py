@@ -120,7 +120,6 @@ def test_square_corner_first_into_face_gives_delta_squared(delta):
     np.testing.assert_allclose(b.normal[0], [0.0, -1.0], atol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: each outline crossing is computed twice")
 @pytest.mark.parametrize("theta", [1e-13, 1e-12, 1e-11, 1e-10, 1e-9])
 def test_shallow_crossing_of_side_by_side_squares(theta):
     # Two squares 1 mm across (side a = 0.707 mm) side by side, overlapping by 1e-6 a, the right one turned

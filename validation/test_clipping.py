@@ -614,7 +614,6 @@ def _turn_about(v: np.ndarray, pivot: np.ndarray, angle: float) -> np.ndarray:
     return _rotate(v - pivot, angle) + pivot
 
 
-@KNOWN_CROSSING_DEFECT
 def test_clipping_coincident_edges(report, mode):
     """Two controlled sweeps through nearly coincident edges, against the exact result and shapely."""
     h, depth = 1e-3, 1e-3
