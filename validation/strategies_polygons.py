@@ -353,6 +353,11 @@ class ExactOverlap:
         |centroid(Q) − centroid(P)| (m), which orients the fallback normal.
     vertices : ndarray, shape (k, 2)
         Vertices of O (m), counter-clockwise, rounded.
+    near_edges, near_reverse_edges : list of ndarray, shape (2,)
+        The edges of O (m) that lie on Q's outline only (P's only, for the reverse) but within
+        ``coincident`` of the line of a same-way edge of P (of Q): edges that a perturbation of that size
+        makes shared, so that DESIGN.md §3 counts them in the chord (reverse chord) too. Empty when
+        ``coincident`` is 0.
     """
 
     area: float
@@ -363,6 +368,8 @@ class ExactOverlap:
     inverse_sines: list[float]
     centroid_gap: float
     vertices: NDArray
+    near_edges: list[NDArray]
+    near_reverse_edges: list[NDArray]
 
 
 def exact_area_centroid(P: NDArray) -> tuple[float, NDArray]:
@@ -372,11 +379,12 @@ def exact_area_centroid(P: NDArray) -> tuple[float, NDArray]:
     return float(twice / 2 / D / D), np.array([float(cx / D), float(cy / D)])
 
 
-def exact_overlap(P: NDArray, Q: NDArray) -> ExactOverlap | None:
+def exact_overlap(P: NDArray, Q: NDArray, coincident: float = 0.0) -> ExactOverlap | None:
     """Exact intersection of two convex CCW float polygons; None if the area is exactly 0 (touching).
 
     The vertices are taken as the exact rationals the floats are; every operation after that is exact,
     so the only rounding in the result is the final conversion of each number to a float.
+    ``coincident`` (m): the distance within which edges may count as shared (``near_edges``).
     """
     D, (p, q) = _integer_frame(P, Q)
     o = _clip(p, q)
@@ -393,15 +401,22 @@ def exact_overlap(P: NDArray, Q: NDArray) -> ExactOverlap | None:
     on_q = [set(_on_edges(v, q)) for v in o]
     p_set, q_set = set(p), set(q)
     xy = [(Fraction(x, w * D), Fraction(y, w * D)) for x, y, w in o]
+    near_edges, near_reverse_edges = [], []
     for k in range(n):
         (ax, ay), (bx, by) = xy[k], xy[(k + 1) % n]
         perimeter += math.hypot(float(bx - ax), float(by - ay))
-        if on_p[k] & on_p[(k + 1) % n]:
+        edge_on_p = bool(on_p[k] & on_p[(k + 1) % n])
+        edge_on_q = bool(on_q[k] & on_q[(k + 1) % n])
+        if edge_on_p:
             chord_x += bx - ax
             chord_y += by - ay
-        if on_q[k] & on_q[(k + 1) % n]:
+        if edge_on_q:
             reverse_x += bx - ax
             reverse_y += by - ay
+        if edge_on_q and not edge_on_p and _near_outline((ax, ay), (bx, by), P, coincident):
+            near_edges.append(np.array([float(bx - ax), float(by - ay)]))
+        if edge_on_p and not edge_on_q and _near_outline((ax, ay), (bx, by), Q, coincident):
+            near_reverse_edges.append(np.array([float(bx - ax), float(by - ay)]))
         if on_p[k] and on_q[k] and not (o[k] in p_set and o[k] in q_set):
             worst = 0.0
             for i in on_p[k]:
@@ -426,7 +441,35 @@ def exact_overlap(P: NDArray, Q: NDArray) -> ExactOverlap | None:
         inverse_sines=inverse_sines,
         centroid_gap=math.hypot(float((gqx - gpx) / D), float((gqy - gpy) / D)),
         vertices=np.array([[float(x), float(y)] for x, y in xy]),
+        near_edges=near_edges,
+        near_reverse_edges=near_reverse_edges,
     )
+
+
+def _near_outline(a: tuple, b: tuple, V: NDArray, distance: float) -> bool:
+    """Whether the segment a→b (exact, m) runs within ``distance`` of the line of an edge of V that points
+    the same way (both ends within it; exact arithmetic)."""
+    if distance <= 0.0:
+        return False
+    d2 = Fraction(distance) ** 2
+    n = len(V)
+    ends = np.array([[float(a[0]), float(a[1])], [float(b[0]), float(b[1])]])
+    for i in range(n):
+        # A float screen first (generous: rounding of the screen is far below 2x), then the exact test.
+        e = V[(i + 1) % n] - V[i]
+        rel = ends - V[i]
+        if e @ (ends[1] - ends[0]) <= 0.0 or np.any(
+            np.abs(e[0] * rel[:, 1] - e[1] * rel[:, 0]) > 2.0 * distance * np.hypot(*e)
+        ):
+            continue
+        px, py = (Fraction(c) for c in V[i])
+        ex, ey = Fraction(V[(i + 1) % n][0]) - px, Fraction(V[(i + 1) % n][1]) - py
+        if ex * (b[0] - a[0]) + ey * (b[1] - a[1]) <= 0:
+            continue
+        f2 = ex * ex + ey * ey
+        if all((ex * (y - py) - ey * (x - px)) ** 2 <= d2 * f2 for x, y in (a, b)):
+            return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -434,13 +477,15 @@ class OverlapTolerance:
     """Rounding-error bounds of a floating-point clipper on one pair (derivation in test_clipping.py).
 
     With s the pair's size, L_O the perimeter of O, A its area and sin θ_X the crossing sines,
-    κ_A = s·L_O + s²·Σ_X 1/|sin θ_X| (m²) and
+    κ_A = s·L_O (m²) and
 
     - area: |ΔA| <= C·ε·κ_A,
     - force point: |ΔS| <= C·ε·s·κ_A / A,
     - chord: |Δc| <= C·ε·s·(n_O + Σ_X 1/|sin θ_X|), n_O the vertex count of O,
 
-    ε being the relative size of the rounding or input perturbation (machine ε for rounding alone).
+    ε being the relative size of the rounding or input perturbation (machine ε for rounding alone). A
+    crossing at a small angle θ is uncertain along the two lines by ~ε·s/sin θ, which moves the chord's
+    ends but not the area of a contour that uses each crossing once.
     """
 
     area: float
@@ -451,7 +496,7 @@ class OverlapTolerance:
     @classmethod
     def of(cls, exact: ExactOverlap, size: float, C: float, eps: float = EPS) -> OverlapTolerance:
         crossings = sum(exact.inverse_sines)
-        kappa = size * exact.perimeter + size * size * crossings
+        kappa = size * exact.perimeter
         return cls(
             area=C * eps * kappa,
             centroid=C * eps * size * kappa / exact.area,

@@ -13,27 +13,32 @@ With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
   vertices known to ε·s move A by ε·s·L_O and S by ε·s²·L_O/A, the latter large for a sliver of
   width w (ε·s²/w). So |ΔA| <= max(1e-9·A, C·ε·s·L_O) and |ΔS| <= max(1e-9·s, C·ε·s²·L_O/A).
 - *dempoly's own rounding* (`strategies_polygons.OverlapTolerance`): dempoly sums Green's theorem over
-  the pieces of P's edges inside Q and of Q's edges inside P, each clipped on its own. A crossing X of
-  an edge of P and an edge of Q at angle θ is therefore computed twice, once as the end of each piece.
-  Each estimate lies within ~ε·s of both lines but, along them, within ~2ε·s/sin θ only (the clip
-  parameter is a ratio of cross products, each with an error ~ε·|f|·s); the contour of O has a gap of
-  that size, which adds ½·h·gap ≈ 2ε·s²/sin θ to A (h <= s: the distance of the line from the origin
-  of the sums). Hence |ΔA| <= C·ε·κ_A with κ_A = s·L_O + s²·Σ_X 1/sin θ_X, |ΔS| <= C·ε·s·κ_A/A and
-  |Δc| <= C·ε·s·(n_O + Σ_X 1/sin θ_X) for the chord. Relations between two dempoly results (symmetry,
-  invariance, bounds) are checked against this bound, for each of the two.
+  one closed contour of O: the pieces of P's edges inside Q (Cyrus–Beck) and, between them, the chains
+  of Q's outline that join them. Each crossing X of an edge of P and an edge of Q is computed once, in
+  P's clip, and the chain of Q's outline starts or ends at that very point, so the contour has no gap
+  however shallow the crossing (DESIGN.md §8). X lies within ~ε·s of both lines but, along them, only
+  within ~2ε·s/sin θ (the clip parameter is a ratio of cross products); sliding a vertex along the two
+  lines it joins, which open at the angle θ, changes the enclosed area by ~ε·s² only, and the sums
+  (p×(q − p) per piece) add ε·|p|·|q − p|. Hence the area and force point bounds are the inherent ones:
+  |ΔA| <= C·ε·κ_A with κ_A = s·L_O and |ΔS| <= C·ε·s·κ_A/A. The chord c = X_b − X_a does carry the
+  error along the lines: |Δc| <= C·ε·s·(n_O + Σ_X 1/sin θ_X). Relations between two dempoly results
+  (symmetry, invariance, bounds) are checked against these bounds, for each of the two.
 - C = 8: the analysis above gives 2–4; the other factor of two covers the accumulation of the sums.
   The details record the largest error/bound ratio observed, so that the margin is visible.
+- *Edges collinear to within rounding*: a vertex closer to a line than dempoly's snap distance
+  (SNAP_ULPS) is on it, so that both orders treat such edges alike. Whether a piece of O's outline lies
+  on P's outline is then decided below rounding, and the DESIGN.md §3 chord changes by that whole
+  piece: the chord is discontinuous there, and no floating-point clipper can be held to the exact
+  one. The normal is accepted if it is the DESIGN.md §3 normal of the exact chord or of the exact chord
+  with some of the edges of O that lie within max(COINCIDENT·ε·s, 2·snap) of a same-way edge of the
+  other polygon counted as shared (`_shared_chords`): the chords of inputs moved by at most that
+  distance, where DESIGN.md §3 counts a shared edge on both outlines. As for exactly shared edges, the
+  normals of the two orders are then not required to be opposite. Area and force point are held to the
+  inherent bound there as everywhere.
 
 Accuracy (`clipping.shapely`) is judged by the inherent bound: where dempoly misses it, the example is
-a failure, classified as
-
-- *within dempoly's rounding bound*: a crossing computed twice, with a gap ∝ 1/sin θ (shallow
-  crossings), or a small overlap far from P's first vertex, the origin of the sums (h ≫ the overlap's
-  size): relative area errors ε·s²/(A·sin θ);
-- *edges coincident to within rounding* (beyond that bound, up to half the area: a turned stack of flush
-  squares, `clipping.coincident_edges`): whether such an edge is inside the other polygon is decided
-  separately for P's edges and for Q's, from distances that are all rounding noise, and the two
-  decisions can disagree, so that a boundary piece is counted twice or not at all.
+a failure, classified as *edges coincident to within rounding* (within COINCIDENT·ε·s of each other
+over some length, `strategies_polygons.coincident_length`) or *unexplained*.
 
 Where GEOS itself misses the inherent bound against the exact result (it can lose such an overlap
 entirely), the exact result is the reference; how often is recorded. Touching (A = 0 exactly) must
@@ -42,12 +47,12 @@ give no contact, and an exact area below the rounding bound may give none.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
-import pytest
 import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -63,6 +68,7 @@ from strategies_polygons import (
 )
 
 from dempoly.overlap import CHORD_RTOL, CONCENTRIC_RTOL, overlap, overlap_batch
+from dempoly.pair_overlap import SNAP_ULPS
 
 C = 8.0
 RELATIVE = 1e-9
@@ -175,33 +181,56 @@ def _angle_between(n: np.ndarray, m: np.ndarray) -> float:
     return float(np.hypot(*(n - m)))
 
 
+def _shared_distance(P: np.ndarray, Q: np.ndarray, size: float) -> float:
+    """Distance (m) within which an edge of O may count as shared by both outlines: the classification
+    distance of the failure classes, or twice dempoly's snap distance (SNAP_ULPS) in either order."""
+    offset = max(float(np.max(np.abs(P[0]))), float(np.max(np.abs(Q[0]))))
+    return max(COINCIDENT * EPS * size, 2.0 * SNAP_ULPS * EPS * (2.0 * size + offset))
+
+
+def _shared_chords(chord: np.ndarray, near: list[np.ndarray]) -> list[np.ndarray]:
+    """The chord with each nonempty subset of the edges ``near`` counted in it as well (with more than
+    four, only those of one, all but one, and all: copies equal to within rounding share all edges)."""
+    n = len(near)
+    sizes = range(1, n + 1) if n <= 4 else (1, n - 1, n)
+    return [
+        chord + sum(near[i] for i in subset) for r in sizes for subset in itertools.combinations(range(n), r)
+    ]
+
+
+def _best(ratios: list[float]) -> float:
+    """The smallest ratio, NaN (an undefined normal where a vector is expected) counting as infinite."""
+    return min(r if not math.isnan(r) else math.inf for r in ratios)
+
+
+def _normal_ratio(normal, expected, tolerance, P, Q, ex, notes) -> float:
+    """Error over tolerance of the normal of the order (P, Q) against one `_expected_normal` verdict;
+    ``notes``: where to count which verdict it was (None: not counted)."""
+    if expected is None:
+        if notes is not None:
+            notes["normal decided by rounding (near a fallback threshold)"] += 1
+        unit = np.isnan(normal).all() or abs(np.hypot(*normal) - 1.0) <= 1e-12
+        return 0.0 if unit else math.inf
+    if isinstance(expected, str) and expected == "nan":
+        if notes is not None:
+            notes["concentric: NaN expected"] += 1
+        return 0.0 if np.isnan(normal).all() else math.inf
+    if isinstance(expected, str):
+        if notes is not None:
+            notes["contained: centroid direction expected"] += 1
+        direction = (exact_area_centroid(Q)[1] - exact_area_centroid(P)[1]) / ex.centroid_gap
+        return _angle_between(normal, direction) / tolerance
+    return _angle_between(normal, expected) / tolerance
+
+
 COINCIDENT_CLASS = "edges coincident to within rounding"
-CROSSING_CLASS = "within dempoly's rounding bound (each crossing computed twice)"
 
 
-def _failure_class(coincident: float, within_own: bool | None = None) -> str:
-    """The known failure classes (module docstring); ``within_own`` only for the accuracy checks."""
-    if coincident > 0.0:
-        return COINCIDENT_CLASS
-    if within_own:
-        return CROSSING_CLASS
-    return "unexplained"
+def _failure_class(coincident: float) -> str:
+    """The failure classes (module docstring)."""
+    return COINCIDENT_CLASS if coincident > 0.0 else "unexplained"
 
 
-# Known defect, recorded as failed in the report and kept failing here until fixed (strict): dempoly's
-# Green's-theorem pieces compute each crossing of the two outlines twice, once along each polygon's edge,
-# so for outlines crossing at angles θ below ~1e-8 rad (edges parallel to within ~1e-14 m but not to
-# within rounding) the rounding error ε·s²/sin θ exceeds the inherent bound that shapely meets; shared
-# edges that do not cancel also make the DESIGN.md §3 normals of overlap(P, Q) and overlap(Q, P) differ.
-# The cure is to compute each crossing once (shared between the two passes) in overlap, overlap_batch and
-# the compiled engine alike.
-KNOWN_CROSSING_DEFECT = pytest.mark.xfail(
-    strict=True,
-    reason="known defect: each outline crossing is computed twice (ε·s²/sin θ at shallow crossings)",
-)
-
-
-@KNOWN_CROSSING_DEFECT
 def test_clipping_single_pairs(report, mode):
     """Accuracy, symmetry, bounds, invariance, normal and crossing points on one hypothesis run."""
     props = {
@@ -218,7 +247,7 @@ def test_clipping_single_pairs(report, mode):
         P, Q, kind = pair
         kinds[kind] += 1
         s = size_of(P, Q)
-        ex = exact_overlap(P, Q)
+        ex = exact_overlap(P, Q, _shared_distance(P, Q, s))
         o, back = overlap(P, Q), overlap(Q, P)
         coincident = coincident_length(P, Q, COINCIDENT * EPS * s)
         example = _describe(P, Q, kind, coincident_length=coincident)
@@ -267,7 +296,7 @@ def test_clipping_single_pairs(report, mode):
             abs(o.area - g_area) / inherent_area, float(np.hypot(*(o.centroid - g_point))) / inherent_point
         )
         props["shapely"].examples += 1
-        props["shapely"].check(ratio, example, _failure_class(coincident, own <= 1.0))
+        props["shapely"].check(ratio, example, _failure_class(coincident))
         if error_area > RELATIVE * ex.area:
             props["shapely"].notes["dempoly area off by more than 1e-9 relative (exact)"] += 1
         if error_point > RELATIVE * s:
@@ -300,6 +329,10 @@ def test_clipping_single_pairs(report, mode):
             # Edges on both outlines that do not cancel: DESIGN.md §3 gives the two orders normals that
             # are not opposite (checked one by one in clipping.normal).
             sym.notes["normals not opposite by DESIGN.md §3 (uncancelled shared edges)"] += 1
+        elif ex.near_edges or ex.near_reverse_edges:
+            # The same for edges collinear to within rounding, which may count as shared (module
+            # docstring): the normals of the two orders need not be opposite.
+            sym.notes["normals not opposite by DESIGN.md §3 (edges shared to within rounding)"] += 1
         else:
             sym_ratio = max(sym_ratio, _angle_between(o.normal, -back.normal) / (n_tol + reverse_tol))
         sym.check(sym_ratio, example, _failure_class(coincident))
@@ -310,26 +343,30 @@ def test_clipping_single_pairs(report, mode):
             (o.area - largest) / own_area if o.area > 0 else math.inf, example, _failure_class(coincident)
         )
 
-        # Normal: the exact chord's normal, or the fallbacks of DESIGN.md §3.
+        # Normal: the exact chord's normal, or the fallbacks of DESIGN.md §3. Where edges are collinear
+        # to within rounding, the chord with those edges shared is as valid a reference (module docstring).
         nor = props["normal"]
         nor.examples += 1
-        if expected_n is None:
-            nor.notes["normal decided by rounding (near a fallback threshold)"] += 1
-            unit = np.isnan(o.normal).all() or abs(np.hypot(*o.normal) - 1.0) <= 1e-12
-            nor.check(0.0 if unit else math.inf, example, "not a unit vector")
-        elif isinstance(expected_n, str) and expected_n == "nan":
-            nor.notes["concentric: NaN expected"] += 1
-            nor.check(0.0 if np.isnan(o.normal).all() else math.inf, example, _failure_class(coincident))
-        elif isinstance(expected_n, str):
-            nor.notes["contained: centroid direction expected"] += 1
-            direction = (exact_area_centroid(Q)[1] - exact_area_centroid(P)[1]) / ex.centroid_gap
-            nor.check(_angle_between(o.normal, direction) / n_tol, example, _failure_class(coincident))
-        else:
-            nor.check(_angle_between(o.normal, expected_n) / n_tol, example, _failure_class(coincident))
+        forward = [(expected_n, n_tol)] + [
+            _expected_normal(ex, tol, P, s, vertices, chord=c)
+            for c in _shared_chords(ex.chord, ex.near_edges)
+        ]
+        backward = [(reverse_n, reverse_tol)] + [
+            _expected_normal(ex, tol, Q, s, vertices, chord=c)
+            for c in _shared_chords(ex.reverse_chord, ex.near_reverse_edges)
+        ]
+        ratios = [
+            _normal_ratio(o.normal, e, t, P, Q, ex, nor.notes if not k else None)
+            for k, (e, t) in enumerate(forward)
+        ]
+        if not ratios[0] <= 1.0 and _best(ratios) <= 1.0:
+            nor.notes["normal of the chord with edges shared to within rounding"] += 1
+        nor.check(_best(ratios), example, _failure_class(coincident))
+        back_ratios = []
         if reverse_n is not None and not isinstance(reverse_n, str):
-            nor.check(
-                _angle_between(back.normal, reverse_n) / reverse_tol, example, _failure_class(coincident)
-            )
+            back_ratios = [_normal_ratio(back.normal, e, t, Q, P, ex, None) for e, t in backward]
+        if back_ratios:
+            nor.check(_best(back_ratios), example, _failure_class(coincident))
 
         # Crossing points: on both outlines, to within the rounding of the clip (~ε·s, well conditioned).
         pts = props["points"]
@@ -339,7 +376,11 @@ def test_clipping_single_pairs(report, mode):
             far = max(
                 _distance_to_outline(local, P - P[0]).max(), _distance_to_outline(local, Q - P[0]).max()
             )
-            pts.check(far / (C * EPS * s), example, "point off an outline")
+            # On lines collinear to within rounding the snap puts a vertex on a line it is up to the snap
+            # distance from (SNAP_ULPS), and a crossing of the snapped lines is off the exact outline by
+            # as much.
+            allowed = C * EPS * s if coincident == 0.0 else max(C * EPS * s, _shared_distance(P, Q, s))
+            pts.check(far / allowed, example, "point off an outline")
 
         # Invariance: a shift by 1e-3 to 1e3 sizes and a turn about a point between the pair. The rounded
         # inputs differ from the exact images by δ ~ ε·|x|, which moves the exact result by δ·L_O (area),
@@ -393,14 +434,14 @@ def test_clipping_single_pairs(report, mode):
     why = {
         "shapely": "inherent bound: vertices known to eps*s move A by eps*s*L_O and S by eps*s^2*L_O/A "
         "(a sliver's centroid is ill-conditioned); C = 8; see the module docstring",
-        "symmetry": "twice dempoly's rounding bound C*eps*kappa_A (module docstring); normals: chord "
-        "bound / |c|",
+        "symmetry": "twice dempoly's rounding bound C*eps*kappa_A, kappa_A = s*L_O (module docstring); "
+        "normals: chord bound / |c|",
         "bounds": "dempoly's rounding bound C*eps*kappa_A above min(area)",
         "invariance": "both runs' rounding bounds plus the input rounding delta = 4 eps |x| propagated",
         "normal": "chord bound C*eps*s*(n_O + sum 1/sin theta) / |c|; fallback: C*eps*s*n / centroid gap "
         "(shoelace centroids of n-gons)",
         "points": "distance to each outline <= C*eps*s: the clip parameter's error moves a point along the "
-        "line, not off it",
+        "line, not off it; where edges are coincident to within rounding, <= the shared distance (2 snap)",
     }
     theory = {
         "shapely": "A = area(P ∩ Q), S = centroid(P ∩ Q): the exact values, which shapely (GEOS) computes "
@@ -671,8 +712,8 @@ def test_clipping_coincident_edges(report, mode):
             tolerance=1.0,
             passed=failures == 0,
             details={
-                "why": "inherent bound, as in clipping.shapely; dempoly's own rounding bound (shallow "
-                "crossings) is listed per row for (b)",
+                "why": "inherent bound, as in clipping.shapely; dempoly's own rounding bound C*eps*kappa_A "
+                "(kappa_A = s*L_O: each crossing computed once) is listed per row for (b)",
                 "failures": failures,
                 "failures_by_sweep": dict(Counter(r["sweep"] for r in table if r["failed"])),
                 "worst_relative_error_by_sweep": {
