@@ -10,9 +10,10 @@ polygon contains the other) n points from the centroid of P to that of Q; when t
 
 Two implementations with the same results, to the last bit:
 
-- :func:`overlap` — one pair: the single source of the per-pair geometry, `dempoly.pair_overlap` (facing
-  edges clipped Cyrus–Beck against the other's half-planes, Green's-theorem sums), run as Python, plus
-  the readable extras (the crossing points and the overlap polygon). The compiled engine compiles the
+- :func:`overlap` — one pair: the single source of the per-pair geometry, `dempoly.pair_overlap` (P's
+  facing edges clipped Cyrus–Beck against Q's half-planes, joined by the chains of Q's outline into one
+  contour that uses each crossing once, Green's-theorem sums), run as Python, plus the readable extras
+  (the crossing points and the overlap polygon). The compiled engine compiles the
   same `dempoly.pair_overlap` functions.
 - :func:`overlap_batch` — many pairs at once with numpy, its vectorized twin: the same arithmetic in the
   same order on (edges, pairs) arrays.
@@ -136,12 +137,13 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
 
     Notes
     -----
-    1. The outline of O = P ∩ Q consists of the pieces of P's edges inside Q and the pieces of Q's edges
-       inside P. Each edge is clipped to the other polygon on its own (Cyrus–Beck,
-       `pair_overlap.clip_edge`), and
-       only where the polygons face each other: the edges of each whose bounding boxes meet the other's
-       box are clipped, and they are clipped against the half-planes of the other's such edges only
-       (`pair_overlap.facing_edges` says why that is exact).
+    1. The outline of O = P ∩ Q consists of the pieces of P's edges inside Q and, between them, the
+       chains of Q's outline that join one piece's end to the next piece's start. P's edges are clipped
+       to Q on their own (Cyrus–Beck, `pair_overlap.clip_edge`), and only where the polygons face each
+       other: the edges of P whose bounding boxes meet Q's box, against the half-planes of Q's such edges
+       (`pair_overlap.facing_edges` says why that is exact). A crossing of the outlines is computed once,
+       as the end of P's piece, and Q's chain starts or ends at that very point
+       (`pair_overlap.chain_sums`), so the contour is closed however shallow the crossing.
     2. Green's theorem gives A = ½ ∮ x × dx and A·S = ⅓ ∮ x (x × dx): a straight piece p→q adds ½ p×q
        to A and (p+q)(p×q)/6 to A·S, so the pieces need not be joined into a polygon first.
     3. The chord c (DESIGN.md §3) is the sum of the pieces of P's edges; n = (c_y, −c_x)/|c| points out
@@ -677,13 +679,13 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
     Notes
     -----
     By Green's theorem A = ½ ∮ x × dx and A·S = ⅓ ∮ x (x × dx) over the boundary of O = P ∩ Q, which
-    consists of the pieces of P's edges inside Q and of Q's edges inside P. A straight piece p→q adds
-    ½ p×q to A and (p+q)(p×q)/6 to A·S, so no polygon needs clipping: each piece comes from a Cyrus–Beck
-    clip of one edge against all half-planes of the other polygon, done for all edges and pairs at once
-    on (m, n, K) arrays. The chord sums the pieces of P's edges (DESIGN.md §3), with the fallbacks of
-    :func:`overlap`. Pairs whose bounding boxes do not overlap are skipped. Coordinates are relative to
-    P's first vertex, as in :func:`overlap`; the two agree to ~1e-12 relative for overlaps that are not
-    slivers.
+    consists of the pieces of P's edges inside Q and the chains of Q's outline between them. A straight
+    piece p→q adds ½ p×q to A and (p+q)(p×q)/6 to A·S, so no polygon needs clipping: P's pieces come
+    from a Cyrus–Beck clip of each edge against Q's half-planes, done for all edges and pairs at once on
+    (m, n, K) arrays, and Q's chains join their ends (`_chain_sums`). The chord sums the pieces of P's
+    edges (DESIGN.md §3), with the fallbacks of :func:`overlap`. Pairs whose bounding boxes do not
+    overlap are skipped. Coordinates are relative to P's first vertex, as in :func:`overlap`, whose
+    results these are to the last bit.
     """
     P, nP = _check_padded(P, nP, "P")
     Q, nQ = _check_padded(Q, nQ, "Q")

@@ -12,26 +12,39 @@ that precision depends on the polygons' size and not on their place:
 
 1. *Facing edges*: only the edges of each polygon whose bounding boxes meet the other polygon's box can
    bound the overlap O = P ∩ Q (two to four of twelve in a shallow contact; `facing_edges`).
-2. *Cyrus–Beck clipping*: each facing edge of P is clipped against Q's half-planes and each of Q's
-   against P's (`clip_edge`). When a vertex of the other polygon lies in the clipped polygon's box,
-   the other's facing half-planes suffice (`facing_edges` gives the argument); else all are used.
-3. *Snapping*: a vertex closer to an edge's line than SNAP_ULPS·ε·(S + |o|) is on it (its distance is
-   set to exactly 0), so that edges flush up to rounding are treated as collinear by both clips alike.
-4. *Green's theorem*: the pieces p→q inside bound O, so A = ½ Σ p×q and A·S = ⅓ Σ m (p×q) with m the
-   piece's midpoint, summed piece by piece in edge order (`piece_sums`); no polygon is ever assembled.
-5. *The normal*: from the chord c, the sum of P's pieces, n = (c_y, −c_x)/|c|; when |c| is below
+2. *Cyrus–Beck clipping*: each facing edge of P is clipped against Q's half-planes (`clip_edge`), which
+   also says on which of Q's lines each piece starts and ends. When a vertex of Q lies in P's box, Q's
+   facing half-planes suffice (`facing_edges` gives the argument); else all are used.
+3. *One contour, each crossing once* (DESIGN.md §8): a piece's end on Q's line l is the crossing
+   a + t e of P's edge with that line, computed once (`piece_sums`); an end at P's vertex is the vertex
+   itself. Between one piece's end on Q's edge L and the next piece's start on Q's edge L', O's outline
+   follows Q's outline: E → c_{L+1} → … → c_{L'} → N (`chain_sums`). Q's side of the contour is thus
+   built from the very crossing points of P's side, and the contour is closed to the last bit: a
+   crossing at a small angle θ, uncertain by ~ε·s/sin θ along the two lines, moves a vertex of a closed
+   polygon along two nearly parallel sides, which changes its area by ~ε·s² only. With no piece of P
+   inside Q, O is Q if every vertex of Q is inside P, else empty (`contained_sums`).
+4. *Snapping*: a vertex closer to an edge's line than SNAP_ULPS·ε·(S + |o|) is on it (its distance is
+   set to exactly 0), so that edges flush up to rounding are treated as collinear; a piece of P's edge
+   on a line of Q pointing the same way is inside, the opposite way outside (faces touching: area 0).
+5. *Green's theorem*: A = ½ Σ p×q and A·S = ⅙ Σ (p + q)(p×q) over the pieces p→q of the contour, with
+   p×q formed as p×(q − p) so that a short piece far from the origin keeps its precision, summed P's
+   pieces in edge order, then Q's chains in the order of the pieces they follow; no polygon is ever
+   assembled.
+6. *The normal*: from the chord c, the sum of P's pieces, n = (c_y, −c_x)/|c|; when |c| is below
    CHORD_RTOL of P's perimeter (one polygon contains the other) the direction between the centroids,
    and NaN when that is undefined too (concentric polygons; `contained_normal`).
 
 Work arrays
 -----------
 ``w`` (ROWS, width) holds, for each polygon, its relative vertices x, y, its edge vectors e_x, e_y, a
-spare row and the list of its facing edges (rows `PX`…`PFACE` for P, `QX`…`QFACE` for Q), and two rows
-of an edge's end distances (`D0`, `D1`). One array indexed by row rather than views of it: numba pays
-two atomic reference-count updates for every view made per pair. ``code`` (width,) int64 holds outcodes;
-``out`` (OUT_SIZE,) receives the result; ``pieces`` (2, width, 3) the pieces ``(edge, t_in, length)`` of
-P's (row 0) and Q's (row 1) edges, which `dempoly.overlap.overlap` turns into crossing points and the
-overlap polygon. `work_arrays` makes a set.
+spare row (scratch distances, `vertex_plane`) and the list of its facing edges (rows `PX`…`PFACE` for P,
+`QX`…`QFACE` for Q), and two rows of an edge's end distances (`D0`, `D1`). One array indexed by row
+rather than views of it: numba pays two atomic reference-count updates for every view made per pair.
+``code`` (width,) int64 holds outcodes; ``out`` (OUT_SIZE,) receives the result; ``pieces``
+(2, 2·width + 2, 7) the pieces of the contour, P's (row 0) and Q's chains (row 1), as ``(edge, p_x, p_y,
+q_x, q_y, in, out)`` in relative coordinates, ``in``/``out`` being the other polygon's edge whose line
+the piece starts/ends on (−1: at a vertex), which `dempoly.overlap.overlap` turns into crossing points
+and the overlap polygon. `work_arrays` makes a set.
 """
 
 from __future__ import annotations
@@ -152,7 +165,7 @@ def line_distances(vx, vy, w, planes, plane_list, m, snap2, out):
         w[out, s] = 0.0 if d * d <= snap2 * (fx * fx + fy * fy) else d
 
 
-def clip_edge(w, a_row, b_row, ex, ey, planes, plane_list, m, collinear_inside):
+def clip_edge(w, a_row, b_row, ex, ey, planes, plane_list, m):
     """Cyrus–Beck: the part of the edge a→a+e inside the other polygon, from its ends' distances.
 
     ``a_row``, ``b_row``: rows of w holding the distances of a and b from the m half-planes. Returns
@@ -167,8 +180,8 @@ def clip_edge(w, a_row, b_row, ex, ey, planes, plane_list, m, collinear_inside):
     elsewhere it cannot change the clamped bounds. Of equal bounds the first plane binds. Both ends
     outside one plane: empty.
 
-    An edge on a plane's line (d_a = d_b = 0) is inside only if ``collinear_inside`` and both edges
-    point the same way; polygons touching face to face have area 0.
+    An edge on a plane's line (d_a = d_b = 0) is inside only if both edges point the same way: a shared
+    boundary piece belongs to P's side of the contour, and polygons touching face to face have area 0.
     """
     t_in = -math.inf
     s_out = math.inf
@@ -193,7 +206,7 @@ def clip_edge(w, a_row, b_row, ex, ey, planes, plane_list, m, collinear_inside):
                 s_leave = s
         elif a == 0.0 and b == 0.0:
             j = np.int64(w[plane_list, s]) if plane_list >= 0 else s
-            if not (collinear_inside and ex * w[planes + 2, j] + ey * w[planes + 3, j] > 0):
+            if not ex * w[planes + 2, j] + ey * w[planes + 3, j] > 0:
                 return 1.0, 0.0, -1, -1
     l_in = -1
     if t_in > 0.0:
@@ -232,7 +245,7 @@ def piece_sums(w, faces, n, plane_list, m, snap2, pieces):
         line_distances(bx, by, w, QX, plane_list, m, snap2, far)
         last = k1
         ex, ey = w[PEX, k], w[PEY, k]
-        t_in, t_out, l_in, l_out = clip_edge(w, near, far, ex, ey, QX, plane_list, m, True)
+        t_in, t_out, l_in, l_out = clip_edge(w, near, far, ex, ey, QX, plane_list, m)
         if t_out > t_in:
             px, py = (ax, ay) if l_in < 0 else (ax + t_in * ex, ay + t_in * ey)
             qx, qy = (bx, by) if l_out < 0 else (ax + t_out * ex, ay + t_out * ey)

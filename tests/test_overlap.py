@@ -273,7 +273,8 @@ def test_swapping_the_pair_flips_the_normal():
         checked += 1
         assert qp.area == pytest.approx(pq.area, rel=1e-12)
         np.testing.assert_allclose(qp.centroid - pq.centroid, 0.0, atol=1e-12 * size(P))
-        # The boundary of O is P's pieces inside Q then Q's pieces inside P, a closed loop: the chords cancel.
+        # The boundary of O is P's pieces inside Q and the chains of Q's outline between them, a closed loop:
+        # the chords cancel.
         np.testing.assert_allclose(qp.chord, -pq.chord, atol=1e-12 * size(P))
         np.testing.assert_allclose(qp.normal, -pq.normal, atol=1e-9)
     assert checked > 100

@@ -253,10 +253,11 @@ def test_clipping_single_pairs(report, mode):
         example = _describe(P, Q, kind, coincident_length=coincident)
         bounds = props["bounds"]
         bounds.examples += 1
-        if ex is None:
+        if ex is None or ex.area == 0.0:
             # Touching or apart, exactly: no contact, whichever the order (DESIGN.md §3), or one whose
             # area is at the rounding level of edges known to ε·s (a face touching a face at an angle).
-            bounds.notes["exactly no overlap"] += 1
+            # An exact area below the smallest float (subnormal coordinates) counts as none.
+            bounds.notes["exactly no overlap" if ex is None else "exact area below the smallest float"] += 1
             found = max(0.0 if o is None else o.area, 0.0 if back is None else back.area)
             if found > 0.0:
                 bounds.notes["exactly no overlap, rounding-level contact"] += 1
