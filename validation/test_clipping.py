@@ -32,8 +32,9 @@ With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
   one. The normal is accepted if it is the DESIGN.md §3 normal of the exact chord or of the exact chord
   with some of the edges of O that lie within max(COINCIDENT·ε·s, 2·snap) of a same-way edge of the
   other polygon counted as shared (`_shared_chords`): the chords of inputs moved by at most that
-  distance, where DESIGN.md §3 counts a shared edge on both outlines. As for exactly shared edges, the
-  normals of the two orders are then not required to be opposite. Area and force point are held to the
+  distance, where DESIGN.md §3 counts a shared edge on both outlines; the invariance check accepts the
+  same chords for the moved pair (with the moved frame's snap distance). As for exactly shared edges,
+  the normals of the two orders are then not required to be opposite. Area and force point are held to the
   inherent bound there as everywhere.
 
 Accuracy (`clipping.shapely`) is judged by the inherent bound: where dempoly misses it, the example is
@@ -416,9 +417,17 @@ def test_clipping_single_pairs(report, mode):
             )
             if expected_n is not None and not isinstance(expected_n, str):
                 chord_tol = 2 * tol.chord + C * delta * (len(ex.vertices) + crossings)
-                worst = max(
-                    worst, _angle_between(o2.normal, turn(o.normal)) * math.hypot(*ex.chord) / chord_tol
-                )
+                ratio = _angle_between(o2.normal, turn(o.normal)) * math.hypot(*ex.chord) / chord_tol
+                if not ratio <= 1.0 and moved_coincident > 0.0:
+                    # Edges collinear to within rounding in either frame: the moved pair's chord may
+                    # share other edges (module docstring); its normal is then one of those chords'.
+                    near = exact_overlap(P, Q, _shared_distance(P2, Q2, s) + 4.0 * delta).near_edges
+                    for chord in [ex.chord, *_shared_chords(ex.chord, near)]:
+                        c = math.hypot(*chord)
+                        if c > 0.0:
+                            n = np.array([chord[1], -chord[0]]) / c
+                            ratio = min(ratio, _angle_between(o2.normal, turn(n)) * c / chord_tol)
+                worst = max(worst, ratio)
         inv.check(worst, example, _failure_class(moved_coincident))
 
     _run(single_pair, mode)
