@@ -33,9 +33,11 @@ as unavailable with the reason, and the other engines work as before.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -102,6 +104,9 @@ warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 # before numba starts its threading layer, at the first parallel kernel.
 if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER = "forksafe"
+# numba's workqueue layer aborts the process when two Python threads start parallel regions at once, so
+# parallel kernels are launched one at a time (runs with threads=1 start none and run side by side).
+_PARALLEL = threading.Lock()
 
 _DEPENDENCIES = [
     Path(__file__),
@@ -643,7 +648,8 @@ class CompiledEngine(Engine):
             c.wall,
         )
         if self.threads > 1:
-            _narrow(*args, self.threads, b.hit[:k], b.slots[:k])
+            with _PARALLEL:
+                _narrow(*args, self.threads, b.hit[:k], b.slots[:k])
         else:
             _narrow_range(*args, 0, k, *pair_overlap.work_arrays(self._width), b.hit[:k], b.slots[:k])
         n = _compact(
@@ -688,17 +694,18 @@ class CompiledEngine(Engine):
         b.springs[: len(h)] = h.xi
         n_contacts = np.zeros(1, dtype=np.int64)
         info = np.zeros(2, dtype=np.int64)
-        done = _run(
-            steps, run.gear, run.corrector, run.dt, run.q, run.qdot, run.extra, run.move,
-            self._body, self._counts, self._radius, self._mass, run.inv_mass, run.inv_inertia, run.gravity,
-            run.has_gravity, run.rotation, run.body_area, self._walls, self._wall_counts,
-            c.i, c.j, c.wall_i, c.wall, run.reference, run.half_skin2, run.check_list,
-            b.keys, b.springs, n_springs,
-            float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
-            run.friction, run.max_overlap, run.quarter_radius2, run.first_step, run.energy_check, run.e0,
-            run.allowed, b.world, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal, b.law,
-            b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, self.threads, n_contacts, info,
-        )  # fmt: skip
+        with _PARALLEL if self.threads > 1 else contextlib.nullcontext():
+            done = _run(
+                steps, run.gear, run.corrector, run.dt, run.q, run.qdot, run.extra, run.move,
+                self._body, self._counts, self._radius, self._mass, run.inv_mass, run.inv_inertia,
+                run.gravity, run.has_gravity, run.rotation, run.body_area, self._walls, self._wall_counts,
+                c.i, c.j, c.wall_i, c.wall, run.reference, run.half_skin2, run.check_list,
+                b.keys, b.springs, n_springs,
+                float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
+                run.friction, run.max_overlap, run.quarter_radius2, run.first_step, run.energy_check, run.e0,
+                run.allowed, b.world, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal, b.law,
+                b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, self.threads, n_contacts, info,
+            )  # fmt: skip
         n, m = int(n_contacts[0]), int(n_springs[0])
         run.evaluations = int(info[1])
         if n_contacts[0] or done:
