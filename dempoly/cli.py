@@ -164,7 +164,7 @@ def _heap(args: argparse.Namespace) -> int:
 
 
 def _heap_all(args: argparse.Namespace) -> int:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
 
     from dempoly import heap_plots, heaps
 
@@ -180,7 +180,7 @@ def _heap_all(args: argparse.Namespace) -> int:
     )
     start = time.perf_counter()
     built: dict[int, object] = {}
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+    with heaps.process_pool(args.workers) as pool:
         futures = {
             pool.submit(heaps.build, kind, **{**p, "progress": False}): k for k, (kind, p) in enumerate(jobs)
         }

@@ -946,7 +946,7 @@ def build_many(
     seeds : iterable of int.
     executor : Executor, optional
         Any executor (a ThreadPoolExecutor, a serial one in tests, …). Default: a
-        ProcessPoolExecutor of ``max_workers`` processes (2: the machine's cores), closed afterwards.
+        `process_pool` of ``max_workers`` processes (2: the machine's cores), closed afterwards.
     parameters : passed to the builder (``progress`` is switched off).
 
     Returns the heaps in the order of ``seeds``.
@@ -954,5 +954,17 @@ def build_many(
     jobs = [(kind, {**parameters, "seed": int(s), "progress": False}) for s in seeds]
     if executor is not None:
         return list(executor.map(_build_job, jobs))
-    with ProcessPoolExecutor(max_workers=max_workers) as pool:
+    with process_pool(max_workers) as pool:
         return list(pool.map(_build_job, jobs))
+
+
+def process_pool(max_workers: int) -> ProcessPoolExecutor:
+    """A process pool whose workers start from a fresh interpreter (the "forkserver" start method).
+
+    A worker forked from a process that has run the compiled engine's parallel kernels would be killed
+    by GNU OpenMP ("fork() called from a process already using GNU OpenMP"); a fresh one loads the
+    compiled kernels from numba's disk cache in well under a second.
+    """
+    import multiprocessing
+
+    return ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("forkserver"))

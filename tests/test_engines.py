@@ -8,6 +8,7 @@ length, no tension), and what happens without numba.
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -248,12 +249,13 @@ def test_a_cold_compile_says_so_first_and_warm_up_caches(tmp_path):
 
 
 @pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
-def test_a_process_pool_after_a_parallel_run_works():
-    """A parallel compiled run, then a forked process pool (as `dempoly heap all` and the validation heaps
-    start one): the workers run and give the parent's result (GNU OpenMP would kill them)."""
+def test_a_process_pool_after_a_parallel_run_works(tmp_path):
+    """A parallel compiled run, then dempoly's process pool (as `dempoly heap all` and the validation
+    heaps start one): the workers run and give the parent's result (forked workers would be killed by GNU
+    OpenMP)."""
     code = (
-        "from concurrent.futures import ProcessPoolExecutor\n"
-        "import sys; sys.path.insert(0, 'tests')\n"
+        "from dempoly.heaps import process_pool\n"
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "from dempoly_test_scenes import agitated_scene\n"
         "from dempoly import Simulation, suggest_dt\n"
         "def job(threads):\n"
@@ -262,10 +264,12 @@ def test_a_process_pool_after_a_parallel_run_works():
         "    return sim.run(steps=60).state.q.tobytes().hex()\n"
         "if __name__ == '__main__':\n"
         "    here = job(2)\n"
-        "    with ProcessPoolExecutor(2) as pool:\n"
+        "    with process_pool(2) as pool:\n"
         "        there = list(pool.map(job, [1, 2]))\n"
         "    print('same' if there == [here, here] else 'different')\n"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    script = tmp_path / "pool.py"  # a file: the workers import their job from it
+    script.write_text(code)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("same"), done.stdout + done.stderr

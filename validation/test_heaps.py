@@ -22,7 +22,6 @@ of 1 mm particles resolve it), for h2 and h3 by the spread over seeds.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 
 import matplotlib
 
@@ -32,7 +31,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from dempoly import heap_plots  # noqa: E402
-from dempoly.heaps import build  # noqa: E402
+from dempoly.heaps import build, process_pool  # noqa: E402
 
 SETTINGS = {
     "quick": {"h1_base": 16, "random_base": 10, "seeds": 2},
@@ -65,7 +64,7 @@ def _build(job: tuple[str, dict]):
 def heaps(mode):
     """Every heap of the module, built once, two at a time."""
     jobs = _jobs(SETTINGS[mode])
-    with ProcessPoolExecutor(max_workers=2) as pool:
+    with process_pool(2) as pool:
         built = dict(zip(jobs, pool.map(_build, jobs.values()), strict=True))
     return built
 

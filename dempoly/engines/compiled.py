@@ -95,17 +95,16 @@ for _function in (
     register_jitable(inline="always")(_function)
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
-# The threading layer of the parallel kernels: a fork-safe one (TBB where installed, else numba's own
-# workqueue), unless the user chose one. GNU OpenMP, numba's usual choice on Linux, kills any child a
-# process forks after its first parallel region ("fork() called from a process already using GNU
-# OpenMP"), so a process pool started after a parallel run (`dempoly heap all`, the validation heaps)
-# would die; its threads also spin while they wait, which on a machine whose other core is busy made a
-# two-thread h1 step 7.8 ms instead of 1.2 ms. With threads=1 no parallel region runs at all. Set
-# before numba starts its threading layer, at the first parallel kernel.
-if "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER = "forksafe"
-# numba's workqueue layer aborts the process when two Python threads start parallel regions at once, so
-# parallel kernels are launched one at a time (runs with threads=1 start none and run side by side).
+# GNU OpenMP (numba's threading layer on Linux) lets its idle threads spin for a while before they
+# sleep. With its default spin, a two-thread h1 step on a machine whose other core was busy took 7.8 ms
+# instead of 1.2 ms; a short spin keeps the fast hand-over when the cores are free (1000-body packing:
+# 0.81 ms on two threads, 1.18 ms on one) and costs ~1.4× when one is busy. Set before numba starts its
+# threading layer (at the first parallel kernel); the user's own setting wins. GNU OpenMP also cannot
+# survive a fork after a parallel region: dempoly's own process pools start their workers fresh
+# (`dempoly.heaps.process_pool`); with threads=1 no parallel region runs at all.
+os.environ.setdefault("GOMP_SPINCOUNT", "10000")
+# Parallel kernels are launched one at a time: two Python threads each starting a team of threads would
+# oversubscribe the cores (and numba's workqueue layer aborts on it). Runs with threads=1 run side by side.
 _PARALLEL = threading.Lock()
 
 _DEPENDENCIES = [
