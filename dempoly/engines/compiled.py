@@ -518,7 +518,7 @@ _KERNELS = (_world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
 # Measured on a 2-core machine (benchmarks: start-up); said before a cold compile.
-_COLD_COMPILE_SECONDS = 20
+_COLD_COMPILE_SECONDS = 30
 
 
 def _cached() -> bool:
