@@ -249,20 +249,12 @@ def piece_sums(w, faces, n, plane_list, m, snap2, pieces):
         if t_out > t_in:
             px, py = (ax, ay) if l_in < 0 else (ax + t_in * ex, ay + t_in * ey)
             qx, qy = (bx, by) if l_out < 0 else (ax + t_out * ex, ay + t_out * ey)
-            dx, dy = qx - px, qy - py
-            cross = px * dy - py * dx
+            cross = store_piece(pieces, 0, count, k, px, py, qx, qy, l_in, l_out)
             total += cross
             mx += (px + qx) * cross
             my += (py + qy) * cross
-            cx += dx
-            cy += dy
-            pieces[0, count, 0] = k
-            pieces[0, count, 1] = px
-            pieces[0, count, 2] = py
-            pieces[0, count, 3] = qx
-            pieces[0, count, 4] = qy
-            pieces[0, count, 5] = l_in
-            pieces[0, count, 6] = l_out
+            cx += qx - px
+            cy += qy - py
             count += 1
     return total, mx, my, cx, cy, count
 
@@ -296,20 +288,21 @@ def vertex_plane(x, y, w, plane_list, m, nQ, snap2, leaving):
     return plane
 
 
-def _add_segment(pieces, count, edge, px, py, qx, qy, k_in, k_out):
-    """Store the piece p→q of Q's edge ``edge`` in ``pieces[1]`` (while there is room); p×q.
+def store_piece(pieces, side, count, edge, px, py, qx, qy, k_in, k_out):
+    """Store the piece p→q of an edge of P (``side`` 0) or Q (1) in ``pieces[side]`` (while there is
+    room) as (edge, p, q, the other polygon's edge at p or −1, at q or −1); returns p×q.
 
     As p×(q − p): the difference first, so that a short piece far from the origin of the sums keeps the
     rounding of the Green's sums at ~eps·|p|·|q − p| (the inherent eps·s·L_O over the contour).
     """
     if count < pieces.shape[1]:
-        pieces[1, count, 0] = edge
-        pieces[1, count, 1] = px
-        pieces[1, count, 2] = py
-        pieces[1, count, 3] = qx
-        pieces[1, count, 4] = qy
-        pieces[1, count, 5] = k_in
-        pieces[1, count, 6] = k_out
+        pieces[side, count, 0] = edge
+        pieces[side, count, 1] = px
+        pieces[side, count, 2] = py
+        pieces[side, count, 3] = qx
+        pieces[side, count, 4] = qy
+        pieces[side, count, 5] = k_in
+        pieces[side, count, 6] = k_out
     return px * (qy - py) - py * (qx - px)
 
 
@@ -348,8 +341,8 @@ def chain_sums(w, nP, nQ, count, plane_list, m, snap2, pieces):
             e1 = e + 1 if e + 1 < nQ else 0
             px, py = (ex, ey) if s == 0 else (w[QX, e], w[QY, e])
             qx, qy = (nx, ny) if s == steps - 1 else (w[QX, e1], w[QY, e1])
-            cross = _add_segment(
-                pieces, stored, e, px, py, qx, qy, k if s == 0 else -1, kn if s == steps - 1 else -1
+            cross = store_piece(
+                pieces, 1, stored, e, px, py, qx, qy, k if s == 0 else -1, kn if s == steps - 1 else -1
             )
             stored += 1
             total += cross
@@ -371,7 +364,7 @@ def contained_sums(w, nP, nQ, snap2, pieces):
     for l in range(nQ):
         l1 = l + 1 if l + 1 < nQ else 0
         px, py, qx, qy = w[QX, l], w[QY, l], w[QX, l1], w[QY, l1]
-        cross = _add_segment(pieces, l, l, px, py, qx, qy, -1, -1)
+        cross = store_piece(pieces, 1, l, l, px, py, qx, qy, -1, -1)
         total += cross
         mx += (px + qx) * cross
         my += (py + qy) * cross

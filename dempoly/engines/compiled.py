@@ -86,7 +86,7 @@ for _function in (
     pair_overlap.clip_edge,
     pair_overlap.piece_sums,
     pair_overlap.vertex_plane,
-    pair_overlap._add_segment,
+    pair_overlap.store_piece,
     pair_overlap.chain_sums,
     pair_overlap.contained_sums,
     pair_overlap.polygon_centroid,
