@@ -175,6 +175,7 @@ class Simulation:
         self._inv_inertia = m.inv_inertia
         self._gravity = np.where(m.fixed[:, None], 0.0, m.gravity[None, :])
         self._last: Contacts | None = None
+        self._run_constants: dict | None = None
         self._energy_reference: tuple[float, float] | None = None
 
     def _check_dt(self) -> None:
@@ -357,40 +358,48 @@ class Simulation:
                 self._check_state()  # raises the named error, or finds the energy within its bound
 
     def _step_run(self):
-        """The state and settings in the form `CompiledEngine.run_steps` advances (copies)."""
+        """The state and settings in the form `CompiledEngine.run_steps` advances (the state copied)."""
         from dempoly.engines.compiled import StepRun
 
-        s, m = self.state, self.model
-        n = m.n_bodies
-        gear = isinstance(self.integrator, Gear6)
-        extra = np.zeros((4, n, 3))
-        if gear:
+        s = self.state
+        if self._run_constants is None:
+            self._run_constants = self._compiled_constants()
+        extra = np.zeros((4,) + s.q.shape)
+        if isinstance(self.integrator, Gear6):
             extra[:] = s.extra["gear_r2_r5"]
         else:
             extra[0] = s.extra["verlet_accel"]
-        move = np.zeros(3 * n, dtype=bool)
-        move[self._moving] = True
         e0, scale = self._energy_reference
         nl = self.neighbour_list
         if nl._candidates is None:
             nl.candidates(s.q[:, 0:2])
-        corrector = getattr(self.integrator, "corrector", np.zeros(6))
         return StepRun(
-            gear=gear, corrector=np.ascontiguousarray(corrector, dtype=float), dt=self.dt,
-            q=np.array(s.q, dtype=float), qdot=np.array(s.qdot, dtype=float),
-            extra=extra, move=move.reshape(n, 3),
-            inv_mass=np.ascontiguousarray(self._inv_mass[:, 0]),
+            **self._run_constants,
+            q=np.array(s.q, dtype=float), qdot=np.array(s.qdot, dtype=float), extra=extra,
+            candidates=nl._candidates, reference=np.ascontiguousarray(nl._reference, dtype=float),
+            history=s.history, first_step=s.step, dt=self.dt, max_overlap=self.max_overlap_fraction,
+            energy_check=math.isfinite(self.energy_growth), e0=float(e0),
+            allowed=float(self.energy_growth * scale) if math.isfinite(self.energy_growth) else 0.0,
+            contacts=None, evaluations=0,
+        )  # fmt: skip
+
+    def _compiled_constants(self) -> dict:
+        """What a compiled run needs that changes only with the set of bodies (`_rebuild`), and its work
+        arrays: made once rather than at every call (`relax` calls `run` every ten steps)."""
+        m, nl = self.model, self.neighbour_list
+        n = m.n_bodies
+        move = np.zeros(3 * n, dtype=bool)
+        move[self._moving] = True
+        return dict(
+            gear=isinstance(self.integrator, Gear6),
+            corrector=np.ascontiguousarray(getattr(self.integrator, "corrector", np.zeros(6)), dtype=float),
+            move=move.reshape(n, 3), inv_mass=np.ascontiguousarray(self._inv_mass[:, 0]),
             inv_inertia=np.ascontiguousarray(self._inv_inertia, dtype=float),
             gravity=np.ascontiguousarray(self._gravity, dtype=float), has_gravity=self._has_gravity,
             rotation=self.rotation, body_area=np.ascontiguousarray(m.area, dtype=float),
-            candidates=nl._candidates, reference=np.ascontiguousarray(nl._reference, dtype=float),
-            half_skin2=(0.5 * nl.skin) ** 2, check_list=nl.method != "all",
-            history=s.history, friction=self.friction, max_overlap=self.max_overlap_fraction,
-            quarter_radius2=(0.25 * self._smallest_radius) ** 2, first_step=s.step,
-            energy_check=math.isfinite(self.energy_growth), e0=float(e0),
-            allowed=float(self.energy_growth * scale) if math.isfinite(self.energy_growth) else 0.0,
+            half_skin2=(0.5 * nl.skin) ** 2, check_list=nl.method != "all", friction=self.friction,
+            quarter_radius2=(0.25 * self._smallest_radius) ** 2,
             accel=np.empty((n, 3)), predicted=np.empty((6, n, 3)), qp=np.empty((n, 3)), vp=np.empty((n, 3)),
-            contacts=None, evaluations=0,
         )  # fmt: skip
 
     def _take(self, run, steps: int) -> None:
