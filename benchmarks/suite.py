@@ -27,18 +27,22 @@ def _engines() -> list[str]:
     return [e for e in ("compiled", "numpy", "reference") if e in ENGINES]
 
 
-def _interleaved(methods: dict[str, tuple[Callable[[], object], int]], repeats: int) -> dict[str, Timing]:
-    """Time every method once per repeat, in turn, so that all see the same load; (fn, calls) each."""
+def _interleaved(methods: dict[str, tuple], repeats: int) -> dict[str, Timing]:
+    """Time every method once per repeat, in turn, so that all see the same load.
+
+    Each method is ``(fn, calls)`` or ``(fn, calls, steps)``: ``calls`` calls per repeat, each doing
+    ``steps`` units of work (default 1); times are per unit.
+    """
     wall = {k: [] for k in methods}
     cpu = {k: [] for k in methods}
     for _ in range(repeats):
-        for name, (fn, calls) in methods.items():
+        for name, (fn, calls, *_) in methods.items():
             w0, c0 = time.perf_counter(), time.process_time()
             for _ in range(calls):
                 fn()
             cpu[name].append(time.process_time() - c0)
             wall[name].append(time.perf_counter() - w0)
-    return {k: Timing.of(wall[k], cpu[k], methods[k][1]) for k in methods}
+    return {k: Timing.of(wall[k], cpu[k], methods[k][1] * (methods[k][2:] or (1,))[0]) for k in methods}
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -224,17 +228,8 @@ def h1_section(repeats: int, steps: dict[str, int]) -> dict:
     space = pymunk_space(scene)
     for _ in range(2):
         space.step(dt)
-    methods["pymunk (10 iterations)"] = (lambda: space.step(dt), steps["pymunk"], steps["pymunk"])
-    timings = _interleaved({k: (fn, calls) for k, (fn, calls, _) in methods.items()}, repeats)
-    # per step: a dempoly call runs `steps` steps
-    timings = {
-        k: Timing.of(
-            [x * methods[k][1] / methods[k][2] for x in t["repeats_s"]],
-            [x * methods[k][1] / methods[k][2] for x in t["cpu_repeats_s"]],
-            1,
-        )
-        for k, t in timings.items()
-    }
+    methods["pymunk (10 iterations)"] = (lambda: space.step(dt), steps["pymunk"])
+    timings = _interleaved(methods, repeats)
     pym = timings["pymunk (10 iterations)"]
     rows = {}
     for name, t in timings.items():
