@@ -20,13 +20,9 @@ Fig. 2 (``fig2.png``) and Fig. 3 (``fig3.png``, seeds averaged with their spread
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
 
 from dempoly._version import __version__
 
@@ -43,74 +39,24 @@ HEAP_DEFAULTS = {
 }
 
 
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return _jsonable(value.item())
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
 def _write_json(path: Path, data) -> Path:
-    path.write_text(json.dumps(_jsonable(data), indent=2, allow_nan=False))
-    return path
+    from dempoly.heaps.output import write_json
+
+    return write_json(path, data)
 
 
 def write_heap(heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
-    """Write a heap's summary, stress profiles, state and figures to the folder ``out``.
+    """Write a heap's folder: `dempoly.heaps.save` (staged, moved into place file by file)."""
+    from dempoly.heaps import save
 
-    Returns the paths written, by name (``summary``, ``profiles_json``, ``profiles_csv``, ``state``,
-    ``heap_png``, ``stress_png``).
-    """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    profile = heap.profile()
-    paths = {
-        "summary": _write_json(out / "summary.json", heap.summary()),
-        "profiles_json": _write_json(
-            out / "profiles.json", {"kind": heap.kind, "seed": heap.parameters["seed"], **profile.as_dict()}
-        ),
-        "profiles_csv": out / "profiles.csv",
-        "state": heap.sim.save(out / "state.npz"),
-    }
-    with paths["profiles_csv"].open("w", newline="") as f:
-        writer = csv.writer(f)
-        # units as name suffixes, like phi_deg: x_m, S_zz_Pa, …, floor_fz_N (n_particles is a count)
-        writer.writerow(
-            [k if profile.UNITS[k] in ("deg", "1") else f"{k}_{profile.UNITS[k]}" for k in profile.COLUMNS]
-        )
-        writer.writerows(profile.rows())
-    if figures:
-        from dempoly import heap_plots
-
-        paths["heap_png"] = heap_plots.save(heap_plots.figure_heap(heap), out / "heap.png")
-        paths["stress_png"] = heap_plots.save(heap_plots.figure_stress(heap, profile), out / "stress.png")
-    return paths
+    return save(heap, out, figures=figures)
 
 
 def load_heap(out: str | Path, engine: str | None = None):
-    """Rebuild a `dempoly.heaps.Heap` from a folder written by `write_heap` (state.npz + summary.json)."""
-    from dempoly.heaps import Heap
-    from dempoly.simulation import Simulation
+    """Rebuild a `dempoly.heaps.Heap` from a folder written by `write_heap`: `dempoly.heaps.load`."""
+    from dempoly.heaps import load
 
-    out = Path(out)
-    summary = json.loads((out / "summary.json").read_text())
-    sim = Simulation.load(out / "state.npz", engine=engine)
-    return Heap(
-        kind=summary["kind"],
-        sim=sim,
-        parameters=summary["parameters"],
-        floor_level=summary["floor_level_m"],
-        relaxation=summary["relaxation"],
-        construction=summary["construction"],
-        wall_time_s=summary["wall_time_s"],
-    )
+    return load(out, engine=engine)
 
 
 def _describe(heap) -> str:
@@ -125,21 +71,31 @@ def _describe(heap) -> str:
     )
 
 
-def _heap_parameters(args: argparse.Namespace, kind: str) -> dict:
-    defaults = HEAP_DEFAULTS[kind if kind in ("h1", "h2", "h3") else "h1"]
-    parameters = {
+def _heap_params(args: argparse.Namespace, kind: str, **changes):
+    """The `HeapParams` of ``kind`` that the arguments ask for (checked: a bad value is named)."""
+    from dempoly.heaps import HeapParams
+
+    fields = {
+        "kind": kind,
         "base": args.base if args.base is not None else HEAP_DEFAULTS[args.kind]["base"],
-        "mu": args.mu if args.mu is not None else defaults["mu"],
         "gamma_n": args.gamma,
         "seed": args.seed,
         "engine": args.engine,
         "integrator": args.integrator,
+        "relaxer": args.relaxer,
+        "dt": args.dt,
+        "max_relax_time": args.max_relax_time,
     }
-    if args.dt is not None:
-        parameters["dt"] = args.dt
-    if args.max_relax_time is not None:
-        parameters["max_relax_time"] = args.max_relax_time
-    return parameters
+    mu = args.mu if args.mu is not None else HEAP_DEFAULTS.get(kind, {}).get("mu")
+    if mu is not None:
+        fields["mu"] = mu
+    return HeapParams(**{**fields, **changes})
+
+
+def _check_out(out: Path) -> Path:
+    from dempoly.heaps import check_output_dir
+
+    return check_output_dir(out)
 
 
 def _heap(args: argparse.Namespace) -> int:
@@ -147,52 +103,76 @@ def _heap(args: argparse.Namespace) -> int:
 
     if args.kind == "all":
         return _heap_all(args)
-    out = Path(args.out or f"heap-out/{args.kind}")
-    parameters = _heap_parameters(args, args.kind)
+    params = _heap_params(args, args.kind)  # checked before anything runs
+    out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
+    if args.seeds > 1:
+        jobs = heaps.ensemble_params(args.kind, args.seeds, **_ensemble_fields(params))
+        return _run_ensemble(args, jobs, out)
     print(
-        f"dempoly {__version__} heap {args.kind}: base {parameters['base']}, mu = {parameters['mu']}, "
-        f"gamma_n = {parameters['gamma_n']}, seed {parameters['seed']}, "
-        f"engine {parameters['engine'] or heaps.default_engine()}",
+        f"dempoly {__version__} heap {args.kind}: base {params.base}, mu = {params.mu}, "
+        f"gamma_n = {params.gamma_n}, seed {params.seed}, engine {params.engine or heaps.default_engine()}",
         flush=True,
     )
-    heap = heaps.build(args.kind, progress=None, **parameters)
-    paths = write_heap(heap, out)
+    checkpoint = heaps.Checkpoint(out / ".checkpoint", params, every_s=args.checkpoint_every)
+    if args.resume and checkpoint.exists():
+        print(f"resuming from the checkpoint in {checkpoint.folder}", flush=True)
+    heap = heaps.build(params, progress=None, checkpoint=checkpoint, resume=args.resume)
+    paths = heaps.save(heap, out)
+    checkpoint.remove()
     print(_describe(heap))
     for name, path in paths.items():
         print(f"{name}: {path.resolve()}")
     return 0
 
 
-def _heap_all(args: argparse.Namespace) -> int:
-    from concurrent.futures import as_completed
+def _ensemble_fields(params) -> dict:
+    return {k: v for k, v in params.to_dict().items() if k not in ("kind", "seed", "stream")} | {
+        "seed": params.seed
+    }
 
-    from dempoly import heap_plots, heaps
 
-    out = Path(args.out or "heap-out/all")
-    out.mkdir(parents=True, exist_ok=True)
-    seeds = range(args.seed, args.seed + args.seeds)
-    jobs = [("h1", {**_heap_parameters(args, "h1"), "seed": args.seed})]
-    jobs += [(kind, {**_heap_parameters(args, kind), "seed": s}) for kind in ("h2", "h3") for s in seeds]
+def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
+    """Run ``jobs`` (one folder each in ``out``); Ctrl-C stops them at once, keeping what finished."""
+    from dempoly import heaps
+
+    where = (args.scheduler or "a local dask cluster") if heaps.dask_available() else "a local process pool"
+    workers = args.workers or "one per core"
     print(
-        f"dempoly {__version__} heap all: h1 and {args.seeds} seed(s) of h2 and h3 at base "
-        f"{jobs[0][1]['base']}, {args.workers} worker process(es)",
+        f"dempoly {__version__}: {len(jobs)} heap(s) on {where} ({workers} worker(s)), into {out.resolve()}",
         flush=True,
     )
+    try:
+        outcomes = heaps.run_jobs(
+            jobs, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+            checkpoint_every=args.checkpoint_every,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished heaps are in {out.resolve()}; --resume continues the others",
+              file=sys.stderr)  # fmt: skip
+        raise SystemExit(130) from None
+    failed = [o for o in outcomes if not o.ok]
+    for o in failed:
+        print(f"failed: {o.params.label}:\n{o.error}", file=sys.stderr)
+    if failed:
+        raise SystemExit(1)
+    return outcomes
+
+
+def _heap_all(args: argparse.Namespace) -> int:
+    from dempoly import heap_plots, heaps
+
+    out = _check_out(Path(args.out or "heap-out/all"))
     start = time.perf_counter()
-    built: dict[int, object] = {}
-    with heaps.process_pool(args.workers) as pool:
-        futures = {
-            pool.submit(heaps.build, kind, **{**p, "progress": False}): k for k, (kind, p) in enumerate(jobs)
-        }
-        for future in as_completed(futures):
-            heap = future.result()
-            built[futures[future]] = heap
-            print(_describe(heap), flush=True)
+    h1 = _heap_params(args, "h1")
+    jobs = [h1] + [
+        p
+        for kind in ("h2", "h3")
+        for p in heaps.ensemble_params(kind, args.seeds, **_ensemble_fields(_heap_params(args, kind)))
+    ]
+    outcomes = _run_ensemble(args, jobs, out)
     group: dict[str, list] = {"h1": [], "h2": [], "h3": []}
-    for k in range(len(jobs)):
-        heap = built[k]
-        group[heap.kind].append(heap)
-        write_heap(heap, out / f"{heap.kind}-seed{heap.parameters['seed']}")
+    for o in outcomes:
+        group[o.params.kind].append(heaps.load(o.folder))
     profiles = {kind: [h.profile() for h in hs] for kind, hs in group.items()}
     heap_plots.save(heap_plots.figure2({kind: hs[0] for kind, hs in group.items()}), out / "fig2.png")
     heap_plots.save(heap_plots.figure3(profiles), out / "fig3.png")
@@ -203,12 +183,25 @@ def _heap_all(args: argparse.Namespace) -> int:
         {
             "wall_time_s": time.perf_counter() - start,
             "workers": args.workers,
-            "heaps": {kind: [h.summary() for h in hs] for kind, hs in group.items()},
+            "heaps": {kind: [o.summary for o in outcomes if o.params.kind == kind] for kind in group},
         },
     )
     print(f"Fig. 2: {(out / 'fig2.png').resolve()}")
     print(f"Fig. 3: {(out / 'fig3.png').resolve()}")
     print(f"everything else: {out.resolve()}")
+    return 0
+
+
+def _paper(args: argparse.Namespace) -> int:
+    from dempoly.heaps import paper
+
+    out = _check_out(Path(args.out))
+    jobs = paper.jobs(base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine)
+    start = time.perf_counter()
+    outcomes = _run_ensemble(args, jobs, out)
+    written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
+    for name, path in written.items():
+        print(f"{name}: {path.resolve()}")
     return 0
 
 
@@ -282,11 +275,23 @@ def main(argv: list[str] | None = None) -> int:
     )
     heap.add_argument("--gamma", type=float, default=0.1, help="normal damping gamma_n (default 0.1)")
     heap.add_argument("--seed", type=int, default=0, help="random seed (h2, h3; default 0)")
-    heap.add_argument("--seeds", type=int, default=2, help="'all': seeds of h2 and h3 to average (default 2)")
-    heap.add_argument("--workers", type=int, default=2, help="'all': worker processes (default 2)")
+    heap.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="heaps per kind, streams of numpy.random.SeedSequence(--seed) (default: 1; 'all': 2)",
+    )
     heap.add_argument("--engine", default=None, help="engine (default: the fastest available)")
     heap.add_argument("--integrator", default="gear6", help="gear6 (default), gear6-3/20 or verlet")
-    heap.add_argument("--dt", type=float, default=None, help="time step in s (default: suggest_dt)")
+    heap.add_argument(
+        "--dt", type=float, default=None, help="time step in s (default: t_c/50 of two particles)"
+    )
+    heap.add_argument(
+        "--relaxer",
+        default="dynamic",
+        choices=["dynamic", "fire"],
+        help="dynamic (the paper's, default) or fire (faster; a departure from the paper at mu > 0)",
+    )
     heap.add_argument(
         "--max-relax-time",
         type=float,
@@ -294,7 +299,25 @@ def main(argv: list[str] | None = None) -> int:
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
     )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
+    _add_run_options(heap)
     heap.set_defaults(func=_heap)
+
+    paper = sub.add_parser(
+        "paper",
+        help="the paper's Fig. 2 and Fig. 3 at paper scale: h1 (mu 0, 0.3, 0.6), h2 and h3 over seeds",
+        description="Build h1 at mu = 0, 0.3, 0.6 and --seeds heaps each of h2 and h3 at --base (the paper: "
+        "100), and write fig2.png, fig3.png, paper.json and paper.md, which sets each statement of the "
+        "paper beside the measured figure.",
+    )
+    paper.add_argument("--out", required=True, help="output folder")
+    paper.add_argument("--base", type=int, default=100, help="particles in the lowest layer (default 100)")
+    paper.add_argument("--seeds", type=int, default=8, help="heaps of h2 and of h3 (default 8)")
+    paper.add_argument(
+        "--seed", type=int, default=0, help="root seed of numpy.random.SeedSequence (default 0)"
+    )
+    paper.add_argument("--engine", default=None, help="engine (default: the fastest available)")
+    _add_run_options(paper)
+    paper.set_defaults(func=_paper)
 
     warm = sub.add_parser(
         "warm-up",
@@ -303,7 +326,25 @@ def main(argv: list[str] | None = None) -> int:
     warm.set_defaults(func=_warm_up)
 
     args = parser.parse_args(argv)
+    if getattr(args, "seeds", 0) is None:
+        args.seeds = 2 if args.kind == "all" else 1
     return args.func(args)
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="address of a running dask scheduler (default: DASK_SCHEDULER_ADDRESS, else a LocalCluster)",
+    )
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoints in --out")
+    p.add_argument(
+        "--checkpoint-every",
+        type=float,
+        default=300.0,
+        help="wall-clock seconds between checkpoints (default 300)",
+    )
 
 
 if __name__ == "__main__":

@@ -1,0 +1,121 @@
+"""Checkpoints of a heap build: a long build that is killed continues from its last checkpoint.
+
+A checkpoint is a pair of files in the build's checkpoint folder: ``state-<step>.npz`` (the
+`Simulation`, `Simulation.save`) and ``checkpoint.json`` (the build's parameters, its phase and the
+loop variables of that phase, the generator's state, and the name of the state file). Each is written
+to a temporary file and moved into place with `os.replace`, the state first: whenever the process
+dies, ``checkpoint.json`` names a complete state file. The builders save only at points of their loops
+where nothing is pending (between runs of steps, after the integrator has started any new body), so a
+build resumed from a checkpoint goes on exactly as the uninterrupted one would: bit-identical.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from dempoly.errors import InvalidParameterError
+from dempoly.heaps.output import jsonable, write_json
+from dempoly.heaps.params import HeapParams
+from dempoly.simulation import Simulation
+
+__all__ = ["Checkpoint", "CHECKPOINT_EVERY_S"]
+
+CHECKPOINT_EVERY_S = 300.0  # s of wall time between checkpoints: a lost interval costs five minutes
+
+
+class Checkpoint:
+    """A build's checkpoint folder.
+
+    Parameters
+    ----------
+    folder : path
+        Where the checkpoint files go (created if needed).
+    params : HeapParams
+        The build's parameters: a checkpoint of other parameters is refused on `load`.
+    every_s : float
+        Wall-clock seconds between checkpoints (`due`); 0 saves at every opportunity (tests).
+    """
+
+    def __init__(self, folder: str | Path, params: HeapParams, every_s: float = CHECKPOINT_EVERY_S) -> None:
+        if not every_s >= 0:
+            raise InvalidParameterError(f"checkpoint every_s must be >= 0 s, got {every_s!r}")
+        self.folder = Path(folder)
+        self.params = params
+        self.every_s = float(every_s)
+        self._last = time.monotonic()
+        self.saved = 0
+
+    @property
+    def index(self) -> Path:
+        return self.folder / "checkpoint.json"
+
+    def exists(self) -> bool:
+        return self.index.is_file()
+
+    def due(self) -> bool:
+        """Whether ``every_s`` of wall time have passed since the last checkpoint (or the start)."""
+        return time.monotonic() - self._last >= self.every_s
+
+    def save(self, sim: Simulation, phase: str, progress: dict) -> Path:
+        """Write the simulation and the build's ``progress`` in ``phase``; returns the index file."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        state = self.folder / f"state-{sim.state.step:012d}.npz"
+        tmp = self.folder / f".{state.name}.tmp"
+        sim.save(tmp)
+        with tmp.open("rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, state)
+        old = self._state_file()
+        write_json(
+            self.index,
+            {"params": self.params.to_dict(), "phase": phase, "state": state.name, "step": sim.state.step,
+             "progress": jsonable(progress)},
+        )  # fmt: skip
+        if old is not None and old != state:
+            old.unlink(missing_ok=True)
+        self._last = time.monotonic()
+        self.saved += 1
+        return self.index
+
+    def _state_file(self) -> Path | None:
+        if not self.exists():
+            return None
+        return self.folder / json.loads(self.index.read_text())["state"]
+
+    def load(self, engine: str | None = None) -> tuple[Simulation, str, dict]:
+        """The checkpointed simulation, phase and progress.
+
+        Raises
+        ------
+        InvalidParameterError
+            There is no checkpoint here, or it is of a build with other parameters (named).
+        """
+        if not self.exists():
+            raise InvalidParameterError(f"no checkpoint in {self.folder} to resume from")
+        data = json.loads(self.index.read_text())
+        saved = HeapParams.from_dict(data["params"])
+        if saved != self.params:
+            ours, theirs = self.params.to_dict(), saved.to_dict()
+            differ = {k: (theirs[k], ours[k]) for k in ours if ours[k] != theirs[k]}
+            raise InvalidParameterError(
+                f"the checkpoint in {self.folder} is of a build with other parameters "
+                f"(field: (checkpoint, asked)): {differ}; resume with the same parameters or remove it"
+            )
+        sim = Simulation.load(self.folder / data["state"], engine=engine)
+        return sim, data["phase"], data["progress"]
+
+    def remove(self) -> None:
+        """Delete the checkpoint files (the build finished and its results are written)."""
+        state = self._state_file()
+        if state is not None:
+            state.unlink(missing_ok=True)
+        self.index.unlink(missing_ok=True)
+        for tmp in self.folder.glob(".state-*.tmp"):
+            tmp.unlink(missing_ok=True)
+        try:
+            self.folder.rmdir()
+        except OSError:
+            pass

@@ -1,0 +1,273 @@
+"""Many heaps at once: one job per (heap, μ, seed), on dask.distributed or a local process pool.
+
+On one machine the jobs run on a `dask.distributed.LocalCluster` of one worker process per core, each
+with one numba thread; with ``scheduler`` (or ``DASK_SCHEDULER_ADDRESS``) on an existing cluster, e.g.
+one started by dask-jobqueue on a batch system (the workers must see the output folder: a shared file
+system). Without dask installed, a local process pool does the same. Each job builds its heap and
+writes its own folder (`dempoly.heaps.save`) as it finishes, with checkpoints while it runs; a failed
+job is reported with its parameters and costs nothing of the others. A heap is a pure function of its
+`HeapParams`, so a job gives the same heap bit for bit in-process, on the local cluster or a remote one.
+Seeds of an ensemble come from `numpy.random.SeedSequence`: member k of an ensemble with seed s uses
+the k-th child of ``SeedSequence(s)`` (``HeapParams(seed=s, stream=k)``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from dempoly.errors import InvalidParameterError
+from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
+from dempoly.heaps.lattice import h1
+from dempoly.heaps.params import HeapParams
+from dempoly.heaps.pouring import h2, h3
+from dempoly.heaps.result import Heap, save
+
+__all__ = [
+    "BUILDERS",
+    "build",
+    "build_many",
+    "ensemble_params",
+    "run_job",
+    "run_jobs",
+    "JobOutcome",
+    "process_pool",
+    "dask_available",
+]
+
+BUILDERS = {"h1": h1, "h2": h2, "h3": h3}
+
+
+def build(kind: str | HeapParams, **options) -> Heap:
+    """Build heap ``kind`` ("h1", "h2", "h3") with `HeapParams` fields and builder options as keywords,
+    or the heap a `HeapParams` describes."""
+    if isinstance(kind, HeapParams):
+        return BUILDERS[kind.kind](kind, **options)
+    if kind not in BUILDERS:
+        raise InvalidParameterError(f"heap kind must be one of {sorted(BUILDERS)}, got {kind!r}")
+    return BUILDERS[kind](**options)
+
+
+def _build_job(job: tuple[str, dict]) -> Heap:
+    kind, parameters = job
+    return build(kind, **parameters)
+
+
+def build_many(
+    kind: str, seeds: Iterable[int], executor: Executor | None = None, max_workers: int = 2, **parameters
+) -> list[Heap]:
+    """Build one heap per seed, in parallel through a `concurrent.futures` executor.
+
+    Parameters
+    ----------
+    kind : ``"h1"``, ``"h2"`` or ``"h3"``.
+    seeds : iterable of int.
+    executor : Executor, optional
+        Any executor (a ThreadPoolExecutor, a serial one in tests, …). Default: a `process_pool` of
+        ``max_workers`` processes (2: the machine's cores), closed afterwards.
+    parameters : `HeapParams` fields and builder options (``progress`` is switched off).
+
+    Returns the heaps in the order of ``seeds``.
+    """
+    jobs = [(kind, {**parameters, "seed": int(s), "progress": False}) for s in seeds]
+    if executor is not None:
+        return list(executor.map(_build_job, jobs))
+    with process_pool(max_workers) as pool:
+        return list(pool.map(_build_job, jobs))
+
+
+def process_pool(max_workers: int) -> ProcessPoolExecutor:
+    """A process pool whose workers start from a fresh interpreter (the "forkserver" start method).
+
+    A worker forked from a process that has run the compiled engine's parallel kernels would be killed
+    by GNU OpenMP ("fork() called from a process already using GNU OpenMP"); a fresh one loads the
+    compiled kernels from numba's disk cache in well under a second.
+    """
+    import multiprocessing
+
+    if int(max_workers) != max_workers or max_workers < 1:
+        raise InvalidParameterError(f"workers must be a whole number >= 1, got {max_workers!r}")
+    return ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("forkserver"))
+
+
+def dask_available() -> bool:
+    """Whether dask.distributed imports (the ``dask`` extra: ``pip install dempoly[dask]``)."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def ensemble_params(kind: str, seeds: int, seed: int = 0, **fields) -> list[HeapParams]:
+    """``seeds`` heaps of ``kind``: streams 0 … seeds−1 of ``SeedSequence(seed)`` (h1 without jitter
+    is not random: one heap)."""
+    if int(seeds) != seeds or seeds < 1:
+        raise InvalidParameterError(f"seeds must be a whole number >= 1, got {seeds!r}")
+    if kind == "h1" and not fields.get("jitter"):
+        return [HeapParams(kind=kind, seed=seed, **fields)]
+    return [HeapParams(kind=kind, seed=seed, stream=k, **fields) for k in range(int(seeds))]
+
+
+@dataclass
+class JobOutcome:
+    """What became of one job: its parameters, folder, and summary or error."""
+
+    params: HeapParams
+    folder: Path
+    summary: dict | None = None
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def run_job(
+    params: HeapParams,
+    folder: str,
+    figures: bool = True,
+    checkpoint_every: float = CHECKPOINT_EVERY_S,
+    resume: bool = False,
+    threads: int | None = 1,
+) -> dict:
+    """Build one heap with checkpoints in ``folder/.checkpoint`` and write it to ``folder``; its summary.
+
+    What a worker runs (a module-level function, so that process pools and dask can send it).
+    """
+    folder = Path(folder)
+    checkpoint = Checkpoint(folder / ".checkpoint", params, every_s=checkpoint_every)
+    heap = build(params, progress=False, threads=threads, checkpoint=checkpoint, resume=resume)
+    save(heap, folder, figures=figures)
+    checkpoint.remove()
+    return heap.summary()
+
+
+def run_jobs(
+    jobs: list[HeapParams],
+    out: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    figures: bool = True,
+    checkpoint_every: float = CHECKPOINT_EVERY_S,
+    resume: bool = False,
+    report: Callable[[str], object] | None = print,
+    use_dask: bool | None = None,
+) -> list[JobOutcome]:
+    """Run ``jobs``, each into ``out/<label>``; return their outcomes in the order of ``jobs``.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running dask scheduler (default: ``DASK_SCHEDULER_ADDRESS``, else a
+        `LocalCluster` of ``workers`` processes).
+    workers : int, optional
+        Local worker processes (default: one per core).
+    use_dask : bool, optional
+        None: dask if it imports, else a local process pool; False: the process pool.
+    report : callable
+        Called with a line per finished job (default: print).
+
+    Ctrl-C (KeyboardInterrupt) cancels the queued jobs and stops the workers at once; what finished
+    is kept. A job that fails is reported with its parameters; the others go on.
+    """
+    out = Path(out)
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if int(workers) != workers or workers < 1:
+        raise InvalidParameterError(f"workers must be a whole number >= 1, got {workers!r}")
+    scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if use_dask is None:
+        use_dask = dask_available()
+    if scheduler and not use_dask:
+        raise InvalidParameterError(
+            f"--scheduler {scheduler} needs dask.distributed: pip install 'dempoly[dask]'"
+        )
+    outcomes = [JobOutcome(p, out / p.label) for p in jobs]
+    args = [
+        (p, str(o.folder), figures, checkpoint_every, resume) for p, o in zip(jobs, outcomes, strict=True)
+    ]
+    start = time.perf_counter()
+    done = 0
+
+    def finished(k: int, summary: dict | None, error: str | None) -> None:
+        nonlocal done
+        done += 1
+        o = outcomes[k]
+        o.summary, o.error = summary, error
+        if report is None:
+            return
+        if error is None:
+            line = (
+                f"{summary['n_particles']} particles, slope {summary['angle_of_repose_deg']:.1f}°, "
+                f"{summary['wall_time_s']:.0f} s, relaxation "
+                f"{'reached' if summary['relaxation_criterion_reached'] else 'NOT reached'} -> {o.folder}"
+            )
+        else:
+            line = f"FAILED ({error.strip().splitlines()[-1]}); parameters {o.params.to_dict()}"
+        report(f"[{done}/{len(jobs)}, {time.perf_counter() - start:.0f} s] {o.params.label}: {line}")
+
+    if use_dask:
+        _run_dask(args, finished, scheduler, workers)
+    else:
+        _run_pool(args, finished, workers)
+    return outcomes
+
+
+def _run_pool(args: list[tuple], finished, workers: int) -> None:
+    from concurrent.futures import as_completed
+
+    pool = process_pool(min(workers, len(args)) or 1)
+    futures = {pool.submit(run_job, *a): k for k, a in enumerate(args)}
+    try:
+        for future in as_completed(futures):
+            try:
+                finished(futures[future], future.result(), None)
+            except Exception:
+                finished(futures[future], None, traceback.format_exc())
+    except KeyboardInterrupt:
+        # stop at once: cancel what is queued and end the workers (their checkpoints stay for --resume)
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        raise
+    pool.shutdown()
+
+
+def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) -> None:
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(
+            n_workers=min(workers, len(args)) or 1, threads_per_worker=1, processes=True,
+            dashboard_address=None,
+        )  # fmt: skip
+        client = Client(cluster)
+    try:
+        futures = [
+            client.submit(run_job, *a, key=f"dempoly-heap-{a[0].label}-{k}", pure=False)
+            for k, a in enumerate(args)
+        ]
+        index = {f.key: k for k, f in enumerate(futures)}
+        try:
+            for future in as_completed(futures):
+                k = index[future.key]
+                try:
+                    finished(k, future.result(), None)
+                except Exception:
+                    finished(k, None, traceback.format_exc())
+        except KeyboardInterrupt:
+            client.cancel(futures, force=True)
+            raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

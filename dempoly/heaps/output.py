@@ -1,0 +1,102 @@
+"""Output folders that an interrupted run never leaves half-written (issue: runs that survive interruption).
+
+Files are written into a staging folder inside the output folder and moved into place one by one with
+`os.replace`, which is atomic on POSIX and Windows within one file system: a reader sees each file
+either as it was or as it is now, never a mix inside a file and never a 0-byte ``state.npz``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from dempoly.errors import InvalidParameterError
+
+__all__ = ["check_output_dir", "staged", "atomic_write_text", "write_json", "jsonable"]
+
+
+def check_output_dir(out: str | Path) -> Path:
+    """Create ``out`` (with its parents) and check that files can be written there, before any work.
+
+    Raises
+    ------
+    InvalidParameterError
+        ``out`` is a file, or cannot be created or written (the message says which and why).
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InvalidParameterError(f"--out {out}: is a file, not a folder; give a folder to write into")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".dempoly-write-test-"):
+            pass
+    except OSError as e:
+        raise InvalidParameterError(
+            f"--out {out}: cannot write there ({e.strerror or e}); give another folder"
+        ) from e
+    return out
+
+
+@contextlib.contextmanager
+def staged(out: str | Path) -> Iterator[Path]:
+    """A staging folder inside ``out``; on success its files replace those in ``out`` one by one.
+
+    On an exception (or Ctrl-C) the staging folder is removed and ``out`` keeps its old files.
+    """
+    out = check_output_dir(out)
+    stage = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
+    try:
+        yield stage
+        for path in sorted(stage.rglob("*")):
+            if path.is_file():
+                target = out / path.relative_to(stage)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                with path.open("rb") as f:
+                    os.fsync(f.fileno())
+                os.replace(path, target)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file beside it and `os.replace`."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def jsonable(value):
+    """``value`` with numpy types and tuples made plain, non-finite floats as None (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def write_json(path: str | Path, data) -> Path:
+    """Write ``data`` as indented JSON (`jsonable`), atomically (`atomic_write_text`)."""
+    return atomic_write_text(path, json.dumps(jsonable(data), indent=2, allow_nan=False))

@@ -1,0 +1,249 @@
+"""The paper's Fig. 2 and Fig. 3 at paper scale, and a page that sets each of its statements beside the
+measured figure (``dempoly paper``).
+
+The jobs: h1 at μ = 0, 0.3 and 0.6 (the lattice is not random: one heap each), and ``seeds`` heaps of
+h2 and of h3 (streams of ``numpy.random.SeedSequence(seed)``), all at ``base`` (paper: 100). The page
+``paper.md`` lists the paper's statements (§3, §4) with the quantity that tests each, the criterion
+(fixed here, before any heap is built), the seed mean and spread, and whether it holds.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from dempoly._version import __version__
+from dempoly.heaps.ensemble import JobOutcome, ensemble_params
+from dempoly.heaps.output import atomic_write_text, write_json
+from dempoly.heaps.params import HeapParams
+from dempoly.heaps.result import load
+
+__all__ = ["jobs", "statements", "write", "H1_FRICTION", "CRITERIA"]
+
+H1_FRICTION = (0.0, 0.3, 0.6)  # the paper's three friction coefficients (§3.1)
+
+# Each "barely", "similar" or "not dramatically" of the paper made a number, before measuring.
+CRITERIA = {
+    "h1_slope_deg": 0.05,  # h1 measures 30° to this (its elastic compression lowers it by ~0.015°)
+    "h1_friction": 0.10,  # largest change of S_zz or S_xz with μ, relative to the peak S_zz at μ = 0
+    "S_zz_similar": 0.25,  # rms difference of the seed-mean S_zz to h1's, relative to h1's peak
+    "phi_change_deg": 20.0,  # mean |φ − φ_h1| over the bins: "does not change dramatically"
+}
+
+
+def jobs(base: int = 100, seeds: int = 8, seed: int = 0, engine: str | None = None) -> list[HeapParams]:
+    """The heaps of the paper's Fig. 2 and 3: h1 at three μ, ``seeds`` heaps each of h2 and h3."""
+    out = [HeapParams(kind="h1", base=base, mu=mu, engine=engine) for mu in H1_FRICTION]
+    for kind in ("h2", "h3"):
+        out += ensemble_params(kind, seeds, seed=seed, base=base, engine=engine)
+    return out
+
+
+def _mean_std(values) -> dict:
+    a = np.asarray(values, dtype=float)
+    return {
+        "mean": float(np.mean(a)),
+        "std": float(np.std(a, ddof=1)) if a.size > 1 else 0.0,
+        "n": int(a.size),
+    }
+
+
+def _fmt(stat: dict, unit: str = "", digits: int = 2) -> str:
+    if stat["n"] > 1:
+        return f"{stat['mean']:.{digits}f} ± {stat['std']:.{digits}f}{unit} ({stat['n']} seeds)"
+    return f"{stat['mean']:.{digits}f}{unit}"
+
+
+def statements(h1: dict, h2: list, h3: list) -> list[dict]:
+    """Each statement of the paper with its measured figure: ``h1`` maps μ to a heap, ``h2``, ``h3`` are
+    lists of heaps (seeds)."""
+    from dempoly.heap_plots import average_profiles
+
+    out = []
+    h1_0 = h1[0.0]
+    p0 = h1_0.profile()
+    peak = float(np.nanmax(p0.S_zz))
+    slopes = {mu: h.shape()["angle_height_base_deg"] for mu, h in h1.items()}
+    out.append(
+        {
+            "paper": "h1: the slope is 30° by construction (§3.1)",
+            "measure": "atan(2H/W) of h1 at μ = 0, 0.3, 0.6",
+            "measured": ", ".join(f"μ = {mu:g}: {v:.3f}°" for mu, v in slopes.items()),
+            "criterion": f"within {CRITERIA['h1_slope_deg']}° of 30°",
+            "holds": all(abs(v - 30.0) < CRITERIA["h1_slope_deg"] for v in slopes.values()),
+            "data": slopes,
+        }
+    )
+    change = {}
+    for mu, h in h1.items():
+        if mu == 0.0:
+            continue
+        p = h.profile()
+        change[mu] = (
+            max(float(np.nanmax(np.abs(p.S_zz - p0.S_zz))), float(np.nanmax(np.abs(p.S_xz - p0.S_xz)))) / peak
+        )
+    out.append(
+        {
+            "paper": "h1: the stress distribution did not change noticeably with the friction coefficient "
+            "(§3.1)",
+            "measure": "largest change of S_zz or S_xz in any bin from μ = 0, relative to the peak S_zz",
+            "measured": ", ".join(f"μ = {mu:g}: {v:.4f}" for mu, v in change.items()),
+            "criterion": f"< {CRITERIA['h1_friction']}",
+            "holds": all(v < CRITERIA["h1_friction"] for v in change.values()),
+            "data": change,
+        }
+    )
+    angle = {
+        k: _mean_std([h.shape()["angle_height_base_deg"] for h in hs]) for k, hs in (("h2", h2), ("h3", h3))
+    }
+    out.append(
+        {
+            "paper": "the angles of repose of h2 and h3 are smaller than h1's, due to the impacts on the "
+            "top (§3)",
+            "measure": "atan(2H/W), seed mean ± standard deviation",
+            "measured": f"h1 {slopes[0.0]:.2f}°; h2 {_fmt(angle['h2'], '°', 1)}; "
+            f"h3 {_fmt(angle['h3'], '°', 1)}",
+            "criterion": "seed mean + 1 std below h1's angle",
+            "holds": all(a["mean"] + a["std"] < slopes[0.0] for a in angle.values()),
+            "data": {"h1": slopes[0.0], **angle},
+        }
+    )
+    averaged = {
+        "h2": average_profiles([h.profile() for h in h2]),
+        "h3": average_profiles([h.profile() for h in h3]),
+    }
+    similar = {}
+    for k, avg in averaged.items():
+        d = avg["S_zz"]["mean"] - p0.S_zz
+        similar[k] = {
+            "rms_difference_over_peak": float(np.sqrt(np.nanmean(d**2)) / peak),
+            "peak_ratio": float(np.nanmax(avg["S_zz"]["mean"]) / peak),
+        }
+    out.append(
+        {
+            "paper": "S_zz is similar for all three heaps (§4)",
+            "measure": "rms over the bins of (seed-mean S_zz − h1's S_zz) / h1's peak; ratio of the peaks",
+            "measured": "; ".join(
+                f"{k}: {v['rms_difference_over_peak']:.3f} (peaks {v['peak_ratio']:.2f})"
+                for k, v in similar.items()
+            ),
+            "criterion": f"rms difference < {CRITERIA['S_zz_similar']} of the peak",
+            "holds": all(v["rms_difference_over_peak"] < CRITERIA["S_zz_similar"] for v in similar.values()),
+            "data": similar,
+        }
+    )
+    dips = {"h1": _dip(p0.S_zz, np.zeros_like(p0.S_zz))}
+    for k, avg in averaged.items():
+        dips[k] = _dip(avg["S_zz"]["mean"], avg["S_zz"]["sem"])
+    out.append(
+        {
+            "paper": "no relative minimum of the pressure under the apex (§4)",
+            "measure": "max S_zz over the central third − S_zz at the centre, relative to the peak, against "
+            "twice the standard error of the seed mean at the centre",
+            "measured": "; ".join(
+                f"{k}: dip {v['dip']:.3f} (2 s.e. {v['two_sem']:.3f})" for k, v in dips.items()
+            ),
+            "criterion": "dip ≤ 2 standard errors (no significant minimum)",
+            "holds": all(v["dip"] <= v["two_sem"] + 1e-12 for v in dips.values()),
+            "data": dips,
+        }
+    )
+    phi = {}
+    for k, avg in averaged.items():
+        d = np.abs(avg["phi_deg"]["mean"] - p0.phi_deg)
+        phi[k] = {"mean_abs_deg": float(np.nanmean(d)), "max_abs_deg": float(np.nanmax(d))}
+    out.append(
+        {
+            "paper": "the orientation φ of the major principal axis does not change dramatically between "
+            "the heaps (§4)",
+            "measure": "mean (and max) over the bins of the absolute difference of seed-mean φ and h1's φ",
+            "measured": "; ".join(
+                f"{k}: {v['mean_abs_deg']:.1f}° (max {v['max_abs_deg']:.1f}°)" for k, v in phi.items()
+            ),
+            "criterion": f"mean < {CRITERIA['phi_change_deg']}°",
+            "holds": all(v["mean_abs_deg"] < CRITERIA["phi_change_deg"] for v in phi.values()),
+            "data": phi,
+        }
+    )
+    misfit = {"h1": _mean_std([h1_0.shape()["triangle_rms_misfit"]])}
+    misfit |= {
+        k: _mean_std([h.shape()["triangle_rms_misfit"] for h in hs]) for k, hs in (("h2", h2), ("h3", h3))
+    }
+    fill = {k: _mean_std([h.shape()["fill_ratio"] for h in hs]) for k, hs in (("h2", h2), ("h3", h3))}
+    out.append(
+        {
+            "paper": "h3 is not triangular: its particles reorder as it compactifies under its own weight "
+            "(§3)",
+            "measure": "rms departure of the outline from the best symmetric tent, relative to the height",
+            "measured": "; ".join(f"{k} {_fmt(v, '', 3)}" for k, v in misfit.items())
+            + "; fill ratio "
+            + "; ".join(f"{k} {_fmt(v, '', 2)}" for k, v in fill.items()),
+            "criterion": "h3's seed mean above h1's and h2's",
+            "holds": misfit["h3"]["mean"] > max(misfit["h1"]["mean"], misfit["h2"]["mean"]),
+            "data": {"misfit": misfit, "fill_ratio": fill},
+        }
+    )
+    return out
+
+
+def _dip(s_zz: np.ndarray, sem: np.ndarray) -> dict:
+    n = s_zz.size
+    centre = n // 2
+    third = slice(n // 3, n - n // 3)
+    peak = float(np.nanmax(s_zz))
+    return {
+        "dip": float((np.nanmax(s_zz[third]) - s_zz[centre]) / peak),
+        "two_sem": float(2.0 * (sem[centre] if np.isfinite(sem[centre]) else 0.0) / peak),
+    }
+
+
+def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> dict[str, Path]:
+    """Figures, ``paper.json`` and ``paper.md`` in ``out`` from the finished jobs."""
+    from dempoly import heap_plots
+
+    out = Path(out)
+    heaps = [(o, load(o.folder)) for o in outcomes if o.ok]
+    h1 = {o.params.mu: h for o, h in heaps if o.params.kind == "h1"}
+    h2 = [h for o, h in heaps if o.params.kind == "h2"]
+    h3 = [h for o, h in heaps if o.params.kind == "h3"]
+    found = statements(h1, h2, h3)
+    fig2 = heap_plots.save(heap_plots.figure2({"h1": h1[0.0], "h2": h2[0], "h3": h3[0]}), out / "fig2.png")
+    profiles = {"h1": [h1[0.0].profile()], "h2": [h.profile() for h in h2], "h3": [h.profile() for h in h3]}
+    fig3 = heap_plots.save(heap_plots.figure3(profiles), out / "fig3.png")
+    base = outcomes[0].params.base
+    runs = [
+        {"label": o.params.label, "kind": o.params.kind, "mu": o.params.mu, "seed": o.params.seed,
+         "stream": o.params.stream, "wall_time_s": o.summary["wall_time_s"], "steps": o.summary["steps"],
+         "n_particles": o.summary["n_particles"],
+         "relaxation_reached": o.summary["relaxation_criterion_reached"],
+         "angle_deg": o.summary["angle_of_repose_deg"]}
+        for o in outcomes if o.ok
+    ]  # fmt: skip
+    data = {"dempoly_version": __version__, "base": base, "wall_time_s": wall_time_s,
+            "statements": found, "runs": runs,
+            "failed": [o.params.label for o in outcomes if not o.ok]}  # fmt: skip
+    json_path = write_json(out / "paper.json", data)
+    lines = [
+        f"# The paper's heaps at base {base}, measured",
+        "",
+        f"dempoly {__version__}; {len(runs)} heaps (h1 at μ = {', '.join(f'{m:g}' for m in h1)}; "
+        f"{len(h2)} of h2, {len(h3)} of h3, μ = {h2[0].params.mu if h2 else math.nan:g}); "
+        f"{wall_time_s / 60:.1f} min of wall time in all. Criteria were fixed before the heaps were built "
+        "(`dempoly.heaps.paper.CRITERIA`).",
+        "",
+        "| the paper says | measured as | measured | criterion | holds |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [f"| {s['paper']} | {s['measure']} | {s['measured']} | {s['criterion']} | "
+              f"{'yes' if s['holds'] else '**no**'} |" for s in found]  # fmt: skip
+    lines += ["", "![Fig. 2](fig2.png)", "", "![Fig. 3](fig3.png)", "", "## Runs", "",
+              "| heap | particles | slope | steps | relaxation | wall time |",
+              "|---|---|---|---|---|---|"]  # fmt: skip
+    lines += [f"| {r['label']} | {r['n_particles']} | {r['angle_deg']:.2f}° | {r['steps']} | "
+              f"{'reached' if r['relaxation_reached'] else 'cap'} | {r['wall_time_s']:.0f} s |"
+              for r in runs]  # fmt: skip
+    md = out / "paper.md"
+    atomic_write_text(md, "\n".join(lines) + "\n")
+    return {"paper_md": md, "paper_json": json_path, "fig2": fig2, "fig3": fig3}

@@ -1,0 +1,286 @@
+"""The heap particle, the lattice constants and `HeapParams`, every input of a heap build (paper §3).
+
+The particles are the paper's: regular 12-gons of 1 mm circumscribed diameter, ρ = 5000 kg/m³,
+Y = 1e7 N/m, γ_n = 0.1, k_t = 0.1, g = 9.81 m/s² (§2, §3).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dempoly.contact import ContactParams
+from dempoly.engines import ENGINES, fastest_engine
+from dempoly.errors import InvalidParameterError
+from dempoly.geometry import regular_polygon
+from dempoly.scene import DT_SUGGEST_FRACTION, Scene, collision_time
+
+__all__ = [
+    "HeapParams",
+    "KINDS",
+    "RELAXERS",
+    "SIDES",
+    "CIRCUMRADIUS",
+    "FACE_ANGLE",
+    "SPACING",
+    "ROW_HEIGHT",
+    "GRAVITY",
+    "LATTICE_GAP",
+    "particle",
+    "heap_dt",
+    "default_engine",
+]
+
+SIDES = 12
+CIRCUMRADIUS = 0.5e-3  # m: "particles of about 1 mm diameter" (paper §2.1), taken as the circumscribed one
+# With the first vertex at 15° the faces point at 0°, 30°, 60°, …: lattice neighbours (0°, ±60°) meet
+# face to face, the particle stands on a face, and the lattice spacing is two apothems.
+FACE_ANGLE = math.pi / SIDES
+SPACING = 2.0 * CIRCUMRADIUS * math.cos(math.pi / SIDES)  # m, d: centre distance of lattice neighbours
+ROW_HEIGHT = 0.5 * math.sqrt(3.0) * SPACING  # m: vertical distance of lattice rows
+GRAVITY = 9.81  # m/s²
+# h1's lattice is built with its spacing larger by this fraction (1 nm for 1 mm particles; gravity
+# closes it at once, the heap then settles by a micrometre): faces that start exactly touching, apart
+# only by rounding, can get a spurious overlap area of ~1e-9 m² from `dempoly.overlap` (the clipped
+# pieces of two almost collinear faces do not cancel), and the heap would start lopsided.
+LATTICE_GAP = 1e-6
+
+KINDS = ("h1", "h2", "h3")
+RELAXERS = ("dynamic", "fire")
+INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
+# The paper's Fig. 3 shows h1 at μ = 0; the random heaps need friction to come to rest, and the paper
+# does not say which μ it used: the default is its largest, 0.6 ("the tangential force ... is able to
+# stabilize heaps for polygonal particles ... even on smooth surfaces", §2.2).
+DEFAULT_MU = {"h1": 0.0, "h2": 0.6, "h3": 0.6}
+DEFAULT_ROUGHNESS = {"h1": 0.0, "h2": 0.1, "h3": 0.0}
+
+
+def default_engine() -> str:
+    """The fastest engine available here (`dempoly.engines.fastest_engine`: compiled, else numpy)."""
+    return fastest_engine()
+
+
+def particle(angle: float = FACE_ANGLE) -> NDArray:
+    """Vertices (12, 2) in m of the heap particle: a regular 12-gon of circumradius 0.5 mm."""
+    return regular_polygon(SIDES, CIRCUMRADIUS, angle)
+
+
+def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = DT_SUGGEST_FRACTION) -> float:
+    """Time step (s) for a heap of these particles: ``fraction`` of the collision time of two free
+    12-gons meeting face to face (`dempoly.collision_time`).
+
+    A poured heap starts with one particle, whose only partner is the floor (reduced mass m, not m/2):
+    its own scene would give a collision time √2 too long for the heap it becomes.
+    """
+    scene = Scene(params=params)
+    scene.add_body(particle(), (0.0, 0.0), density=density)
+    scene.add_body(particle(), (0.0, 2.0 * SPACING), density=density)
+    return fraction * collision_time(scene)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+
+
+def _is_whole(value) -> bool:
+    return _is_number(value) and math.isfinite(value) and int(value) == value
+
+
+@dataclass(frozen=True)
+class HeapParams:
+    """Every input of a heap build (paper §3); validated when created, a bad field named in the error.
+
+    A heap is a pure function of its `HeapParams`: the same parameters give the same heap, bit for bit,
+    whichever engine, process or machine builds it. ``summary.json`` records them as
+    ``parameters`` (`to_dict`), and ``HeapParams.from_dict(summary["parameters"])`` builds the heap
+    again.
+
+    Parameters
+    ----------
+    kind : {"h1", "h2", "h3"}
+        h1: hexagonal lattice, lowest row fixed (§3.1); h2: poured from a point source onto a slightly
+        rough floor; h3: onto a smooth floor (§3.2).
+    base : int
+        Particles in the lowest layer (paper: 100; h1: the fixed row; h2/h3: pouring stops when the
+        heap's lowest layer holds this many).
+    mu : float or None
+        Coulomb friction coefficient (paper: 0, 0.3, 0.6). None: 0 for h1 (the paper's Fig. 3), 0.6
+        for h2 and h3 (random heaps need friction to come to rest).
+    gamma_n : float
+        Normal damping constant (paper: 0.1).
+    seed, stream : int, int or None
+        The random numbers of h2/h3 (and h1's ``jitter``): ``numpy.random.default_rng(seed)`` when
+        ``stream`` is None, else the ``stream``-th child of ``numpy.random.SeedSequence(seed)`` (what
+        an ensemble of ``N`` heaps uses: streams 0 … N−1 of one seed).
+    Y, k_t, density : float
+        Young modulus (N/m), tangential stiffness ratio, density (kg/m³).
+    dt : float or None
+        Time step in s; None: ``dt_fraction`` of the collision time of two particles (`heap_dt`).
+    dt_fraction : float
+        See ``dt``; default `dempoly.scene.DT_SUGGEST_FRACTION` (1/50).
+    engine : str or None
+        None: the fastest available. The engines agree bit for bit, so it is not a physical input.
+    integrator : {"gear6", "gear6-3/20", "verlet"}
+    relaxer : {"dynamic", "fire"}
+        "dynamic" (the paper's protocol): the equations of motion with their damping until the
+        kinetic energy has gone; "fire": FIRE (Bitzek et al. 2006), which reaches the same static state
+        at μ = 0 sooner; at μ > 0 the static state depends on the path, and FIRE's path is not the
+        paper's (a departure from §4; `dempoly.heaps.relaxation`).
+    relax_energy : float
+        Relaxation ends when the mean translational plus rotational kinetic energy per particle over a
+        window is below ``relax_energy``·m·g·d (m the particle mass, d the lattice spacing).
+    max_relax_time : float or None
+        Cap on the simulated relaxation time in s; None: 0.02 s + 1e-4 s·base² for h1, 0.3 s more for
+        h2/h3 (`relax_time_cap`).
+    jitter : float
+        h1: each movable particle is displaced by a random vector with components uniform in
+        ±jitter·d (0: none, the seed is unused).
+    drop_speed, clearance, roughness, floor_width, max_particles
+        h2/h3 pouring (`dempoly.heaps.pouring`): speed (m/s) at the source, the source's height above
+        the heap's top (lattice spacings), the floor's roughness (spacings; None: 0.1 for h2, 0 for
+        h3), the floor's width (multiples of base·d), and a cap on the particles poured (None:
+        3·base²/6, `particle_cap`).
+    """
+
+    kind: str = "h1"
+    base: int = 16
+    mu: float | None = None
+    gamma_n: float = 0.1
+    seed: int = 0
+    stream: int | None = None
+    Y: float = 1e7
+    k_t: float = 0.1
+    density: float = 5000.0
+    dt: float | None = None
+    dt_fraction: float = DT_SUGGEST_FRACTION
+    engine: str | None = None
+    integrator: str = "gear6"
+    relaxer: str = "dynamic"
+    relax_energy: float = 1e-9
+    max_relax_time: float | None = None
+    jitter: float = 0.0
+    drop_speed: float = 0.2
+    clearance: float = 8.0
+    roughness: float | None = None
+    floor_width: float = 3.0
+    max_particles: int | None = None
+
+    def __post_init__(self) -> None:
+        def need(name: str, ok: bool, what: str) -> None:
+            if not ok:
+                raise InvalidParameterError(f"HeapParams.{name} = {getattr(self, name)!r}: {what}")
+
+        need("kind", self.kind in KINDS, f"must be one of {KINDS}")
+        if self.mu is None:
+            object.__setattr__(self, "mu", DEFAULT_MU[self.kind])
+        if self.roughness is None:
+            object.__setattr__(self, "roughness", DEFAULT_ROUGHNESS[self.kind])
+        for name in ("base", "seed"):
+            need(name, _is_whole(getattr(self, name)), "must be a whole number")
+            object.__setattr__(self, name, int(getattr(self, name)))
+        need("base", self.base >= 4, "a heap needs at least 4 particles in its lowest layer (paper: 100)")
+        need("base", self.base <= 10_000, "at most 10000 (about 1.7e7 particles); the paper uses 100")
+        need("seed", self.seed >= 0, "must be >= 0 (numpy.random.SeedSequence takes no negative seed)")
+        if self.stream is not None:
+            need("stream", _is_whole(self.stream) and self.stream >= 0, "must be a whole number >= 0 or None")
+            object.__setattr__(self, "stream", int(self.stream))
+        names = ("mu", "gamma_n", "Y", "k_t", "density", "dt_fraction", "relax_energy", "jitter")
+        for name in names + ("drop_speed", "clearance", "roughness", "floor_width"):
+            value = getattr(self, name)
+            need(name, _is_number(value) and math.isfinite(value), "must be a finite number")
+            object.__setattr__(self, name, float(value))
+        ContactParams(Y=self.Y, gamma_n=self.gamma_n, mu=self.mu, k_t=self.k_t)  # its own named checks
+        need("density", self.density > 0, "must be > 0 kg/m³ (paper: 5000)")
+        need("dt_fraction", 0 < self.dt_fraction <= 1 / 6, "must be in (0, 1/6] of the collision time")
+        if self.dt is not None:
+            need(
+                "dt", _is_number(self.dt) and math.isfinite(self.dt) and self.dt > 0, "must be > 0 s or None"
+            )
+            object.__setattr__(self, "dt", float(self.dt))
+        need(
+            "engine",
+            self.engine is None or self.engine in ENGINES,
+            f"must be None or one of {sorted(ENGINES)}",
+        )
+        need("integrator", self.integrator in INTEGRATORS, f"must be one of {INTEGRATORS}")
+        need("relaxer", self.relaxer in RELAXERS, f"must be one of {RELAXERS}")
+        need("relax_energy", self.relax_energy > 0, "must be > 0 (a fraction of m·g·d; default 1e-9)")
+        if self.max_relax_time is not None:
+            value = self.max_relax_time
+            need("max_relax_time", _is_number(value) and value > 0 and math.isfinite(value),
+                 "must be > 0 s or None (the default cap)")  # fmt: skip
+            object.__setattr__(self, "max_relax_time", float(value))
+        need("jitter", 0 <= self.jitter < 0.1, "must be in [0, 0.1) lattice spacings")
+        need("drop_speed", self.drop_speed >= 0, "must be >= 0 m/s")
+        need("clearance", self.clearance >= 1.1, "must be >= 1.1 lattice spacings (the source above the top)")
+        need("roughness", 0 <= self.roughness < 0.5, "must be in [0, 0.5) lattice spacings")
+        need("roughness", self.kind != "h3" or self.roughness == 0, "h3's floor is smooth: must be 0")
+        need("floor_width", self.floor_width >= 1, "must be >= 1 (multiples of base·d)")
+        if self.max_particles is not None:
+            need("max_particles", _is_whole(self.max_particles) and self.max_particles >= 1,
+                 "must be a whole number >= 1 or None")  # fmt: skip
+            object.__setattr__(self, "max_particles", int(self.max_particles))
+
+    # -- what the builders derive -----------------------------------------------------------------
+    @property
+    def contact(self) -> ContactParams:
+        """The contact law's parameters."""
+        return ContactParams(Y=self.Y, gamma_n=self.gamma_n, mu=self.mu, k_t=self.k_t)
+
+    def time_step(self) -> float:
+        """dt in s: ``dt``, or ``dt_fraction`` of two particles' collision time (`heap_dt`)."""
+        return self.dt if self.dt is not None else heap_dt(self.contact, self.density, self.dt_fraction)
+
+    def relax_time_cap(self) -> float:
+        """Cap on the relaxation time in s: ``max_relax_time``, else 0.02 s + 1e-4 s·base² (h1) and
+        0.3 s more for h2, h3 (the avalanches and rolling that follow the last drop).
+
+        The viscous normal damping takes the energy out of a vibration of frequency ω at a rate
+        ~(c/m)(ω/ω₀)²; the slowest mode of a heap of n rows has ω ≈ ω₀π/(2n), so its decay time grows
+        as n² ∝ base²: about 0.13 s per e-fold of its energy at base 100 (34 rows, c/m = γ_n·sqrt(Y/2m)
+        ≈ 3.7e3/s), and a heap at rest needs several.
+        """
+        if self.max_relax_time is not None:
+            return self.max_relax_time
+        return 0.02 + 1e-4 * self.base**2 + (0.0 if self.kind == "h1" else 0.3)
+
+    def particle_cap(self) -> int:
+        """Most particles h2/h3 pour: ``max_particles``, else 3·base²/6 (a heap at h1's 30° holds
+        base²/6, flatter heaps fewer, and particles that roll away are poured too)."""
+        return self.max_particles if self.max_particles is not None else math.ceil(self.base**2 / 6 * 3)
+
+    def rng(self) -> np.random.Generator:
+        """The build's random generator (see ``seed``, ``stream``)."""
+        if self.stream is None:
+            return np.random.default_rng(self.seed)
+        return np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(self.stream,)))
+
+    @property
+    def label(self) -> str:
+        """A short name: ``h2-base100-mu0.6-seed0`` (``-stream3`` for an ensemble member)."""
+        name = f"{self.kind}-base{self.base}-mu{self.mu:g}-seed{self.seed}"
+        return name if self.stream is None else f"{name}-stream{self.stream}"
+
+    # -- conversions ------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """The fields as a plain dict (what ``summary.json`` records as ``parameters``)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> HeapParams:
+        """Parameters from `to_dict` (or summary.json's ``parameters``); an unknown key is named."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise InvalidParameterError(
+                f"HeapParams has no field(s) {unknown}; the fields are {sorted(known)}"
+            )
+        return cls(**data)
+
+    def replace(self, **changes) -> HeapParams:
+        """A copy with ``changes`` (validated; an unknown field is named)."""
+        return self.from_dict({**self.to_dict(), **changes})

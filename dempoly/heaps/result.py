@@ -1,0 +1,237 @@
+"""The result of a heap build, `Heap`, and its folder on disk (`save`, `load`).
+
+A heap folder holds ``summary.json`` (every figure of the heap and its `HeapParams`), ``profiles.json``
+and ``profiles.csv`` (the stress along the base), ``state.npz`` (the final `Simulation`) and the
+figures ``heap.png`` and ``stress.png``. `save` stages the files and moves them into place one by one
+(`dempoly.heaps.output.staged`): an interrupted save leaves the folder as it was.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dempoly._version import __version__
+from dempoly.heaps.output import staged, write_json
+from dempoly.heaps.params import SPACING, HeapParams
+from dempoly.heaps.shape import (
+    angle_of_repose,
+    base_width,
+    bottom_layer,
+    heap_members,
+    surface_profile,
+    triangle_misfit,
+)
+from dempoly.simulation import Simulation
+from dempoly.stress import BaseProfile, base_profile, floor_forces
+
+__all__ = ["Heap", "save", "load", "compile_time"]
+
+
+def compile_time() -> float:
+    """Seconds the compiled engine took to compile or load in this process (0 if it was not used)."""
+    try:
+        from dempoly.engines import compiled
+    except ImportError:
+        return 0.0
+    return float(compiled.COMPILE_TIME or 0.0)
+
+
+@dataclass
+class Heap:
+    """A built heap: the final simulation and what the analysis needs.
+
+    Attributes
+    ----------
+    kind : ``"h1"``, ``"h2"`` or ``"h3"``.
+    sim : Simulation, the final state (`Simulation.save` writes it; `Simulation.load` reads it back).
+    params : HeapParams, every input of the build.
+    floor_level : height of the floor's surface in m (h1: the top face of the fixed row).
+    relaxation : the criterion, whether it was reached, and the kinetic energies at the end.
+    construction : what the building phase did (particles placed or dropped, steps, time).
+    wall_time_s : wall-clock time of the whole build in s.
+    """
+
+    kind: str
+    sim: Simulation
+    params: HeapParams
+    floor_level: float
+    relaxation: dict
+    construction: dict = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+    @property
+    def floor(self) -> NDArray:
+        """(N,) bool: the floor's bodies (the fixed ones); walls are floor as well."""
+        return self.sim.model.fixed.copy()
+
+    @property
+    def particles(self) -> NDArray:
+        """(N,) bool: the heap's particles, `heap_members` (held together by their contacts)."""
+        return heap_members(self.sim)
+
+    @property
+    def outside(self) -> NDArray:
+        """(N,) bool: movable particles that are not part of the heap (rolled away, fell off the floor)."""
+        return ~self.sim.model.fixed & ~self.particles
+
+    @property
+    def parameters(self) -> dict:
+        """The parameters as a dict (`HeapParams.to_dict`), with the dt and engine the build used."""
+        return {**self.params.to_dict(), "dt_s": self.sim.dt, "engine_used": self.sim.engine_name}
+
+    @property
+    def base(self) -> int:
+        return self.params.base
+
+    def total_weight(self) -> float:
+        """Σ m g of the heap's particles, in N (for the scene's thickness)."""
+        m = self.sim.model
+        return float(np.sum(m.mass[self.particles]) * np.hypot(*m.gravity))
+
+    def base_vertical_force(self) -> float:
+        """Σ of the vertical forces the floor exerts on the heap's particles, in N (`floor_forces`)."""
+        _, f = floor_forces(self.sim, bodies=self.particles)
+        return float(np.sum(f[:, 1]))
+
+    def base_horizontal_force(self) -> float:
+        """Σ of the horizontal forces the floor exerts on the heap, in N (zero for a symmetric heap)."""
+        _, f = floor_forces(self.sim, bodies=self.particles)
+        return float(np.sum(f[:, 0]))
+
+    def profile(self, bin_width: float | None = None, band_height: float | None = None) -> BaseProfile:
+        """Stress along the base (`dempoly.stress.base_profile`).
+
+        Defaults: bins of 2 lattice spacings (two particles side by side) covering the nominal base
+        ±base·d/2, and a band of 2 spacings above the floor (the lowest two rows of particles, about
+        four particles per bin).
+        """
+        bin_width = 2.0 * SPACING if bin_width is None else bin_width
+        band_height = 2.0 * SPACING if band_height is None else band_height
+        return base_profile(
+            self.sim,
+            half_width=0.5 * self.base * SPACING,
+            bin_width=bin_width,
+            floor_level=self.floor_level,
+            band_height=band_height,
+            bodies=self.particles,
+        )
+
+    def shape(self) -> dict:
+        """Slopes, base width and the departure from a triangle (`angle_of_repose`, `triangle_misfit`).
+
+        The heap's angle of repose (``summary()["angle_of_repose_deg"]``) is ``angle_height_base_deg``,
+        atan(2H/W): it uses the whole heap, so it stays meaningful for the few rows of a small heap,
+        where a fit to each flank (``angle_deg``, recorded too) has two or three points.
+        """
+        pos = self.sim.state.position[self.particles]
+        angle = angle_of_repose(pos, self.floor_level)
+        x, top = surface_profile(pos, self.floor_level)
+        misfit = triangle_misfit(x, top)
+        bottom = bottom_layer(pos, self.floor_level)
+        return {
+            **angle,
+            **misfit,
+            "base_width_particles": base_width(pos, self.floor_level) / SPACING,
+            "lowest_layer_particles": int(bottom.sum()),
+        }
+
+    def summary(self) -> dict:
+        """Everything `dempoly heap` writes to summary.json (a contract; see the CLI)."""
+        sim = self.sim
+        shape = self.shape()
+        weight = self.total_weight()
+        vertical = self.base_vertical_force()
+        return {
+            "kind": self.kind,
+            "dempoly_version": __version__,
+            "n_particles": int(np.sum(self.particles)),
+            "n_fixed": int(np.sum(sim.model.fixed)),
+            "n_outside": int(np.sum(self.outside)),
+            "total_weight": weight,
+            "total_weight_unit": "N",
+            "base_vertical_force": vertical,
+            "base_vertical_force_unit": "N",
+            "base_vertical_force_relative_error": vertical / weight - 1.0,
+            "base_horizontal_force": self.base_horizontal_force(),
+            "angle_of_repose_deg": shape["angle_height_base_deg"],
+            "shape": shape,
+            "steps": int(sim.state.step),
+            "simulated_time_s": float(sim.time),
+            "wall_time_s": float(self.wall_time_s),
+            "compile_time_s": compile_time(),
+            "relaxation": self.relaxation,
+            "relaxation_criterion_reached": bool(self.relaxation["reached"]),
+            "construction": self.construction,
+            "parameters": self.params.to_dict(),
+            "engine": sim.engine_name,
+            "integrator": self.params.integrator,
+            "dt_s": sim.dt,
+            "seed": self.params.seed,
+            "stream": self.params.stream,
+            "floor_level_m": self.floor_level,
+            "spacing_m": SPACING,
+        }
+
+
+def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
+    """Write a heap's summary, stress profiles, state and figures to the folder ``out``.
+
+    The files are staged and moved into place one by one (`dempoly.heaps.output.staged`). Returns the
+    paths written, by name (``summary``, ``profiles_json``, ``profiles_csv``, ``state``, ``heap_png``,
+    ``stress_png``).
+    """
+    out = Path(out)
+    profile = heap.profile()
+    names = {
+        "summary": "summary.json",
+        "profiles_json": "profiles.json",
+        "profiles_csv": "profiles.csv",
+        "state": "state.npz",
+    }
+    if figures:
+        names.update(heap_png="heap.png", stress_png="stress.png")
+    with staged(out) as stage:
+        write_json(stage / names["summary"], heap.summary())
+        write_json(
+            stage / names["profiles_json"],
+            {"kind": heap.kind, "seed": heap.params.seed, "stream": heap.params.stream, **profile.as_dict()},
+        )
+        with (stage / names["profiles_csv"]).open("w", newline="") as f:
+            writer = csv.writer(f)
+            # units as name suffixes, like phi_deg: x_m, S_zz_Pa, …, floor_fz_N (n_particles is a count)
+            writer.writerow(
+                [
+                    k if profile.UNITS[k] in ("deg", "1") else f"{k}_{profile.UNITS[k]}"
+                    for k in profile.COLUMNS
+                ]
+            )
+            writer.writerows(profile.rows())
+        heap.sim.save(stage / names["state"])
+        if figures:
+            from dempoly import heap_plots
+
+            heap_plots.save(heap_plots.figure_heap(heap), stage / names["heap_png"])
+            heap_plots.save(heap_plots.figure_stress(heap, profile), stage / names["stress_png"])
+    return {k: out / v for k, v in names.items()}
+
+
+def load(out: str | Path, engine: str | None = None) -> Heap:
+    """Rebuild a `Heap` from a folder written by `save` (``state.npz`` + ``summary.json``)."""
+    out = Path(out)
+    summary = json.loads((out / "summary.json").read_text())
+    sim = Simulation.load(out / "state.npz", engine=engine)
+    return Heap(
+        kind=summary["kind"],
+        sim=sim,
+        params=HeapParams.from_dict(summary["parameters"]),
+        floor_level=summary["floor_level_m"],
+        relaxation=summary["relaxation"],
+        construction=summary["construction"],
+        wall_time_s=summary["wall_time_s"],
+    )
