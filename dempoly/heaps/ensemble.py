@@ -248,7 +248,7 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
     else:
         cluster = LocalCluster(
             n_workers=min(workers, len(args)) or 1, threads_per_worker=1, processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
         )  # fmt: skip
         client = Client(cluster)
     try:

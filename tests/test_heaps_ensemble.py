@@ -1,0 +1,82 @@
+"""Ensembles (dempoly.heaps.ensemble): the same heap in-process, on a process pool and on a dask
+LocalCluster; failures reported with their parameters; Ctrl-C stops everything at once."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from dempoly.heaps import HeapParams, ensemble_params, h2, load, run_jobs
+
+SMALL = {"base": 5, "max_relax_time": 0.02}
+
+
+def _same_state(folder, heap) -> None:
+    loaded = load(folder)
+    assert np.array_equal(loaded.sim.state.q, heap.sim.state.q)
+    assert np.array_equal(loaded.sim.state.qdot, heap.sim.state.qdot)
+
+
+def test_seeds_are_streams_of_one_seed_sequence():
+    jobs = ensemble_params("h2", 3, seed=7, **SMALL)
+    assert [(p.seed, p.stream) for p in jobs] == [(7, 0), (7, 1), (7, 2)]
+    assert len({p.label for p in jobs}) == 3
+    assert len(ensemble_params("h1", 4, base=7)) == 1  # the lattice is not random
+
+
+@pytest.mark.parametrize("use_dask", [True, False], ids=["dask-local-cluster", "process-pool"])
+def test_bit_identical_in_process_and_on_workers(tmp_path, use_dask):
+    if use_dask:
+        pytest.importorskip("dask.distributed")
+    jobs = ensemble_params("h2", 2, seed=1, **SMALL)
+    lines = []
+    outcomes = run_jobs(jobs, tmp_path, workers=2, use_dask=use_dask, figures=False, report=lines.append)
+    assert all(o.ok for o in outcomes), [o.error for o in outcomes]
+    assert len(lines) == 2 and all("particles" in line for line in lines)  # one line per finished job
+    for o in outcomes:
+        _same_state(o.folder, h2(o.params))  # in-process
+        assert json.loads((o.folder / "summary.json").read_text())["stream"] == o.params.stream
+
+
+def test_a_failed_job_is_reported_and_the_others_kept(tmp_path):
+    good = HeapParams(kind="h2", seed=3, **SMALL)
+    # a time step far above the stability limit: the build stops with a named error
+    bad = HeapParams(kind="h2", seed=4, dt=1e-4, **SMALL)
+    lines = []
+    outcomes = run_jobs([good, bad], tmp_path, workers=2, use_dask=False, figures=False, report=lines.append)
+    assert outcomes[0].ok and (outcomes[0].folder / "state.npz").is_file()
+    assert not outcomes[1].ok and "TimeStepError" in outcomes[1].error
+    assert any("FAILED" in line and "'dt': 0.0001" in line for line in lines)
+
+
+def test_ctrl_c_stops_heap_all_and_its_workers(tmp_path):
+    out = tmp_path / "all"
+    cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "12", "--seeds", "6", "--workers", "2",
+           "--out", str(out)]  # fmt: skip
+    env = {**os.environ, "DEMPOLY_THREADS": "1"}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while proc.poll() is None and time.monotonic() < deadline:
+        if any((d / "summary.json").exists() for d in out.glob("h2-*")):
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, "all jobs ended before the interrupt: make them longer"
+    finished_before = {d.name for d in out.glob("h2-*") if (d / "summary.json").exists()}
+    stopped = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - stopped < 30  # at once, not after the queued jobs
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    kept = {d.name for d in out.glob("h2-*") if (d / "summary.json").exists()}
+    assert finished_before <= kept and len(kept) < 6
+    time.sleep(1.0)
+    # no worker is left computing: nothing is written after the interrupt
+    marks = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    time.sleep(3.0)
+    assert marks == {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
