@@ -189,11 +189,15 @@ def run_jobs(
             f"--scheduler {scheduler} needs dask.distributed: pip install 'dempoly[dask]'"
         )
     outcomes = [JobOutcome(p, out / p.label) for p in jobs]
-    args = [
-        (p, str(o.folder), figures, checkpoint_every, resume) for p, o in zip(jobs, outcomes, strict=True)
-    ]
+    todo = list(range(len(jobs)))
+    if resume:  # a job whose folder holds its finished heap is not run again
+        for k in list(todo):
+            outcomes[k].summary = finished_summary(outcomes[k])
+            if outcomes[k].summary is not None:
+                todo.remove(k)
+    args = [(jobs[k], str(outcomes[k].folder), figures, checkpoint_every, resume) for k in todo]
     start = time.perf_counter()
-    done = 0
+    done = len(jobs) - len(todo)
 
     def finished(k: int, summary: dict | None, error: str | None) -> None:
         nonlocal done
@@ -212,11 +216,29 @@ def run_jobs(
             line = f"FAILED ({error.strip().splitlines()[-1]}); parameters {o.params.to_dict()}"
         report(f"[{done}/{len(jobs)}, {time.perf_counter() - start:.0f} s] {o.params.label}: {line}")
 
-    if use_dask:
-        _run_dask(args, finished, scheduler, workers)
-    else:
-        _run_pool(args, finished, workers)
+    def finished_job(i: int, summary: dict | None, error: str | None) -> None:
+        finished(todo[i], summary, error)
+
+    if args and use_dask:
+        _run_dask(args, finished_job, scheduler, workers)
+    elif args:
+        _run_pool(args, finished_job, workers)
     return outcomes
+
+
+def finished_summary(outcome: JobOutcome) -> dict | None:
+    """The summary in a job's folder if it holds the finished heap of the job's parameters, else None."""
+    import json
+
+    path = outcome.folder / "summary.json"
+    if not (path.is_file() and (outcome.folder / "state.npz").is_file()):
+        return None
+    try:
+        summary = json.loads(path.read_text())
+        same = HeapParams.from_dict(summary["parameters"]) == outcome.params
+    except (ValueError, KeyError, TypeError, InvalidParameterError):
+        return None
+    return summary if same else None
 
 
 def _run_pool(args: list[tuple], finished, workers: int) -> None:

@@ -66,14 +66,16 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
     p0 = h1_0.profile()
     peak = float(np.nanmax(p0.S_zz))
     slopes = {mu: h.shape()["angle_height_base_deg"] for mu, h in h1.items()}
+    flanks = {mu: h.shape()["angle_deg"] for mu, h in h1.items()}
     out.append(
         {
             "paper": "h1: the slope is 30° by construction (§3.1)",
-            "measure": "atan(2H/W) of h1 at μ = 0, 0.3, 0.6",
-            "measured": ", ".join(f"μ = {mu:g}: {v:.3f}°" for mu, v in slopes.items()),
+            "measure": "slope of the flanks (a line fitted to each flank's outermost centres, mean of "
+            "the two) of h1 at μ = 0, 0.3, 0.6",
+            "measured": ", ".join(f"μ = {mu:g}: {v:.3f}°" for mu, v in flanks.items()),
             "criterion": f"within {CRITERIA['h1_slope_deg']}° of 30°",
-            "holds": all(abs(v - 30.0) < CRITERIA["h1_slope_deg"] for v in slopes.values()),
-            "data": slopes,
+            "holds": all(abs(v - 30.0) < CRITERIA["h1_slope_deg"] for v in flanks.values()),
+            "data": flanks,
         }
     )
     change = {}
@@ -102,7 +104,8 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
         {
             "paper": "the angles of repose of h2 and h3 are smaller than h1's, due to the impacts on the "
             "top (§3)",
-            "measure": "atan(2H/W), seed mean ± standard deviation",
+            "measure": "atan(2H/W), H the height, W the lowest layer's span (for h1 exactly 30° "
+            "only when its top row is one particle, base = 1 mod 3), seed mean ± standard deviation",
             "measured": f"h1 {slopes[0.0]:.2f}°; h2 {_fmt(angle['h2'], '°', 1)}; "
             f"h3 {_fmt(angle['h3'], '°', 1)}",
             "criterion": "seed mean + 1 std below h1's angle",
