@@ -12,7 +12,7 @@ import time
 from dempoly.errors import InvalidParameterError
 from dempoly.heaps.checkpoint import Checkpoint
 from dempoly.heaps.params import HeapParams, default_engine
-from dempoly.heaps.relaxation import Progress
+from dempoly.heaps.relaxation import Progress, relax
 from dempoly.heaps.result import Heap
 from dempoly.scene import Scene
 from dempoly.simulation import Simulation
@@ -96,6 +96,23 @@ class Build:
             self.checkpoint.save(
                 sim, phase, {**progress, "construction": self.construction, "wall_time_s": self.wall_time_s}
             )
+
+    def relax(self, sim: Simulation, movable, rows: float, bar: Progress, resumed: dict, keep: dict) -> dict:
+        """`relax` the heap with the build's settings, from where a resumed build left off (``resumed``:
+        the progress of a checkpoint in the relax phase, else empty); each checkpoint keeps ``keep``."""
+        p = self.params
+        return relax(
+            sim,
+            movable,
+            rows=rows,
+            relax_energy=p.relax_energy,
+            max_relax_time=p.relax_time_cap(),
+            relaxer=p.relaxer,
+            bar=bar,
+            start_time=resumed.get("relax_start"),
+            fire_state=resumed.get("fire"),
+            on_window=lambda state: self.checkpoint_due(sim, "relax", {**state, **keep}),
+        )
 
     def finish(self, sim: Simulation, floor_level: float, relaxation: dict) -> Heap:
         return Heap(

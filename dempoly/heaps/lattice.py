@@ -9,7 +9,6 @@ from numpy.typing import NDArray
 
 from dempoly.heaps.build import Build
 from dempoly.heaps.params import LATTICE_GAP, ROW_HEIGHT, SPACING, HeapParams, particle
-from dempoly.heaps.relaxation import relax
 from dempoly.heaps.result import Heap
 from dempoly.scene import Scene
 
@@ -77,18 +76,7 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
     cap = p.relax_time_cap()
     bar = build.progress(int(cap / sim.dt))
     try:
-        relaxation = relax(
-            sim,
-            lambda: ~sim.model.fixed,
-            rows=rows,
-            relax_energy=p.relax_energy,
-            max_relax_time=cap,
-            relaxer=p.relaxer,
-            bar=bar,
-            start_time=relax_from.get("relax_start"),
-            fire_state=relax_from.get("fire"),
-            on_window=lambda state: build.checkpoint_due(sim, "relax", state),
-        )
+        relaxation = build.relax(sim, lambda: ~sim.model.fixed, rows, bar, relax_from, {})
     finally:
         bar.close()
     return build.finish(sim, floor_level=0.5 * SPACING, relaxation=relaxation)

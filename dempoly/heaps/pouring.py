@@ -8,7 +8,6 @@ import numpy as np
 
 from dempoly.heaps.build import Build
 from dempoly.heaps.params import CIRCUMRADIUS, ROW_HEIGHT, SIDES, SPACING, HeapParams, particle
-from dempoly.heaps.relaxation import relax
 from dempoly.heaps.result import Heap
 from dempoly.heaps.shape import bottom_layer, heap_cluster, heap_members
 from dempoly.scene import Scene
@@ -149,18 +148,8 @@ def _poured(build: Build) -> Heap:
             }
         relax_from = loop if resumed_in == "relax" else {}
         rows = (build.construction["source_height_at_end_m"] - floor_level) / ROW_HEIGHT
-        relaxation = relax(
-            sim,
-            lambda: heap_members(sim),
-            rows=rows,
-            relax_energy=p.relax_energy,
-            max_relax_time=cap,
-            relaxer=p.relaxer,
-            bar=bar,
-            start_time=relax_from.get("relax_start"),
-            fire_state=relax_from.get("fire"),
-            on_window=lambda state: build.checkpoint_due(sim, "relax", {**state, "floor_level": floor_level}),
-        )
+        keep = {"floor_level": floor_level}
+        relaxation = build.relax(sim, lambda: heap_members(sim), rows, bar, relax_from, keep)
     finally:
         bar.close()
     return build.finish(sim, floor_level=floor_level, relaxation=relaxation)
