@@ -153,7 +153,8 @@ def test_h2_pours_deterministically_from_the_seed():
     a, b, c = h2(seed=5, **kwargs), h2(seed=5, **kwargs), h2(seed=6, **kwargs)
     assert a.construction["dropped"] == 2
     # the time step is that of the heap to be, not of the lone first particle
-    assert a.sim.dt == heap_dt(ContactParams(mu=0.6)) == pytest.approx(suggest_dt(two_particles()))
+    # the heaps step at t_c/20 of two particles (benchmarks/heap_dt.py), suggest_dt at t_c/50
+    assert a.sim.dt == heap_dt(ContactParams(mu=0.6)) == pytest.approx(2.5 * suggest_dt(two_particles()))
     assert np.array_equal(a.sim.state.q, b.sim.state.q)
     assert not np.array_equal(a.sim.state.q, c.sim.state.q)
     floor = a.sim.model.fixed

@@ -36,9 +36,10 @@ CRITERIA = {
 def jobs(base: int = 100, seeds: int = 8, seed: int = 0, engine: str | None = None) -> list[HeapParams]:
     """The heaps of the paper's Fig. 2 and 3: h1 at three μ, ``seeds`` heaps each of h2 and h3."""
     out = [HeapParams(kind="h1", base=base, mu=mu, engine=engine) for mu in H1_FRICTION]
-    for kind in ("h2", "h3"):
-        out += ensemble_params(kind, seeds, seed=seed, base=base, engine=engine)
-    return out
+    h2 = ensemble_params("h2", seeds, seed=seed, base=base, engine=engine)
+    h3 = ensemble_params("h3", seeds, seed=seed, base=base, engine=engine)
+    # h2 and h3 by turns: a run stopped early has as many seeds of each
+    return out + [p for pair in zip(h2, h3, strict=True) for p in pair]
 
 
 def _mean_std(values) -> dict:

@@ -17,7 +17,7 @@ from dempoly.contact import ContactParams
 from dempoly.engines import ENGINES, fastest_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import regular_polygon
-from dempoly.scene import DT_SUGGEST_FRACTION, Scene, collision_time
+from dempoly.scene import Scene, collision_time
 
 __all__ = [
     "HeapParams",
@@ -49,6 +49,12 @@ GRAVITY = 9.81  # m/s²
 # pieces of two almost collinear faces do not cancel), and the heap would start lopsided.
 LATTICE_GAP = 1e-6
 
+# The heaps' time step, from base-stress error against cost at base 30 (benchmarks/heap_dt.py, results in
+# benchmarks/results/heap-dt-xeon-2core.md): at t_c/20 h1's base stresses are within 0.05 % of the peak of
+# those at t_c/100 (the criterion: 1 %); a poured heap differs from step to step as much as from seed to
+# seed whatever the step (pouring is chaotic), and its seed statistics do not move beyond their sampling
+# error; t_c/10 blows up. t_c/20 costs 2.5 times less than `suggest_dt`'s t_c/50.
+HEAP_DT_FRACTION = 1.0 / 20.0
 KINDS = ("h1", "h2", "h3")
 RELAXERS = ("dynamic", "fire")
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
@@ -69,7 +75,7 @@ def particle(angle: float = FACE_ANGLE) -> NDArray:
     return regular_polygon(SIDES, CIRCUMRADIUS, angle)
 
 
-def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = DT_SUGGEST_FRACTION) -> float:
+def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = HEAP_DT_FRACTION) -> float:
     """Time step (s) for a heap of these particles: ``fraction`` of the collision time of two free
     12-gons meeting face to face (`dempoly.collision_time`).
 
@@ -121,7 +127,8 @@ class HeapParams:
     dt : float or None
         Time step in s; None: ``dt_fraction`` of the collision time of two particles (`heap_dt`).
     dt_fraction : float
-        See ``dt``; default `dempoly.scene.DT_SUGGEST_FRACTION` (1/50).
+        See ``dt``; default `HEAP_DT_FRACTION`, 1/20, from the heaps' error against cost (t_c/50 is
+        `dempoly.suggest_dt`'s).
     engine : str or None
         None: the fastest available. The engines agree bit for bit, so it is not a physical input.
     integrator : {"gear6", "gear6-3/20", "verlet"}
@@ -156,7 +163,7 @@ class HeapParams:
     k_t: float = 0.1
     density: float = 5000.0
     dt: float | None = None
-    dt_fraction: float = DT_SUGGEST_FRACTION
+    dt_fraction: float = HEAP_DT_FRACTION
     engine: str | None = None
     integrator: str = "gear6"
     relaxer: str = "dynamic"
