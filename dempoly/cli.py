@@ -198,7 +198,13 @@ def _paper(args: argparse.Namespace) -> int:
     out = _check_out(Path(args.out))
     jobs = paper.jobs(base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine)
     start = time.perf_counter()
-    outcomes = _run_ensemble(args, jobs, out)
+    if args.page_only:
+        from dempoly.heaps.ensemble import found_outcomes
+
+        outcomes = found_outcomes(jobs, out)
+        print(f"{sum(o.ok for o in outcomes)} of {len(jobs)} heaps found in {out.resolve()}", flush=True)
+    else:
+        outcomes = _run_ensemble(args, jobs, out)
     written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
     for name, path in written.items():
         print(f"{name}: {path.resolve()}")
@@ -316,6 +322,11 @@ def main(argv: list[str] | None = None) -> int:
         "--seed", type=int, default=0, help="root seed of numpy.random.SeedSequence (default 0)"
     )
     paper.add_argument("--engine", default=None, help="engine (default: the fastest available)")
+    paper.add_argument(
+        "--page-only",
+        action="store_true",
+        help="build nothing: write the figures and the page from the heaps already in --out",
+    )
     _add_run_options(paper)
     paper.set_defaults(func=_paper)
 

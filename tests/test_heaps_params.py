@@ -79,7 +79,8 @@ def test_caps_follow_base_not_a_copy():
 def test_time_step_is_a_fraction_of_the_collision_time():
     p = HeapParams()
     assert p.time_step() == heap_dt(p.contact, p.density)
-    assert HeapParams(dt_fraction=p.dt_fraction / 2).time_step() == pytest.approx(0.5 * p.time_step(), rel=1e-12)
+    half = HeapParams(dt_fraction=p.dt_fraction / 2)
+    assert half.time_step() == pytest.approx(0.5 * p.time_step(), rel=1e-12)
     assert HeapParams(dt=1e-6).time_step() == 1e-6
 
 

@@ -33,6 +33,7 @@ __all__ = [
     "build",
     "build_many",
     "ensemble_params",
+    "found_outcomes",
     "run_job",
     "run_jobs",
     "JobOutcome",
@@ -293,3 +294,13 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def found_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
+    """The outcomes of ``jobs`` as their folders in ``out`` hold them, building nothing: a job whose
+    folder holds its finished heap has its summary, the others the error "not built"."""
+    outcomes = [JobOutcome(p, Path(out) / p.label) for p in jobs]
+    for o in outcomes:
+        o.summary = finished_summary(o)
+        o.error = None if o.summary is not None else "not built"
+    return outcomes

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from dempoly._version import __version__
+from dempoly.errors import InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, ensemble_params
 from dempoly.heaps.output import atomic_write_text, write_json
 from dempoly.heaps.params import HeapParams
@@ -192,6 +193,11 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
     return out
 
 
+def _num(value, spec: str) -> str:
+    """``value`` formatted, or "—" where there is none (a heap too small for a slope: NaN, JSON null)."""
+    return "—" if value is None or not math.isfinite(value) else format(value, spec)
+
+
 def _dip(s_zz: np.ndarray, sem: np.ndarray) -> dict:
     n = s_zz.size
     centre = n // 2
@@ -212,6 +218,12 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
     h1 = {o.params.mu: h for o, h in heaps if o.params.kind == "h1"}
     h2 = [h for o, h in heaps if o.params.kind == "h2"]
     h3 = [h for o, h in heaps if o.params.kind == "h3"]
+    if 0.0 not in h1 or not h2 or not h3:
+        raise InvalidParameterError(
+            f"the page needs h1 at μ = 0 and at least one finished heap each of h2 and h3 in {out}; "
+            f"found h1 at μ = {sorted(h1)}, {len(h2)} of h2, {len(h3)} of h3 "
+            "(build them first: dempoly paper without --page-only)"
+        )
     found = statements(h1, h2, h3)
     fig2 = heap_plots.save(heap_plots.figure2({"h1": h1[0.0], "h2": h2[0], "h3": h3[0]}), out / "fig2.png")
     profiles = {"h1": [h1[0.0].profile()], "h2": [h.profile() for h in h2], "h3": [h.profile() for h in h3]}
@@ -225,7 +237,13 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
          "angle_deg": o.summary["angle_of_repose_deg"]}
         for o in outcomes if o.ok
     ]  # fmt: skip
+    builds = sum(r["wall_time_s"] for r in runs)
+    import os
+
+    machine = f"{os.cpu_count()} cores"
     data = {"dempoly_version": __version__, "base": base, "wall_time_s": wall_time_s,
+            "build_time_s": builds, "machine": machine, "not_built": [o.params.label for o in outcomes
+            if not o.ok and o.error == "not built"],
             "statements": found, "runs": runs,
             "failed": [o.params.label for o in outcomes if not o.ok]}  # fmt: skip
     json_path = write_json(out / "paper.json", data)
@@ -234,8 +252,9 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
         "",
         f"dempoly {__version__}; {len(runs)} heaps (h1 at μ = {', '.join(f'{m:g}' for m in h1)}; "
         f"{len(h2)} of h2, {len(h3)} of h3, μ = {h2[0].params.mu if h2 else math.nan:g}); "
-        f"{wall_time_s / 60:.1f} min of wall time in all. Criteria were fixed before the heaps were built "
-        "(`dempoly.heaps.paper.CRITERIA`).",
+        f"{builds / 60:.1f} min of build time (the heaps' wall times added up; {machine}), dt = t_c/20, "
+        "the compiled engine. The criteria were fixed before the heaps were built "
+        "(`dempoly.heaps.paper.CRITERIA`). Spreads are standard deviations over the seeds.",
         "",
         "| the paper says | measured as | measured | criterion | holds |",
         "|---|---|---|---|---|",
@@ -245,7 +264,7 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
     lines += ["", "![Fig. 2](fig2.png)", "", "![Fig. 3](fig3.png)", "", "## Runs", "",
               "| heap | particles | slope | steps | relaxation | wall time |",
               "|---|---|---|---|---|---|"]  # fmt: skip
-    lines += [f"| {r['label']} | {r['n_particles']} | {r['angle_deg']:.2f}° | {r['steps']} | "
+    lines += [f"| {r['label']} | {r['n_particles']} | {_num(r['angle_deg'], '.2f')}° | {r['steps']} | "
               f"{'reached' if r['relaxation_reached'] else 'cap'} | {r['wall_time_s']:.0f} s |"
               for r in runs]  # fmt: skip
     md = out / "paper.md"

@@ -1,0 +1,45 @@
+"""The paper command (dempoly.heaps.paper): jobs, the page with every statement, --page-only."""
+
+import json
+
+import pytest
+
+from dempoly import InvalidParameterError
+from dempoly.cli import main
+from dempoly.heaps import paper, run_jobs
+from dempoly.heaps.ensemble import found_outcomes
+
+
+def test_jobs_are_h1_at_three_mu_then_h2_h3_by_turns():
+    jobs = paper.jobs(base=20, seeds=3)
+    assert [(p.kind, p.mu) for p in jobs[:3]] == [("h1", 0.0), ("h1", 0.3), ("h1", 0.6)]
+    assert [p.kind for p in jobs[3:]] == ["h2", "h3"] * 3
+    assert [p.stream for p in jobs[3:]] == [0, 0, 1, 1, 2, 2]
+    assert all(p.base == 20 for p in jobs)
+
+
+def test_paper_page_sets_each_statement_beside_its_figure(tmp_path, capsys):
+    out = tmp_path / "paper"
+    # the paper's jobs at a tiny base, relaxed briefly (what `dempoly paper` runs, minus the time)
+    jobs = [p.replace(max_relax_time=0.01) for p in paper.jobs(base=5, seeds=2)]
+    outcomes = run_jobs(jobs, out, workers=2, use_dask=False, figures=False, report=None)
+    assert all(o.ok for o in outcomes)
+    paper.write(out, outcomes, wall_time_s=1.0)
+    data = json.loads((out / "paper.json").read_text())
+    page = (out / "paper.md").read_text()
+    assert len(data["statements"]) == 7 and len(data["runs"]) == 7
+    for s in data["statements"]:
+        assert s["paper"] in page and isinstance(s["holds"], bool)
+    for name in ("fig2.png", "fig3.png"):
+        assert (out / name).stat().st_size > 10_000
+    # the page again from what is on disk, building nothing (the same jobs: --page-only finds them)
+    (out / "paper.md").unlink()
+    again = found_outcomes(jobs, out)
+    assert [o.ok for o in again] == [True] * 7
+    found = paper.write(out, again, wall_time_s=1.0)
+    assert found["paper_md"].read_text().splitlines()[4:12] == page.splitlines()[4:12]
+
+
+def test_page_only_without_heaps_is_a_named_error(tmp_path):
+    with pytest.raises(InvalidParameterError, match="at least one finished heap"):
+        main(["paper", "--out", str(tmp_path), "--base", "5", "--seeds", "1", "--page-only"])
