@@ -38,6 +38,15 @@ class SimulationBlowUp(DempolyError, RuntimeError):
         self.bodies = tuple(int(b) for b in bodies)
         self.cause = cause
 
+    def __reduce__(self):
+        # keyword-only arguments: pickle (process pools, dask) must pass them by name, else a blow-up in
+        # a worker cannot travel back and breaks the whole pool
+        return _rebuild_blow_up, (str(self), self.step, self.bodies, self.cause)
+
+
+def _rebuild_blow_up(message: str, step: int, bodies: tuple[int, ...], cause: str) -> SimulationBlowUp:
+    return SimulationBlowUp(message, step=step, bodies=bodies, cause=cause)
+
 
 class TimeStepWarning(UserWarning):
     """The time step is above the safe fraction of the stiffest contact's collision time."""

@@ -80,3 +80,18 @@ def test_ctrl_c_stops_heap_all_and_its_workers(tmp_path):
     marks = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
     time.sleep(3.0)
     assert marks == {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+
+
+def test_a_blow_up_in_a_worker_comes_back_named(tmp_path):
+    import pickle
+
+    from dempoly import SimulationBlowUp
+
+    e = pickle.loads(pickle.dumps(SimulationBlowUp("step 3: overlap", step=3, bodies=(1, 2), cause="overlap")))
+    assert (str(e), e.step, e.bodies, e.cause) == ("step 3: overlap", 3, (1, 2), "overlap")
+    # t_c/10 blows up in a heap (benchmarks/heap_dt.py): the job fails, the pool and the other job go on
+    good = HeapParams(kind="h2", seed=3, **SMALL)
+    bad = HeapParams(kind="h2", seed=5, dt_fraction=0.1, base=8, max_relax_time=0.05)
+    outcomes = run_jobs([bad, good], tmp_path, workers=1, use_dask=False, figures=False, report=None)
+    assert outcomes[1].ok
+    assert not outcomes[0].ok and "SimulationBlowUp" in outcomes[0].error
