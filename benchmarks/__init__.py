@@ -14,6 +14,10 @@ Not part of the test run: speed is measured here and never asserted. Each run wr
 - ``end_to_end`` (only with ``--end-to-end``): building h1, h2, h3 with `dempoly.heaps` — wall time,
   steps, steps per second.
 
+Two studies run on their own: ``python -m benchmarks.heaps`` (cost of each heap, stresses when dt is
+halved) and ``python -m benchmarks.heap_dt --out STEM`` (the heap time step from base-stress error
+against cost: h1 and h2 at base 30, dt = t_c/10 … t_c/100; issue 9).
+
 Times are wall-clock medians over repeats; the CPU time of the process is recorded beside them, and
 their ratio shows how much other work shared the machine. Ratios are taken repeat by repeat within one
 run, then their median.
