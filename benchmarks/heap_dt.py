@@ -303,33 +303,34 @@ def h2_errors(records: list[dict]) -> dict:
     }
 
 
-def choose(h1_rows: list[dict] | None, h2: dict | None, finest: int) -> dict:
-    """The cheapest dt meeting the criteria that some coarser dt can meet (see the module docstring)."""
-    candidates = sorted({r["k"] for r in h1_rows or []} | {r["k"] for r in (h2 or {}).get("rows", [])})
-    candidates = [k for k in candidates if k != finest]
+def _poured_checks(data: dict, candidates: list[int]) -> tuple[dict, dict, bool]:
+    """For one poured heap: which dt built every seed, which pass, and whether the spread test can pass."""
+    built = {r["k"]: not r["failed"] and r["error_S_zz_Pa"] is not None for r in data["rows"]}
+    spread_ok = {r["k"]: built[r["k"]] and r["error_S_zz_Pa"] < data["threshold_Pa"] for r in data["rows"]}
+    meetable = any(spread_ok.get(k, False) for k in candidates)
+    ensemble_ok = {
+        r["k"]: built[r["k"]]
+        and r["mean_shift_S_zz_Pa"] <= ENSEMBLE_FACTOR * r["mean_shift_sampling_rms_if_independent_Pa"]
+        for r in data["rows"]
+    }
+    return built, spread_ok if meetable else ensemble_ok, meetable
+
+
+def choose(h1_rows: list[dict] | None, poured: dict[str, dict], finest: int) -> dict:
+    """The cheapest dt meeting the criteria (see the module docstring); ``poured``: name -> `h2_errors`."""
+    ks = {r["k"] for r in h1_rows or []}
+    for data in poured.values():
+        ks |= {r["k"] for r in data["rows"]}
+    candidates = [k for k in sorted(ks) if k != finest]
     h1_ok = {
         r["k"]: not r["failed"] and r["error_S_zz"] < H1_THRESHOLD and r["error_S_xz"] < H1_THRESHOLD
         for r in h1_rows or []
     }
-    h2_runs = {r["k"]: not r["failed"] and r["error_S_zz_Pa"] is not None for r in (h2 or {}).get("rows", [])}
-    h2_ok = (
-        {r["k"]: h2_runs[r["k"]] and r["error_S_zz_Pa"] < h2["threshold_Pa"] for r in h2["rows"]}
-        if h2
-        else {}
-    )
-    h2_meetable = any(h2_ok.get(k, False) for k in candidates)
-    h2_ensemble = {
-        r["k"]: h2_runs[r["k"]]
-        and r["mean_shift_S_zz_Pa"] <= ENSEMBLE_FACTOR * r["mean_shift_sampling_rms_if_independent_Pa"]
-        for r in (h2 or {}).get("rows", [])
-    }
+    checks = {name: _poured_checks(data, candidates) for name, data in poured.items()}
     reasons = []
     chosen = None
-    for k in candidates:  # cheapest (smallest k) first
-        # a dt at which a build failed (blew up) is never chosen
-        h2_pass = h2_ok.get(k, False) if h2_meetable else h2_ensemble.get(k, True)
-        ok = h1_ok.get(k, True) and h2_runs.get(k, True) and h2_pass
-        if ok:
+    for k in candidates:  # cheapest (smallest k) first; a dt at which a build blew up is never chosen
+        if h1_ok.get(k, True) and all(b.get(k, True) and ok.get(k, True) for b, ok, _ in checks.values()):
             chosen = k
             break
     if chosen is None:
@@ -342,8 +343,7 @@ def choose(h1_rows: list[dict] | None, h2: dict | None, finest: int) -> dict:
             f"max |ΔS_xz| = {100 * row['error_S_xz']:.3g} % of the peak S_zz "
             f"(criterion < {100 * H1_THRESHOLD:g} %)"
         )
-        coarser = [r for r in h1_rows if r["k"] < chosen]
-        for r in coarser:
+        for r in (r for r in h1_rows if r["k"] < chosen):
             if r["failed"]:
                 f = r["failed"]
                 reasons.append(
@@ -354,41 +354,58 @@ def choose(h1_rows: list[dict] | None, h2: dict | None, finest: int) -> dict:
                     f"h1 at t_c/{r['k']}: {100 * r['error_S_zz']:.3g} % / {100 * r['error_S_xz']:.3g} % "
                     f"(fails the criterion)"
                 )
-    if h2:
-        row = next(r for r in h2["rows"] if r["k"] == chosen)
-        for r in h2["rows"]:
+    for name, data in poured.items():
+        _, _, meetable = checks[name]
+        row = next((r for r in data["rows"] if r["k"] == chosen), None)
+        if row is None:
+            reasons.append(f"{name}: not run at t_c/{chosen}")
+            continue
+        for r in data["rows"]:
             if r["failed"]:
                 reasons.append(
-                    f"h2 at t_c/{r['k']}: {len(r['failed'])} of {len(r['seeds'])} seeds blew up ("
+                    f"{name} at t_c/{r['k']}: {len(r['failed'])} of {len(r['seeds'])} seeds blew up ("
                     + "; ".join(f"seed {s}: {f['cause']} at step {f['step']}" for s, f in r["failed"].items())
                     + ")"
                 )
-        ratio = row["error_S_zz_Pa"] / h2["spread_S_zz_Pa"] if row["error_S_zz_Pa"] is not None else math.nan
-        if h2_meetable:
-            reasons.append(f"h2: error {ratio:.2g} × the seed spread (criterion < {H2_SPREAD_FRACTION:.2g})")
-        else:
-            ratios = {
-                f"t_c/{r['k']}": round(r["error_S_zz_Pa"] / h2["spread_S_zz_Pa"], 3)
-                for r in h2["rows"]
-                if r["k"] != finest and r["error_S_zz_Pa"] is not None
-            }
+        ratio = row["error_S_zz_Pa"] / data["spread_S_zz_Pa"]
+        if meetable:
             reasons.append(
-                "h2: no dt meets error < spread/3: error/spread = "
-                f"{ratios} (√2 ≈ 1.41 if another dt pours an independent heap), so the criterion cannot "
-                "tell one dt from another and does not decide; the ensemble statistics are compared instead "
-                f"(mean_shift_S_zz_Pa against its sampling rms): at t_c/{chosen} the seed mean moved by "
-                f"{row['mean_shift_S_zz_Pa']:.3g} Pa rms, "
-                f"{row['mean_shift_S_zz_Pa'] / row['mean_shift_sampling_rms_if_independent_Pa']:.2g} "
-                f"× what sampling alone gives (criterion ≤ {ENSEMBLE_FACTOR:g})"
+                f"{name}: error {ratio:.2g} × the seed spread (criterion < {H2_SPREAD_FRACTION:.2g})"
             )
-    return {"k": chosen, "dt_over_t_c": 1.0 / chosen, "h2_criterion_meetable": h2_meetable, "why": reasons}
+            continue
+        ratios = {
+            f"t_c/{r['k']}": round(r["error_S_zz_Pa"] / data["spread_S_zz_Pa"], 3)
+            for r in data["rows"]
+            if r["k"] != data["finest_k"] and r["error_S_zz_Pa"] is not None
+        }
+        shift = row["mean_shift_S_zz_Pa"] / row["mean_shift_sampling_rms_if_independent_Pa"]
+        reasons.append(
+            f"{name}: no dt meets error < spread/3: error/spread = {ratios} (√2 ≈ 1.41 if another dt "
+            "pours an independent heap), so that criterion cannot tell one dt from another and does not "
+            "decide; the ensemble is compared instead: at t_c/"
+            f"{chosen} the seed mean of S_zz moved by {row['mean_shift_S_zz_Pa']:.3g} Pa rms, {shift:.2g} × "
+            f"what sampling alone gives for independent ensembles (criterion ≤ {ENSEMBLE_FACTOR:g})"
+        )
+    return {
+        "k": chosen,
+        "dt_over_t_c": 1.0 / chosen,
+        "spread_criterion_meetable": {name: checks[name][2] for name in poured},
+        "why": reasons,
+    }
+
+
+def _two_and_five(value: float, _position) -> str:
+    """Minor tick labels of a log axis at 2 and 5 times a power of ten only (the others crowd)."""
+    mantissa = value / 10 ** math.floor(math.log10(value) + 1e-9)
+    return f"{value:g}" if round(mantissa) in (2, 5) and abs(mantissa - round(mantissa)) < 1e-6 else ""
 
 
 def make_figure(results: dict):
     """Error against wall time per run, log-log, with the thresholds (a matplotlib Figure)."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
-    panels = [name for name in ("h1", "h2") if results.get(name)]
+    panels = [name for name in ("h1", "h2", "h3") if results.get(name)]
     fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.6), squeeze=False)
     for ax, name in zip(axes[0], panels, strict=True):
         data = results[name]
@@ -442,7 +459,7 @@ def make_figure(results: dict):
             ax.axhline(data["spread_S_zz_Pa"], color="C3", ls=":", label="seed spread of S_zz")
             ax.axhline(data["threshold_Pa"], color="k", ls="--", label="spread / 3")
             ax.set_title(
-                f"h2, base {data['base']}, μ = {data['mu']}, {len(data['seeds'])} seeds "
+                f"{name}, base {data['base']}, μ = {data['mu']}, {len(data['seeds'])} seeds "
                 f"({min(counts)}–{max(counts)} particles)"
             )
             ax.set_ylabel(f"rms over base bins of the difference to t_c/{data['finest_k']} (Pa)")
@@ -455,7 +472,10 @@ def make_figure(results: dict):
             ax.plot([], [], " ", label=f"t_c/{r['k']}: {what} (not plotted)")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("wall time per heap build (s), one core")
+        ax.set_xlabel("wall time per heap build (s); one numba thread, shared machine")
+        # plain numbers: a panel may span less than a decade, where 10^x labels crowd
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(FuncFormatter(_two_and_five))
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(
@@ -494,7 +514,12 @@ def h1_results(records: list[dict]) -> dict:
     }
 
 
-def analyse(h1_records: list[dict], h2_records: list[dict], h1_equal_time: list[dict] | None = None) -> dict:
+def analyse(
+    h1_records: list[dict],
+    h2_records: list[dict],
+    h1_equal_time: list[dict] | None = None,
+    h3_records: list[dict] | None = None,
+) -> dict:
     """The errors, the spread and the choice, from the run records.
 
     ``h1_equal_time``: h1 built with ``relax_energy=0``, so that every dt relaxes for the same simulated
@@ -508,10 +533,12 @@ def analyse(h1_records: list[dict], h2_records: list[dict], h1_equal_time: list[
         finest = results["h1"]["finest_k"]
     if h1_equal_time:
         results["h1_equal_time"] = h1_results(h1_equal_time)
-    if h2_records:
-        results["h2"] = {"base": h2_records[0]["base"], "mu": h2_records[0]["mu"], **h2_errors(h2_records)}
-        finest = results["h2"]["finest_k"]
-    results["chosen"] = choose(results.get("h1", {}).get("rows"), results.get("h2"), finest)
+    for name, records in (("h2", h2_records), ("h3", h3_records)):
+        if records:
+            results[name] = {"base": records[0]["base"], "mu": records[0]["mu"], **h2_errors(records)}
+            finest = max(finest, results[name]["finest_k"])
+    poured = {name: results[name] for name in ("h2", "h3") if name in results}
+    results["chosen"] = choose(results.get("h1", {}).get("rows"), poured, finest)
     return results
 
 
@@ -553,10 +580,12 @@ def markdown(results: dict) -> str:
                 f"{r['cpu_time_s']:.1f} | {r['relaxed']} | {r['error_S_zz']:.2e} | {r['error_S_xz']:.2e} |"
             )
         lines.append("")
-    if "h2" in results:
-        d = results["h2"]
+    for name in ("h2", "h3"):
+        if name not in results:
+            continue
+        d = results[name]
         lines += [
-            f"## h2, base {d['base']}, μ = {d['mu']}, seeds {d['seeds']}; seed spread of S_zz "
+            f"## {name}, base {d['base']}, μ = {d['mu']}, seeds {d['seeds']}; seed spread of S_zz "
             f"{d['spread_S_zz_Pa']:.4g} Pa ({d['spread_definition']}); peak of the seed mean "
             f"{d['peak_mean_S_zz_Pa']:.4g} Pa",
             "",
@@ -599,7 +628,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--h2-base", type=int, default=None, help="h2's base (default: --base)")
     parser.add_argument("--seeds", type=int, default=4, help="h2 seeds 0 … N−1")
     parser.add_argument("--fractions", type=int, nargs="+", default=list(FRACTIONS), help="k in dt = t_c/k")
-    parser.add_argument("--heaps", nargs="+", default=["h1", "h2"], choices=["h1", "h2"])
+    parser.add_argument("--heaps", nargs="+", default=["h1", "h2"], choices=["h1", "h2", "h3"])
+    parser.add_argument("--h3-seeds", type=int, default=4, help="h3 seeds 0 … N−1")
+    parser.add_argument("--h3-fractions", type=int, nargs="+", help="k for h3 (default: --fractions)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--machine", default="xeon-2core")
     args = parser.parse_args(argv)
@@ -620,6 +651,12 @@ def main(argv: list[str] | None = None) -> int:
             for s in range(args.seeds)
             for k in args.fractions
         ]
+    if "h3" in args.heaps:
+        jobs += [
+            {"kind": "h3", "base": h2_base, "mu": 0.6, "seed": s, "k": k}
+            for s in range(args.h3_seeds)
+            for k in args.h3_fractions or args.fractions
+        ]
     cache = args.out.parent / f"{args.out.name}-runs"
     print(f"{len(jobs)} heap builds, {args.workers} at a time; cache {cache}", flush=True)
     records = run_jobs(jobs, cache, args.workers)
@@ -633,7 +670,7 @@ def main(argv: list[str] | None = None) -> int:
         "fractions_k": args.fractions,
         "threads": os.environ.get("DEMPOLY_THREADS"),
         "workers": args.workers,
-        **analyse(h1_records, h2_records, h1_equal),
+        **analyse(h1_records, h2_records, h1_equal, [r for r in records if r["kind"] == "h3"]),
         "runs": records,
         "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
         "total_wall_time_s": time.perf_counter() - start,
