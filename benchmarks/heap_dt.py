@@ -436,7 +436,7 @@ def make_figure(results: dict):
                     )
             ax.axhline(H1_THRESHOLD * peak, color="k", ls="--", label="1 % of peak S_zz")
             ax.set_title(f"h1, base {data['base']}, μ = {data['mu']} ({data['n_particles']} particles)")
-            ax.set_ylabel(f"difference to dt = t_c/{data['finest_k']} over the base bins (Pa)")
+            ax.set_ylabel(f"max over base bins of |S(dt) − S(t_c/{data['finest_k']})| (Pa)")
             finest = next(r for r in data["rows"] if r["k"] == data["finest_k"])
             ax.axvline(finest["wall_time_s"], color="0.6", ls=":", label=f"cost of t_c/{data['finest_k']}")
         else:
@@ -457,6 +457,13 @@ def make_figure(results: dict):
             ax.plot(x, y, marker="^", ls="-.", label="rms shift of the seed mean S_zz")
             counts = [n for r in data["rows"] for n in r["n_particles"] if n is not None]
             ax.axhline(data["spread_S_zz_Pa"], color="C3", ls=":", label="seed spread of S_zz")
+            sampling = ENSEMBLE_FACTOR * math.sqrt(2.0 / len(data["seeds"])) * data["spread_S_zz_Pa"]
+            ax.axhline(
+                sampling,
+                color="C2",
+                ls=":",
+                label=f"{ENSEMBLE_FACTOR:g} × its sampling rms (mean shift limit)",
+            )
             ax.axhline(data["threshold_Pa"], color="k", ls="--", label="spread / 3")
             ax.set_title(
                 f"{name}, base {data['base']}, μ = {data['mu']}, {len(data['seeds'])} seeds "
@@ -477,7 +484,7 @@ def make_figure(results: dict):
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(FuncFormatter(_two_and_five))
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="center right" if name == "h1" else "best")
     fig.suptitle(
         "Heap time step: base-stress error against cost (compression positive); "
         f"chosen dt = t_c/{results['chosen']['k']}"
@@ -550,7 +557,15 @@ def markdown(results: dict) -> str:
         f"`heap_dt` = t_c/{results['default_k']} = {results['t_c_s'] / results['default_k']:.4g} s. "
         "Gear6 (c0 = 3/16), compiled engine, "
         f"DEMPOLY_THREADS={results['threads']}, {results['workers']} builds in parallel, nice 5, "
-        f"on a machine shared with other work (load average at the end {results['load_average_at_end']}).",
+        f"on a machine shared with other work. The builds took {results['sum_of_build_cpu_times_s']:.0f} s "
+        f"of CPU ({results['sum_of_build_wall_times_s']:.0f} s of wall time summed over builds).",
+        "",
+        "Wall times are of builds sharing two cores with other work (the CPU time of each build is "
+        "listed beside it; their ratio is the share of a core the build got). Gear6's limit for one "
+        "damped contact is 0.18 t_c (`dempoly.scene`); in a hexagonal lattice of face contacts the fastest "
+        "mode is √3 faster than a pair's (the largest eigenvalue of the lattice's dynamical matrix is 6k/m, "
+        "a free pair's 2k/m), which puts the heap's limit near 0.18/√3 ≈ 0.10 t_c: an estimate, "
+        "consistent with every heap blowing up at t_c/10.",
         "",
         f"**Chosen default: dt = t_c/{results['chosen']['k']}.** "
         + " ".join(f"{w}." for w in results["chosen"]["why"]),
@@ -673,7 +688,11 @@ def main(argv: list[str] | None = None) -> int:
         **analyse(h1_records, h2_records, h1_equal, [r for r in records if r["kind"] == "h3"]),
         "runs": records,
         "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
-        "total_wall_time_s": time.perf_counter() - start,
+        # runs taken from the cache cost this invocation nothing: the sums over the builds say what the
+        # study cost, wherever it ran
+        "this_invocation_wall_time_s": time.perf_counter() - start,
+        "sum_of_build_wall_times_s": float(sum(r["wall_time_s"] for r in records)),
+        "sum_of_build_cpu_times_s": float(sum(r["cpu_time_s"] for r in records)),
         "figure": f"{args.out.name}.png",
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
