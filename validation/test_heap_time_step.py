@@ -69,14 +69,22 @@ def _committed() -> dict | None:
         "h2_error_over_seed_spread": h2,
         "h1_wall_time_s": {f"t_c/{r['k']}": r["wall_time_s"] for r in data["h1"]["rows"]},
         "h2_mean_wall_time_s": {f"t_c/{r['k']}": r["mean_wall_time_s"] for r in data["h2"]["rows"]},
+        "h2_cpu_time_s": {f"t_c/{r['k']}": r["cpu_time_s"] for r in data["h2"]["rows"]},
+        "h2_seeds_not_relaxed": {
+            f"t_c/{r['k']}": [s for s, ok in zip(r["seeds"], r["relaxed"], strict=True) if ok is False]
+            for r in data["h2"]["rows"]
+        },
     }
 
 
 def test_work_precision_heap(report, mode):
     settings = SETTINGS[mode]
     k_default = default_k()
-    h1_k = sorted({*settings["h1_k"], k_default})
-    h2_k = sorted({*settings["h2_k"], k_default})
+    committed = _committed()
+    # the dt dempoly uses and the one the committed base-30 study recommends are both checked
+    checked = sorted({k_default} | ({round(1 / committed["chosen_dt_over_t_c"])} if committed else set()))
+    h1_k = sorted({*settings["h1_k"], *checked})
+    h2_k = sorted({*settings["h2_k"], *checked})
     with report.case(
         "work_precision.heap",
         setup=f"h1 base {settings['h1_base']} (μ = 0) and h2 base {settings['h2_base']} (μ = 0.6, seeds "
@@ -87,7 +95,8 @@ def test_work_precision_heap(report, mode):
         "error from where the relaxation criterion stops, with relax_energy = 0 (every dt relaxes to the "
         "same cap); cost: wall time of each build (two builds at a time, one numba thread each).",
         theory="h1 at μ = 0 relaxes to a dt-independent static state: its difference to the finest step "
-        "must be small and shrink with dt. A poured heap is chaotic in dt: a different dt pours a "
+        "must be small, and vanish as dt → 0 when every dt relaxes for the same time. A poured heap is "
+        "chaotic in dt: a different dt pours a "
         "different heap, so for h2 the difference is compared with the seed-to-seed spread (≈ √2 × "
         "the spread if the two are independent draws).",
     ) as case:
@@ -104,23 +113,25 @@ def test_work_precision_heap(report, mode):
         h1 = h1_errors(h1_records)
         h1_eq = h1_errors(h1_equal)
         h2 = h2_errors([r for r in records if r["kind"] == "h2"])
-        at_default = next(r for r in h1 if r["k"] == k_default)
-        h2_default = next(r for r in h2["rows"] if r["k"] == k_default)
-        h1_ok = (
-            not at_default["failed"]
-            and at_default["error_S_zz"] < H1_THRESHOLD
-            and at_default["error_S_xz"] < H1_THRESHOLD
-        )
-        h2_ok = not h2_default["failed"] and all(h2_default["relaxed"])
-        passed = h1_ok and h2_ok
+        h1_ok = {
+            f"t_c/{r['k']}": not r["failed"]
+            and r["error_S_zz"] < H1_THRESHOLD
+            and r["error_S_xz"] < H1_THRESHOLD
+            for r in h1
+            if r["k"] in checked
+        }
+        h2_ok = {f"t_c/{r['k']}": not r["failed"] for r in h2["rows"] if r["k"] in checked}
+        passed = all(h1_ok.values()) and all(h2_ok.values())
         case.record(
             measured={
                 "h1_max_dS_zz_over_peak": {f"t_c/{r['k']}": r["error_S_zz"] for r in h1},
                 "h1_max_dS_xz_over_peak": {f"t_c/{r['k']}": r["error_S_xz"] for r in h1},
-                "h2_default_all_built_and_relaxed": h2_ok,
+                "h1_below_threshold": h1_ok,
+                "h2_every_seed_built": h2_ok,
             },
-            expected=f"h1 below {H1_THRESHOLD:g} of the peak S_zz at the default t_c/{k_default}; h2 built "
-            "and relaxed at the default for every seed",
+            expected=f"at t_c/{checked} (dempoly's default t_c/{k_default} and the committed study's "
+            f"choice): h1 below {H1_THRESHOLD:g} of the peak S_zz; h2 poured without a blow-up for "
+            "every seed",
             tolerance=H1_THRESHOLD,
             passed=passed,
             details={
@@ -134,8 +145,12 @@ def test_work_precision_heap(report, mode):
                 + ", ".join(f"t_c/{r['k']}: {r['error_S_zz']:.2g}" for r in h1_eq if not r["failed"])
                 + ". For h2 the per-seed error is recorded against the spread, not asserted: two "
                 "seeds do not measure a spread (the standard deviation of n = 2 scatters by ±75 %), and a "
-                "chaotic pouring makes the ratio ≈ √2 at every dt; what is asserted is that the default "
-                "pours every seed without a blow-up and relaxes it (t_c/10 blows up or breaks the heap).",
+                "chaotic pouring makes the ratio ≈ √2 at every dt; what is asserted is that each checked dt "
+                "pours every seed without a blow-up (which dt blow up at base 30: "
+                "base_30_study_committed.why). Whether the "
+                "relaxation criterion was reached is recorded, not asserted: in the base-30 study some seeds "
+                "missed it at the finest step too (base_30_study_committed.h2_seeds_not_relaxed), so it "
+                "measures the relaxation cap (issue 9, item 2), not dt.",
                 "h1_rows": h1,
                 "h1_equal_time_rows": h1_eq,
                 "h2_seed_spread_S_zz_Pa": h2["spread_S_zz_Pa"],
@@ -148,7 +163,8 @@ def test_work_precision_heap(report, mode):
                     for r in h2["rows"]
                 },
                 "h2_rows": h2["rows"],
-                "base_30_study_committed": _committed(),
+                "base_30_study_committed": committed,
+                "h2_relaxed": {f"t_c/{r['k']}": r["relaxed"] for r in h2["rows"]},
             },
         )
         results = {
