@@ -307,7 +307,8 @@ def _poured_checks(data: dict, candidates: list[int]) -> tuple[dict, dict, bool]
     """For one poured heap: which dt built every seed, which pass, and whether the spread test can pass."""
     built = {r["k"]: not r["failed"] and r["error_S_zz_Pa"] is not None for r in data["rows"]}
     spread_ok = {r["k"]: built[r["k"]] and r["error_S_zz_Pa"] < data["threshold_Pa"] for r in data["rows"]}
-    meetable = any(spread_ok.get(k, False) for k in candidates)
+    # the heap's own reference step meets any criterion trivially (error 0): it does not count
+    meetable = any(spread_ok.get(k, False) for k in candidates if k != data["finest_k"])
     ensemble_ok = {
         r["k"]: built[r["k"]]
         and r["mean_shift_S_zz_Pa"] <= ENSEMBLE_FACTOR * r["mean_shift_sampling_rms_if_independent_Pa"]
@@ -350,9 +351,10 @@ def choose(h1_rows: list[dict] | None, poured: dict[str, dict], finest: int) -> 
                     f"h1 at t_c/{r['k']}: the build blew up ({f['cause']} check, step {f['step']})"
                 )
             else:
+                verdict = "meets" if h1_ok[r["k"]] else "fails"
                 reasons.append(
                     f"h1 at t_c/{r['k']}: {100 * r['error_S_zz']:.3g} % / {100 * r['error_S_xz']:.3g} % "
-                    f"(fails the criterion)"
+                    f"({verdict} the criterion)"
                 )
     for name, data in poured.items():
         _, _, meetable = checks[name]
@@ -368,6 +370,9 @@ def choose(h1_rows: list[dict] | None, poured: dict[str, dict], finest: int) -> 
                     + ")"
                 )
         ratio = row["error_S_zz_Pa"] / data["spread_S_zz_Pa"]
+        if chosen == data["finest_k"]:
+            reasons.append(f"{name}: t_c/{chosen} is its own reference step (nothing finer was run)")
+            continue
         if meetable:
             reasons.append(
                 f"{name}: error {ratio:.2g} × the seed spread (criterion < {H2_SPREAD_FRACTION:.2g})"
@@ -380,9 +385,9 @@ def choose(h1_rows: list[dict] | None, poured: dict[str, dict], finest: int) -> 
         }
         shift = row["mean_shift_S_zz_Pa"] / row["mean_shift_sampling_rms_if_independent_Pa"]
         reasons.append(
-            f"{name}: no dt meets error < spread/3: error/spread = {ratios} (√2 ≈ 1.41 if another dt "
-            "pours an independent heap), so that criterion cannot tell one dt from another and does not "
-            "decide; the ensemble is compared instead: at t_c/"
+            f"{name} (reference t_c/{data['finest_k']}): no dt meets error < spread/3: error/spread = "
+            f"{ratios} (√2 ≈ 1.41 if another dt pours an independent heap), so that criterion cannot "
+            "tell one dt from another and does not decide; the ensemble is compared instead: at t_c/"
             f"{chosen} the seed mean of S_zz moved by {row['mean_shift_S_zz_Pa']:.3g} Pa rms, {shift:.2g} × "
             f"what sampling alone gives for independent ensembles (criterion ≤ {ENSEMBLE_FACTOR:g})"
         )
