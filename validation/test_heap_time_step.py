@@ -14,7 +14,7 @@ the ensemble does (and by whether the pouring survives the step at all).
 
 Quick mode: h1 at base 10 at t_c/10 … t_c/100, h2 at base 8 with 2 seeds at t_c/10, t_c/20 and t_c/50
 (well under a minute on two shared cores). Full mode: the base-30 study of `benchmarks.heap_dt` (h1
-base 30, h2 base 30 with 8 seeds, t_c/10 … t_c/100; about 40 minutes of CPU). The measured base-30
+base 30, h2 base 30 with 8 seeds, t_c/10 … t_c/100; about 25 minutes of CPU). The measured base-30
 numbers of the committed benchmark (`benchmarks/results/heap-dt-xeon-2core.json`) are quoted in the
 details in both modes.
 """
