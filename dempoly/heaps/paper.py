@@ -36,7 +36,15 @@ CRITERIA = {
 
 def jobs(base: int = 100, seeds: int = 8, seed: int = 0, engine: str | None = None) -> list[HeapParams]:
     """The heaps of the paper's Fig. 2 and 3: h1 at three μ, ``seeds`` heaps each of h2 and h3."""
-    out = [HeapParams(kind="h1", base=base, mu=mu, engine=engine) for mu in H1_FRICTION]
+    # h1 at μ = 0 relaxed by FIRE: rocking frictionless 12-gons are hardly damped, and at base 100 the
+    # dynamic relaxation's bottom forces are still 2e-3 of the peak from rest when its cap (1.02 s) is
+    # reached; FIRE reaches the rest the dynamics tends to (to 1e-5 of the peak at base 30, where both
+    # converge; validation heaps.relaxation.*). At μ > 0 the rest depends on the path: the paper's
+    # dynamic relaxation, which meets the criterion there.
+    out = [
+        HeapParams(kind="h1", base=base, mu=mu, engine=engine, relaxer="fire" if mu == 0 else "dynamic")
+        for mu in H1_FRICTION
+    ]
     h2 = ensemble_params("h2", seeds, seed=seed, base=base, engine=engine)
     h3 = ensemble_params("h3", seeds, seed=seed, base=base, engine=engine)
     # h2 and h3 by turns: a run stopped early has as many seeds of each

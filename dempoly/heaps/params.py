@@ -268,9 +268,11 @@ class HeapParams:
 
     @property
     def label(self) -> str:
-        """A short name: ``h2-base100-mu0.6-seed0`` (``-stream3`` for an ensemble member)."""
+        """A short name: ``h2-base100-mu0.6-seed0`` (``-stream3`` for an ensemble member, ``-fire`` when
+        relaxed by FIRE)."""
         name = f"{self.kind}-base{self.base}-mu{self.mu:g}-seed{self.seed}"
-        return name if self.stream is None else f"{name}-stream{self.stream}"
+        name = name if self.stream is None else f"{name}-stream{self.stream}"
+        return name if self.relaxer == "dynamic" else f"{name}-{self.relaxer}"
 
     # -- conversions ------------------------------------------------------------------------------
     def to_dict(self) -> dict:
