@@ -67,11 +67,15 @@ def test_ctrl_c_stops_heap_all_and_its_workers(tmp_path):
         time.sleep(0.1)
     assert proc.poll() is None, "all jobs ended before the interrupt: make them longer"
     finished_before = {d.name for d in out.glob("h2-*") if (d / "summary.json").exists()}
+    workers = _descendants(proc.pid)
+    assert workers, "the jobs run in worker processes"
     stopped = time.monotonic()
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signal.SIGINT)  # to the main process only (a terminal's Ctrl-C reaches all)
     _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - stopped < 30  # at once, not after the queued jobs
+    assert time.monotonic() - stopped < 15  # at once, not after the running and queued jobs
     assert proc.returncode == 130, err
+    time.sleep(0.5)
+    assert not [p for p in workers if _alive(p)], "worker processes outlived the interrupt"
     assert "interrupted" in err
     kept = {d.name for d in out.glob("h2-*") if (d / "summary.json").exists()}
     assert finished_before <= kept and len(kept) < 6
@@ -87,7 +91,9 @@ def test_a_blow_up_in_a_worker_comes_back_named(tmp_path):
 
     from dempoly import SimulationBlowUp
 
-    e = pickle.loads(pickle.dumps(SimulationBlowUp("step 3: overlap", step=3, bodies=(1, 2), cause="overlap")))
+    e = pickle.loads(
+        pickle.dumps(SimulationBlowUp("step 3: overlap", step=3, bodies=(1, 2), cause="overlap"))
+    )
     assert (str(e), e.step, e.bodies, e.cause) == ("step 3: overlap", 3, (1, 2), "overlap")
     # t_c/10 blows up in a heap (benchmarks/heap_dt.py): the job fails, the pool and the other job go on
     good = HeapParams(kind="h2", seed=3, **SMALL)
@@ -95,3 +101,24 @@ def test_a_blow_up_in_a_worker_comes_back_named(tmp_path):
     outcomes = run_jobs([bad, good], tmp_path, workers=1, use_dask=False, figures=False, report=None)
     assert outcomes[1].ok
     assert not outcomes[0].ok and "SimulationBlowUp" in outcomes[0].error
+
+
+def _descendants(pid: int) -> list[int]:
+    """PIDs of the processes below ``pid`` (from /proc: Linux)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for task in os.listdir(f"/proc/{p}/task"):
+            with open(f"/proc/{p}/task/{task}/children") as f:
+                kids = [int(k) for k in f.read().split()]
+            out += kids
+            todo += kids
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False

@@ -262,6 +262,15 @@ def _run_pool(args: list[tuple], finished, workers: int) -> None:
     pool.shutdown()
 
 
+def _stop_local_workers() -> None:
+    """End this process's worker processes at once (a LocalCluster's nannies wait for running tasks;
+    a heap build runs for many minutes). Their checkpoints stay for --resume."""
+    import multiprocessing
+
+    for child in multiprocessing.active_children():
+        child.kill()
+
+
 def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) -> None:
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -289,6 +298,8 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
                     finished(k, None, traceback.format_exc())
         except KeyboardInterrupt:
             client.cancel(futures, force=True)
+            if cluster is not None:
+                _stop_local_workers()
             raise
     finally:
         client.close()
