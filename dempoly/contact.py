@@ -192,7 +192,8 @@ def pair_force(
     px, py : force point S_ij in m.
     nx, ny : unit normal from i into j.
     cix, ciy, vix, viy, wi : centre of mass (m), velocity (m/s) and angular velocity (rad/s) of i.
-    cjx, cjy, vjx, vjy, wj : the same for j (ignored for a wall, which is at rest).
+    cjx, cjy, vjx, vjy, wj : the same for j; for a wall its pivot, velocity and rotation rate (zeros for
+        a wall at rest).
     m_red : reduced mass in kg.
     xi : tangential spring before this step in N (ignored unless ``friction``).
     dt : time step in s.
@@ -203,24 +204,25 @@ def pair_force(
     Returns
     -------
     fx, fy : force on j in N (i gets −F).
-    torque_i, torque_j : torques about the centres of mass in N m (τ = r × F).
+    torque_i, torque_j : torques about the centres of mass in N m (τ = r × F); for a wall, torque_j is
+        about its pivot (no engine uses it: a wall's motion is prescribed).
     f_n : normal force F_n = F_e + F_v in N.
     xi : tangential force after this step in N (0 without friction).
     """
     rix = px - cix
     riy = py - ciy
     ri = np.sqrt(rix * rix + riy * riy)
+    rjx = px - cjx
+    rjy = py - cjy
     if wall:
-        rjx = 0.0 * rix
-        rjy = 0.0 * riy
+        # A wall's size never enters l; its velocity does: (cj, vj, wj) are its pivot, velocity and
+        # rotation rate (`dempoly.walls`). A wall at rest passes zeros, and the terms it adds to u are
+        # then exact zeros (0 − 0·r = +0), so the result is the one of a wall without motion.
         length = wall_characteristic_length(ri)
-        ux, uy = relative_velocity(vix, viy, wi, rix, riy, 0.0, 0.0, 0.0, 0.0, 0.0)
     else:
-        rjx = px - cjx
-        rjy = py - cjy
         rj = np.sqrt(rjx * rjx + rjy * rjy)
         length = characteristic_length(ri, rj, reduced)
-        ux, uy = relative_velocity(vix, viy, wi, rix, riy, vjx, vjy, wj, rjx, rjy)
+    ux, uy = relative_velocity(vix, viy, wi, rix, riy, vjx, vjy, wj, rjx, rjy)
     u_n = ux * nx + uy * ny
     f_n = elastic_force(area, length, Y) + damping_force(u_n, m_red, Y, gamma_n)
     if not tensile:

@@ -45,3 +45,7 @@ class TimeStepWarning(UserWarning):
 
 class TimeStepError(DempolyError, ValueError):
     """The time step is above the safe fraction and the simulation was asked to refuse it."""
+
+
+class MissingDependencyError(DempolyError, ImportError):
+    """An optional feature needs a package that is not installed; the message says which extra installs it."""

@@ -54,6 +54,10 @@ class NeighbourList:
     method : {"kdtree", "brute", "all"}
         ``"kdtree"``: O(N) query with scipy's cKDTree. ``"brute"``: O(N²) distance test (a check
         for the others). ``"all"``: every pair, no search at all (what two bodies need).
+    moving : (W,) bool or None
+        The kinematic walls (`dempoly.walls`). Their current vertices are passed to `candidates`; the
+        list is rebuilt when one of their vertices has moved more than skin/2 since the last build
+        too, and a body is their candidate within R + skin (both sides may use up half the skin).
     """
 
     def __init__(
@@ -63,12 +67,15 @@ class NeighbourList:
         walls: list[NDArray],
         skin: float | None = None,
         method: str = "kdtree",
+        moving: NDArray | None = None,
     ) -> None:
         self.radius = np.asarray(radius, dtype=float)
         self.fixed = np.asarray(fixed, dtype=bool)
         self.walls = walls
         self.skin = 0.1 * float(np.mean(self.radius)) if skin is None else float(skin)
         self.method = method
+        self.moving = np.zeros(len(walls), dtype=bool) if moving is None else np.asarray(moving, dtype=bool)
+        self.wall_reference: NDArray | None = None  # the walls' vertices at the last build, when some move
         self.builds = 0
         self._reference: NDArray | None = None
         self._candidates: Candidates | None = None
@@ -77,18 +84,26 @@ class NeighbourList:
         """Force a rebuild at the next call (after bodies were added or moved by hand)."""
         self._reference = None
 
-    def candidates(self, positions: NDArray) -> Candidates:
-        """Candidate pairs for bodies at ``positions`` (N, 2), rebuilt when the skin is used up."""
+    def candidates(self, positions: NDArray, walls: NDArray | None = None) -> Candidates:
+        """Candidate pairs for bodies at ``positions`` (N, 2), rebuilt when the skin is used up.
+
+        ``walls`` (W, m, 2): the walls' vertices now (m), needed when some move (``moving``).
+        """
         if self.method == "all":
             if self._candidates is None or self._reference is None:
                 self._build_all(len(positions))
                 self._reference = positions.copy()
             return self._candidates
-        if self._reference is not None:
+        moving = walls is not None and bool(self.moving.any())
+        if self._reference is not None and (not moving or self.wall_reference is not None):
             moved = positions - self._reference
-            if np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2, initial=0.0) <= (0.5 * self.skin) ** 2:
+            far = np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2, initial=0.0)
+            if moving:
+                shift = walls[self.moving] - self.wall_reference[self.moving]
+                far = max(far, np.max(shift[..., 0] ** 2 + shift[..., 1] ** 2, initial=0.0))
+            if far <= (0.5 * self.skin) ** 2:
                 return self._candidates
-        self._build(positions)
+        self._build(positions, walls if moving else None)
         return self._candidates
 
     def _build_all(self, n: int) -> None:
@@ -103,7 +118,7 @@ class NeighbourList:
             w.ravel()[wkeep].astype(np.int64),
         )
 
-    def _build(self, positions: NDArray) -> None:
+    def _build(self, positions: NDArray, walls: NDArray | None = None) -> None:
         self.builds += 1
         n = len(positions)
         reach = self.radius + 0.5 * self.skin
@@ -121,7 +136,13 @@ class NeighbourList:
         wall_i, wall = [], []
         movable = np.flatnonzero(~self.fixed)
         for w, poly in enumerate(self.walls):
-            close = movable[point_polygon_distance(positions[movable], poly) < reach[movable]]
+            if walls is not None and self.moving[w]:
+                # padded rows repeat the last vertex: a zero-length edge changes no distance
+                gap = point_polygon_distance(positions[movable], walls[w])
+                near_wall = gap < reach[movable] + 0.5 * self.skin
+            else:
+                near_wall = point_polygon_distance(positions[movable], poly) < reach[movable]
+            close = movable[near_wall]
             wall_i.append(close)
             wall.append(np.full(close.size, w))
         wall_i = np.concatenate(wall_i) if wall_i else np.zeros(0, dtype=np.int64)
@@ -134,3 +155,5 @@ class NeighbourList:
             wall[worder].astype(np.int64),
         )
         self._reference = positions.copy()
+        if walls is not None:
+            self.wall_reference = np.array(walls, dtype=float)

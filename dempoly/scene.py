@@ -13,11 +13,13 @@ from dempoly.errors import InvalidParameterError
 from dempoly.geometry import (
     bounding_radius,
     polygon_area,
+    polygon_centroid,
     polygon_second_moment,
     to_body_frame,
     validate_polygon,
 )
 from dempoly.state import Model, pad_polygons
+from dempoly.walls import WallMotion
 
 __all__ = [
     "Scene",
@@ -104,6 +106,8 @@ class Scene:
         self.thickness = _scalar("thickness", thickness, positive=True)
         self.bodies: list[BodyRecord] = []
         self.walls: list[NDArray] = []
+        # the kinematic walls' motion by wall index (dempoly.walls); walls not in it stand still
+        self.wall_motion: dict[int, WallMotion] = {}
 
     def add_body(
         self,
@@ -152,14 +156,42 @@ class Scene:
         self.bodies.append(record)
         return len(self.bodies) - 1
 
-    def add_wall(self, vertices: ArrayLike) -> int:
-        """Add a fixed convex wall, in world coordinates (m); returns the wall index w.
+    def add_wall(
+        self,
+        vertices: ArrayLike,
+        velocity: ArrayLike = (0.0, 0.0),
+        omega: float = 0.0,
+        pivot: ArrayLike | None = None,
+    ) -> int:
+        """Add a convex wall, in world coordinates (m) at t = 0; returns the wall index w.
 
         A wall is not a body (no state entry); in contact tables it appears as j = −1 − w. Its
         contacts use l = 4|r_i| (DESIGN.md §4), so its size never matters.
+
+        Parameters
+        ----------
+        vertices : (m, 2) array
+            The polygon in m, where it is at t = 0.
+        velocity : (2,) float
+            Prescribed velocity of the pivot in m/s (a kinematic wall, `dempoly.walls`).
+        omega : float
+            Prescribed rotation rate about the pivot in rad/s, counter-clockwise.
+        pivot : (2,) float or None
+            The point it turns about at t = 0 (m); None: the wall's centroid.
+
+        A wall with zero velocity and ω stands still and costs nothing extra.
         """
-        self.walls.append(validate_polygon(vertices))
-        return len(self.walls) - 1
+        polygon = validate_polygon(vertices)
+        v = _vector("wall velocity", velocity)
+        w = _scalar("wall omega", omega)
+        self.walls.append(polygon)
+        index = len(self.walls) - 1
+        if np.any(v != 0.0) or w != 0.0:
+            centre = polygon_centroid(polygon) if pivot is None else _vector("wall pivot", pivot)
+            self.wall_motion[index] = WallMotion(velocity=v, omega=w, pivot=centre)
+        elif pivot is not None:
+            _vector("wall pivot", pivot)
+        return index
 
     def __len__(self) -> int:
         return len(self.bodies)
@@ -174,6 +206,12 @@ class Scene:
             walls, wall_counts = pad_polygons(self.walls)
         else:
             walls, wall_counts = np.zeros((0, 3, 2)), np.zeros(0, dtype=np.int64)
+        n_walls = len(self.walls)
+        moves = np.zeros(n_walls, dtype=bool)
+        pivot, velocity, omega = np.zeros((n_walls, 2)), np.zeros((n_walls, 2)), np.zeros(n_walls)
+        for w, motion in self.wall_motion.items():
+            moves[w] = True
+            pivot[w], velocity[w], omega[w] = motion.pivot, motion.velocity, motion.omega
         return Model(
             vertices=vertices,
             counts=counts,
@@ -187,6 +225,11 @@ class Scene:
             wall_counts=wall_counts,
             gravity=self.gravity.copy(),
             params=self.params,
+            wall_moves=moves,
+            wall_frame=walls - pivot[:, None, :],
+            wall_pivot=pivot,
+            wall_velocity=velocity,
+            wall_omega=omega,
         )
 
 

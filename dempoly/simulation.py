@@ -47,6 +47,7 @@ from dempoly.scene import (
     collision_time,
 )
 from dempoly.state import ContactHistory, State
+from dempoly.walls import WallMotion, wall_pose, wall_speed_bound
 
 __all__ = ["Simulation"]
 
@@ -169,14 +170,36 @@ class Simulation:
         self.rotation = self._rot.size > 0 or not self.shortcuts
         self._moving = np.concatenate([(3 * self._trans[:, None] + np.arange(2)).ravel(), 3 * self._rot + 2])
         method = "all" if (self.shortcuts and m.n_bodies <= 2) else self.neighbour_method
-        self.neighbour_list = NeighbourList(m.radius, m.fixed, list(self.scene.walls), self.skin, method)
+        self.neighbour_list = NeighbourList(
+            m.radius, m.fixed, list(self.scene.walls), self.skin, method, moving=m.wall_moves
+        )
+        # Kinematic walls do work on the bodies (a drum lifts its charge): the energy bound does not hold.
+        self._energy_checked = math.isfinite(self.energy_growth) and not m.moving_walls
         self._inv_mass = m.inv_mass[:, None]
         self._smallest_radius = float(np.min(m.radius))
         self._inv_inertia = m.inv_inertia
         self._gravity = np.where(m.fixed[:, None], 0.0, m.gravity[None, :])
+        self._check_wall_speed()
+        self._wall_time = 0.0
+        self._no_wall_reference = np.zeros((0, 3, 2))
         self._last: Contacts | None = None
         self._run_constants: dict | None = None
         self._energy_reference: tuple[float, float] | None = None
+
+    def _check_wall_speed(self) -> None:
+        """A kinematic wall that moves more than a quarter of the smallest radius in one step could pass
+        through a body between two force evaluations (the bodies' own check, `_check_state`)."""
+        m = self.model
+        if not m.moving_walls:
+            return
+        speed = wall_speed_bound(m.wall_frame, m.wall_velocity, m.wall_omega)
+        w = int(np.argmax(speed))
+        if speed[w] * self.dt > 0.25 * self._smallest_radius:
+            raise InvalidParameterError(
+                f"wall {w} moves up to {speed[w] * self.dt:.3g} m per step (|v| + |ω|·reach = {speed[w]:.3g} "
+                f"m/s), more than a quarter of the smallest body's radius ({self._smallest_radius:.3g} m): "
+                f"contacts would be missed. Reduce dt (now {self.dt:.3g} s) or the wall's speed."
+            )
 
     def _check_dt(self) -> None:
         """Warn above DT_SAFE_FRACTION of t_c; refuse above DT_UNSTABLE_FRACTION (see dempoly.scene)."""
@@ -235,7 +258,7 @@ class Simulation:
         q = self._unpack(y, s.q)
         qdot = self._unpack(ydot, s.qdot)
         self.force_evaluations += 1
-        candidates = self.neighbour_list.candidates(q[:, 0:2])  # 1. broad phase
+        candidates = self._broad_phase(q)  # 1. broad phase (and the kinematic walls placed)
         geometry = self.engine.narrow_phase(q, candidates)  # 2. narrow phase
         self._check_contacts(geometry)  # 3. checks
         ev = self.engine.contact_law(  # 4. contact law
@@ -248,6 +271,13 @@ class Simulation:
         if self.rotation:
             accel[:, 2] = ev.torque * self._inv_inertia
         return self._pack(accel), ev
+
+    def _broad_phase(self, q: NDArray):
+        """Candidate pairs at ``q``; with kinematic walls, the walls placed at `_wall_time` first."""
+        if not self.model.moving_walls:
+            return self.neighbour_list.candidates(q[:, 0:2])
+        self.engine.move_walls(self._wall_time)
+        return self.neighbour_list.candidates(q[:, 0:2], self.engine.wall_world)
 
     def _accelerations_only(self, y: NDArray, ydot: NDArray) -> NDArray:
         return self._accelerations(y, ydot)[0]
@@ -289,6 +319,7 @@ class Simulation:
     # -- stepping -----------------------------------------------------------------------------------
     def _start_integrator(self) -> None:
         s = self.state
+        self._wall_time = s.step * self.dt  # Gear's start samples forces with the walls where they are
         fresh = self.integrator.init(self._pack(s.q), self._pack(s.qdot), self._accelerations_only, self.dt)
         zeros = np.zeros_like(s.q)
         fresh = {
@@ -306,6 +337,8 @@ class Simulation:
         """Advance the simulation by one time step dt (in Python, whatever the engine)."""
         s = self.state
         self._prepare()
+        # the step's force evaluation sees the walls at its end, where the predictor puts the bodies
+        self._wall_time = (s.step + 1) * self.dt
         extra = {k: self._pack(v) for k, v in s.extra.items()}
         y, ydot, extra, ev = self.integrator.step(
             self._pack(s.q), self._pack(s.qdot), extra, self._accelerations, self.dt, has_aux=True
@@ -350,7 +383,9 @@ class Simulation:
             self._take(run, k)
             done += k
             if why == compiled.REBUILD:
-                self.neighbour_list.candidates(run.qp[:, 0:2].copy())
+                # the kernel placed the walls (engine.wall_world) at the time of the step it stopped at
+                walls = self.engine.wall_world if self.model.moving_walls else None
+                self.neighbour_list.candidates(run.qp[:, 0:2].copy(), walls)
             elif why in (compiled.UNDEFINED_NORMAL, compiled.DEEP_OVERLAP):
                 self.step()  # raises the named error (or, should the checks disagree, takes the step)
                 done += 1
@@ -372,14 +407,18 @@ class Simulation:
         e0, scale = self._energy_reference
         nl = self.neighbour_list
         if nl._candidates is None:
-            nl.candidates(s.q[:, 0:2])
+            self._wall_time = s.step * self.dt
+            self._broad_phase(s.q)
+        moving = self.model.moving_walls and nl.method != "all"
         return StepRun(
             **self._run_constants,
             q=np.array(s.q, dtype=float), qdot=np.array(s.qdot, dtype=float), extra=extra,
             candidates=nl._candidates, reference=np.ascontiguousarray(nl._reference, dtype=float),
             history=s.history, first_step=s.step, dt=self.dt, max_overlap=self.max_overlap_fraction,
-            energy_check=math.isfinite(self.energy_growth), e0=float(e0),
-            allowed=float(self.energy_growth * scale) if math.isfinite(self.energy_growth) else 0.0,
+            energy_check=self._energy_checked, e0=float(e0),
+            allowed=float(self.energy_growth * scale) if self._energy_checked else 0.0,
+            moving_walls=self.model.moving_walls,
+            wall_reference=nl.wall_reference if moving else self._no_wall_reference,
             contacts=None, evaluations=0,
         )  # fmt: skip
 
@@ -448,7 +487,7 @@ class Simulation:
                 bodies=(fastest,),
                 cause="speed",
             )
-        if s.step % 16 == 0 and math.isfinite(self.energy_growth):
+        if s.step % 16 == 0 and self._energy_checked:
             e0, scale = self._energy_reference
             e = self.kinetic_energy() + self.potential_energy()
             if e - e0 > self.energy_growth * scale:
@@ -546,6 +585,16 @@ class Simulation:
         """Simulated time in s."""
         return self.state.time
 
+    def wall_vertices(self) -> list[NDArray]:
+        """Each wall's world vertices (m, 2) in m at the current time (kinematic walls where they are now)."""
+        m = self.model
+        if not m.moving_walls:
+            return [w.copy() for w in self.scene.walls]
+        world, q, qdot = np.array(m.walls, dtype=float), np.zeros((m.n_walls, 3)), np.zeros((m.n_walls, 3))
+        wall_pose(m.wall_moves, m.wall_frame, m.wall_counts, m.wall_pivot, m.wall_velocity, m.wall_omega,
+                  self.state.time, world, q, qdot)  # fmt: skip
+        return [world[w, : m.wall_counts[w]] for w in range(m.n_walls)]
+
     def contacts(self) -> Contacts:
         """The contacts open at the last force evaluation, as a `Contacts` table (a copy).
 
@@ -564,8 +613,9 @@ class Simulation:
         """A force evaluation at the current state that changes nothing (springs are not advanced)."""
         s = self.state
         self.force_evaluations += 1
+        self._wall_time = s.step * self.dt
         return self.engine.evaluate(
-            s.q, s.qdot, self.neighbour_list.candidates(s.q[:, 0:2]), s.history, self.dt,
+            s.q, s.qdot, self._broad_phase(s.q), s.history, self.dt,
             friction=self.friction, rotation=self.rotation,
         )  # fmt: skip
 
@@ -626,6 +676,10 @@ class Simulation:
             "body_flags": np.array([[r.fixed, r.rotation] for r in scene.bodies]),
             "wall_counts": np.array([len(w) for w in scene.walls], dtype=np.int64),
             "wall_vertices": np.concatenate(scene.walls) if scene.walls else np.zeros((0, 2)),
+            "wall_moving": np.array(sorted(scene.wall_motion), dtype=np.int64),
+            "wall_motion": np.array(
+                [[*w.velocity, w.omega, *w.pivot] for _, w in sorted(scene.wall_motion.items())]
+            ).reshape(-1, 5),
         }
         for k, v in s.extra.items():
             arrays[f"extra_{k}"] = v
@@ -655,6 +709,10 @@ class Simulation:
             )  # fmt: skip
         woff = np.concatenate([[0], np.cumsum(data["wall_counts"])])
         scene.walls = [data["wall_vertices"][woff[k] : woff[k + 1]].copy() for k in range(len(woff) - 1)]
+        for w, (vx, vy, omega, px, py) in zip(
+            data.get("wall_moving", ()), data.get("wall_motion", ()), strict=True
+        ):  # files of dempoly before kinematic walls have none
+            scene.wall_motion[int(w)] = WallMotion(np.array([vx, vy]), float(omega), np.array([px, py]))
         sim = cls(
             scene,
             header["dt"],

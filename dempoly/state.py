@@ -84,6 +84,9 @@ class Model:
     fixed, rotation : (N,) bool flags.
     walls : (W, m_max, 2) world-frame wall vertices in m, padded; ``wall_counts`` (W,).
     gravity : (2,) m/s².
+    wall_moves : (W,) bool: the kinematic walls (`dempoly.walls`); ``wall_frame`` (W, m_max, 2) their
+        vertices relative to the pivot at t = 0 (m), ``wall_pivot`` (W, 2) the pivot at t = 0 (m),
+        ``wall_velocity`` (W, 2) m/s, ``wall_omega`` (W,) rad/s; zeros for walls that stand still.
     """
 
     vertices: NDArray
@@ -98,6 +101,24 @@ class Model:
     wall_counts: NDArray
     gravity: NDArray
     params: object  # ContactParams; typed loosely to keep this module free of the contact law
+    wall_moves: NDArray | None = None
+    wall_frame: NDArray | None = None
+    wall_pivot: NDArray | None = None
+    wall_velocity: NDArray | None = None
+    wall_omega: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        w = self.n_walls
+        if self.wall_moves is None:  # a model built without wall motion: every wall stands still
+            self.wall_moves = np.zeros(w, dtype=bool)
+            self.wall_frame = np.array(self.walls, dtype=float)
+            self.wall_pivot, self.wall_velocity = np.zeros((w, 2)), np.zeros((w, 2))
+            self.wall_omega = np.zeros(w)
+
+    @property
+    def moving_walls(self) -> bool:
+        """True when some wall moves (the scene pays for wall motion only then)."""
+        return bool(np.any(self.wall_moves))
 
     @property
     def n_bodies(self) -> int:

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from dempoly.errors import InvalidParameterError
 from dempoly.neighbors import Candidates
 from dempoly.state import ContactHistory, Model
+from dempoly.walls import wall_pose
 
 __all__ = [
     "CONTACT_FIELDS",
@@ -172,6 +173,15 @@ class Engine:
         Body constants, walls, contact parameters.
     threads : int or None
         Threads for engines that run in parallel (the compiled one); the others run on one.
+
+    Attributes
+    ----------
+    wall_world : (W, m_max, 2)
+        The walls' world vertices (m) where the narrow phase sees them: as given, until `move_walls`
+        places the kinematic ones.
+    wall_q, wall_qdot : (W, 3)
+        Each wall's centre (its pivot, m; angle, rad) and velocity (m/s, rad/s) as a contact partner:
+        zeros for walls that stand still.
     """
 
     name = "base"
@@ -179,6 +189,17 @@ class Engine:
     def __init__(self, model: Model, threads: int | None = None) -> None:
         self.model = model
         self.threads = 1
+        self.wall_world = np.array(model.walls, dtype=float)
+        self.wall_q = np.zeros((model.n_walls, 3))
+        self.wall_qdot = np.zeros((model.n_walls, 3))
+
+    def move_walls(self, t: float) -> None:
+        """Place the kinematic walls at time ``t`` (s) (`dempoly.walls.wall_pose`)."""
+        m = self.model
+        wall_pose(
+            m.wall_moves, m.wall_frame, m.wall_counts, m.wall_pivot, m.wall_velocity, m.wall_omega,
+            float(t), self.wall_world, self.wall_q, self.wall_qdot,
+        )  # fmt: skip
 
     def narrow_phase(self, q: NDArray, candidates: Candidates) -> ContactGeometry:
         """Overlaps of the candidate pairs at coordinates ``q`` (N, 3): body pairs, then wall contacts."""

@@ -49,6 +49,7 @@ from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
 from dempoly import contact, integrators, pair_overlap
+from dempoly import walls as kinematic_walls
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.overlap import OverlapBatch
@@ -72,6 +73,7 @@ for _function in (
     pair_overlap.work_arrays,
     pair_overlap.pair_overlap,
     integrators.predict,
+    kinematic_walls.wall_pose,
 ):
     register_jitable(_function)
 # The stages of one pair's overlap are inlined into `pair_overlap` by numba itself: as calls, each
@@ -112,6 +114,7 @@ _DEPENDENCIES = [
     Path(contact.__file__),
     Path(pair_overlap.__file__),
     Path(integrators.__file__),
+    Path(kinematic_walls.__file__),
 ]
 
 # What `_run` reports in info[0] when it stops early.
@@ -253,20 +256,22 @@ def _compact(ci, cj, wi, ww, hit, slots, ii, jj, area, point, normal):
 
 @jit
 def _law(
-    n, ii, jj, area, point, normal, q, qdot, mass, keys, springs, dt,
+    n, ii, jj, area, point, normal, q, qdot, mass, wall_q, wall_qdot, keys, springs, dt,
     Y, gamma_n, mu, k_t, reduced, tensile, friction, law,
 ):  # fmt: skip
     """`dempoly.contact.pair_force` for the first ``n`` contacts into ``law`` (n, 6).
 
-    ``keys``, ``springs``: the sorted contact keys and ξ of the springs open before this step. Serial: at
+    ``wall_q``, ``wall_qdot`` (W, 3): the walls' pivots and velocities (`Engine.wall_q`). ``keys``,
+    ``springs``: the sorted contact keys and ξ of the springs open before this step. Serial: at
     ~15 ns a contact it costs less than a second parallel region per step would (h1 lattice: 0.03 ms).
     """
     for c in range(n):
         i = ii[c]
         wall = jj[c] < 0
-        if wall:
-            j = 0
-            cjx = cjy = vjx = vjy = wj = 0.0
+        if wall:  # the wall's pivot and velocity (zeros for a wall that stands still)
+            j = -1 - jj[c]
+            cjx, cjy = wall_q[j, 0], wall_q[j, 1]
+            vjx, vjy, wj = wall_qdot[j, 0], wall_qdot[j, 1], wall_qdot[j, 2]
             m_red = mass[i]
         else:
             j = jj[c]
@@ -329,7 +334,8 @@ def _sorted_history(n, ii, jj, law, keys, springs):
 def _run(
     steps, gear, corrector, dt, q, qdot, extra, move,
     body, counts, radius, mass, inv_mass, inv_inertia, gravity, has_gravity, rotation, body_area,
-    walls, wall_counts,
+    walls, wall_counts, moving_walls, wall_moves, wall_frame, wall_pivot, wall_velocity, wall_omega,
+    wall_q, wall_qdot, wall_reference,
     ci, cj, wi, ww, reference, half_skin2, check_list,
     keys, springs, n_springs,
     Y, gamma_n, mu, k_t, reduced, tensile, friction,
@@ -347,6 +353,10 @@ def _run(
     fails a check). ``n_contacts[0]`` and the contact arrays describe the last force evaluation; the
     springs (``keys``, ``springs``, ``n_springs[0]``) are those after the last step; ``info[1]`` counts
     the force evaluations.
+
+    With ``moving_walls`` the kinematic walls are placed at each step's time (`dempoly.walls.wall_pose`,
+    into ``walls``, ``wall_q``, ``wall_qdot``) before the list check, which then also asks whether a
+    moving wall's vertex left the skin since ``wall_reference`` (the walls at the last build).
     """
     nb = q.shape[0]
     w1, code1, out1, pieces1 = pair_overlap.work_arrays(max(world.shape[1], walls.shape[1]))
@@ -375,12 +385,25 @@ def _run(
                     predicted[0, b, d] = half
                     qp[b, d] = q[b, d] + dt * half
                     vp[b, d] = qdot[b, d] + dt * extra[0, b, d]
-        # 2. broad phase: is the neighbour list still valid at the predicted positions?
+        # 2. broad phase: is the neighbour list still valid at the predicted positions (and walls)?
+        if moving_walls:
+            t = (first_step + s + 1) * dt
+            kinematic_walls.wall_pose(
+                wall_moves, wall_frame, wall_counts, wall_pivot, wall_velocity, wall_omega, t,
+                walls, wall_q, wall_qdot,
+            )  # fmt: skip
         if check_list:
             moved = 0.0
             for b in range(nb):
                 dx, dy = qp[b, 0] - reference[b, 0], qp[b, 1] - reference[b, 1]
                 moved = max(moved, dx * dx + dy * dy)
+            if moving_walls:
+                for v in range(wall_moves.size):
+                    if wall_moves[v]:
+                        for k in range(walls.shape[1]):
+                            dx = walls[v, k, 0] - wall_reference[v, k, 0]
+                            dy = walls[v, k, 1] - wall_reference[v, k, 1]
+                            moved = max(moved, dx * dx + dy * dy)
             if not moved <= half_skin2:
                 info[0] = REBUILD
                 return s
@@ -408,7 +431,8 @@ def _run(
                 return s
         # 5. contact law and accumulation
         _law(
-            n, ii, jj, area, point, normal, qp, vp, mass, keys[: n_springs[0]], springs[: n_springs[0]], dt,
+            n, ii, jj, area, point, normal, qp, vp, mass, wall_q, wall_qdot, keys[: n_springs[0]],
+            springs[: n_springs[0]], dt,
             Y, gamma_n, mu, k_t, reduced, tensile, friction, law,
         )  # fmt: skip
         _accumulate(n, ii, jj, law, rotation, force, torque)
@@ -612,12 +636,11 @@ class CompiledEngine(Engine):
         self.threads = set_threads(threads)
         ensure_compiled()
         self._body = np.ascontiguousarray(model.vertices, dtype=float)
-        self._walls = np.ascontiguousarray(model.walls, dtype=float)
         self._wall_counts = np.asarray(model.wall_counts, dtype=np.int64)
         self._counts = np.asarray(model.counts, dtype=np.int64)
         self._radius = np.ascontiguousarray(model.radius, dtype=float)
         self._mass = np.ascontiguousarray(model.mass, dtype=float)
-        self._width = max(self._body.shape[1], self._walls.shape[1])
+        self._width = max(self._body.shape[1], self.wall_world.shape[1])
         self._buffers: _Buffers | None = None
 
     def _buffers_for(self, candidates, springs: int = 0) -> _Buffers:
@@ -641,7 +664,7 @@ class CompiledEngine(Engine):
             self._radius,
             c.i,
             c.j,
-            self._walls,
+            self.wall_world,
             self._wall_counts,
             c.wall_i,
             c.wall,
@@ -670,8 +693,8 @@ class CompiledEngine(Engine):
         _law(
             n, ii, jj, g.area, np.ascontiguousarray(g.point), np.ascontiguousarray(g.normal),
             np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qdot, dtype=float), self._mass,
-            keys, springs, float(dt), float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t),
-            bool(p.reduced), bool(p.tensile), bool(friction), law,
+            self.wall_q, self.wall_qdot, keys, springs, float(dt), float(p.Y), float(p.gamma_n), float(p.mu),
+            float(p.k_t), bool(p.reduced), bool(p.tensile), bool(friction), law,
         )  # fmt: skip
         force, torque = np.empty((self.model.n_bodies, 2)), np.empty(self.model.n_bodies)
         _accumulate(n, ii, jj, law, bool(rotation), force, torque)
@@ -683,7 +706,8 @@ class CompiledEngine(Engine):
         """Advance ``run`` (the state and settings of a `Simulation`) by up to ``steps`` steps in one
         compiled call; returns ``(steps done, why it stopped)`` (DONE, REBUILD, …, see `_run`)."""
         numba.set_num_threads(self.threads)
-        p = self.model.params
+        m = self.model
+        p = m.params
         c = run.candidates
         b = self._buffers_for(c, len(run.history))
         k = c.i.size + c.wall_i.size
@@ -697,7 +721,9 @@ class CompiledEngine(Engine):
             done = _run(
                 steps, run.gear, run.corrector, run.dt, run.q, run.qdot, run.extra, run.move,
                 self._body, self._counts, self._radius, self._mass, run.inv_mass, run.inv_inertia,
-                run.gravity, run.has_gravity, run.rotation, run.body_area, self._walls, self._wall_counts,
+                run.gravity, run.has_gravity, run.rotation, run.body_area, self.wall_world, self._wall_counts,
+                run.moving_walls, m.wall_moves, m.wall_frame, m.wall_pivot, m.wall_velocity, m.wall_omega,
+                self.wall_q, self.wall_qdot, run.wall_reference,
                 c.i, c.j, c.wall_i, c.wall, run.reference, run.half_skin2, run.check_list,
                 b.keys, b.springs, n_springs,
                 float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),

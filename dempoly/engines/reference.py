@@ -28,7 +28,8 @@ class ReferenceEngine(Engine):
     def narrow_phase(self, q, candidates):
         model = self.model
         world = model.body_world_vertices(q)
-        w, code, out, pieces = work_arrays(max(world.shape[1], model.walls.shape[1]))
+        walls = self.wall_world
+        w, code, out, pieces = work_arrays(max(world.shape[1], walls.shape[1]))
         rows = []
         for i, j in zip(candidates.i.tolist(), candidates.j.tolist(), strict=True):
             dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
@@ -38,9 +39,7 @@ class ReferenceEngine(Engine):
             if pair_overlap(world, i, model.counts[i], world, j, model.counts[j], w, code, out, pieces):
                 rows.append((i, j, out[0], out[1:3].copy(), out[3:5].copy()))
         for i, v in zip(candidates.wall_i.tolist(), candidates.wall.tolist(), strict=True):
-            if pair_overlap(
-                world, i, model.counts[i], model.walls, v, model.wall_counts[v], w, code, out, pieces
-            ):
+            if pair_overlap(world, i, model.counts[i], walls, v, model.wall_counts[v], w, code, out, pieces):
                 rows.append((i, -1 - v, out[0], out[1:3].copy(), out[3:5].copy()))
         if not rows:
             return ContactGeometry.empty()
@@ -55,10 +54,11 @@ class ReferenceEngine(Engine):
         torque = np.zeros(model.n_bodies)
         fn, ft = np.zeros(len(geometry)), np.zeros(len(geometry))
         g = geometry
-        for c, (i, j, key) in enumerate(zip(g.i.tolist(), g.j.tolist(), g.partner.tolist(), strict=True)):
-            wall = j < 0
-            if wall:
-                cj, vj, m_red = (0.0, 0.0), (0.0, 0.0, 0.0), model.mass[i]
+        rows = zip(g.i.tolist(), g.j.tolist(), g.wall.tolist(), g.partner.tolist(), strict=True)
+        for c, (i, j, w, key) in enumerate(rows):
+            wall = w >= 0
+            if wall:  # the wall's pivot and velocity (zeros for a wall that stands still)
+                cj, vj, m_red = self.wall_q[w, :2], self.wall_qdot[w], model.mass[i]
             else:
                 cj, vj = q[j, :2], qdot[j]
                 m_red = reduced_mass(model.mass[i], model.mass[j])

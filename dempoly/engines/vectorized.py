@@ -39,7 +39,7 @@ class NumpyEngine(Engine):
         i, j = i[near], j[near]
         body = overlap_batch(world[i], model.counts[i], world[j], model.counts[j])
         wi, w = candidates.wall_i, candidates.wall
-        wall = overlap_batch(world[wi], model.counts[wi], model.walls[w], model.wall_counts[w])
+        wall = overlap_batch(world[wi], model.counts[wi], self.wall_world[w], model.wall_counts[w])
         return ContactGeometry.from_encoded(
             np.concatenate((i[body.hit], wi[wall.hit])),
             np.concatenate((j[body.hit], -1 - w[wall.hit])),
@@ -55,9 +55,10 @@ class NumpyEngine(Engine):
         g = geometry
         is_wall = g.is_wall
         i, j = g.i, np.maximum(g.j, 0)
-        # a wall is at rest at the origin of its own frame: zero position, velocity and rotation
-        cj = np.where(is_wall[:, None], 0.0, q[j])
-        vj = np.where(is_wall[:, None], 0.0, qdot[j])
+        # a wall's partner values are its pivot and velocity (zeros for a wall that stands still)
+        w = np.maximum(g.wall, 0)
+        cj = np.where(is_wall[:, None], self.wall_q[w], q[j]) if len(self.wall_q) else q[j]
+        vj = np.where(is_wall[:, None], self.wall_qdot[w], qdot[j]) if len(self.wall_q) else qdot[j]
         m_red = np.where(is_wall, model.mass[i], reduced_mass(model.mass[i], model.mass[j]))
         xi0 = history.lookup(i, g.partner) if friction else 0.0
         rows = []

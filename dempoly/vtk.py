@@ -1,0 +1,174 @@
+"""VTK output for ParaView: particles, the contact network and the walls as a time series.
+
+`VTKWriter` is an observer (``sim.add_observer(VTKWriter("out/vtk"), every=500)``): each call writes one
+frame as three XML UnstructuredGrid files and rewrites three ``.pvd`` collections that ParaView opens as
+animations (File → Open ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``):
+
+- ``particles_NNNNN.vtu``: one polygon cell per body (world vertices, m; z = 0) with the cell data
+  ``body`` (index), ``fixed`` (0/1), ``velocity`` (m/s, 3 components, z = 0), ``omega`` (rad/s),
+  ``speed`` (m/s), ``pressure`` (Pa, compression positive: (S_xx + S_zz)/2) and ``stress`` (Pa, the
+  granular S = −σ of `dempoly.stress.particle_stress`, compression positive, as a 3×3 tensor whose third
+  row and column are zero; y in the file is the vertical z of the paper);
+- ``contacts_NNNNN.vtu``: one line cell per contact, from the centre of body i to the centre of body j
+  (to the force point for a wall), with ``i``, ``j`` (−1 for a wall), ``wall`` (−1 for body pairs), ``fn``
+  and ``ft`` (N, normal and tangential force on j), ``area`` (m²), ``point`` (the force point S_ij, m)
+  and ``normal``;
+- ``walls_NNNNN.vtu``: one polygon per wall where it is at that time (kinematic walls move), with
+  ``wall``, ``moving`` (0/1), ``velocity`` (of its pivot, m/s) and ``omega`` (rad/s).
+
+Each ``.pvd`` is rewritten after every frame (write to a temporary file, then rename), so a run that
+stops early leaves a series that opens. The files are written by meshio, a maintained pure-Python
+writer (a few hundred kB with its dependencies; VTK's own Python package is over 500 MB, too heavy for
+an optional output). Polygons of different vertex counts go into separate cell blocks, so cells are
+not in body order in general: the ``body`` and ``wall`` arrays say which is which. Install with
+``pip install 'dempoly[vtk]'``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dempoly.errors import MissingDependencyError
+from dempoly.stress import particle_stress
+
+__all__ = ["VTKWriter", "require_meshio"]
+
+KINDS = ("particles", "contacts", "walls")
+
+
+def require_meshio():
+    """The meshio module, or a `MissingDependencyError` that says how to install it."""
+    try:
+        import meshio
+    except ImportError as error:
+        raise MissingDependencyError(
+            f"VTK output needs meshio, which could not be imported ({error}); "
+            "install it with: pip install 'dempoly[vtk]'"
+        ) from error
+    return meshio
+
+
+def _xyz(a: NDArray) -> NDArray:
+    """(K, 2) → (K, 3) with z = 0 (ParaView's vectors have three components)."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    return np.column_stack((a, np.zeros(len(a))))
+
+
+def _polygon_blocks(polygons: list[NDArray], cell_data: dict[str, NDArray]):
+    """Points, meshio cell blocks grouped by vertex count, and the cell data split the same way."""
+    points = np.concatenate(polygons) if polygons else np.zeros((0, 2))
+    start = np.concatenate(([0], np.cumsum([len(p) for p in polygons])))
+    counts = np.array([len(p) for p in polygons], dtype=np.int64)
+    cells, data = [], {k: [] for k in cell_data}
+    for n in sorted(set(counts.tolist())):
+        which = np.flatnonzero(counts == n)
+        cells.append(("polygon", start[which, None] + np.arange(n)[None, :]))
+        for k, v in cell_data.items():
+            data[k].append(np.asarray(v)[which])
+    return _xyz(points), cells, data
+
+
+class VTKWriter:
+    """Observer that writes a frame of VTK files at each call (see the module docstring).
+
+    Parameters
+    ----------
+    out : str or Path
+        Folder for the ``.vtu`` frames and the three ``.pvd`` series (created if needed).
+
+    Attributes
+    ----------
+    frames : list of (time in s, frame number)
+        The frames written so far.
+    """
+
+    def __init__(self, out: str | Path) -> None:
+        self.meshio = require_meshio()
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.frames: list[tuple[float, int]] = []
+
+    def __call__(self, sim) -> None:
+        k = len(self.frames)
+        self._particles(sim, self.out / f"particles_{k:05d}.vtu")
+        self._contacts(sim, self.out / f"contacts_{k:05d}.vtu")
+        self._walls(sim, self.out / f"walls_{k:05d}.vtu")
+        self.frames.append((float(sim.time), k))
+        for kind in KINDS:
+            self._collection(kind)
+
+    def _write(self, path: Path, points, cells, cell_data) -> None:
+        mesh = self.meshio.Mesh(points, cells, cell_data=cell_data)
+        self.meshio.write(path, mesh, file_format="vtu", binary=True, compression="zlib")
+
+    def _particles(self, sim, path: Path) -> None:
+        m = sim.model
+        world = m.body_world_vertices(sim.state.q)
+        polygons = [world[b, : m.counts[b]] for b in range(m.n_bodies)]
+        granular = -particle_stress(sim)  # compression positive (DESIGN.md §1)
+        stress = np.zeros((m.n_bodies, 3, 3))
+        stress[:, :2, :2] = granular
+        v = sim.state.velocity
+        points, cells, data = _polygon_blocks(
+            polygons,
+            {
+                "body": np.arange(m.n_bodies, dtype=np.int64),
+                "fixed": m.fixed.astype(np.int64),
+                "velocity": _xyz(v),
+                "omega": sim.state.omega.copy(),
+                "speed": np.hypot(v[:, 0], v[:, 1]),
+                "pressure": 0.5 * (granular[:, 0, 0] + granular[:, 1, 1]),
+                "stress": stress.reshape(-1, 9),
+            },
+        )
+        self._write(path, points, cells, data)
+
+    def _contacts(self, sim, path: Path) -> None:
+        c = sim.contacts()
+        q = sim.state.q
+        start = q[c.i, 0:2]
+        end = np.where(c.is_wall[:, None], c.point, q[np.maximum(c.j, 0), 0:2])
+        points = _xyz(np.stack([start, end], axis=1).reshape(-1, 2))
+        lines = np.arange(2 * len(c), dtype=np.int64).reshape(-1, 2)
+        data = {
+            "i": c.i, "j": c.j, "wall": c.wall, "fn": c.fn, "ft": c.ft, "area": c.area,
+            "point": _xyz(c.point), "normal": _xyz(c.normal),
+        }  # fmt: skip
+        self._write(path, points, [("line", lines)], {k: [np.asarray(v)] for k, v in data.items()})
+
+    def _walls(self, sim, path: Path) -> None:
+        m = sim.model
+        polygons = sim.wall_vertices()
+        if not polygons:  # a file with no cells still opens; ParaView shows nothing for it
+            self._write(path, np.zeros((0, 3)), [("polygon", np.zeros((0, 3), dtype=np.int64))], {})
+            return
+        points, cells, data = _polygon_blocks(
+            polygons,
+            {
+                "wall": np.arange(m.n_walls, dtype=np.int64),
+                "moving": m.wall_moves.astype(np.int64),
+                "velocity": _xyz(m.wall_velocity),
+                "omega": m.wall_omega.copy(),
+            },
+        )
+        self._write(path, points, cells, data)
+
+    def _collection(self, kind: str) -> None:
+        rows = "\n".join(
+            f'    <DataSet timestep="{t!r}" group="" part="0" file={quoteattr(f"{kind}_{k:05d}.vtu")}/>'
+            for t, k in self.frames
+        )
+        text = (
+            '<?xml version="1.0"?>\n'
+            '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+            f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n"
+        )
+        path = self.out / f"{kind}.pvd"
+        partial = path.with_suffix(".pvd.part")
+        partial.write_text(text)
+        os.replace(partial, path)  # a reader never sees half a collection
