@@ -95,12 +95,29 @@ def test_tensile_clamp_and_reduced_length():
 
 def test_wall_contact_uses_4_ri_and_only_i():
     # i above a floor, force point 0.5 m below its centre, normal from i into the wall (down)
-    out = pair_force(1e-2, 0.0, -0.5, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 9, 9, 9, 9, 9, 2.0, 0.0, 1e-3,
+    # a wall at rest: pivot, velocity and rotation rate zero (a wall's size never enters)
+    out = pair_force(1e-2, 0.0, -0.5, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0, 2.0, 0.0, 1e-3,
                      1e3, 0.0, 0.0, 0.1, False, True, True, False)  # fmt: skip
     fx, fy, ti, tj, fn, xi = out
     assert fn == pytest.approx(1e3 * 1e-2 / 2.0)
     assert (fx, fy) == pytest.approx((0.0, -fn))  # force on the wall; i gets +fn upwards
     assert ti == pytest.approx(0.0) and tj == 0.0
+
+
+@pytest.mark.parametrize(
+    "pivot, velocity, omega, u_n",
+    [
+        ((0.0, 0.0), (0.0, 1.0), 0.0, -1.0),  # the floor rises at 1 m/s: approaching
+        ((3.0, -0.5), (0.0, 0.0), 2.0, 6.0),  # turning about a point 3 m to the right: S moves down at 6 m/s
+    ],
+    ids=["translating", "rotating"],
+)
+def test_a_moving_wall_s_velocity_at_the_force_point_enters_the_damping(pivot, velocity, omega, u_n):
+    Y, gamma, m = 1e3, 0.1, 2.0
+    at_rest_i = (0.0, 0.0, 0.0, 0.0, 0.0)
+    out = pair_force(1e-2, 0.0, -0.5, 0.0, -1.0, *at_rest_i, *pivot, *velocity, omega, m, 0.0, 1e-3,
+                     Y, gamma, 0.0, 0.1, False, True, True, False)  # fmt: skip
+    assert out[4] == pytest.approx(Y * 1e-2 / 2.0 - gamma * np.sqrt(Y * m) * u_n, rel=1e-14)
 
 
 def test_arrays_equal_scalars():
