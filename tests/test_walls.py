@@ -43,8 +43,8 @@ def test_the_pose_is_a_rigid_motion_about_the_moving_pivot():
     square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]])
     pivot, v, omega, t = np.array([1.0, 0.5]), np.array([0.3, -0.2]), 2.0, 0.7
     world, q, qdot = np.zeros((1, 4, 2)), np.zeros((1, 3)), np.zeros((1, 3))
-    wall_pose(np.array([True]), (square - pivot)[None], np.array([4]), pivot[None], v[None], np.array([omega]),
-              t, world, q, qdot)  # fmt: skip
+    moves, counts = np.array([True]), np.array([4])
+    wall_pose(moves, (square - pivot)[None], counts, pivot[None], v[None], np.array([omega]), t, world, q, qdot)
     c, s = math.cos(omega * t), math.sin(omega * t)
     expected = (square - pivot) @ np.array([[c, s], [-s, c]]) + pivot + v * t
     # a few roundings of numbers of size 1: 1e-15 m
@@ -99,8 +99,8 @@ def test_a_sliding_floor_drags_a_body_to_its_speed():
     scene = Scene(params=ContactParams(mu=mu))
     scene.add_wall([(-0.1, -1e-3), (0.1, -1e-3), (0.1, 0.0), (-0.1, 0.0)], velocity=(v, 0.0))
     side = 1e-3
-    scene.add_body([(-side / 2, -side / 2), (side / 2, -side / 2), (side / 2, side / 2), (-side / 2, side / 2)],
-                   (0.0, side / 2 - 1e-7))  # fmt: skip
+    h = side / 2
+    scene.add_body([(-h, -h), (h, -h), (h, h), (-h, h)], (0.0, h - 1e-7))
     dt = suggest_dt(scene)
     sim = Simulation(scene, dt)
     t_slip = v / (mu * 9.81)  # 4.1 ms
