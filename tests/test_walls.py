@@ -44,7 +44,8 @@ def test_the_pose_is_a_rigid_motion_about_the_moving_pivot():
     pivot, v, omega, t = np.array([1.0, 0.5]), np.array([0.3, -0.2]), 2.0, 0.7
     world, q, qdot = np.zeros((1, 4, 2)), np.zeros((1, 3)), np.zeros((1, 3))
     moves, counts = np.array([True]), np.array([4])
-    wall_pose(moves, (square - pivot)[None], counts, pivot[None], v[None], np.array([omega]), t, world, q, qdot)
+    frame = (square - pivot)[None]
+    wall_pose(moves, frame, counts, pivot[None], v[None], np.array([omega]), t, world, q, qdot)
     c, s = math.cos(omega * t), math.sin(omega * t)
     expected = (square - pivot) @ np.array([[c, s], [-s, c]]) + pivot + v * t
     # a few roundings of numbers of size 1: 1e-15 m
