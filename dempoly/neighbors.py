@@ -15,7 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["Candidates", "NeighbourList", "point_polygon_distance"]
+from dempoly.state import pad_polygons
+
+__all__ = ["Candidates", "NeighbourList", "point_polygon_distance", "point_polygons_distance"]
 
 
 @dataclass(frozen=True)
@@ -30,14 +32,24 @@ class Candidates:
 
 def point_polygon_distance(points: NDArray, polygon: NDArray) -> NDArray:
     """Distance (m) from each point (P, 2) to a convex CCW polygon (n, 2); 0 inside."""
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    ab = b - a
-    ap = points[:, None, :] - a[None, :, :]
-    t = np.clip(np.sum(ap * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0.0, 1.0)
-    closest = a[None] + t[:, :, None] * ab[None]
-    dist = np.min(np.hypot(*(points[:, None, :] - closest).transpose(2, 0, 1)), axis=1)
-    inside = np.all(ab[None, :, 0] * ap[:, :, 1] - ab[None, :, 1] * ap[:, :, 0] >= 0, axis=1)
+    return point_polygons_distance(points, np.asarray(polygon, dtype=float)[None])[:, 0]
+
+
+def point_polygons_distance(points: NDArray, polygons: NDArray) -> NDArray:
+    """Distances (P, W) in m from each point (P, 2) to each convex CCW polygon of (W, n, 2); 0 inside.
+
+    Polygons may be padded by repeating their last vertex (`dempoly.state.pad_polygons`): a zero-length
+    edge changes no distance and no inside test. All polygons at once: the wall candidates of a rebuild
+    were one call per wall, most of a drum's rebuild time.
+    """
+    a = polygons[None]  # (1, W, n, 2)
+    ab = np.roll(polygons, -1, axis=1)[None] - a
+    ap = points[:, None, None, :] - a  # (P, W, n, 2)
+    t = np.clip(np.sum(ap * ab, axis=3) / np.maximum(np.sum(ab * ab, axis=3), 1e-300), 0.0, 1.0)
+    closest = a + t[..., None] * ab
+    gap = points[:, None, None, :] - closest
+    dist = np.min(np.hypot(gap[..., 0], gap[..., 1]), axis=2)
+    inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0, axis=2)
     return np.where(inside, 0.0, dist)
 
 
@@ -76,6 +88,7 @@ class NeighbourList:
         self.method = method
         self.moving = np.zeros(len(walls), dtype=bool) if moving is None else np.asarray(moving, dtype=bool)
         self.wall_reference: NDArray | None = None  # the walls' vertices at the last build, when some move
+        self._padded_walls = pad_polygons([np.asarray(w, dtype=float) for w in walls])[0]
         self.builds = 0
         self._reference: NDArray | None = None
         self._candidates: Candidates | None = None
@@ -133,20 +146,16 @@ class NeighbourList:
         near &= ~(self.fixed[i] & self.fixed[j])
         i, j = i[near], j[near]
         order = np.lexsort((j, i))
-        wall_i, wall = [], []
         movable = np.flatnonzero(~self.fixed)
-        for w, poly in enumerate(self.walls):
-            if walls is not None and self.moving[w]:
-                # padded rows repeat the last vertex: a zero-length edge changes no distance
-                gap = point_polygon_distance(positions[movable], walls[w])
-                near_wall = gap < reach[movable] + 0.5 * self.skin
-            else:
-                near_wall = point_polygon_distance(positions[movable], poly) < reach[movable]
-            close = movable[near_wall]
-            wall_i.append(close)
-            wall.append(np.full(close.size, w))
-        wall_i = np.concatenate(wall_i) if wall_i else np.zeros(0, dtype=np.int64)
-        wall = np.concatenate(wall) if wall else np.zeros(0, dtype=np.int64)
+        polygons = self._padded_walls
+        wall_reach = np.broadcast_to(reach[movable, None], (movable.size, len(polygons)))
+        if walls is not None:
+            # kinematic walls where they are now, and within R + skin: both sides may use half the skin
+            polygons = np.where(self.moving[:, None, None], walls, polygons)
+            wall_reach = wall_reach + np.where(self.moving, 0.5 * self.skin, 0.0)
+        near_wall = point_polygons_distance(positions[movable], polygons) < wall_reach
+        row, wall = np.nonzero(near_wall)
+        wall_i = movable[row]
         worder = np.lexsort((wall, wall_i))
         self._candidates = Candidates(
             i[order].astype(np.int64),

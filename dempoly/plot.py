@@ -17,7 +17,15 @@ from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 __all__ = ["draw_packing", "save_packing"]
 
 
-def draw_packing(sim, ax=None, *, forces: bool = True, color_by: np.ndarray | None = None, cmap="viridis"):
+def draw_packing(
+    sim,
+    ax=None,
+    *,
+    forces: bool = True,
+    color_by: np.ndarray | None = None,
+    cmap="viridis",
+    color_label: str | None = None,
+):
     """Draw every body and wall of ``sim``; optionally the force network.
 
     Parameters
@@ -28,7 +36,10 @@ def draw_packing(sim, ax=None, *, forces: bool = True, color_by: np.ndarray | No
         Draw each contact as a line from centre to centre (to the force point for walls), its
         width proportional to the normal force F_n.
     color_by : (N,) array, optional
-        Colour the bodies by this quantity (e.g. pressure) instead of a flat grey.
+        Colour the bodies by this quantity (e.g. pressure) instead of a flat grey; ``color_label``
+        labels its colour bar (name and unit).
+
+    Walls are drawn where they are at the simulation's time (kinematic walls move).
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(8, 6))
@@ -41,7 +52,7 @@ def draw_packing(sim, ax=None, *, forces: bool = True, color_by: np.ndarray | No
         bodies.set_array(np.asarray(color_by))
         bodies.set_cmap(cmap)
     ax.add_collection(bodies)
-    walls = [m.walls[w, : m.wall_counts[w]] * 1e3 for w in range(m.n_walls)]
+    walls = [w * 1e3 for w in sim.wall_vertices()]
     ax.add_collection(PolyCollection(walls, facecolors="0.3", edgecolors="0.1"))
     if forces:
         c = sim.contacts()
@@ -61,7 +72,7 @@ def draw_packing(sim, ax=None, *, forces: bool = True, color_by: np.ndarray | No
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("z (mm)")
     if color_by is not None:
-        ax.figure.colorbar(bodies, ax=ax, shrink=0.7)
+        ax.figure.colorbar(bodies, ax=ax, shrink=0.7, label=color_label)
     return ax
 
 

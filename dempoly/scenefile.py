@@ -1,0 +1,719 @@
+"""Scene files: a scene, its run and its outputs described in TOML, checked before anything runs.
+
+``dempoly run scene.toml`` reads a file like this (every key but ``run.duration`` has a default; units
+are SI, angles in degrees where the key says ``_deg``; `examples/` has complete ones)::
+
+    version = 1                      # of this format (SCENE_FILE_VERSION)
+    name = "rotating drum"
+
+    [scene]
+    gravity = [0.0, -9.81]           # m/s²
+    tilt_deg = 0.0                   # gravity turned counter-clockwise: the floor becomes an incline
+    thickness = 1.0                  # m (DESIGN.md §1)
+
+    [contact]                        # dempoly.ContactParams: Y, gamma_n, mu, k_t, length, tensile
+    mu = 0.5
+
+    [run]
+    duration = 0.4                   # s
+    dt = "suggest"                   # s, or "suggest": dt_fraction × the stiffest collision time
+    dt_fraction = 0.02
+    integrator = "gear6"             # gear6 | gear6-3/20 | verlet
+    engine = "auto"                  # auto | reference | numpy | compiled
+    seed = 1                         # random packings and pours
+
+    [[walls]]                        # shape: polygon (vertices) | box (center, size, angle_deg)
+    shape = "ring"                   #        | ring (center, radius, thickness, segments)
+    center = [0.0, 0.0]
+    radius = 6e-3
+    omega = 3.0                      # rad/s about pivot (a ring's centre; else the wall's centroid)
+    velocity = [0.0, 0.0]            # m/s
+
+    [[bodies]]                       # placement: single (position) | lattice | random | pour
+    placement = "random"
+    sides = 12                       # a regular polygon of circumradius `radius` (m) ...
+    radius = 0.5e-3                  # ... or vertices = [[x, y], ...] about any origin
+    count = 40
+    region = [-5.5e-3, -5.5e-3, 5.5e-3, 0.0]   # x0, y0, x1, y1 (m)
+    inside = {center = [0.0, 0.0], radius = 5.4e-3}
+
+    [output]
+    frames = 40                      # snapshots over the run: VTK frames, film frames, measure series
+    vtk = true                       # a .pvd series in <out>/vtk
+    film = "drum.mp4"                # or .gif, or "" for none
+    film_field = "speed"             # speed | pressure | omega | none
+    figures = true                   # final.png (packing, force network, pressure) and measures.png
+
+    [measures]                       # dempoly.measures, recorded at every frame and at the end
+    bed_angle = {center = [0.0, 0.0]}
+
+`load_scene_file` parses and checks the whole file (unknown keys, types, ranges, shapes — a
+`SceneFileError` names the key, e.g. ``bodies[1].sides``, and says what is allowed), builds the
+`Scene` (polygons are checked by `dempoly.geometry`), and returns a `SceneSpec`; `run_scene` runs it and
+writes ``summary.json``, ``state.npz``, ``frames.npz``, the figures, the film and the VTK series to the
+output folder. Overrides (``--set run.duration=0.05``) change the parsed file before it is checked.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dempoly._version import __version__
+from dempoly.contact import ContactParams
+from dempoly.errors import DempolyError, InvalidParameterError
+from dempoly.geometry import bounding_radius, regular_polygon, to_body_frame
+from dempoly.measures import MEASURES
+from dempoly.neighbors import point_polygon_distance
+from dempoly.scene import Scene, collision_time
+
+__all__ = [
+    "SCENE_FILE_VERSION",
+    "RunResult",
+    "SceneFileError",
+    "SceneSpec",
+    "load_scene_file",
+    "parse_override",
+    "run_scene",
+]
+
+SCENE_FILE_VERSION = 1
+INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
+ENGINES = ("auto", "reference", "numpy", "compiled")
+WALL_SHAPES = ("polygon", "box", "ring")
+PLACEMENTS = ("single", "lattice", "random", "pour")
+FILM_FIELDS = ("speed", "pressure", "omega", "none")
+# Random packings: attempts per body before giving up (the region is too full).
+RANDOM_ATTEMPTS = 2000
+
+
+class SceneFileError(InvalidParameterError):
+    """A scene file is not valid: the message names the file, the key and what is allowed."""
+
+
+class _Table:
+    """One TOML table being checked: typed getters that name the key, and a check for unknown keys."""
+
+    def __init__(self, data, where: str, file: str) -> None:
+        self.file, self.where = file, where
+        if not isinstance(data, dict):
+            self.fail(where, f"must be a table, got {type(data).__name__} {data!r}")
+        self.data, self.used = data, set()
+
+    def key(self, name: str) -> str:
+        return f"{self.where}.{name}" if self.where else name
+
+    def fail(self, key: str, what: str):
+        raise SceneFileError(f"{self.file}: {key}: {what}")
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def get(self, name: str, default=None, required: bool = False):
+        self.used.add(name)
+        if name not in self.data:
+            if required:
+                self.fail(self.key(name), "is required")
+            return default
+        return self.data[name]
+
+    def number(self, name, default=None, *, required=False, positive=False, minimum=None) -> float:
+        v = self.get(name, default, required)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            self.fail(self.key(name), f"must be a finite number, got {v!r}")
+        if positive and not v > 0:
+            self.fail(self.key(name), f"must be > 0, got {v!r}")
+        if minimum is not None and v < minimum:
+            self.fail(self.key(name), f"must be >= {minimum}, got {v!r}")
+        return float(v)
+
+    def integer(self, name, default=None, *, required=False, minimum=None) -> int:
+        v = self.get(name, default, required)
+        if isinstance(v, bool) or not isinstance(v, int):
+            self.fail(self.key(name), f"must be a whole number, got {v!r}")
+        if minimum is not None and v < minimum:
+            self.fail(self.key(name), f"must be a whole number >= {minimum}, got {v!r}")
+        return v
+
+    def choice(self, name, choices, default=None, *, required=False) -> str:
+        v = self.get(name, default, required)
+        if v not in choices:
+            self.fail(self.key(name), f"must be one of {list(choices)}, got {v!r}")
+        return v
+
+    def boolean(self, name, default=None) -> bool:
+        v = self.get(name, default)
+        if not isinstance(v, bool):
+            self.fail(self.key(name), f"must be true or false, got {v!r}")
+        return v
+
+    def string(self, name, default="") -> str:
+        v = self.get(name, default)
+        if not isinstance(v, str):
+            self.fail(self.key(name), f"must be a string, got {v!r}")
+        return v
+
+    def vector(self, name, default=None, *, size=2, required=False) -> NDArray | None:
+        v = self.get(name, default, required)
+        if v is None:
+            return None
+        ok = isinstance(v, list | tuple) and len(v) == size
+        ok = ok and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
+        )
+        if not ok:
+            self.fail(self.key(name), f"must be a list of {size} finite numbers, got {v!r}")
+        return np.array(v, dtype=float)
+
+    def points(self, name, *, required=False) -> NDArray | None:
+        v = self.get(name, None, required)
+        if v is None:
+            return None
+        if not isinstance(v, list) or len(v) < 3:
+            self.fail(self.key(name), f"must be a list of at least 3 [x, y] points (m), got {v!r}")
+        for k, p in enumerate(v):
+            ok = isinstance(p, list) and len(p) == 2
+            ok = ok and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in p
+            )
+            if not ok:
+                self.fail(f"{self.key(name)}[{k}]", f"must be [x, y], two finite numbers (m), got {p!r}")
+        return np.array(v, dtype=float)
+
+    def table(self, name, required=False) -> _Table | None:
+        v = self.get(name, None, required)
+        return None if v is None else _Table(v, self.key(name), self.file)
+
+    def done(self) -> None:
+        """Unknown keys are errors (a misspelt key would otherwise be ignored silently)."""
+        extra = sorted(set(self.data) - self.used)
+        if extra:
+            self.fail(
+                self.key(extra[0]), f"is not a known key here; the keys allowed are {sorted(self.used)}"
+            )
+
+
+@dataclass
+class Pour:
+    """Bodies added during the run from a source (m) every ``interval`` s, while the source is free."""
+
+    vertices: NDArray
+    count: int
+    source: NDArray
+    interval: float
+    velocity: NDArray
+    spread: float
+    density: float
+    added: int = 0
+
+
+@dataclass
+class SceneSpec:
+    """A checked scene file: the scene, the run settings, pours, outputs and measures.
+
+    Attributes
+    ----------
+    scene : Scene
+        Bodies placed at t = 0 and the walls.
+    name, source : the scene's name and the file it came from.
+    duration : s; ``dt`` in s (resolved from ``"suggest"``); ``integrator``, ``engine``, ``seed``.
+    pours : bodies to add during the run.
+    output : dict of the [output] settings (frames, vtk, film, film_field, figures, dir).
+    measures : {name: parameters} from [measures].
+    raw : the parsed file after overrides (written into summary.json).
+    """
+
+    scene: Scene
+    name: str
+    source: str
+    duration: float
+    dt: float
+    integrator: str
+    engine: str
+    seed: int
+    pours: list[Pour]
+    output: dict
+    measures: dict
+    raw: dict = field(default_factory=dict)
+
+
+def parse_override(text: str) -> tuple[list, object]:
+    """``"run.duration=0.05"`` → (["run", "duration"], 0.05); list indices as numbers (``bodies.0.count``).
+
+    The value is read as a TOML value (numbers, true/false, [lists], "strings"); a bare word is a string.
+    """
+    if "=" not in text:
+        raise SceneFileError(f"--set {text!r}: use KEY=VALUE, e.g. run.duration=0.05")
+    key, value = text.split("=", 1)
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value
+    path = [int(p) if p.isdigit() else p for p in key.strip().split(".")]
+    return path, parsed
+
+
+def _apply(raw: dict, path: list, value, file: str) -> None:
+    node = raw
+    for depth, part in enumerate(path[:-1]):
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            where = ".".join(str(p) for p in path[: depth + 1])
+            raise SceneFileError(
+                f"{file}: override {'.'.join(map(str, path))}: {where} is not in the file"
+            ) from None
+    last = path[-1]
+    if isinstance(node, list) and not (isinstance(last, int) and last < len(node)):
+        raise SceneFileError(f"{file}: override {'.'.join(map(str, path))}: no list item {last}")
+    node[last] = value
+
+
+def load_scene_file(path: str | Path, overrides: list[str] | None = None) -> SceneSpec:
+    """Parse, check and build the scene file at ``path`` (see the module docstring).
+
+    Raises
+    ------
+    SceneFileError
+        For TOML syntax errors and every key with a wrong name, type or value, naming it.
+    """
+    path = Path(path)
+    file = str(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneFileError(f"{file}: no such scene file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise SceneFileError(f"{file}: not valid TOML: {error}") from None
+    for text in overrides or []:
+        _apply(raw, *parse_override(text), file)
+    return _build(copy.deepcopy(raw), file, path.stem, raw)
+
+
+def _build(data: dict, file: str, stem: str, raw: dict) -> SceneSpec:
+    top = _Table(data, "", file)
+    version = top.integer("version", SCENE_FILE_VERSION)
+    if version != SCENE_FILE_VERSION:
+        top.fail("version", f"this dempoly reads scene files of version {SCENE_FILE_VERSION}, got {version}")
+    name = top.string("name", stem)
+    top.string("description", "")
+
+    sc = top.table("scene") or _Table({}, "scene", file)
+    gravity = sc.vector("gravity", [0.0, -9.81])
+    tilt = math.radians(sc.number("tilt_deg", 0.0))
+    c, s = math.cos(tilt), math.sin(tilt)
+    gravity = np.array([c * gravity[0] - s * gravity[1], s * gravity[0] + c * gravity[1]])
+    thickness = sc.number("thickness", 1.0, positive=True)
+    sc.done()
+
+    ct = top.table("contact") or _Table({}, "contact", file)
+    params = {}
+    for key in ("Y", "gamma_n", "mu", "k_t"):
+        if ct.has(key):
+            params[key] = ct.number(key)
+    if ct.has("length"):
+        params["length"] = ct.choice("length", ("paper", "reduced"))
+    if ct.has("tensile"):
+        params["tensile"] = ct.boolean("tensile")
+    ct.done()
+    try:
+        contact = ContactParams(**params)
+    except InvalidParameterError as error:
+        raise SceneFileError(f"{file}: contact: {error}") from None
+    scene = Scene(gravity=gravity, params=contact, thickness=thickness)
+
+    rn = top.table("run", required=True)
+    duration = rn.number("duration", required=True, positive=True)
+    dt_value = rn.get("dt", "suggest")
+    dt_fraction = rn.number("dt_fraction", 0.02, positive=True)
+    if dt_value != "suggest":
+        dt_value = rn.number("dt", positive=True)
+    integrator = rn.choice("integrator", INTEGRATORS, "gear6")
+    engine = rn.choice("engine", ENGINES, "auto")
+    seed = rn.integer("seed", 1, minimum=0)
+    rn.done()
+    rng = np.random.default_rng(seed)
+
+    walls = top.get("walls", [])
+    if not isinstance(walls, list):
+        top.fail("walls", "must be an array of tables: [[walls]]")
+    for k, entry in enumerate(walls):
+        _add_walls(scene, _Table(entry, f"walls[{k}]", file))
+
+    bodies = top.get("bodies", [])
+    if not isinstance(bodies, list) or not bodies:
+        top.fail("bodies", "needs at least one [[bodies]] table")
+    pours = []
+    for k, entry in enumerate(bodies):
+        pour = _add_bodies(scene, _Table(entry, f"bodies[{k}]", file), rng)
+        if pour is not None:
+            pours.append(pour)
+    if not scene.bodies and pours:
+        top.fail("bodies", "a pour needs at least one body placed at t = 0 (e.g. a fixed one) to start from")
+
+    out = top.table("output") or _Table({}, "output", file)
+    output = {
+        "dir": out.string("dir", ""),
+        "frames": out.integer("frames", 40, minimum=1),
+        "vtk": out.boolean("vtk", True),
+        "film": out.string("film", ""),
+        "film_field": out.choice("film_field", FILM_FIELDS, "speed"),
+        "fps": out.number("fps", 20.0, positive=True),
+        "figures": out.boolean("figures", True),
+    }
+    if output["film"] and Path(output["film"]).suffix not in (".mp4", ".gif"):
+        out.fail("output.film", f"must end in .mp4 or .gif (or be empty for no film), got {output['film']!r}")
+    out.done()
+
+    ms = top.table("measures") or _Table({}, "measures", file)
+    measures = {}
+    for mname in list(ms.data):
+        if mname not in MEASURES:
+            ms.fail(ms.key(mname), f"is not a known measure; choose from {sorted(MEASURES)}")
+        _, _, wanted = MEASURES[mname]
+        value = ms.get(mname)
+        if not wanted:
+            if value is not True:
+                ms.fail(ms.key(mname), "takes no parameters: write `= true`")
+            measures[mname] = {}
+            continue
+        if len(wanted) == 1 and isinstance(value, int | float) and not isinstance(value, bool):
+            value = {wanted[0]: value}
+        t = _Table(value, ms.key(mname), file)
+        args = {}
+        for p in wanted:
+            args[p] = t.vector(p, required=True).tolist() if p == "center" else t.number(p, required=True)
+        t.done()
+        measures[mname] = args
+    ms.done()
+    top.done()
+
+    if dt_value == "suggest":
+        t_c = collision_time(scene) if any(not b.fixed for b in scene.bodies) else math.inf
+        if not math.isfinite(t_c):
+            # only fixed bodies at t = 0 (a pour fills the scene): the poured bodies set the time scale
+            probe = Scene(gravity=gravity, params=contact, thickness=thickness)
+            for p in pours:
+                probe.add_body(p.vertices, (0.0, 0.0), density=p.density)
+            t_c = collision_time(probe)
+        dt_value = dt_fraction * t_c
+    return SceneSpec(scene, name, file, duration, float(dt_value), integrator, engine, seed, pours, output,
+                     measures, raw)  # fmt: skip
+
+
+def _polygon(t: _Table) -> NDArray:
+    """The body-frame polygon of a [[bodies]] entry: a regular polygon or given vertices."""
+    if t.has("vertices"):
+        if t.has("sides") or t.has("radius"):
+            t.fail(t.key("vertices"), "give either vertices or sides and radius, not both")
+        v = _rotate(t.points("vertices"), math.radians(t.number("angle_deg", 0.0)))
+    else:
+        sides = t.integer("sides", required=True, minimum=3)
+        radius = t.number("radius", required=True, positive=True)
+        v = regular_polygon(sides, radius, math.radians(t.number("angle_deg", 0.0)))
+    try:
+        body, _ = to_body_frame(v)
+    except DempolyError as error:
+        t.fail(t.key("vertices" if t.has("vertices") else "sides"), str(error))
+    return body
+
+
+def _rotate(v: NDArray, angle: float) -> NDArray:
+    c, s = math.cos(angle), math.sin(angle)
+    return v @ np.array([[c, s], [-s, c]])
+
+
+def _add_walls(scene: Scene, t: _Table) -> None:
+    shape = t.choice("shape", WALL_SHAPES, "polygon")
+    velocity = t.vector("velocity", [0.0, 0.0])
+    omega = t.number("omega", 0.0)
+    pivot = t.vector("pivot", None)
+    if shape == "polygon":
+        polygons = [t.points("vertices", required=True)]
+    elif shape == "box":
+        center = t.vector("center", required=True)
+        w, h = t.vector("size", required=True)
+        if not (w > 0 and h > 0):
+            t.fail(t.key("size"), f"must be two positive lengths [width, height] (m), got {[w, h]}")
+        box = np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]])
+        polygons = [_rotate(box, math.radians(t.number("angle_deg", 0.0))) + center]
+    else:  # a ring of trapezoids whose inner faces are chords of the circle of `radius`
+        center = t.vector("center", [0.0, 0.0])
+        r = t.number("radius", required=True, positive=True)
+        thick = t.number("thickness", 0.2 * r, positive=True)
+        n = t.integer("segments", 24, minimum=6)
+        phi = 2 * math.pi * np.arange(n + 1) / n
+        polygons = []
+        for k in range(n):
+            a, b = phi[k], phi[k + 1]
+            polygons.append(center + np.array([
+                [r * math.cos(a), r * math.sin(a)], [(r + thick) * math.cos(a), (r + thick) * math.sin(a)],
+                [(r + thick) * math.cos(b), (r + thick) * math.sin(b)], [r * math.cos(b), r * math.sin(b)],
+            ]))  # fmt: skip
+        if pivot is None:
+            pivot = center  # a drum turns about its axis, not about each segment's centroid
+    t.done()
+    for k, polygon in enumerate(polygons):
+        try:
+            scene.add_wall(polygon, velocity, omega, pivot)
+        except DempolyError as error:
+            t.fail(t.key("vertices" if shape == "polygon" else f"segment {k}"), str(error))
+
+
+def _add_bodies(scene: Scene, t: _Table, rng: np.random.Generator) -> Pour | None:
+    placement = t.choice("placement", PLACEMENTS, "single")
+    body = _polygon(t)
+    density = t.number("density", 5000.0, positive=True)
+    fixed = t.boolean("fixed", False)
+    rotation = t.boolean("rotation", True)
+    velocity = t.vector("velocity", [0.0, 0.0])
+    radius = bounding_radius(body)
+
+    def add(position, angle=0.0, omega=0.0) -> None:
+        scene.add_body(body, position, angle, velocity, omega, density, fixed, rotation)
+
+    if placement == "single":
+        add(t.vector("position", required=True), 0.0, t.number("omega", 0.0))
+    elif placement == "lattice":
+        origin = t.vector("origin", required=True)
+        rows = t.integer("rows", required=True, minimum=1)
+        columns = t.integer("columns", required=True, minimum=1)
+        spacing = t.number("spacing", 2.04 * radius, positive=True)
+        hexagonal = t.boolean("hexagonal", True)
+        for row in range(rows):
+            shift = 0.5 * spacing * (row % 2) if hexagonal else 0.0
+            dy = spacing * (math.sqrt(3) / 2 if hexagonal else 1.0)
+            for col in range(columns):
+                add(origin + [col * spacing + shift, row * dy])
+    elif placement == "random":
+        count = t.integer("count", required=True, minimum=1)
+        x0, y0, x1, y1 = t.vector("region", required=True, size=4)
+        if not (x1 > x0 and y1 > y0):
+            t.fail(
+                t.key("region"),
+                f"must be [x0, y0, x1, y1] with x1 > x0 and y1 > y0 (m), got {[x0, y0, x1, y1]}",
+            )
+        inside = t.table("inside")
+        circle = None
+        if inside is not None:
+            circle = (
+                inside.vector("center", required=True),
+                inside.number("radius", required=True, positive=True),
+            )
+            inside.done()
+        placed = _random_positions(scene, radius, count, (x0, y0, x1, y1), circle, rng)
+        if placed is None:
+            t.fail(
+                t.key("count"),
+                f"could not place {count} bodies of bounding radius {radius:.3g} m without overlap in the "
+                "region: enlarge the region or place fewer",
+            )
+        for p in placed:
+            add(p, rng.uniform(0.0, 2 * math.pi))
+    else:
+        pour = Pour(
+            vertices=body,
+            count=t.integer("count", required=True, minimum=1),
+            source=t.vector("source", required=True),
+            interval=t.number("interval", required=True, positive=True),
+            velocity=velocity,
+            spread=t.number("spread", 0.0, minimum=0.0),
+            density=density,
+        )
+        t.done()
+        return pour
+    t.done()
+    return None
+
+
+def _random_positions(scene, radius, count, box, circle, rng) -> list[NDArray] | None:
+    """Rejection sampling of bounding circles that overlap neither each other, earlier bodies nor walls."""
+    x0, y0, x1, y1 = box
+    taken = [(r.position, r.radius) for r in scene.bodies]
+    placed = []
+    for _ in range(count * RANDOM_ATTEMPTS):
+        if len(placed) == count:
+            break
+        p = rng.uniform((x0 + radius, y0 + radius), (x1 - radius, y1 - radius))
+        if circle is not None and np.hypot(*(p - circle[0])) > circle[1] - radius:
+            continue
+        if any(np.hypot(*(p - q)) < radius + rq for q, rq in taken):
+            continue
+        if any(point_polygon_distance(p[None], w)[0] < radius for w in scene.walls):
+            continue
+        taken.append((p, radius))
+        placed.append(p)
+    return placed if len(placed) == count else None
+
+
+def _pour_observer(spec: SceneSpec, rng: np.random.Generator):
+    """Adds the pours' bodies at their source when it is free (nothing within two bounding radii)."""
+
+    def pour(sim) -> None:
+        for p in spec.pours:
+            if p.added >= p.count or sim.time + 1e-12 < p.added * p.interval:
+                continue
+            x = p.source + [rng.uniform(-p.spread, p.spread), 0.0]
+            reach = 2.0 * bounding_radius(p.vertices)
+            if np.any(np.hypot(*(sim.state.position - x).T) < reach):
+                continue  # the source is blocked: try again at the next call
+            sim.add_body(p.vertices, x, rng.uniform(0.0, 2 * math.pi), p.velocity, 0.0, p.density)
+            p.added += 1
+
+    return pour
+
+
+@dataclass
+class RunResult:
+    """What `run_scene` did: the simulation at the end, the summary written, and the paths by name."""
+
+    sim: object
+    summary: dict
+    paths: dict[str, Path]
+    series: dict[str, list[float]]
+
+
+def _measure(spec: SceneSpec, sim, start: NDArray) -> dict[str, float]:
+    values = {}
+    for name, args in spec.measures.items():
+        fn, _, _ = MEASURES[name]
+        values[name] = float(fn(sim, start) if name == "mean_displacement_x" else fn(sim, **args))
+    return values
+
+
+def run_scene(
+    spec: SceneSpec,
+    out: str | Path | None = None,
+    *,
+    vtk: bool | None = None,
+    film: str | None = None,
+    figures: bool | None = None,
+    progress: bool | None = None,
+) -> RunResult:
+    """Run a checked scene file and write its outputs to ``out`` (default: [output] dir, else
+    ``dempoly-out/<file name>``). ``vtk``, ``film``, ``figures`` override the file's [output]."""
+    from dempoly.film import FrameRecorder, render_film
+    from dempoly.simulation import Simulation
+
+    o = dict(spec.output)
+    for key, value in (("vtk", vtk), ("film", film), ("figures", figures)):
+        if value is not None:
+            o[key] = value
+    out = Path(out or o["dir"] or Path("dempoly-out") / Path(spec.source).stem)
+    out.mkdir(parents=True, exist_ok=True)
+    writer = None
+    if o["vtk"]:
+        from dempoly.vtk import VTKWriter
+
+        writer = VTKWriter(out / "vtk")  # fails now, with the install hint, if meshio is missing
+    sim = Simulation(spec.scene, spec.dt, spec.integrator, engine=spec.engine)
+    steps = max(1, math.ceil(spec.duration / spec.dt - 1e-9))
+    every = max(1, steps // o["frames"])
+    recorder = FrameRecorder()
+    start = sim.state.position.copy()
+    series: dict[str, list[float]] = {"time": []}
+
+    def snapshot(s) -> None:
+        recorder(s)
+        if writer is not None:
+            writer(s)
+        series["time"].append(float(s.time))
+        for k, v in _measure(spec, s, start).items():
+            series.setdefault(k, []).append(v)
+
+    snapshot(sim)
+    observers = [(snapshot, every)]
+    if spec.pours:
+        rng = np.random.default_rng(spec.seed + 1)
+        pour_every = max(1, round(min(p.interval for p in spec.pours) / spec.dt))
+        observers.insert(0, (_pour_observer(spec, rng), pour_every))
+    began = time.perf_counter()
+    sim.run(steps=steps, observers=observers, progress=progress)
+    wall = time.perf_counter() - began
+    paths = {"state": sim.save(out / "state.npz"), "frames": recorder.save(out / "frames.npz")}
+    measures = _measure(spec, sim, start)
+    summary = {
+        "name": spec.name,
+        "scene_file": spec.source,
+        "dempoly_version": __version__,
+        "engine": sim.engine_name,
+        "integrator": spec.integrator,
+        "dt_s": spec.dt,
+        "steps": steps,
+        "simulated_time_s": sim.time,
+        "wall_time_s": wall,
+        "n_bodies": len(sim.scene.bodies),
+        "n_walls": len(sim.scene.walls),
+        "moving_walls": sorted(sim.scene.wall_motion),
+        "seed": spec.seed,
+        "measures": measures,
+        "measure_units": {k: MEASURES[k][1] for k in measures},
+        "series": series,
+        "scene": spec.raw,
+    }
+    if writer is not None:
+        paths["vtk"] = out / "vtk" / "particles.pvd"
+    if o["film"]:
+        began = time.perf_counter()
+        paths["film"] = render_film(recorder.frames, out / o["film"], field=o["film_field"], fps=o["fps"],
+                                    title=spec.name, progress=progress)  # fmt: skip
+        summary["film_render_s"] = time.perf_counter() - began
+    if o["figures"]:
+        paths.update(_figures(sim, spec, series, out))
+    path = out / "summary.json"
+    path.write_text(json.dumps(summary, indent=2, default=_plain))
+    paths["summary"] = path
+    return RunResult(sim, summary, paths, series)
+
+
+def _plain(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON")
+
+
+def _figures(sim, spec: SceneSpec, series: dict, out: Path) -> dict[str, Path]:
+    """final.png (packing, force network, pressure) and measures.png (each measure against time)."""
+    import matplotlib.pyplot as plt
+
+    from dempoly.plot import draw_packing
+    from dempoly.stress import particle_stress
+
+    paths = {}
+    sigma = particle_stress(sim)
+    pressure = -0.5 * (sigma[:, 0, 0] + sigma[:, 1, 1])
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=120)
+    draw_packing(sim, ax, color_by=pressure, color_label="pressure (S_xx + S_zz)/2 (Pa, compression > 0)")
+    ax.set_title(f"{spec.name}: t = {sim.time * 1e3:.2f} ms")
+    fig.tight_layout()
+    paths["final_png"] = out / "final.png"
+    fig.savefig(paths["final_png"])
+    plt.close(fig)
+    names = [k for k in series if k != "time"]
+    if names:
+        fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.6 * len(names)), dpi=120, squeeze=False)
+        t_ms = np.array(series["time"]) * 1e3
+        for ax, name in zip(axes[:, 0], names, strict=True):
+            ax.plot(t_ms, series[name], marker=".", label=name)
+            ax.set_ylabel(f"{name} ({MEASURES[name][1]})")
+            ax.legend(loc="best")
+            ax.grid(alpha=0.3)
+        axes[-1, 0].set_xlabel("time t (ms)")
+        fig.suptitle(spec.name)
+        fig.tight_layout()
+        paths["measures_png"] = out / "measures.png"
+        fig.savefig(paths["measures_png"])
+        plt.close(fig)
+    return paths
