@@ -302,6 +302,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     warm.set_defaults(func=_warm_up)
 
+    # --- own scenes, films and the conformance kit: `run`, `animate`, `reference` (dempoly.cli_scenes) ---
+    from dempoly.cli_scenes import register as register_scene_commands
+
+    register_scene_commands(sub)
+    # --- end of own scenes, films and the conformance kit ---
+
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -1,0 +1,177 @@
+"""The ``dempoly`` subcommands for one's own scenes and for other codes: ``run``, ``animate``, ``reference``.
+
+- ``dempoly run SCENE.toml [--set KEY=VALUE ...] [--out DIR] [--vtk | --no-vtk] [--film NAME | --no-film]
+  [--no-figures] [--check]``: check the scene file (`dempoly.scenefile`), run it, and write
+  ``summary.json``, ``state.npz``, ``frames.npz``, ``final.png``, ``measures.png``, the film and the
+  VTK series (``vtk/particles.pvd``, ``contacts.pvd``, ``walls.pvd``). ``--check`` only checks.
+- ``dempoly animate FRAMES.npz|RUN_DIR [-o FILM.mp4|.gif] [--field speed|pressure|omega|none]``: render
+  recorded frames (`dempoly.film`).
+- ``dempoly reference check THEIRS.json [--kind K]``: compare another code's answers with dempoly's
+  reference cases, case by case (`dempoly.conformance`); ``dempoly reference cases [-o FILE]`` writes the
+  cases file that other codes read.
+
+Errors dempoly raises on purpose (a bad key in a scene file, a missing package) are printed as one line
+on stderr with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+from pathlib import Path
+
+from dempoly.errors import DempolyError
+
+__all__ = ["register"]
+
+
+def _named_errors(fn):
+    @functools.wraps(fn)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return fn(args)
+        except DempolyError as error:
+            print(f"dempoly {args.command}: error: {error}", file=sys.stderr)
+            return 2
+
+    return run
+
+
+@_named_errors
+def _run(args: argparse.Namespace) -> int:
+    from dempoly.scenefile import load_scene_file, run_scene
+
+    spec = load_scene_file(args.scene, args.set)
+    moving = sorted(spec.scene.wall_motion)
+    print(
+        f"dempoly run: {spec.name!r} from {spec.source}: {len(spec.scene.bodies)} bodies"
+        + (f" (+{sum(p.count for p in spec.pours)} poured)" if spec.pours else "")
+        + f", {len(spec.scene.walls)} walls ({len(moving)} moving), dt = {spec.dt:.3g} s, "
+        f"{spec.duration:g} s ({spec.duration / spec.dt:.0f} steps), {spec.integrator}"
+    )
+    if args.check:
+        print("dempoly run: the scene file is valid (--check: nothing was run)")
+        return 0
+    film = "" if args.no_film else args.film
+    result = run_scene(spec, args.out, vtk=args.vtk, film=film, figures=False if args.no_figures else None)
+    s = result.summary
+    print(f"dempoly run: {s['steps']} steps on the {s['engine']} engine in {s['wall_time_s']:.1f} s")
+    for name, value in s["measures"].items():
+        print(f"  {name} = {value:.6g} {s['measure_units'][name]}")
+    for name, path in result.paths.items():
+        print(f"  {name}: {path}")
+    return 0
+
+
+@_named_errors
+def _animate(args: argparse.Namespace) -> int:
+    import time
+
+    from dempoly.film import load_frames, render_film
+
+    source = Path(args.frames)
+    if source.is_dir():
+        source = source / "frames.npz"
+    frames = load_frames(source)
+    out = Path(args.output) if args.output else source.with_name("film.mp4")
+    began = time.perf_counter()
+    render_film(frames, out, field=args.field, fps=args.fps, forces=not args.no_forces, title=args.title)
+    took = time.perf_counter() - began
+    print(
+        f"dempoly animate: {len(frames)} frames to {out} in {took:.1f} s ({took / len(frames):.2f} s a frame)"
+    )
+    return 0
+
+
+@_named_errors
+def _reference_check(args: argparse.Namespace) -> int:
+    from dempoly.conformance import check_answers, format_table, load_answers, load_cases
+
+    cases = load_cases(args.cases)
+    answers = load_answers(args.answers)
+    rows = check_answers(cases, answers, kinds=args.kind)
+    print(format_table(rows, answers.get("code", args.answers)))
+    failed = sum(r.status == "fail" for r in rows)
+    missing = sum(r.status == "missing" for r in rows)
+    return 1 if failed or (args.strict and missing) else 0
+
+
+@_named_errors
+def _reference_cases(args: argparse.Namespace) -> int:
+    from dempoly.conformance import CASES_PATH
+
+    text = CASES_PATH.read_text()
+    if args.output:
+        Path(args.output).write_text(text)
+        print(f"dempoly reference cases: written to {args.output}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``run``, ``animate`` and ``reference`` to the ``dempoly`` command's subparsers."""
+    from dempoly.film import FIELDS
+
+    run = sub.add_parser(
+        "run",
+        help="build and run a scene described in a TOML file (see examples/)",
+        description="Check a TOML scene file (bodies, walls, kinematic walls, contact parameters, run, "
+        "outputs, measures), run it and write the summary, state, figures, film and VTK series.",
+    )
+    run.add_argument("scene", help="the scene file (.toml)")
+    run.add_argument(
+        "--out", default=None, help="output folder (default: [output] dir, else dempoly-out/<name>)"
+    )
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a value of the file before it is checked, e.g. run.duration=0.05 or bodies.0.count=20",
+    )
+    run.add_argument(
+        "--vtk", action=argparse.BooleanOptionalAction, default=None, help="write the VTK series"
+    )
+    run.add_argument("--film", default=None, help="film file name in the output folder (.mp4 or .gif)")
+    run.add_argument("--no-film", action="store_true", help="no film, whatever the file says")
+    run.add_argument("--no-figures", action="store_true", help="no figures")
+    run.add_argument("--check", action="store_true", help="only check the scene file")
+    run.set_defaults(func=_run)
+
+    animate = sub.add_parser(
+        "animate", help="render recorded frames (frames.npz of dempoly run) to an mp4 or GIF"
+    )
+    animate.add_argument("frames", help="frames.npz, or the output folder of dempoly run")
+    animate.add_argument(
+        "-o", "--output", default=None, help="film file, .mp4 or .gif (default: film.mp4 beside it)"
+    )
+    animate.add_argument("--field", default="speed", choices=sorted(FIELDS), help="what colours the bodies")
+    animate.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
+    animate.add_argument("--title", default=None, help="title above each frame")
+    animate.add_argument("--no-forces", action="store_true", help="leave out the force network")
+    animate.set_defaults(func=_animate)
+
+    reference = sub.add_parser(
+        "reference", help="reference cases for other DEM codes: check their answers, or write the cases"
+    )
+    rsub = reference.add_subparsers(dest="reference_command", required=True)
+    check = rsub.add_parser("check", help="compare another code's answers (JSON) with the reference cases")
+    check.add_argument(
+        "answers", help="the other code's answer file (docs/conformance.md says how to write it)"
+    )
+    check.add_argument("--cases", default=None, help="a cases file (default: the one dempoly ships)")
+    check.add_argument(
+        "--kind",
+        action="append",
+        default=None,
+        help="only cases of this kind (overlap, force, collision, trajectory)",
+    )
+    check.add_argument("--strict", action="store_true", help="missing answers fail too")
+    check.set_defaults(func=_reference_check)
+    cases = rsub.add_parser(
+        "cases", help="write the reference cases file (inputs, expected outputs, tolerances)"
+    )
+    cases.add_argument("-o", "--output", default=None, help="file to write (default: standard output)")
+    cases.set_defaults(func=_reference_cases)
