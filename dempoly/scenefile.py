@@ -72,8 +72,9 @@ from dempoly.contact import ContactParams
 from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.geometry import bounding_radius, regular_polygon, to_body_frame
 from dempoly.measures import MEASURES
-from dempoly.neighbors import point_polygon_distance
+from dempoly.neighbors import point_polygons_distance
 from dempoly.scene import Scene, collision_time
+from dempoly.state import pad_polygons
 
 __all__ = [
     "SCENE_FILE_VERSION",
@@ -92,7 +93,7 @@ WALL_SHAPES = ("polygon", "box", "ring")
 PLACEMENTS = ("single", "lattice", "random", "pour")
 FILM_FIELDS = ("speed", "pressure", "omega", "none")
 # Random packings: attempts per body before giving up (the region is too full).
-RANDOM_ATTEMPTS = 2000
+RANDOM_ATTEMPTS = 500
 
 
 class SceneFileError(InvalidParameterError):
@@ -539,7 +540,12 @@ def _add_bodies(scene: Scene, t: _Table, rng: np.random.Generator) -> Pour | Non
 def _random_positions(scene, radius, count, box, circle, rng) -> list[NDArray] | None:
     """Rejection sampling of bounding circles that overlap neither each other, earlier bodies nor walls."""
     x0, y0, x1, y1 = box
-    taken = [(r.position, r.radius) for r in scene.bodies]
+    centres = np.zeros((len(scene.bodies) + count, 2))
+    reach = np.zeros(len(centres))
+    n = len(scene.bodies)
+    for k, r in enumerate(scene.bodies):
+        centres[k], reach[k] = r.position, r.radius
+    walls = pad_polygons(scene.walls)[0] if scene.walls else None
     placed = []
     for _ in range(count * RANDOM_ATTEMPTS):
         if len(placed) == count:
@@ -547,11 +553,13 @@ def _random_positions(scene, radius, count, box, circle, rng) -> list[NDArray] |
         p = rng.uniform((x0 + radius, y0 + radius), (x1 - radius, y1 - radius))
         if circle is not None and np.hypot(*(p - circle[0])) > circle[1] - radius:
             continue
-        if any(np.hypot(*(p - q)) < radius + rq for q, rq in taken):
+        d = centres[:n] - p
+        if np.any(d[:, 0] ** 2 + d[:, 1] ** 2 < (reach[:n] + radius) ** 2):
             continue
-        if any(point_polygon_distance(p[None], w)[0] < radius for w in scene.walls):
+        if walls is not None and np.any(point_polygons_distance(p[None], walls) < radius):
             continue
-        taken.append((p, radius))
+        centres[n], reach[n] = p, radius
+        n += 1
         placed.append(p)
     return placed if len(placed) == count else None
 
