@@ -231,7 +231,16 @@ def render_film(
     head = f"{title}   " if title else ""
     ax.set_title(f"{head}t = {0.0:9.3f} ms", family="monospace")
     fig.tight_layout()
-    fn_max = max((float(np.max(np.maximum(f, 0.0))) for f in frames.fn if f.size), default=1.0)
+    # line widths on the 99th percentile of F_n over the film: the impacts of a start would else make
+    # every later contact a hairline
+    every_fn = np.concatenate([np.maximum(f, 0.0) for f in frames.fn] + [np.zeros(1)])
+    fn_max = float(np.percentile(every_fn[every_fn > 0], 99)) if np.any(every_fn > 0) else 1.0
+    if forces:
+        from matplotlib.lines import Line2D
+
+        proxy = Line2D([], [], color="firebrick", linewidth=2.5)
+        ax.legend([proxy], [f"contact force network, width ∝ F_n ({fn_max:.2g} N widest)"], loc="upper right",
+                  fontsize="small")  # fmt: skip
     show = sys.stderr.isatty() if progress is None else progress
     try:
         for k in tqdm(range(len(frames)), desc=f"film {path.name}", unit="frame", disable=not show):
@@ -248,7 +257,9 @@ def render_film(
             if forces:
                 segments = np.stack([frames.contact_start[k], frames.contact_end[k]], axis=1) * mm
                 network.set_segments(segments)
-                network.set_linewidths(2.5 * np.maximum(frames.fn[k], 0.0) / max(fn_max, 1e-300))
+                network.set_linewidths(
+                    np.minimum(2.5 * np.maximum(frames.fn[k], 0.0) / max(fn_max, 1e-300), 3.0)
+                )
             ax.set_title(f"{head}t = {frames.times[k] * 1e3:9.3f} ms", family="monospace")
             fig.canvas.draw()
             writer.append_data(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())

@@ -92,8 +92,8 @@ ENGINES = ("auto", "reference", "numpy", "compiled")
 WALL_SHAPES = ("polygon", "box", "ring")
 PLACEMENTS = ("single", "lattice", "random", "pour")
 FILM_FIELDS = ("speed", "pressure", "omega", "none")
-# Random packings: attempts per body before giving up (the region is too full).
-RANDOM_ATTEMPTS = 500
+# Random packings: failed attempts in a row before giving up (the region is too full).
+RANDOM_MISSES = 5000
 
 
 class SceneFileError(InvalidParameterError):
@@ -546,10 +546,9 @@ def _random_positions(scene, radius, count, box, circle, rng) -> list[NDArray] |
     for k, r in enumerate(scene.bodies):
         centres[k], reach[k] = r.position, r.radius
     walls = pad_polygons(scene.walls)[0] if scene.walls else None
-    placed = []
-    for _ in range(count * RANDOM_ATTEMPTS):
-        if len(placed) == count:
-            break
+    placed, misses = [], 0
+    while len(placed) < count and misses < RANDOM_MISSES:
+        misses += 1
         p = rng.uniform((x0 + radius, y0 + radius), (x1 - radius, y1 - radius))
         if circle is not None and np.hypot(*(p - circle[0])) > circle[1] - radius:
             continue
@@ -561,6 +560,7 @@ def _random_positions(scene, radius, count, box, circle, rng) -> list[NDArray] |
         centres[n], reach[n] = p, radius
         n += 1
         placed.append(p)
+        misses = 0
     return placed if len(placed) == count else None
 
 
@@ -639,12 +639,12 @@ def run_scene(
         for k, v in _measure(spec, s, start).items():
             series.setdefault(k, []).append(v)
 
-    snapshot(sim)
     observers = [(snapshot, every)]
     if spec.pours:
-        rng = np.random.default_rng(spec.seed + 1)
-        pour_every = max(1, round(min(p.interval for p in spec.pours) / spec.dt))
-        observers.insert(0, (_pour_observer(spec, rng), pour_every))
+        pour = _pour_observer(spec, np.random.default_rng(spec.seed + 1))
+        pour(sim)  # the first body of a pour comes at t = 0
+        observers.insert(0, (pour, max(1, round(min(p.interval for p in spec.pours) / spec.dt))))
+    snapshot(sim)
     began = time.perf_counter()
     sim.run(steps=steps, observers=observers, progress=progress)
     wall = time.perf_counter() - began
