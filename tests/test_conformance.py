@@ -10,6 +10,7 @@ import pytest
 
 from dempoly.cli import main
 from dempoly.conformance import (
+    CASES_PATH,
     ConformanceFileError,
     check_answers,
     dempoly_answers,
@@ -36,6 +37,15 @@ def test_the_cases_are_the_reference_data_with_tolerances_and_provenance(cases):
     for case in cases["cases"]:
         for name, q in case["expected"].items():
             assert {"value", "unit", "tolerance", "why", "method"} <= set(q), (case["id"], name)
+
+
+def test_the_cases_and_the_answers_follow_the_json_schema(cases, tmp_path):
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((CASES_PATH.parent / "schema-v1.json").read_text())
+    jsonschema.validate(cases, schema)
+    jsonschema.validate(json.loads(_script_answers(tmp_path, "shapely_answers").read_text()), schema)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({"format": "dempoly-reference-answers", "version": 2, "answers": {}}, schema)
 
 
 def test_dempoly_passes_its_own_cases(cases):
