@@ -81,6 +81,7 @@ class Simulation:
         Mechanical energy (kinetic + gravitational) may rise above its value at the start (or at the
         last `add_body`) by this multiple of an energy scale before SimulationBlowUp; ``inf`` disables.
         The scale is the larger of the initial kinetic energy and Σ m|g|·(mean bounding radius).
+        The check is off in a scene with kinematic walls (`dempoly.walls`): they do work on the bodies.
     dt_check : {"warn", "raise", "ignore"}
         What to do when dt exceeds DT_SAFE_FRACTION of the stiffest collision time.
     threads : int or None
