@@ -6,6 +6,8 @@
   VTK series (``vtk/particles.pvd``, ``contacts.pvd``, ``walls.pvd``). ``--check`` only checks.
 - ``dempoly animate FRAMES.npz|RUN_DIR [-o FILM.mp4|.gif] [--field speed|pressure|omega|none]``: render
   recorded frames (`dempoly.film`).
+- ``dempoly vtk STATE.npz [-o DIR]``: one VTK frame (and its ``.pvd``) of a saved simulation — the
+  ``state.npz`` of ``dempoly heap`` or ``dempoly run`` — for ParaView.
 - ``dempoly reference check THEIRS.json [--kind K]``: compare another code's answers with dempoly's
   reference cases, case by case (`dempoly.conformance`); ``dempoly reference cases [-o FILE]`` writes the
   cases file that other codes read.
@@ -21,7 +23,7 @@ import functools
 import sys
 from pathlib import Path
 
-from dempoly.errors import DempolyError
+from dempoly.errors import DempolyError, InvalidParameterError
 
 __all__ = ["register"]
 
@@ -85,6 +87,23 @@ def _animate(args: argparse.Namespace) -> int:
 
 
 @_named_errors
+def _vtk(args: argparse.Namespace) -> int:
+    from dempoly.simulation import Simulation
+    from dempoly.vtk import VTKWriter
+
+    state = Path(args.state)
+    if not state.is_file():
+        raise InvalidParameterError(
+            f"{state}: no such state file (dempoly heap and dempoly run write state.npz)"
+        )
+    out = Path(args.output) if args.output else state.with_name("vtk")
+    sim = Simulation.load(state, engine="numpy")
+    VTKWriter(out)(sim)
+    print(f"dempoly vtk: t = {sim.time:.6g} s, {len(sim.scene.bodies)} bodies, to {out / 'particles.pvd'}")
+    return 0
+
+
+@_named_errors
 def _reference_check(args: argparse.Namespace) -> int:
     from dempoly.conformance import check_answers, format_table, load_answers, load_cases
 
@@ -111,7 +130,7 @@ def _reference_cases(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
-    """Add ``run``, ``animate`` and ``reference`` to the ``dempoly`` command's subparsers."""
+    """Add ``run``, ``animate``, ``vtk`` and ``reference`` to the ``dempoly`` command's subparsers."""
     from dempoly.film import FIELDS
 
     run = sub.add_parser(
@@ -152,6 +171,11 @@ def register(sub) -> None:
     animate.add_argument("--title", default=None, help="title above each frame")
     animate.add_argument("--no-forces", action="store_true", help="leave out the force network")
     animate.set_defaults(func=_animate)
+
+    vtk = sub.add_parser("vtk", help="write a saved simulation (state.npz) as a VTK frame for ParaView")
+    vtk.add_argument("state", help="state.npz of dempoly heap or dempoly run")
+    vtk.add_argument("-o", "--output", default=None, help="output folder (default: vtk/ beside the state)")
+    vtk.set_defaults(func=_vtk)
 
     reference = sub.add_parser(
         "reference", help="reference cases for other DEM codes: check their answers, or write the cases"

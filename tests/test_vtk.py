@@ -71,3 +71,18 @@ def test_frames_read_back_with_vtk_and_match_the_simulation(tmp_path):
     # the paddle has turned: frame 0's walls differ from frame 1's
     _, walls0 = _read(tmp_path / "vtk" / "walls_00000.vtu")
     assert not np.array_equal(walls0[-1], walls[-1]) or not np.array_equal(walls0[-2], walls[-2])
+
+
+def test_a_saved_state_becomes_a_vtk_frame_from_the_cli(tmp_path, capsys):
+    from dempoly.cli import main
+
+    sim = Simulation(moving_wall_scene(), 2e-6, engine="numpy").run(steps=50)
+    sim.save(tmp_path / "state.npz")
+    assert main(["vtk", str(tmp_path / "state.npz")]) == 0
+    data, polygons = _read(tmp_path / "vtk" / "particles_00000.vtu")
+    assert len(polygons) == len(sim.scene.bodies)
+    assert np.array_equal(data["velocity"][np.argsort(data["body"]), :2], sim.state.velocity)
+    _, walls = _read(tmp_path / "vtk" / "walls_00000.vtu")
+    assert np.array_equal(walls[-1], sim.wall_vertices()[-1])  # the paddle where it had turned to
+    assert main(["vtk", str(tmp_path / "missing.npz")]) == 2
+    assert "no such state file" in capsys.readouterr().err
