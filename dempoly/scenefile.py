@@ -21,6 +21,7 @@ are SI, angles in degrees where the key says ``_deg``; `examples/` has complete 
     integrator = "gear6"             # gear6 | gear6-3/20 | verlet
     engine = "auto"                  # auto | reference | numpy | compiled
     seed = 1                         # random packings and pours
+    skin = 2e-4                      # neighbour-list skin (m; default 10 % of the mean bounding radius)
 
     [[walls]]                        # shape: polygon (vertices) | box (center, size, angle_deg)
     shape = "ring"                   #        | ring (center, radius, thickness, segments)
@@ -342,6 +343,7 @@ def _build(data: dict, file: str, stem: str, raw: dict) -> SceneSpec:
     integrator = rn.choice("integrator", INTEGRATORS, "gear6")
     engine = rn.choice("engine", ENGINES, "auto")
     seed = rn.integer("seed", 1, minimum=0)
+    skin = rn.number("skin", None, positive=True)
     rn.done()
     rng = np.random.default_rng(seed)
 
@@ -408,6 +410,7 @@ def _build(data: dict, file: str, stem: str, raw: dict) -> SceneSpec:
                 probe.add_body(p.vertices, (0.0, 0.0), density=p.density)
             t_c = collision_time(probe)
         dt_value = dt_fraction * t_c
+    output["skin"] = skin
     return SceneSpec(scene, name, file, duration, float(dt_value), integrator, engine, seed, pours, output,
                      measures, raw)  # fmt: skip
 
@@ -624,7 +627,7 @@ def run_scene(
         from dempoly.vtk import VTKWriter
 
         writer = VTKWriter(out / "vtk")  # fails now, with the install hint, if meshio is missing
-    sim = Simulation(spec.scene, spec.dt, spec.integrator, engine=spec.engine)
+    sim = Simulation(spec.scene, spec.dt, spec.integrator, engine=spec.engine, skin=spec.output["skin"])
     steps = max(1, math.ceil(spec.duration / spec.dt - 1e-9))
     every = max(1, steps // o["frames"])
     recorder = FrameRecorder()
