@@ -15,7 +15,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["Candidates", "NeighbourList", "point_polygon_distance"]
+from dempoly.state import pad_polygons
+
+__all__ = ["Candidates", "NeighbourList", "point_polygon_distance", "point_polygons_distance"]
 
 
 @dataclass(frozen=True)
@@ -30,14 +32,24 @@ class Candidates:
 
 def point_polygon_distance(points: NDArray, polygon: NDArray) -> NDArray:
     """Distance (m) from each point (P, 2) to a convex CCW polygon (n, 2); 0 inside."""
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    ab = b - a
-    ap = points[:, None, :] - a[None, :, :]
-    t = np.clip(np.sum(ap * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=1), 1e-300), 0.0, 1.0)
-    closest = a[None] + t[:, :, None] * ab[None]
-    dist = np.min(np.hypot(*(points[:, None, :] - closest).transpose(2, 0, 1)), axis=1)
-    inside = np.all(ab[None, :, 0] * ap[:, :, 1] - ab[None, :, 1] * ap[:, :, 0] >= 0, axis=1)
+    return point_polygons_distance(points, np.asarray(polygon, dtype=float)[None])[:, 0]
+
+
+def point_polygons_distance(points: NDArray, polygons: NDArray) -> NDArray:
+    """Distances (P, W) in m from each point (P, 2) to each convex CCW polygon of (W, n, 2); 0 inside.
+
+    Polygons may be padded by repeating their last vertex (`dempoly.state.pad_polygons`): a zero-length
+    edge changes no distance and no inside test. All polygons at once: the wall candidates of a rebuild
+    were one call per wall, most of a drum's rebuild time.
+    """
+    a = polygons[None]  # (1, W, n, 2)
+    ab = np.roll(polygons, -1, axis=1)[None] - a
+    ap = points[:, None, None, :] - a  # (P, W, n, 2)
+    t = np.clip(np.sum(ap * ab, axis=3) / np.maximum(np.sum(ab * ab, axis=3), 1e-300), 0.0, 1.0)
+    closest = a + t[..., None] * ab
+    gap = points[:, None, None, :] - closest
+    dist = np.min(np.hypot(gap[..., 0], gap[..., 1]), axis=2)
+    inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0, axis=2)
     return np.where(inside, 0.0, dist)
 
 
@@ -54,6 +66,10 @@ class NeighbourList:
     method : {"kdtree", "brute", "all"}
         ``"kdtree"``: O(N) query with scipy's cKDTree. ``"brute"``: O(N²) distance test (a check
         for the others). ``"all"``: every pair, no search at all (what two bodies need).
+    moving : (W,) bool or None
+        The kinematic walls (`dempoly.walls`). Their current vertices are passed to `candidates`; the
+        list is rebuilt when one of their vertices has moved more than skin/2 since the last build
+        too, and a body is their candidate within R + skin (both sides may use up half the skin).
     """
 
     def __init__(
@@ -63,12 +79,16 @@ class NeighbourList:
         walls: list[NDArray],
         skin: float | None = None,
         method: str = "kdtree",
+        moving: NDArray | None = None,
     ) -> None:
         self.radius = np.asarray(radius, dtype=float)
         self.fixed = np.asarray(fixed, dtype=bool)
         self.walls = walls
         self.skin = 0.1 * float(np.mean(self.radius)) if skin is None else float(skin)
         self.method = method
+        self.moving = np.zeros(len(walls), dtype=bool) if moving is None else np.asarray(moving, dtype=bool)
+        self.wall_reference: NDArray | None = None  # the walls' vertices at the last build, when some move
+        self._padded_walls = pad_polygons([np.asarray(w, dtype=float) for w in walls])[0]
         self.builds = 0
         self._reference: NDArray | None = None
         self._candidates: Candidates | None = None
@@ -77,18 +97,26 @@ class NeighbourList:
         """Force a rebuild at the next call (after bodies were added or moved by hand)."""
         self._reference = None
 
-    def candidates(self, positions: NDArray) -> Candidates:
-        """Candidate pairs for bodies at ``positions`` (N, 2), rebuilt when the skin is used up."""
+    def candidates(self, positions: NDArray, walls: NDArray | None = None) -> Candidates:
+        """Candidate pairs for bodies at ``positions`` (N, 2), rebuilt when the skin is used up.
+
+        ``walls`` (W, m, 2): the walls' vertices now (m), needed when some move (``moving``).
+        """
         if self.method == "all":
             if self._candidates is None or self._reference is None:
                 self._build_all(len(positions))
                 self._reference = positions.copy()
             return self._candidates
-        if self._reference is not None:
+        moving = walls is not None and bool(self.moving.any())
+        if self._reference is not None and (not moving or self.wall_reference is not None):
             moved = positions - self._reference
-            if np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2, initial=0.0) <= (0.5 * self.skin) ** 2:
+            far = np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2, initial=0.0)
+            if moving:
+                shift = walls[self.moving] - self.wall_reference[self.moving]
+                far = max(far, np.max(shift[..., 0] ** 2 + shift[..., 1] ** 2, initial=0.0))
+            if far <= (0.5 * self.skin) ** 2:
                 return self._candidates
-        self._build(positions)
+        self._build(positions, walls if moving else None)
         return self._candidates
 
     def _build_all(self, n: int) -> None:
@@ -103,7 +131,7 @@ class NeighbourList:
             w.ravel()[wkeep].astype(np.int64),
         )
 
-    def _build(self, positions: NDArray) -> None:
+    def _build(self, positions: NDArray, walls: NDArray | None = None) -> None:
         self.builds += 1
         n = len(positions)
         reach = self.radius + 0.5 * self.skin
@@ -118,14 +146,16 @@ class NeighbourList:
         near &= ~(self.fixed[i] & self.fixed[j])
         i, j = i[near], j[near]
         order = np.lexsort((j, i))
-        wall_i, wall = [], []
         movable = np.flatnonzero(~self.fixed)
-        for w, poly in enumerate(self.walls):
-            close = movable[point_polygon_distance(positions[movable], poly) < reach[movable]]
-            wall_i.append(close)
-            wall.append(np.full(close.size, w))
-        wall_i = np.concatenate(wall_i) if wall_i else np.zeros(0, dtype=np.int64)
-        wall = np.concatenate(wall) if wall else np.zeros(0, dtype=np.int64)
+        polygons = self._padded_walls
+        wall_reach = np.broadcast_to(reach[movable, None], (movable.size, len(polygons)))
+        if walls is not None:
+            # kinematic walls where they are now, and within R + skin: both sides may use half the skin
+            polygons = np.where(self.moving[:, None, None], walls, polygons)
+            wall_reach = wall_reach + np.where(self.moving, 0.5 * self.skin, 0.0)
+        near_wall = point_polygons_distance(positions[movable], polygons) < wall_reach
+        row, wall = np.nonzero(near_wall)
+        wall_i = movable[row]
         worder = np.lexsort((wall, wall_i))
         self._candidates = Candidates(
             i[order].astype(np.int64),
@@ -134,3 +164,5 @@ class NeighbourList:
             wall[worder].astype(np.int64),
         )
         self._reference = positions.copy()
+        if walls is not None:
+            self.wall_reference = np.array(walls, dtype=float)
