@@ -151,10 +151,10 @@ fig.savefig(OUT / "08_stress.png", bbox_inches="tight")
 #
 # 1. *Regions.* Split the packing into a lower and an upper half and average each. Which carries more?
 #    Check that the area-weighted mean of the two halves is the whole packing's stress.
-# 2. *Symmetry.* Which particles of the packing have the largest antisymmetric part, relative to their
-#    pressure? (Hint: those with few contacts.)
-# 3. *Janssen.* Is the floor force in the box smaller than the weight? Compare the side walls' vertical
-#    force with the stress $S_{xx}$ near the walls.
+# 2. *Symmetry.* Show that the antisymmetric part of $\sigma_p$, times $A_p t$, is the net contact torque
+#    on particle $p$ (compare with the torques of the engine's contact law). What is it at rest?
+# 3. *Janssen.* In a silo the walls carry part of the weight by friction. Add up the vertical forces of
+#    the floor and of the side walls on the settled packing: which carries what?
 #
 # Solutions: `tutorials/solutions/08_stress.py`.
 
