@@ -15,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 from dempoly.heaps import SPACING, Heap  # noqa: E402
 from dempoly.stress import BaseProfile, particle_stress  # noqa: E402
@@ -54,7 +56,9 @@ def draw_heap(
 
     Only the heap (`Heap.particles`) and the floor under it are drawn; particles that rolled away are
     left out. Force lines join the centres of touching particles (to the force point for a wall),
-    their width proportional to the normal force. ``xlim`` (m) fixes the drawn range of x.
+    their width proportional to the normal force. ``xlim`` (m) fixes the drawn range of x. A legend says
+    what the grey particles (the fixed floor) and the red lines (contact forces, the widest one's F_n in N)
+    are.
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(8, 4))
@@ -87,6 +91,9 @@ def draw_heap(
         wall = m.walls[w, : m.wall_counts[w]].copy()
         wall[:, 0] = np.clip(wall[:, 0], x_lo, x_hi)
         ax.add_collection(PolyCollection([wall * 1e3], facecolors="0.3", edgecolors="0.1"))
+    key = []
+    if np.any(m.fixed[show]):
+        key.append(Patch(facecolor="0.55", edgecolor="0.3", label="fixed floor particles"))
     if forces:
         c = sim.contacts()
         keep = members[c["i"]] | ((c["j"] >= 0) & members[np.maximum(c["j"], 0)])
@@ -101,6 +108,14 @@ def draw_heap(
             ax.add_collection(
                 LineCollection(np.stack([start, end], axis=1) * 1e3, linewidths=width, colors="firebrick")
             )
+            key.append(
+                Line2D(
+                    [], [], color="firebrick", lw=widest,
+                    label=f"contact force, centre to centre; width ∝ F_n (widest {float(fn.max()):.2g} N)",
+                )
+            )  # fmt: skip
+    if key:
+        ax.legend(handles=key, loc="upper right", fontsize=7, framealpha=0.9)
     top = pos[members, 1].max() + 2 * SPACING
     ax.set_xlim(x_lo * 1e3, x_hi * 1e3)
     ax.set_ylim((heap.floor_level - 1.5 * SPACING) * 1e3, top * 1e3)
@@ -143,9 +158,12 @@ def plot_profiles(axes, label: str, profiles: Sequence[BaseProfile], colour: str
     x = avg["x"] * 1e3
     many = len(profiles) > 1
     suffix = f" ({len(profiles)} seeds)" if many else ""
-    for key, style in (("S_zz", "-"), ("S_xz", "--")):
+    for key, style, marker in (("S_zz", "-", "o"), ("S_xz", "--", "s")):
         mean, std = avg[key]["mean"], avg[key]["std"]
-        axes[0].plot(x, mean, style, color=colour, marker="o", ms=3, label=f"{label} {key}{suffix}")
+        axes[0].plot(
+            x, mean, style, color=colour, marker=marker, ms=4, mfc="none" if key == "S_xz" else colour,
+            label=f"{label} {key}{suffix}",
+        )  # fmt: skip
         if many:
             axes[0].fill_between(x, mean - std, mean + std, color=colour, alpha=0.2, lw=0)
     mean, std = avg["phi_deg"]["mean"], avg["phi_deg"]["std"]
@@ -154,13 +172,14 @@ def plot_profiles(axes, label: str, profiles: Sequence[BaseProfile], colour: str
         axes[1].fill_between(x, mean - std, mean + std, color=colour, alpha=0.2, lw=0)
 
 
-def _label_stress_axes(axes, band: str) -> None:
+def _label_stress_axes(axes, band: str, with_xx: bool = False) -> None:
     axes[0].axhline(0.0, color="0.6", lw=0.5)
     axes[0].set_xlabel("x (mm)")
     axes[0].set_ylabel("stress (Pa, compression > 0)")
-    axes[0].set_title("S_zz (solid), S_xz (dashed) at the base")
+    dotted = ", S_xx (dotted)" if with_xx else ""
+    axes[0].set_title(f"stress at the base: S_zz (solid, ●), S_xz (dashed, □){dotted}", fontsize=9)
     axes[0].figure.suptitle(band, fontsize=9)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=7, handlelength=4)
     axes[1].axhline(90.0, color="0.6", lw=0.5)
     axes[1].set_xlabel("x (mm)")
     axes[1].set_ylabel("φ (degrees, counter-clockwise from horizontal)")
@@ -196,8 +215,8 @@ def figure_stress(heap: Heap, profile: BaseProfile | None = None):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=120)
     colour = _COLOURS.get(heap.kind)
     plot_profiles(axes, heap.kind, [profile], colour)
-    axes[0].plot(profile.x * 1e3, profile.S_xx, ":", color=colour, label=f"{heap.kind} S_xx")
-    _label_stress_axes(axes, _band_text(profile))
+    axes[0].plot(profile.x * 1e3, profile.S_xx, ":", color=colour, lw=2, label=f"{heap.kind} S_xx")
+    _label_stress_axes(axes, _band_text(profile), with_xx=True)
     fig.tight_layout()
     return fig
 
