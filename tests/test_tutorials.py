@@ -202,6 +202,27 @@ def test_08_solutions():
     assert e3["floor"] + e3["sides"] == pytest.approx(e3["weight"], rel=1e-3)  # at rest
 
 
+# -- 9. the heaps
+def test_09_heaps(smoke):
+    r = run("09_heaps")
+    assert abs(r["weight_error"]) < 5e-3
+    middle = len(r["phi"]) // 2
+    assert r["phi"][middle] == pytest.approx(90.0, abs=1.0)
+    figure(smoke, "09_h1.png")
+    figure(smoke, "09_h1_stress.png")
+
+
+def test_09_solutions():
+    s = solution("09_heaps")
+    change = s.exercise_1()["largest_change"]
+    assert change[0.3] < 0.1 and change[0.6] < 0.1  # "did not change noticeably" (paper §3.1)
+    for base, ratio in s.exercise_2()["ratio"].items():
+        assert 0.5 < ratio < 1.0, base  # less than the column's weight: the flanks carry part
+    e3 = s.exercise_3()
+    assert e3["early"]["weight_error"] > 10 * e3["relaxed"]["weight_error"]
+    assert e3["early"]["S_xz_asymmetry"] < 1e-9 and e3["relaxed"]["S_xz_asymmetry"] < 1e-9
+
+
 # -- 10. speed
 def test_10_speed(smoke):
     r = run("10_speed")

@@ -56,8 +56,8 @@ OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
 
 Y, DENSITY, SIDE = 1e7, 5000.0, 1e-3
-SPEEDS = np.array([0.1, 0.3, 1.0]) if SMOKE else np.geomspace(0.05, 2.0, 7)  # m/s
-STEPS_PER_CONTACT = 150 if SMOKE else 600
+SPEEDS = np.array([0.1, 0.3, 1.0]) if SMOKE else np.geomspace(0.05, 2.0, 5)  # m/s
+STEPS_PER_CONTACT = 150 if SMOKE else 300
 
 # %% [markdown]
 # ## Three contacts

@@ -229,8 +229,10 @@ cost = {}
 for name in ("gear6", "verlet"):
     cost[name] = np.array([rebound_error(name, n) for n in per_contact])
     print(name, "errors", cost[name][:, 0])
-    assert np.all(np.diff(cost[name][:, 0]) < 0)  # converges
-    assert cost[name][-1, 0] < 0.02
+    # it converges, though not monotonically: where in a step the contact opens and closes changes with dt
+    slope = np.polyfit(np.log(cost[name][:, 1]), np.log(cost[name][:, 0]), 1)[0]
+    print(f"{name}: error ∝ evaluations^{slope:.1f}")
+    assert slope < -0.8 and cost[name][-1, 0] < 0.02
 
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=110)
 for name in errors:
