@@ -81,8 +81,7 @@ def draw_heap(
         collection.set_array(np.ma.masked_invalid(values))
         collection.set_cmap("viridis")
         collection.set_clim(0.0, float(np.nanmax(values)) if np.isfinite(values).any() else 1.0)
-        cmap = collection.get_cmap().copy()
-        cmap.set_bad("0.55")
+        cmap = collection.get_cmap().with_extremes(bad="0.55")  # the fixed floor: grey
         collection.set_cmap(cmap)
     else:
         collection.set_facecolors(np.where(m.fixed[show, None], [[0.55] * 3 + [1]], [[0.85] * 3 + [1]]))
