@@ -136,13 +136,15 @@ fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110, gridspec_kw={"width_r
 axes[0].plot(S[:, 1, 1], from_top, "o", label="$S_{zz}$ simulated")
 axes[0].plot(S_zz_theory, from_top, "k-", label="$h(2k-1)W/A$ (statics)")
 axes[0].plot(S[:, 0, 0], from_top, "s", mfc="none", label="$S_{xx}$ simulated")
+axes[0].set_yticks(from_top)
 axes[0].invert_yaxis()
 axes[0].set_xlabel("stress (Pa, compression > 0)")
 axes[0].set_ylabel("body k, counted from the top")
 axes[0].legend(fontsize=8)
 axes[0].set_title(f"column of {K} hexagons")
 draw_packing(packing, axes[1], color_by=pressure, forces=True)
-axes[1].set_title("pressure (S_xx + S_zz)/2 per particle (Pa), red lines ∝ F_n")
+fig.axes[-1].set_ylabel("pressure (S_xx + S_zz)/2 (Pa, compression > 0)")  # draw_packing's colour bar
+axes[1].set_title("settled 12-gons: pressure per particle; red lines: contacts, width ∝ F_n", fontsize=9)
 fig.tight_layout()
 fig.savefig(OUT / "08_stress.png", bbox_inches="tight")
 
