@@ -68,7 +68,7 @@ scene.add_wall([(-3e-3, -1e-3), (3e-3, -1e-3), (3e-3, 0.0), (-3e-3, 0.0)])
 for k in range(K):
     scene.add_body(hexagon, (0.0, h + 2 * h * k))
 column = Simulation(scene, dt=suggest_dt(scene))
-column.run(until=0.03 if SMOKE else 0.06)
+column.run(until=0.03 if SMOKE else 0.12)  # a taller column rings longer
 
 S = -particle_stress(column)  # compression positive
 W = column.model.mass[0] * G
@@ -77,7 +77,7 @@ from_top = K - np.arange(K)  # body 0 is the lowest: k = K
 S_zz_theory = h * (2 * from_top - 1) * W / A
 print("S_zz (Pa), simulated:", S[:, 1, 1].round(2))
 print("S_zz (Pa), statics:  ", S_zz_theory.round(2))
-# the column still rings with a relative amplitude of ~1e-4 after the relaxation; 0.5 %
+# what is left: the column's ringing, and the overlaps, which move the force points ~1e-3 h inwards; 0.5 %
 assert np.allclose(S[:, 1, 1], S_zz_theory, rtol=5e-3)
 assert np.all(np.abs(S[:, 0, 0]) < 1e-3 * S_zz_theory) and np.all(np.abs(S[:, 0, 1]) < 1e-3 * S_zz_theory)
 

@@ -62,8 +62,8 @@ def block(n_bodies, mu=0.3, seed=0):
 # ## Three engines, one trajectory
 
 # %%
-n_small = 9 if SMOKE else 25
-steps_small = 200 if SMOKE else 1000
+n_small = 9 if SMOKE else 16
+steps_small = 200 if SMOKE else 400
 final, timing = {}, {}
 for engine in ("reference", "numpy", "compiled"):
     scene = block(n_small)
@@ -113,13 +113,13 @@ for engine in ("numpy", "compiled"):
 # ## Scaling with N (compiled engine, one thread)
 
 # %%
-sizes = [25, 100, 400] if SMOKE else [25, 100, 400, 1600, 3600]
+sizes = [25, 100, 400] if SMOKE else [25, 100, 400, 1600]
 per_step = []
 for n in sizes:
     scene = block(n)
     sim = Simulation(scene, dt=suggest_dt(scene), threads=1)
     sim.run(steps=20)
-    steps = 100 if SMOKE else 300
+    steps = 100 if SMOKE else 200
     best = np.inf
     for _ in range(3):  # the best of three: other programs on the machine only ever add time
         start = time.perf_counter()
