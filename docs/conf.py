@@ -133,5 +133,6 @@ def _mathjax_static() -> str:
     return str(Path(dist.locate_file(core)).parents[1])
 
 
-html_static_path = [_mathjax_static()]  # copied into _static/: _static/mathjax/tex-chtml.js
+html_static_path = ["_static", _mathjax_static()]  # the latter gives _static/mathjax/tex-chtml.js
+html_css_files = ["custom.css"]
 mathjax_path = "mathjax/tex-chtml.js"

@@ -22,7 +22,7 @@
 #   the line between the centres;
 # - check all of it against an independent geometry library (shapely).
 #
-# **Theory** (paper §2, Fig. 1; design notes §3). Matuttis & Luding let two overlapping polygons repel
+# **Theory** (paper §2, Fig. 1; docs: *The model*). Matuttis & Luding let two overlapping polygons repel
 # with a force proportional to the overlap *area*. For convex polygons the overlap is again a convex
 # polygon. With its vertices $(x_k, y_k)$, $k = 1\dots m$, counter-clockwise, Green's theorem gives
 #

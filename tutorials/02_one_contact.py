@@ -22,7 +22,7 @@
 #
 # and you can check each number against what a `Simulation` computes, stage by stage.
 #
-# **Theory** (paper §2.1–2.2; design notes §4). With the force point $S_{ij}$ and the centres of mass
+# **Theory** (paper §2.1–2.2; docs: *The model*). With the force point $S_{ij}$ and the centres of mass
 # $C_i$, $C_j$ the lever arms are $\mathbf r_i = S_{ij} - C_i$, $\mathbf r_j = S_{ij} - C_j$ and
 #
 # $$F_e = \frac{Y A}{l},\quad l = 2(|\mathbf r_i| + |\mathbf r_j|), \qquad

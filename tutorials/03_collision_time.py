@@ -22,7 +22,7 @@
 # - measure $t_c$ and the coefficient of restitution $e$ in a simulation and compare them with the
 #   model's own law integrated independently.
 #
-# **Theory** (paper §2.1; `ANALYTIC.md`). A polygon pressed into a wall by $\delta$ overlaps it by an area
+# **Theory** (paper §2.1). A polygon pressed into a wall by $\delta$ overlaps it by an area
 # $A(\delta)$: a face of length $s$ gives $A = s\delta$, a corner of interior angle $\alpha$ gives
 # $A = \delta^2 \tan(\alpha/2)$, a circle of radius $\rho$ gives
 # $A \approx \frac43\sqrt{2\rho}\,\delta^{3/2}$.

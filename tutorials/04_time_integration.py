@@ -21,7 +21,7 @@
 # - find their stability limits, from the amplification matrix and by experiment;
 # - compare error against cost (force evaluations) on a real DEM collision.
 #
-# **Theory** (paper §2; Allen & Tildesley app. E; design notes §5). Gear keeps the scaled derivatives
+# **Theory** (paper §2; Allen & Tildesley app. E; docs: *The model*). Gear keeps the scaled derivatives
 # $r_k = \frac{\Delta t^k}{k!} q^{(k)}$, $k = 0\dots5$. One step:
 #
 # 1. *predict* with the Pascal triangle, $r_k^p = \sum_{l \ge k} \binom{l}{k} r_l$ (a Taylor step);

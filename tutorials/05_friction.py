@@ -21,7 +21,7 @@
 # - predict when a polygon tips over instead: at $\theta > \pi/n$ for a regular $n$-gon;
 # - check all three in a simulation.
 #
-# **Theory** (paper §2.2; `ANALYTIC.md`). Each step a contact's spring grows by the tangential relative
+# **Theory** (paper §2.2). Each step a contact's spring grows by the tangential relative
 # displacement, $\xi \leftarrow \xi - k_t Y u_t \Delta t$, so while it sticks $\xi = k_t Y\,\Delta x_t$ (the
 # displacement since the contact opened; $k_t Y$ is a stiffness in N/m). The cap $|\xi| \le \mu F_n$ makes
 # it slide. On an incline of angle $\theta$ (here: gravity tilted by $\theta$, the floor level)

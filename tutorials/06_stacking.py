@@ -20,7 +20,7 @@
 # - check that the floor carries the weight of a standing pile;
 # - compare with an independent rigid-body engine, pymunk (Chipmunk2D), which has no overlaps at all.
 #
-# **Theory** (paper §3.1; `ANALYTIC.md`). On a hexagonal lattice each body rests on two below it, at
+# **Theory** (paper §3.1). On a hexagonal lattice each body rests on two below it, at
 # ±60° from the horizontal. A frictionless contact pushes only along its normal, so the two supports of a
 # body of weight $W$ push it with $W/(2\sin 60°)$ each, whose horizontal parts $\pm W/(2\tan 60°)$ press
 # the supports apart. The bottom row must be held by floor friction: for three rows the outer bottom

@@ -21,7 +21,7 @@
 #   damping and by friction stays equal to the energy at the start;
 # - check that the settled packing's floor carries its weight, and read its force network.
 #
-# **Theory** (paper §2; design notes §4). Per contact the force on $j$ is $F_n\mathbf n + \xi\mathbf t$ with
+# **Theory** (paper §2; docs: *The model*). Per contact the force on $j$ is $F_n\mathbf n + \xi\mathbf t$ with
 # $F_n = F_e + F_v$, and $\mathbf u$ is the velocity of $j$ relative to $i$ at the force point. The power
 # the contact puts into the bodies' motion is $P = F_e u_n + F_v u_n + \xi u_t$:
 #

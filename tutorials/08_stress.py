@@ -20,7 +20,7 @@
 # - average it over a region and see why the total only depends on the forces between regions;
 # - find the principal axes and the angle φ the paper plots in its Fig. 3.
 #
-# **Theory** (paper §3, its refs. 6 and 15; design notes §6; `dempoly.stress`). For particle $p$ of area
+# **Theory** (paper §3, its refs. 6 and 15; docs: *The model*; `dempoly.stress`). For particle $p$ of area
 # $A_p$ (times the thickness $t$) with contact forces $\mathbf f_c$ acting at the force points $S_c$,
 #
 # $$\sigma_p = \frac{1}{A_p t}\sum_c \mathbf r_c \otimes \mathbf f_c, \qquad \mathbf r_c = S_c - C_p .$$

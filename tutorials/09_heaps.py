@@ -21,7 +21,7 @@
 #   qualitatively, with the paper's Fig. 3;
 # - build a poured heap (h2, h3) and see why its slope is below 30°.
 #
-# **Theory** (paper §3; design notes §7; `ANALYTIC.md`). h1 has $L$ fixed particles in its lowest row
+# **Theory** (paper §3; docs: *The model*). h1 has $L$ fixed particles in its lowest row
 # (paper: 100) and each row three shorter than the one below, which makes the 30° slope; the whole
 # structure is placed at once and relaxed under gravity until the kinetic energy has gone. At rest:
 #

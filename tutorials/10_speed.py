@@ -20,7 +20,8 @@
 # - time the named stages of one step (broad phase, narrow phase, contact law) and see where time goes;
 # - measure how the cost per step grows with the number of bodies.
 #
-# **Background** (design notes §8). The per-pair overlap is written once, as scalar Python: the reference
+# **Background** (docs: *User guide*, Engines). The per-pair overlap is written once, as scalar Python: the
+# reference
 # engine runs it as Python, the compiled engine compiles it with numba, and the numpy engine is its
 # vectorized twin. All three do the same floating-point operations in the same order, so their results
 # agree to the last bit, for any number of threads. The broad phase (a k-d tree Verlet list with a skin)

@@ -21,7 +21,7 @@
 #   tolerance;
 # - build a new scene from `Scene.add_body` / `add_wall` and check a conservation law on it.
 #
-# **The architecture that makes this easy** (design notes §8). A contact law is a pure function of the
+# **The architecture that makes this easy.** A contact law is a pure function of the
 # geometry and the parameters, usable on one pair or on arrays. An integrator receives an acceleration
 # function `accel(q, qdot)` and never imports a contact law. So a new law can be tried out without touching
 # an engine: compute the geometry with `dempoly.overlap`, the force with your function, and hand the

@@ -42,7 +42,7 @@ def exercise_1(smoke: bool = True) -> dict:
     speeds = np.array([0.05, 0.2] if smoke else [0.02, 0.05, 0.1, 0.2, 0.5])
     times = []
     for v in speeds:
-        # estimate: F = k δ² with k = Y tan 60° / (4 radius) (l ≈ 4|r| ≈ 4 radius), ANALYTIC.md formula
+        # estimate: F = k δ² with k = Y tan 60° / (4 radius) (l ≈ 4|r| ≈ 4 radius), tutorial 3's formula
         k = Y * np.tan(np.pi / 3) / (4 * radius)
         d_max = (3 * mass * v**2 / (2 * k)) ** (1 / 3)
         t_est = 2 * d_max / v * 1.4022  # ∫₀¹ dx / sqrt(1 − x³) = 1.4022

@@ -20,7 +20,7 @@ def hertz_like(area, chord_length, k):
 
 
 def exercise_1(smoke: bool = True) -> dict:
-    """The collision time of F = k δ^(3/2) against the power-law formula (ANALYTIC.md)."""
+    """The collision time of F = k δ^(3/2) against the power-law formula of tutorial 3."""
     k, v, p = 1e9, 0.3, 1.5
 
     def accel(q, qdot):
