@@ -5,11 +5,14 @@ Plotting sits outside the engine: these functions read a `Simulation` and never 
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
+# Agg for scripts and the command line, unless pyplot is in use already (a notebook's inline backend)
+if "matplotlib.pyplot" not in sys.modules:
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402

@@ -68,7 +68,8 @@ def _copy_in() -> None:
     results = GENERATED / "benchmarks"
     if results.exists():
         shutil.rmtree(results)
-    shutil.copytree(ROOT / "benchmarks" / "results", results, ignore=shutil.ignore_patterns("*.json", "*.log"))
+    skip = shutil.ignore_patterns("*.json", "*.log")
+    shutil.copytree(ROOT / "benchmarks" / "results", results, ignore=skip)
 
 
 _copy_in()
@@ -100,7 +101,7 @@ autodoc_member_order = "bysource"
 napoleon_numpy_docstring = True
 napoleon_google_docstring = False
 napoleon_use_rtype = False
-suppress_warnings = ["myst.header"]
+suppress_warnings = ["myst.header"]  # the copied validation report starts its cases at level 2
 
 
 def _plain_bars(app, what, name, obj, options, lines) -> None:
@@ -110,7 +111,8 @@ def _plain_bars(app, what, name, obj, options, lines) -> None:
 
 
 def setup(app) -> None:
-    app.connect("autodoc-process-docstring", _plain_bars)  # the copied validation report starts its cases at level 2
+    app.connect("autodoc-process-docstring", _plain_bars)
+
 
 # -- HTML -----------------------------------------------------------------------------------------------
 html_theme = "sphinx_book_theme"
@@ -119,8 +121,8 @@ html_theme_options = {
     "use_download_button": True,
     "show_toc_level": 2,
     "navigation_with_keys": False,
+    "secondary_sidebar_items": [],  # no in-page contents column: the tutorials' code needs the width
 }
-
 
 
 def _mathjax_static() -> str:

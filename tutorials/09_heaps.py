@@ -69,7 +69,7 @@ assert s["relaxation_criterion_reached"]
 assert abs(floor_z / weight - 1) < 5e-3
 assert abs(floor_x) < 1e-3 * weight
 fig = heap_plots.figure_heap(heap)
-heap_plots.save(fig, OUT / "09_h1.png")
+fig.savefig(OUT / "09_h1.png")
 
 # %% [markdown]
 # ## The stress along the base
@@ -94,7 +94,7 @@ assert abs(phi[middle] - 90) < 1.0
 left = full & (x < -0.5 * profile.bin_width)
 assert np.all(phi[left] < 90) and np.allclose(phi[full], 180 - phi[full][::-1], atol=1.0)
 fig = heap_plots.figure_stress(heap, profile)
-heap_plots.save(fig, OUT / "09_h1_stress.png")
+fig.savefig(OUT / "09_h1_stress.png")
 
 # %% [markdown]
 # ## Poured heaps (full size only)
@@ -118,7 +118,7 @@ if not SMOKE:
         assert abs(p.base_vertical_force() / p.total_weight() - 1) < 0.02
         assert shape["angle_height_base_deg"] < 30.0
     fig = heap_plots.figure2({"h1": heap, **poured})
-    heap_plots.save(fig, OUT / "09_fig2.png")
+    fig.savefig(OUT / "09_fig2.png")
 
 # %% [markdown]
 # ## Exercises
@@ -133,7 +133,7 @@ if not SMOKE:
 # Solutions: `tutorials/solutions/09_heaps.py`.
 
 # %%
-plt.close("all")
+plt.close("all")  # after the figures were shown: a script run keeps no figures open
 results = {
     "weight_error": floor_z / weight - 1,
     "S_zz": S_zz,
