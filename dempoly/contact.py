@@ -12,6 +12,7 @@ Conventions (DESIGN.md §4): the normal ``n`` points from body i into body j, th
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -71,14 +72,19 @@ class ContactParams:
 
         for name in ("Y", "gamma_n", "mu", "k_t"):
             value = getattr(self, name)
-            need(name, isinstance(value, int | float) and not isinstance(value, bool), "must be a number")
+            # numpy scalars (np.float32, np.int64) are numbers as much as Python's are; bools are not
+            number = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+            need(name, number, "must be a number")
             need(name, math.isfinite(value), "must be finite")
+            # stored as float, so that every engine, the JSON header and equality see one type
+            object.__setattr__(self, name, float(value))
         need("Y", self.Y > 0, "the Young modulus must be positive (N/m); the paper uses 1e7")
         need("gamma_n", self.gamma_n >= 0, "damping must be >= 0; the paper uses 0.05 or 0.1")
         need("mu", self.mu >= 0, "the friction coefficient must be >= 0; the paper uses 0, 0.3, 0.6")
         need("k_t", self.k_t >= 0, "the tangential stiffness ratio must be >= 0; the paper uses 0.1")
-        need("length", self.length in LENGTHS, f"must be one of {LENGTHS}")
-        need("tensile", isinstance(self.tensile, bool), "must be True or False")
+        need("length", isinstance(self.length, str) and self.length in LENGTHS, f"must be one of {LENGTHS}")
+        need("tensile", isinstance(self.tensile, bool | np.bool_), "must be True or False")
+        object.__setattr__(self, "tensile", bool(self.tensile))
 
     @property
     def reduced(self) -> bool:

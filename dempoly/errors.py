@@ -45,3 +45,39 @@ class TimeStepWarning(UserWarning):
 
 class TimeStepError(DempolyError, ValueError):
     """The time step is above the safe fraction and the simulation was asked to refuse it."""
+
+
+class StateFileError(DempolyError, ValueError):
+    """A file that dempoly writes (a saved simulation, a heap result) cannot be read back.
+
+    One error for every way a read can fail — not a file, empty, truncated, corrupted, another
+    format or schema version, missing or extra members, arrays of the wrong shape, non-finite
+    state, invalid polygons — so that a caller needs to catch only this.
+
+    Attributes
+    ----------
+    path : str
+        The file (or folder) that was read.
+    problem : str
+        What is wrong with it, and what to do.
+    action : str
+        ``"read"`` (default) or ``"write"`` (a folder that does not exist, a full disk).
+    """
+
+    def __init__(self, path: object, problem: str, action: str = "read") -> None:
+        super().__init__(f"cannot {action} {str(path)!r}: {problem}")
+        self.path = str(path)
+        self.problem = problem
+        self.action = action
+
+
+class SceneChangedError(DempolyError, RuntimeError):
+    """The scene a simulation was made from was changed afterwards; the simulation runs its own copy."""
+
+
+class InitialOverlapWarning(UserWarning):
+    """Bodies overlap noticeably before the first step: their stored elastic energy will push them apart."""
+
+
+class SceneChangedWarning(UserWarning):
+    """The scene given to a simulation was changed after the simulation copied it: the change is not run."""

@@ -98,7 +98,7 @@ def validate_polygon(vertices: ArrayLike) -> NDArray[np.float64]:
         collinear vertices, zero area, or a non-convex or self-intersecting outline. The message
         names the vertex and what to change.
     """
-    v = np.array(vertices, dtype=float, copy=True)
+    v = as_coordinates("vertices", vertices, InvalidPolygonError)
     if v.ndim != 2 or v.shape[1] != 2:
         raise InvalidPolygonError(f"vertices must be an (n, 2) array of x, y in m, got shape {v.shape}")
     n = len(v)
@@ -118,9 +118,23 @@ def validate_polygon(vertices: ArrayLike) -> NDArray[np.float64]:
         raise InvalidPolygonError(
             f"vertex {(k + 1) % n} repeats vertex {k} ({v[k].tolist()}): remove the duplicate"
         )
+    given = v
+
+    def shape_error(message: str) -> InvalidPolygonError:
+        # A crossing outline (a bowtie) also fails the area, collinearity or convexity tests, with a
+        # message that would mislead; it is looked for only on these failure paths (O(n²)).
+        crossing = _self_crossing(given)
+        if crossing is None:
+            return InvalidPolygonError(message)
+        a, b = crossing
+        return InvalidPolygonError(
+            f"the outline crosses itself (self-intersecting): edge {a} (vertex {a} to {(a + 1) % n}) "
+            f"crosses edge {b} (vertex {b} to {(b + 1) % n}); order the vertices around the polygon"
+        )
+
     area = polygon_area(v)
     if abs(area) <= _COLLINEAR_RTOL * scale**2:
-        raise InvalidPolygonError(f"the polygon has zero area ({area:g} m²): its vertices are collinear")
+        raise shape_error(f"the polygon has zero area ({area:g} m²): its vertices are collinear")
     if area < 0:
         v = v[::-1].copy()
         edges = np.roll(v, -1, axis=0) - v
@@ -128,12 +142,12 @@ def validate_polygon(vertices: ArrayLike) -> NDArray[np.float64]:
     turn = prev[:, 0] * edges[:, 1] - prev[:, 1] * edges[:, 0]
     flat = np.flatnonzero(np.abs(turn) <= _COLLINEAR_RTOL * scale**2)
     if flat.size:
-        raise InvalidPolygonError(
+        raise shape_error(
             f"vertex {flat[0]} ({v[flat[0]].tolist()}) is collinear with its neighbours: remove it"
         )
     concave = np.flatnonzero(turn < 0)
     if concave.size:
-        raise InvalidPolygonError(
+        raise shape_error(
             f"the polygon is not convex at vertex {concave[0]} ({v[concave[0]].tolist()}): "
             "dempoly models convex particles only; split the shape into convex pieces"
         )
@@ -141,8 +155,45 @@ def validate_polygon(vertices: ArrayLike) -> NDArray[np.float64]:
     heading = np.arctan2(edges[:, 1], edges[:, 0])
     total_turn = np.sum(np.mod(np.diff(np.append(heading, heading[0])), 2.0 * np.pi))
     if total_turn > 2.0 * np.pi * 1.5:
-        raise InvalidPolygonError("the outline winds around more than once (self-intersecting)")
+        raise shape_error("the outline winds around more than once (self-intersecting)")
     return v
+
+
+def _self_crossing(v: NDArray[np.float64]) -> tuple[int, int] | None:
+    """The first pair of non-adjacent edges that properly cross (a bowtie), or None.
+
+    O(n²), on arrays: polygons of particles have tens of vertices at most.
+    """
+    n = len(v)
+    if n < 4:
+        return None
+    p, d = v, np.roll(v, -1, axis=0) - v
+    a, b = np.triu_indices(n, k=2)
+    keep = (b - a) % n != n - 1  # the last and the first edge share a vertex
+    a, b = a[keep], b[keep]
+    denom = d[a, 0] * d[b, 1] - d[a, 1] * d[b, 0]
+    w = p[b] - p[a]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (w[:, 0] * d[b, 1] - w[:, 1] * d[b, 0]) / denom
+        t = (w[:, 0] * d[a, 1] - w[:, 1] * d[a, 0]) / denom
+    hit = np.flatnonzero((denom != 0) & (s > 0) & (s < 1) & (t > 0) & (t < 1))
+    return (int(a[hit[0]]), int(b[hit[0]])) if hit.size else None
+
+
+def as_coordinates(name: str, value: ArrayLike, error: type[Exception]) -> NDArray[np.float64]:
+    """``value`` as a float array (a copy), refusing what only looks numeric.
+
+    Text (``"1.0"``), booleans, None and ragged nesting are refused with ``error`` naming ``name``,
+    rather than converted: ``np.array(["1", "2"], dtype=float)`` would accept text silently.
+    """
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raw = None
+    if raw is None or raw.dtype.kind not in "iuf":
+        what = "ragged or not numbers" if raw is None or raw.dtype.kind == "O" else f"of {raw.dtype} values"
+        raise error(f"{name} must be numbers in m (an array of float), got {value!r}: {what}")
+    return np.array(raw, dtype=float, copy=True)
 
 
 def to_body_frame(vertices: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -11,6 +11,7 @@ dict of arrays, ``extra``, so that a saved state restarts bit-identically.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from math import comb
 
@@ -19,7 +20,7 @@ from numpy.typing import NDArray
 
 from dempoly.errors import InvalidParameterError
 
-__all__ = ["Gear6", "Verlet", "get_integrator", "INTEGRATORS", "predict"]
+__all__ = ["Gear6", "Verlet", "get_integrator", "INTEGRATORS", "predict", "step_matrix", "stable_step"]
 
 AccelFn = Callable[[NDArray, NDArray], NDArray]
 
@@ -185,3 +186,72 @@ def get_integrator(name: str | Gear6 | Verlet, **options) -> Gear6 | Verlet:
     if name not in INTEGRATORS:
         raise InvalidParameterError(f"integrator {name!r} is unknown; choose one of {sorted(INTEGRATORS)}")
     return INTEGRATORS[name](**options)
+
+
+# Growth per step of the step matrix's spectral radius tolerated as "stable": Gear's predictor–corrector
+# is weakly unstable on an undamped oscillator at any step (ρ − 1 ≈ 1e-9 at ω dt = 0.1, 4e-6 at 0.3 for
+# c0 = 3/20), a growth that a million steps turn into e¹; damping of any size removes it.
+STABLE_GROWTH = 1e-6
+
+
+def step_matrix(integrator: Gear6 | Verlet, h: float, zeta: float) -> NDArray[np.float64]:
+    """The linear map of one step on the damped oscillator x'' = −ω² x − 2ζω x', in units ω = 1.
+
+    Parameters
+    ----------
+    integrator : a Gear6 (state r_0…r_5, its corrector coefficients) or Verlet (state x, v, a).
+    h : ω·dt, the step in units of 1/ω.
+    zeta : damping ratio ζ = c / (2 sqrt(k m)).
+
+    The step is written out from the integrators' own formulas: Gear predicts r^p = P r (Pascal
+    matrix), evaluates a(r^p_0, r^p_1/h) and corrects r = r^p + c Δ with Δ = a h²/2 − r^p_2, so the
+    map is (I + c dᵀ) P with d = (−h²/2, −ζh, −1, 0, 0, 0). Verlet: x₁ = x + h v + h²a/2,
+    a₁ = −x₁ − 2ζ(v + h a), v₁ = v + h(a + a₁)/2.
+    """
+    if isinstance(integrator, Gear6):
+        d = np.array([-0.5 * h * h, -zeta * h, -1.0, 0.0, 0.0, 0.0])
+        return (np.eye(6) + np.outer(integrator.corrector, d)) @ integrator.pascal
+    q1 = np.array([1.0, h, 0.5 * h * h])
+    a1 = -q1 - 2.0 * zeta * np.array([0.0, 1.0, h])
+    v1 = np.array([0.0, 1.0, 0.5 * h]) + 0.5 * h * a1
+    return np.array([q1, v1, a1])
+
+
+def stable_step(integrator: str | Gear6 | Verlet, zeta: float) -> float:
+    """The largest ω·dt for which ``integrator`` is stable on a linear contact of damping ratio ζ.
+
+    The spectral radius of `step_matrix` must stay ≤ 1 + `STABLE_GROWTH` at every step up to it (scanned
+    on a fine logarithmic grid from 1e-4, then bisected). Undamped velocity Verlet gives 2; Gear6
+    (c0 = 3/16) gives 0.31 at ζ = 0, 0.63 at ζ = 0.05, 0.43 at ζ = 0.14 and 0.081 at ζ = 1; for large ζ
+    both fall as 1/ζ (the damping rate c/m = 2ζω sets the step: Gear6 needs dt·c/m ≲ 0.18).
+    """
+    integ = get_integrator(integrator)
+    if not (isinstance(zeta, int | float) and math.isfinite(zeta) and zeta >= 0):
+        raise InvalidParameterError(f"damping ratio zeta must be a finite number >= 0, got {zeta!r}")
+    key = (integ.name, float(getattr(integ, "c0", 0.0)), float(zeta))
+    if key not in _STABLE_STEPS:
+        _STABLE_STEPS[key] = _scan_stable_step(integ, float(zeta))
+    return _STABLE_STEPS[key]
+
+
+# (integrator name, c0, ζ) -> ω dt: a simulation asks again at every add_body (a poured heap: thousands)
+_STABLE_STEPS: dict[tuple[str, float, float], float] = {}
+
+
+def _scan_stable_step(integ: Gear6 | Verlet, zeta: float) -> float:
+    def stable(h: float) -> bool:
+        return bool(np.max(np.abs(np.linalg.eigvals(step_matrix(integ, h, zeta)))) <= 1.0 + STABLE_GROWTH)
+
+    # from a step small enough for any damping below ~1e5 (Gear: ω dt < 0.18/2ζ); stability at h → 0
+    # holds for every consistent scheme, so the first unstable point is bracketed by [0, it]
+    grid = np.geomspace(1e-6, 4.0, 331)
+    good = 0.0
+    for h in grid:
+        if not stable(h):
+            lo, hi = good, h
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+            return lo
+        good = h
+    return float(grid[-1])

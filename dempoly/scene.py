@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,7 +25,10 @@ __all__ = [
     "BodyRecord",
     "collision_time",
     "suggest_dt",
+    "stable_dt",
+    "damping_ratio",
     "DT_SAFE_FRACTION",
+    "DT_STABILITY_MARGIN",
     "DT_SUGGEST_FRACTION",
     "DT_UNSTABLE_FRACTION",
 ]
@@ -38,6 +42,11 @@ __all__ = [
 DT_SUGGEST_FRACTION = 1.0 / 50.0
 DT_SAFE_FRACTION = 1.0 / 15.0
 DT_UNSTABLE_FRACTION = 1.0 / 6.0
+# suggest_dt stays below this fraction of the damped contact's linear stability limit (`stable_dt`):
+# a third leaves room for a contact up to 9 times stiffer than the bound of `collision_time` (a
+# rounded polygon pressed deeper than 1 % of its radius; ω ∝ sqrt(k)). With γ_n = 1 a 12-gon's limit is
+# 0.019 t_c, below t_c/50: a run at t_c/50 blows up (issue 11), one at a third of the limit does not.
+DT_STABILITY_MARGIN = 1.0 / 3.0
 # A rounded polygon's contact stiffens with depth (the chord of the overlap grows like sqrt(δ)): the
 # stiffness bound uses at least the chord of the bounding circle cut 1 % of its radius deep.
 ROUNDED_DEPTH_FRACTION = 0.01
@@ -62,7 +71,9 @@ class BodyRecord:
 
 def _vector(name: str, value: ArrayLike) -> NDArray:
     try:
-        v = np.array(value, dtype=float).reshape(-1)
+        raw = np.asarray(value)
+        # text ("1.0"), booleans and ragged nesting only look like numbers: refuse, do not convert
+        v = np.array(raw, dtype=float).reshape(-1) if raw.dtype.kind in "iuf" else np.full(3, np.nan)
     except (TypeError, ValueError):
         v = np.full(3, np.nan)
     if v.shape != (2,) or not np.isfinite(v).all():
@@ -70,12 +81,30 @@ def _vector(name: str, value: ArrayLike) -> NDArray:
     return v
 
 
+def is_number(value: object) -> bool:
+    """True for a real number: Python's or numpy's (np.float32, np.int64), never a bool or text."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
 def _scalar(name: str, value: float, positive: bool = False) -> float:
-    ok = isinstance(value, int | float | np.floating | np.integer) and math.isfinite(value)
+    ok = is_number(value) and math.isfinite(value)
     if not ok or (positive and value <= 0):
         need = "a positive finite number" if positive else "a finite number"
         raise InvalidParameterError(f"{name} must be {need}, got {value!r}")
     return float(value)
+
+
+def _flag(name: str, value: object) -> bool:
+    # bool("no") is True: a flag must be a real bool, or the intent is a guess
+    if not isinstance(value, bool | np.bool_):
+        raise InvalidParameterError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+# A coordinate's float64 resolution (its ulp) must be finer than this fraction of the body's radius;
+# beyond, vertices R·v + x round to a few representable points and overlaps are lost (at x = 1e20 m
+# two overlapping 1 mm bodies have no contact).
+POSITION_RESOLUTION = 1e-6
 
 
 class Scene:
@@ -135,19 +164,45 @@ class Scene:
         """
         body, _ = to_body_frame(vertices)
         rho = _scalar("density", density, positive=True)
+        fixed = _flag("fixed", fixed)
+        rotation = _flag("rotation", rotation)
+        position = _vector("position", position)
+        velocity = _vector("velocity", velocity)
+        omega = _scalar("omega", omega)
+        angle = _scalar("angle", angle)
+        if fixed and (np.any(velocity != 0.0) or omega != 0.0):
+            # a fixed body has infinite mass and never moves; a velocity would be ignored
+            raise InvalidParameterError(
+                f"a fixed body cannot move: velocity = {velocity.tolist()} m/s and omega = {omega} rad/s "
+                "were given with fixed=True; leave them 0 or make the body movable (fixed=False)"
+            )
+        if not rotation and omega != 0.0:
+            raise InvalidParameterError(
+                f"omega = {omega} rad/s was given with rotation=False (the angle is locked); leave it 0"
+            )
+        radius = bounding_radius(body)
+        far = float(np.max(np.abs(position)))
+        if np.spacing(far) > POSITION_RESOLUTION * radius:
+            limit = POSITION_RESOLUTION * radius / np.finfo(float).eps
+            raise InvalidParameterError(
+                f"position {position.tolist()} m is so far from the origin that float64 resolves it only "
+                f"to {np.spacing(far):.3g} m, more than {POSITION_RESOLUTION:g} of the body's radius "
+                f"({radius:.3g} m): its contacts would be lost. Move the scene towards the origin "
+                f"(|x|, |y| below about {limit:.3g} m)"
+            )
         area = polygon_area(body)
         record = BodyRecord(
             vertices=body,
             mass=math.inf if fixed else rho * area * self.thickness,
             inertia=math.inf if fixed else rho * self.thickness * polygon_second_moment(body),
             area=area,
-            radius=bounding_radius(body),
-            fixed=bool(fixed),
-            rotation=bool(rotation) and not fixed,
-            position=_vector("position", position),
-            angle=_scalar("angle", angle),
-            velocity=np.zeros(2) if fixed else _vector("velocity", velocity),
-            omega=0.0 if (fixed or not rotation) else _scalar("omega", omega),
+            radius=radius,
+            fixed=fixed,
+            rotation=rotation and not fixed,
+            position=position,
+            angle=angle,
+            velocity=velocity,
+            omega=omega,
         )
         self.bodies.append(record)
         return len(self.bodies) - 1
@@ -163,6 +218,24 @@ class Scene:
 
     def __len__(self) -> int:
         return len(self.bodies)
+
+    def copy(self) -> Scene:
+        """An independent copy: bodies, walls and gravity copied array by array (params is frozen)."""
+        other = Scene.__new__(Scene)
+        other.gravity = self.gravity.copy()
+        other.params = self.params
+        other.thickness = self.thickness
+        other.bodies = [
+            replace(r, vertices=r.vertices.copy(), position=r.position.copy(), velocity=r.velocity.copy())
+            for r in self.bodies
+        ]
+        other.walls = [w.copy() for w in self.walls]
+        return other
+
+    def signature(self) -> tuple:
+        """What `Simulation` compares to notice a change: counts, params, thickness and gravity."""
+        gravity = tuple(np.asarray(self.gravity).ravel().tolist())
+        return (len(self.bodies), len(self.walls), self.params, self.thickness, gravity)
 
     def model(self) -> Model:
         """The constant arrays every engine reads."""
@@ -210,19 +283,78 @@ def collision_time(scene: Scene) -> float:
     movable = [r for r in scene.bodies if not r.fixed]
     if not movable:
         return math.inf
+    s_max, l_min, m_red = _stiffest_contact(scene)
+    k = scene.params.Y * s_max / l_min
+    return math.pi * math.sqrt(m_red / k)
+
+
+def _stiffest_contact(scene: Scene) -> tuple[float, float, float]:
+    """(s_max, l_min, m_red) of `collision_time`'s bound: longest face (m), shortest length (m), kg."""
     s_max = max(float(np.max(np.hypot(*(np.roll(r.vertices, -1, 0) - r.vertices).T))) for r in scene.bodies)
     depth = ROUNDED_DEPTH_FRACTION
     s_max = max(s_max, max(2.0 * r.radius * math.sqrt(2.0 * depth - depth**2) for r in scene.bodies))
     r_in = min(_inradius(r.vertices) for r in scene.bodies)
     # paper: 2(r + r) = 4 r_in for two bodies and 4 r_in for a wall; reduced: 4 r² / 2r = 2 r_in.
     l_min = (2.0 if scene.params.reduced else 4.0) * r_in
-    m_min = min(r.mass for r in movable)
+    movable = [r for r in scene.bodies if not r.fixed]
+    m_min = min(r.mass for r in movable) if movable else math.inf
     # Against a fixed body or a wall the reduced mass is m itself; two free bodies give m/2.
     m_red = 0.5 * m_min if len(movable) > 1 else m_min
-    k = scene.params.Y * s_max / l_min
-    return math.pi * math.sqrt(m_red / k)
+    return s_max, l_min, m_red
 
 
-def suggest_dt(scene: Scene, fraction: float = DT_SUGGEST_FRACTION) -> float:
-    """A time step (s): ``fraction`` of the stiffest contact's collision time (`collision_time`)."""
-    return fraction * collision_time(scene)
+def damping_ratio(scene: Scene) -> float:
+    """Damping ratio ζ = c / (2 sqrt(k m_red)) of the stiffest contact of `collision_time`.
+
+    With c = γ_n sqrt(Y m_red) (paper §2.1) and k = Y s / l the mass cancels: ζ = (γ_n / 2) sqrt(l / s).
+    A 12-gon's face contact has l/s ≈ 7.5, so ζ ≈ 1.37 γ_n: γ_n = 1 is overdamped.
+    """
+    s_max, l_min, _ = _stiffest_contact(scene)
+    return 0.5 * scene.params.gamma_n * math.sqrt(l_min / s_max)
+
+
+def stable_dt(scene: Scene, integrator: str | object = "gear6") -> float:
+    """The largest time step (s) at which ``integrator`` is stable on the scene's stiffest damped contact.
+
+    The linear damped contact m_red x'' = −k x − c x' (ω₀ = π / t_c, ζ = `damping_ratio`) is stable up
+    to ω₀ dt = `dempoly.integrators.stable_step` (the spectral radius of the integrator's step matrix).
+    Softer contacts have a larger ζ but a smaller ω₀ and the same damping rate c/m = 2ζω₀, and their
+    limit in dt is longer (the limit approaches κ/(c/m) from below, κ ≈ 0.18 for Gear6): the stiffest
+    contact sets the step. Returns ``inf`` when nothing moves.
+    """
+    from dempoly.integrators import stable_step
+
+    t_c = collision_time(scene)
+    if not math.isfinite(t_c):
+        return math.inf
+    return stable_step(integrator, damping_ratio(scene)) * t_c / math.pi
+
+
+def suggest_dt(
+    scene: Scene, fraction: float = DT_SUGGEST_FRACTION, integrator: str | object = "gear6"
+) -> float:
+    """A time step (s): ``fraction`` of the stiffest contact's collision time, within the damped limit.
+
+    The smaller of ``fraction``·t_c (`collision_time`; accuracy: the restitution of a damped contact is
+    resolved to ~1e-3 at t_c/50) and `DT_STABILITY_MARGIN`·`stable_dt` (stability of the damped
+    contact for ``integrator``; Gear6 by default, the stricter of the built-in ones). For the paper's
+    γ_n ≤ 0.1 the first is the smaller; a heavily damped scene (γ_n ≳ 0.3 for 12-gons) gets the second.
+
+    Raises
+    ------
+    InvalidParameterError
+        If the scene has no bodies, or none that moves (there is then no step to choose).
+    """
+    if not is_number(fraction) or not 0 < fraction <= DT_UNSTABLE_FRACTION:
+        raise InvalidParameterError(
+            f"fraction must be a number in (0, {DT_UNSTABLE_FRACTION:.3g}] of the collision time, "
+            f"got {fraction!r}; the default is {DT_SUGGEST_FRACTION:g}"
+        )
+    if not scene.bodies:
+        raise InvalidParameterError("the scene has no bodies: add some with Scene.add_body")
+    if all(r.fixed for r in scene.bodies):
+        raise InvalidParameterError(
+            f"all {len(scene.bodies)} bodies of the scene are fixed: nothing moves, so there is no time step "
+            "to suggest; add a body with fixed=False (or give Simulation any dt: no step changes anything)"
+        )
+    return min(fraction * collision_time(scene), DT_STABILITY_MARGIN * stable_dt(scene, integrator))

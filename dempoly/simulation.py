@@ -20,7 +20,6 @@ failing step is then redone here, so that the error is the one this module raise
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time as _time
@@ -31,26 +30,48 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dempoly._version import __version__
 from dempoly.contact import ContactParams
 from dempoly.engines import UNAVAILABLE, fastest_engine, get_engine
 from dempoly.engines.base import Contacts, Evaluation
-from dempoly.errors import InvalidParameterError, SimulationBlowUp, TimeStepError, TimeStepWarning
+from dempoly.errors import (
+    DempolyError,
+    InitialOverlapWarning,
+    InvalidParameterError,
+    InvalidPolygonError,
+    SceneChangedError,
+    SceneChangedWarning,
+    SimulationBlowUp,
+    StateFileError,
+    TimeStepError,
+    TimeStepWarning,
+)
+from dempoly.geometry import bounding_radius, polygon_area, polygon_centroid, validate_polygon
 from dempoly.integrators import Gear6, Verlet, get_integrator
+from dempoly.io import STATE_FORMAT, ArraySpec, atomic_save_npz, finite_number, read_npz
 from dempoly.neighbors import NeighbourList
 from dempoly.scene import (
     DT_SAFE_FRACTION,
-    DT_SUGGEST_FRACTION,
     DT_UNSTABLE_FRACTION,
     BodyRecord,
     Scene,
+    _scalar,
+    _vector,
     collision_time,
+    damping_ratio,
+    is_number,
+    stable_dt,
+    suggest_dt,
 )
-from dempoly.state import ContactHistory, State
+from dempoly.state import ContactHistory, State, contact_keys
 
 __all__ = ["Simulation"]
 
 Observer = Callable[["Simulation"], object]
+
+# An initial overlap above this fraction of the smaller polygon's area warns before the first step
+# (InitialOverlapWarning): a resting contact of 1 mm particles overlaps by ~1e-6 of the area, a
+# compressed packing by ~1e-3; 1 % stores enough energy to launch the pair at ~0.5 m/s.
+INITIAL_OVERLAP_WARNING = 0.01
 
 
 class Simulation:
@@ -59,8 +80,14 @@ class Simulation:
     Parameters
     ----------
     scene : Scene
-        Bodies, walls, gravity and contact parameters. The simulation keeps a reference and
-        appends to it in `add_body`.
+        Bodies, walls, gravity and contact parameters. The simulation runs a copy, ``sim.scene``,
+        made here: a simulation owns what it runs, so that `save` always writes exactly that. Bodies
+        are added with `Simulation.add_body`. Changing ``sim.scene`` in any other way (its
+        ``add_body``, ``add_wall``, ``params``, ``gravity``, ``thickness``) makes the next `run`,
+        `step` or `save` raise SceneChangedError rather than run (or save) physics the run does not
+        use; changing the scene given here afterwards does not affect the simulation, and the next
+        `run` says so with a SceneChangedWarning. Copy rather than refuse outright: a scene is
+        commonly built once and given to several simulations (engines, integrators) to compare.
     dt : float
         Time step in s (see `dempoly.suggest_dt`).
     integrator : {"gear6", "gear6-3/20", "verlet"} or an integrator instance
@@ -113,19 +140,33 @@ class Simulation:
         dt_check: str = "warn",
         threads: int | None = None,
     ) -> None:
-        if not isinstance(dt, int | float) or not math.isfinite(dt) or dt <= 0:
-            raise InvalidParameterError(f"dt must be a positive time step in s, got {dt!r}")
-        if not 0 < max_overlap_fraction <= 1:
+        if not isinstance(scene, Scene):
+            raise InvalidParameterError(f"scene must be a dempoly Scene, got {type(scene).__name__}")
+        if not is_number(dt) or not math.isfinite(dt) or dt <= 0:
+            raise InvalidParameterError(
+                f"dt must be a positive time step in s, got {dt!r}; dempoly.suggest_dt(scene) gives one"
+            )
+        if not is_number(max_overlap_fraction) or not 0 < max_overlap_fraction <= 1:
             raise InvalidParameterError(
                 f"max_overlap_fraction must be in (0, 1], got {max_overlap_fraction!r}"
             )
-        if not energy_growth > 0:
-            raise InvalidParameterError(f"energy_growth must be > 0, got {energy_growth!r}")
+        if not is_number(energy_growth) or not energy_growth > 0:
+            raise InvalidParameterError(f"energy_growth must be > 0 (inf disables), got {energy_growth!r}")
+        if skin is not None and (not is_number(skin) or not math.isfinite(skin) or skin < 0):
+            raise InvalidParameterError(f"skin must be None or a length >= 0 in m, got {skin!r}")
+        if threads is not None and (not isinstance(threads, int | np.integer) or isinstance(threads, bool)
+                                    or threads < 1):  # fmt: skip
+            raise InvalidParameterError(f"threads must be None or a whole number >= 1, got {threads!r}")
+        if not isinstance(shortcuts, bool | np.bool_):
+            raise InvalidParameterError(f"shortcuts must be True or False, got {shortcuts!r}")
+        if not isinstance(engine, str):
+            raise InvalidParameterError(f"engine must be a name ('auto', 'compiled', ...), got {engine!r}")
         if dt_check not in ("warn", "raise", "ignore"):
             raise InvalidParameterError(f"dt_check must be 'warn', 'raise' or 'ignore', got {dt_check!r}")
         if neighbours not in ("kdtree", "brute"):
             raise InvalidParameterError(f"neighbours must be 'kdtree' or 'brute', got {neighbours!r}")
-        self.scene = scene
+        self.scene = scene.copy()
+        self._given_scene, self._given_signature = scene, scene.signature()
         self.dt = float(dt)
         self.integrator = get_integrator(integrator)
         if engine == "auto":
@@ -153,10 +194,29 @@ class Simulation:
         self._rebuild()
         self._check_dt()
 
+    def _check_scene(self) -> None:
+        """Refuse to go on after ``sim.scene`` changed behind the simulation's back (see the class)."""
+        if self.scene.signature() != self._signature:
+            raise SceneChangedError(
+                "sim.scene was changed after the simulation was made (bodies, walls, params, gravity or "
+                "thickness): the run would not use the change, and save() would write it. Add bodies with "
+                "Simulation.add_body; for other physics make a new Simulation from a new Scene"
+            )
+        if self._given_scene is not None and self._given_scene.signature() != self._given_signature:
+            self._given_scene = None  # say it once
+            warnings.warn(
+                "the scene given to Simulation was changed after the simulation copied it: this simulation "
+                "runs the copy (sim.scene) and ignores the change; use Simulation.add_body, or make a new "
+                "Simulation",
+                SceneChangedWarning,
+                stacklevel=3,
+            )
+
     # -- set-up -------------------------------------------------------------------------------------
     def _rebuild(self) -> None:
         """(Re)derive everything that depends on the set of bodies."""
         self.model = self.scene.model()
+        self._signature = self.scene.signature()
         m = self.model
         self.engine = self._engine_class(m, threads=self.threads)
         self.friction = m.params.friction or not self.shortcuts
@@ -179,27 +239,41 @@ class Simulation:
         self._energy_reference: tuple[float, float] | None = None
 
     def _check_dt(self) -> None:
-        """Warn above DT_SAFE_FRACTION of t_c; refuse above DT_UNSTABLE_FRACTION (see dempoly.scene)."""
-        t_c = collision_time(self.scene)
-        if self.dt_check == "ignore" or not self.dt > DT_SAFE_FRACTION * t_c:
+        """Warn above DT_SAFE_FRACTION of t_c or half the damped stability limit (`stable_dt`); refuse
+        above DT_UNSTABLE_FRACTION of t_c or the limit itself (see dempoly.scene)."""
+        if self.dt_check == "ignore":
             return
+        t_c = collision_time(self.scene)
+        if not math.isfinite(t_c):
+            return  # nothing moves
+        limit = stable_dt(self.scene, self.integrator)
+        if not self.dt > min(DT_SAFE_FRACTION * t_c, 0.5 * limit):
+            return
+        suggested = suggest_dt(self.scene, integrator=self.integrator)
         message = (
-            f"dt = {self.dt:.3g} s is above {DT_SAFE_FRACTION:.3g} of the stiffest collision time "
-            f"t_c = {t_c:.3g} s; use dempoly.suggest_dt(scene) = {DT_SUGGEST_FRACTION * t_c:.3g} s or smaller"
+            f"dt = {self.dt:.3g} s is above min({DT_SAFE_FRACTION:.3g} t_c, half the stability limit) "
+            f"= {min(DT_SAFE_FRACTION * t_c, 0.5 * limit):.3g} s (stiffest collision time "
+            f"t_c = {t_c:.3g} s, damping ratio {damping_ratio(self.scene):.3g}); use "
+            f"dempoly.suggest_dt(scene) = {suggested:.3g} s or smaller"
         )
-        if self.dt > DT_UNSTABLE_FRACTION * t_c:
+        if self.dt > min(DT_UNSTABLE_FRACTION * t_c, limit):
             # Beyond the integrator's linear stability a resting contact starts to bounce, and the
             # energy it gains can stay too small to notice: refuse rather than compute nonsense.
             raise TimeStepError(
-                f"{message}. Above {DT_UNSTABLE_FRACTION:.3g} t_c a resting contact is unstable "
-                "(Gear6's limit is 0.18 t_c); pass dt_check='ignore' to run anyway"
+                f"{message}. Above {min(DT_UNSTABLE_FRACTION * t_c, limit):.3g} s a resting contact is "
+                f"unstable ({self.integrator.name}'s limit for this damping is {limit:.3g} s); pass "
+                "dt_check='ignore' to run anyway"
             )
         if self.dt_check == "raise":
             raise TimeStepError(message)
         warnings.warn(message, TimeStepWarning, stacklevel=3)
 
     def add_body(self, *args, **kwargs) -> int:
-        """Add a body while the simulation runs (same arguments as `Scene.add_body`); returns its index."""
+        """Add a body while the simulation runs (same arguments as `Scene.add_body`); returns its index.
+
+        The body goes into the simulation's own scene, ``sim.scene`` (not the one it was made from).
+        """
+        self._check_scene()
         index = self.scene.add_body(*args, **kwargs)
         self._append_state(self.scene.bodies[index])
         return index
@@ -304,6 +378,7 @@ class Simulation:
 
     def step(self) -> None:
         """Advance the simulation by one time step dt (in Python, whatever the engine)."""
+        self._check_scene()
         s = self.state
         self._prepare()
         extra = {k: self._pack(v) for k, v in s.extra.items()}
@@ -458,11 +533,24 @@ class Simulation:
                     f"step {s.step}: mechanical energy grew from {e0:.4g} J to {e:.4g} J beyond its "
                     f"sources (gravity, initial overlaps; allowed growth {self.energy_growth} × "
                     f"{scale:.3g} J); fastest bodies {bodies}. "
-                    f"Reduce dt (now {self.dt:.3g} s) towards suggest_dt(scene).",
+                    f"{self._smaller_dt_advice()}",
                     step=s.step,
                     bodies=bodies,
                     cause="energy",
                 )
+
+    def _smaller_dt_advice(self) -> str:
+        """What dt to try after a blow-up: suggest_dt if it is smaller, else half the present dt."""
+        try:
+            suggested = suggest_dt(self.scene, integrator=self.integrator)
+        except InvalidParameterError:
+            suggested = math.inf
+        if suggested < self.dt:
+            return f"Reduce dt (now {self.dt:.3g} s) to suggest_dt(scene) = {suggested:.3g} s."
+        return (
+            f"Reduce dt (now {self.dt:.3g} s, suggest_dt gives {suggested:.3g} s) to "
+            f"{0.5 * self.dt:.3g} s or less, or check the input (initial overlaps, speeds)."
+        )
 
     def _energy_scale(self) -> tuple[float, float]:
         """(reference energy, scale) for the energy check, taken at the start or after a change.
@@ -476,9 +564,33 @@ class Simulation:
         ke = self.kinetic_energy()
         c = self._evaluate_now().contacts
         stored = float(np.sum(np.maximum(c.fn, 0.0) * np.sqrt(2.0 * c.area)))
+        if self.state.step == 0 and len(c):
+            self._warn_initial_overlap(c)
         weight = float(np.sum(m.mass[movable])) * float(np.hypot(*m.gravity))
         scale = max(ke, weight * float(np.mean(m.radius)), stored, 1e-300)
         return ke + self.potential_energy() + stored, scale
+
+    def _warn_initial_overlap(self, c: Contacts) -> None:
+        """Warn when a pair starts overlapping by more than INITIAL_OVERLAP_WARNING of the smaller polygon."""
+        a = self.model.area
+        smaller = np.where(c.j >= 0, np.minimum(a[c.i], a[np.maximum(c.j, 0)]), a[c.i])
+        ratio = c.area / smaller
+        k = int(np.argmax(ratio))
+        if ratio[k] <= INITIAL_OVERLAP_WARNING:
+            return
+        m = self.model.mass
+        m_red = m[c.i[k]] if c.j[k] < 0 else 1.0 / (1.0 / m[c.i[k]] + 1.0 / m[c.j[k]])
+        # the stored energy is at most F_n·δ with δ ≤ sqrt(2 A) (see _energy_scale)
+        energy = max(float(c.fn[k]), 0.0) * math.sqrt(2.0 * float(c.area[k]))
+        speed = math.sqrt(2.0 * energy / m_red) if math.isfinite(m_red) and m_red > 0 else math.inf
+        warnings.warn(
+            f"{_pair_name(c, k)} start overlapping by {ratio[k]:.1%} of the smaller polygon (of "
+            f"{int(np.sum(ratio > INITIAL_OVERLAP_WARNING))} pair(s) above {INITIAL_OVERLAP_WARNING:.0%}): "
+            f"the elastic energy stored, up to {energy:.3g} J, can push them apart at up to {speed:.3g} m/s. "
+            "Separate the bodies if the overlap is not intended",
+            InitialOverlapWarning,
+            stacklevel=4,
+        )
 
     def run(
         self,
@@ -500,10 +612,20 @@ class Simulation:
         if (steps is None) == (until is None):
             raise InvalidParameterError("give exactly one of steps=N or until=t (s)")
         if steps is None:
+            if not is_number(until) or not math.isfinite(until):
+                raise InvalidParameterError(f"until must be a finite time in s, got {until!r}")
+            if until < self.state.time:
+                raise InvalidParameterError(
+                    f"until = {until!r} s is earlier than the simulation's time, {self.state.time!r} s: "
+                    "a run cannot go back; give a later time, or steps=N"
+                )
             steps = max(0, math.ceil((until - self.state.time) / self.dt - 1e-9))
-        if int(steps) != steps or steps < 0:
+        if not is_number(steps) or not math.isfinite(steps) or int(steps) != steps or steps < 0:
             raise InvalidParameterError(f"steps must be a whole number >= 0, got {steps!r}")
-        watch = self.observers + list(observers or [])
+        watch = self.observers + _checked_observers(observers)
+        if progress is not None and not isinstance(progress, bool):
+            raise InvalidParameterError(f"progress must be True, False or None, got {progress!r}")
+        self._check_scene()
         if progress is None:
             progress = steps > 1000 and sys.stderr.isatty()
         bar = None
@@ -536,9 +658,7 @@ class Simulation:
 
     def add_observer(self, fn: Observer, every: int = 1) -> None:
         """Call ``fn(sim)`` after every ``every``-th step of every run."""
-        if int(every) != every or every < 1:
-            raise InvalidParameterError(f"every must be a whole number >= 1, got {every!r}")
-        self.observers.append((fn, int(every)))
+        self.observers += _checked_observers([(fn, every)])
 
     # -- what a user reads --------------------------------------------------------------------------
     @property
@@ -588,14 +708,21 @@ class Simulation:
     def save(self, path: str | Path) -> Path:
         """Write the scene, the state, the tangential springs and the settings to ``path`` (.npz).
 
-        Plain arrays and a JSON header only (no pickle); `Simulation.load` continues the run
-        bit-identically.
+        A versioned `dempoly.io` file (format ``"dempoly-state"``): plain arrays and a JSON header, no
+        pickle, written atomically. It holds exactly what the run uses (the simulation's own scene; see
+        the class), and `Simulation.load` continues the run bit-identically.
+
+        Raises
+        ------
+        SceneChangedError
+            If ``sim.scene`` was changed behind the simulation's back (the file would not be the run).
+        StateFileError
+            If the file cannot be written (no such folder, a full disk); no partial file is left.
         """
-        path = Path(path)
+        self._check_scene()
         s = self.state
         scene = self.scene
         header = {
-            "dempoly_version": __version__,
             "dt": self.dt,
             "integrator": self.integrator.name
             + ("-3/20" if getattr(self.integrator, "c0", 3 / 16) == 3 / 20 else ""),
@@ -613,76 +740,235 @@ class Simulation:
             "extra": sorted(s.extra),
         }
         arrays = {
-            "header": np.array(json.dumps(header)),
             "gravity": scene.gravity,
             "q": s.q,
             "qdot": s.qdot,
             "history_i": s.history.i,
             "history_j": s.history.j,
             "history_xi": s.history.xi,
-            "body_counts": np.array([len(r.vertices) for r in scene.bodies]),
+            "body_counts": np.array([len(r.vertices) for r in scene.bodies], dtype=np.int64),
             "body_vertices": np.concatenate([r.vertices for r in scene.bodies]),
             "body_constants": np.array([[r.mass, r.inertia, r.area, r.radius] for r in scene.bodies]),
-            "body_flags": np.array([[r.fixed, r.rotation] for r in scene.bodies]),
+            "body_flags": np.array([[r.fixed, r.rotation] for r in scene.bodies], dtype=bool),
             "wall_counts": np.array([len(w) for w in scene.walls], dtype=np.int64),
             "wall_vertices": np.concatenate(scene.walls) if scene.walls else np.zeros((0, 2)),
         }
         for k, v in s.extra.items():
             arrays[f"extra_{k}"] = v
-        with path.open("wb") as f:
-            np.savez(f, **arrays)
-        return path
+        return atomic_save_npz(path, arrays, header, kind=STATE_FORMAT)
 
     @classmethod
     def load(cls, path: str | Path, engine: str | None = None) -> Simulation:
-        """Rebuild a simulation written by `save`; ``engine`` overrides the saved engine."""
-        with np.load(Path(path), allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        header = json.loads(str(data["header"]))
-        scene = Scene(data["gravity"], ContactParams(**header["params"]), header["thickness"])
-        offsets = np.concatenate([[0], np.cumsum(data["body_counts"])])
-        for k in range(len(data["body_counts"])):
-            mass, inertia, area, radius = data["body_constants"][k]
-            fixed, rotation = data["body_flags"][k]
-            scene.bodies.append(
-                BodyRecord(
-                    vertices=data["body_vertices"][offsets[k] : offsets[k + 1]].copy(),
-                    mass=float(mass), inertia=float(inertia), area=float(area), radius=float(radius),
-                    fixed=bool(fixed), rotation=bool(rotation),
-                    position=data["q"][k, 0:2].copy(), angle=float(data["q"][k, 2]),
-                    velocity=data["qdot"][k, 0:2].copy(), omega=float(data["qdot"][k, 2]),
-                )
-            )  # fmt: skip
-        woff = np.concatenate([[0], np.cumsum(data["wall_counts"])])
-        scene.walls = [data["wall_vertices"][woff[k] : woff[k + 1]].copy() for k in range(len(woff) - 1)]
-        sim = cls(
-            scene,
-            header["dt"],
-            integrator=header["integrator"],
-            engine=engine or header["engine"],
-            shortcuts=header["shortcuts"],
-            neighbours=header["neighbours"],
-            skin=header["skin"],
-            max_overlap_fraction=header["max_overlap_fraction"],
-            energy_growth=header["energy_growth"],
-            dt_check="ignore",
-        )
-        s = sim.state
-        s.q, s.qdot = data["q"], data["qdot"]
-        s.extra = {k: data[f"extra_{k}"] for k in header["extra"]}
-        s.history = ContactHistory(data["history_i"], data["history_j"], data["history_xi"])
-        s.time, s.step = header["time"], header["step"]
-        if header["energy_reference"] is not None:
-            sim._energy_reference = tuple(header["energy_reference"])
-        return sim
+        """Rebuild a simulation written by `save`; ``engine`` overrides the saved engine.
+
+        Everything is checked before the simulation is made: the format and schema version, every
+        member's type and shape, finite state, valid body-frame polygons and constants that agree with
+        them, contact springs of existing pairs, an integrator history that fits the integrator.
+
+        Raises
+        ------
+        StateFileError
+            For any file that cannot be read back as it was written (one error for every cause; the
+            message names the file and the problem).
+        """
+        path = Path(path)
+        header, data = read_npz(path, STATE_FORMAT, _STATE_MEMBERS, _STATE_OPTIONAL)
+        try:
+            return _simulation_from_file(cls, path, header, data, engine)
+        except StateFileError:
+            raise
+        except DempolyError as e:  # a header value the constructor refuses, an invalid polygon, ...
+            raise StateFileError(path, f"its content is invalid: {e}") from e
+        # A header field of the wrong JSON type (a list for a number, a string for a flag) fails deep in
+        # the constructor; with the checks above these are the only ways left, and each is a bad file.
+        except (TypeError, ValueError, KeyError, IndexError) as e:
+            raise StateFileError(path, f"its header is invalid ({type(e).__name__}: {e})") from e
 
     # -- convenience --------------------------------------------------------------------------------
     def set_velocity(self, index: int, velocity: ArrayLike, omega: float | None = None) -> None:
-        """Set a body's velocity (m/s) and optionally ω (rad/s); resets the energy reference."""
-        self.state.qdot[index, 0:2] = velocity
+        """Set a body's velocity (m/s) and optionally ω (rad/s); resets the energy reference.
+
+        Raises
+        ------
+        InvalidParameterError
+            For an index that is not a body, a fixed body (it never moves: a velocity would be felt by
+            the bodies resting on it, through the damping, while it stays put), ω for a body whose
+            rotation is locked, or values that are not finite numbers.
+        """
+        n = len(self.state.q)
+        if not isinstance(index, int | np.integer) or isinstance(index, bool) or not -n <= index < n:
+            raise InvalidParameterError(f"index must be a body index in [0, {n}), got {index!r}")
+        index = int(index) % n
+        if self.model.fixed[index]:
+            raise InvalidParameterError(
+                f"body {index} is fixed: it never moves, so it cannot have a velocity"
+            )
+        v = _vector("velocity", velocity)
+        if omega is not None:
+            omega = _scalar("omega", omega)
+            if not self.model.rotation[index] and omega != 0.0:
+                raise InvalidParameterError(
+                    f"body {index} has rotation=False (its angle is locked): omega must be 0"
+                )
+        self.state.qdot[index, 0:2] = v
         if omega is not None:
             self.state.qdot[index, 2] = omega
         self._energy_reference = None
+
+
+_STATE_MEMBERS = {
+    "gravity": ArraySpec("f", (2,), finite=True),
+    "q": ArraySpec("f", ("N", 3), finite=True),
+    "qdot": ArraySpec("f", ("N", 3), finite=True),
+    "history_i": ArraySpec("i", ("K",)),
+    "history_j": ArraySpec("i", ("K",)),
+    "history_xi": ArraySpec("f", ("K",), finite=True),
+    "body_counts": ArraySpec("i", ("N",)),
+    "body_vertices": ArraySpec("f", (None, 2), finite=True),
+    "body_constants": ArraySpec("f", ("N", 4)),
+    "body_flags": ArraySpec("b", ("N", 2)),
+    "wall_counts": ArraySpec("i", ("W",)),
+    "wall_vertices": ArraySpec("f", (None, 2), finite=True),
+}
+_STATE_OPTIONAL = {
+    "extra_gear_r2_r5": ArraySpec("f", (4, "N", 3), finite=True),
+    "extra_verlet_accel": ArraySpec("f", ("N", 3), finite=True),
+}
+_HEADER_FIELDS = (
+    "dt", "integrator", "engine", "shortcuts", "neighbours", "skin", "max_overlap_fraction",
+    "energy_growth", "params", "thickness", "time", "step", "energy_reference", "extra",
+)  # fmt: skip
+
+
+def _simulation_from_file(cls, path: Path, header: dict, data: dict, engine: str | None) -> Simulation:
+    """The checks of `Simulation.load` that need more than one member, then the simulation."""
+
+    def bad(problem: str) -> StateFileError:
+        return StateFileError(path, problem)
+
+    missing = [k for k in _HEADER_FIELDS if k not in header]
+    if missing:
+        raise bad(f"header fields {missing} are missing")
+    dt = finite_number(path, header, "dt", positive=True)
+    thickness = finite_number(path, header, "thickness", positive=True)
+    step = header["step"]
+    if not isinstance(step, int) or isinstance(step, bool) or step < 0:
+        raise bad(f"header field 'step' is {step!r}, not a whole number >= 0")
+    # time is step·dt exactly (see `step`); another value means the file was edited or mixed up
+    if finite_number(path, header, "time") != step * dt:
+        raise bad(f"header time {header['time']!r} s is not step·dt = {step * dt!r} s")
+    if not isinstance(header["params"], dict):
+        raise bad(f"header field 'params' is {header['params']!r}, not an object")
+    reference = header["energy_reference"]
+    if reference is not None and not (
+        isinstance(reference, list) and len(reference) == 2 and all(is_number(x) and math.isfinite(x)
+                                                                    for x in reference)
+    ):  # fmt: skip
+        raise bad(f"header field 'energy_reference' is {reference!r}, not null or two finite numbers")
+    names = header["extra"]
+    integrator = header["integrator"]
+    want = {"gear6": ["gear_r2_r5"], "gear6-3/20": ["gear_r2_r5"], "verlet": ["verlet_accel"]}
+    if not isinstance(integrator, str) or integrator not in want:
+        raise bad(f"header integrator {integrator!r} is not one of {sorted(want)}")
+    if names not in ([], want[integrator]):
+        raise bad(f"integrator history {names!r} does not fit the integrator {integrator!r}")
+    present = sorted(k[len("extra_") :] for k in data if k.startswith("extra_"))
+    if present != sorted(names):
+        raise bad(f"integrator history members {present} differ from the header's {names}")
+
+    n = len(data["q"])
+    if n == 0:
+        raise bad("it holds no bodies")
+    counts, vertices = data["body_counts"], data["body_vertices"]
+    if np.any(counts < 3) or int(counts.sum()) != len(vertices):
+        raise bad(f"body_counts (sum {int(counts.sum())}, each >= 3) do not match {len(vertices)} vertices")
+    wall_counts, wall_vertices = data["wall_counts"], data["wall_vertices"]
+    if np.any(wall_counts < 3) or int(wall_counts.sum()) != len(wall_vertices):
+        raise bad(
+            f"wall_counts (sum {int(wall_counts.sum())}) do not match {len(wall_vertices)} wall vertices"
+        )
+    constants, flags = data["body_constants"], data["body_flags"]
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    scene = Scene(data["gravity"], ContactParams(**header["params"]), thickness)
+    for k in range(n):
+        body = vertices[offsets[k] : offsets[k + 1]].copy()
+        try:
+            checked = validate_polygon(body)
+        except InvalidPolygonError as e:
+            raise bad(f"body {k}'s polygon is invalid: {e}") from e
+        mass, inertia, area, radius = (float(x) for x in constants[k])
+        fixed, rotation = bool(flags[k, 0]), bool(flags[k, 1])
+        scale = float(np.max(np.abs(body)))
+        if not np.array_equal(checked, body) or float(np.max(np.abs(polygon_centroid(body)))) > 1e-9 * scale:
+            raise bad(f"body {k}'s polygon is not counter-clockwise about its centroid (a body frame)")
+        if not (math.isclose(area, polygon_area(body), rel_tol=1e-9) and radius == bounding_radius(body)):
+            raise bad(f"body {k}'s area {area!r} m² or radius {radius!r} m does not match its polygon")
+        if fixed:
+            if mass != math.inf or inertia != math.inf or rotation or np.any(data["qdot"][k] != 0.0):
+                raise bad(f"body {k} is fixed but has a finite mass, rotation or a velocity")
+        elif not (math.isfinite(mass) and mass > 0 and math.isfinite(inertia) and inertia > 0):
+            raise bad(f"body {k} moves but its mass {mass!r} kg or inertia {inertia!r} kg m² is not positive")
+        scene.bodies.append(
+            BodyRecord(
+                vertices=body, mass=mass, inertia=inertia, area=area, radius=radius, fixed=fixed,
+                rotation=rotation, position=data["q"][k, 0:2].copy(), angle=float(data["q"][k, 2]),
+                velocity=data["qdot"][k, 0:2].copy(), omega=float(data["qdot"][k, 2]),
+            )
+        )  # fmt: skip
+    woff = np.concatenate([[0], np.cumsum(wall_counts)])
+    for w in range(len(wall_counts)):
+        try:
+            scene.walls.append(validate_polygon(wall_vertices[woff[w] : woff[w + 1]]))
+        except InvalidPolygonError as e:
+            raise bad(f"wall {w}'s polygon is invalid: {e}") from e
+    hi, hj, xi = data["history_i"], data["history_j"], data["history_xi"]
+    if len(hi) and (
+        np.any((hi < 0) | (hi >= n)) or np.any((hj < -len(wall_counts)) | (hj >= n)) or np.any(hi == hj)
+    ):
+        raise bad("its tangential springs name bodies or walls that do not exist")
+    if np.any(np.diff(contact_keys(hi, hj)) <= 0):
+        raise bad("its tangential springs are not sorted by contact (or repeat one)")
+    sim = cls(
+        scene,
+        dt,
+        integrator=integrator,
+        engine=engine or header["engine"],
+        shortcuts=header["shortcuts"],
+        neighbours=header["neighbours"],
+        skin=header["skin"],
+        max_overlap_fraction=header["max_overlap_fraction"],
+        energy_growth=header["energy_growth"],
+        dt_check="ignore",
+    )
+    s = sim.state
+    s.q, s.qdot = data["q"], data["qdot"]
+    s.extra = {k: data[f"extra_{k}"] for k in names}
+    s.history = ContactHistory(hi, hj, xi)
+    s.time, s.step = header["time"], step
+    if reference is not None:
+        sim._energy_reference = tuple(reference)
+    return sim
+
+
+def _checked_observers(observers: object) -> list[tuple[Observer, int]]:
+    """``observers`` as a list of (callable, every >= 1), or InvalidParameterError before any step."""
+    if observers is None:
+        return []
+    if not isinstance(observers, list | tuple):
+        raise InvalidParameterError(f"observers must be a list of (callable, every) pairs, got {observers!r}")
+    out = []
+    for k, item in enumerate(observers):
+        if not isinstance(item, list | tuple) or len(item) != 2:
+            raise InvalidParameterError(f"observer {k} must be a pair (callable, every), got {item!r}")
+        fn, every = item
+        if not callable(fn):
+            raise InvalidParameterError(f"observer {k}: {fn!r} is not callable")
+        if not is_number(every) or not math.isfinite(every) or int(every) != every or every < 1:
+            raise InvalidParameterError(
+                f"observer {k}: every must be a whole number of steps >= 1, got {every!r}"
+            )
+        out.append((fn, int(every)))
+    return out
 
 
 def _pair_name(c: Contacts, k: int) -> str:

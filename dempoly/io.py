@@ -1,0 +1,333 @@
+"""Versioned files for simulation states and heap results (DESIGN.md §8: ``io.py``).
+
+A dempoly ``.npz`` file is a zip of plain ``.npy`` arrays (never pickles) with one more member,
+``header``: a JSON object holding at least
+
+- ``format``: what the file is (``"dempoly-state"`` for `Simulation.save`, others for heap results);
+- ``schema_version``: the layout of its members, `SCHEMA_VERSION` for files this dempoly writes;
+- ``dempoly_version``: the dempoly that wrote it.
+
+Reading checks all of that before any array is used, and every way a read can fail — no such file,
+an empty, truncated or corrupted file, a ``.npy`` or some other zip, a missing or unknown member,
+an array of the wrong type, shape or with non-finite values, a header that is not JSON or of another
+format or version — raises one error, `StateFileError`, naming the file and the problem. The zip's
+CRC-32 of every member is verified as it is read, so a flipped byte in the data is found too.
+
+Writes are atomic: the file is written to a temporary file in the same folder, flushed to disk and
+then moved over the target with `os.replace`, so that a crash or a full disk leaves either the old
+file or the new one, never half of one.
+"""
+
+from __future__ import annotations
+
+import io as _io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dempoly._version import __version__
+from dempoly.errors import StateFileError
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "STATE_FORMAT",
+    "ArraySpec",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "atomic_save_npz",
+    "write_json",
+    "read_npz",
+    "read_json",
+    "finite_number",
+]
+
+# The layout of the members of every file this dempoly writes. Raise it whenever a member is added,
+# removed or changes meaning; a reader refuses other versions by name rather than misreading them.
+SCHEMA_VERSION = 1
+STATE_FORMAT = "dempoly-state"
+
+_ZIP_MAGIC = b"PK\x03\x04"
+_NPY_MAGIC = b"\x93NUMPY"
+
+
+@dataclass(frozen=True)
+class ArraySpec:
+    """What one member of an ``.npz`` file must be.
+
+    Parameters
+    ----------
+    kinds : str
+        Accepted numpy dtype kinds: ``"f"`` float, ``"i"`` signed integer, ``"b"`` bool, ``"U"`` text;
+        several letters accept any of them (``"iu"``).
+    shape : tuple of int, str or None
+        Dimensions: an int must match exactly, None matches anything, and a name (``"N"``) must take
+        the same value in every member of the file that uses it.
+    finite : bool
+        Every value must be finite (float members only).
+    """
+
+    kinds: str
+    shape: tuple[int | str | None, ...]
+    finite: bool = False
+
+
+def _fail(path: Path, problem: str) -> StateFileError:
+    return StateFileError(path, problem)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (a temporary file in the same folder, then `os.replace`).
+
+    Raises
+    ------
+    StateFileError
+        The folder does not exist or cannot be written (the message says which); nothing is left behind.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise StateFileError(path, f"the folder {str(folder)!r} does not exist: create it first", "write")
+    if path.is_dir():
+        raise StateFileError(path, "it is a folder: give a file name", "write")
+    tmp = None
+    try:
+        # same folder as the target: os.replace is atomic only within one file system
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+        tmp = None
+    except OSError as e:
+        raise StateFileError(path, f"{e.strerror or e}", "write") from e
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically (see `atomic_write_bytes`)."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _header_json(header: Mapping) -> str:
+    # Infinity is allowed: a disabled check is stored as inf (energy_growth), and read back as such.
+    return json.dumps(dict(header), sort_keys=True)
+
+
+def atomic_save_npz(
+    path: str | Path, arrays: Mapping[str, ArrayLike], header: Mapping, kind: str = STATE_FORMAT
+) -> Path:
+    """Write ``arrays`` and a JSON ``header`` to a versioned ``.npz`` file, atomically.
+
+    Parameters
+    ----------
+    path : file to write (the name is kept as given; ``.npz`` is conventional).
+    arrays : name -> array; plain numeric, bool or text arrays (object arrays are refused).
+    header : JSON-serializable; ``format`` (= ``kind``), ``schema_version`` and ``dempoly_version``
+        are added.
+    kind : the ``format`` recorded in the header, checked by `read_npz`.
+
+    Returns the path written.
+    """
+    if "header" in arrays:
+        raise ValueError("'header' is reserved for the JSON header")
+    members = {}
+    for name, value in arrays.items():
+        a = np.asarray(value)
+        if a.dtype.kind == "O":
+            raise ValueError(f"member {name!r} is an object array; dempoly files hold plain arrays only")
+        members[name] = a
+    full = {**header, "format": kind, "schema_version": SCHEMA_VERSION, "dempoly_version": __version__}
+    buffer = _io.BytesIO()
+    np.savez(buffer, header=np.array(_header_json(full)), **members)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def write_json(path: str | Path, data: Mapping, kind: str | None = None) -> Path:
+    """Write ``data`` as indented JSON, atomically; with ``kind``, ``format`` and ``schema_version`` are
+    added (checked by `read_json`). Non-finite floats are refused (JSON has none)."""
+    full = dict(data)
+    if kind is not None:
+        full.update(format=kind, schema_version=SCHEMA_VERSION, dempoly_version=__version__)
+    return atomic_write_text(path, json.dumps(full, indent=2, allow_nan=False))
+
+
+def _check_version(path: Path, header: Mapping, kind: str | None, version: int) -> None:
+    if kind is not None and header.get("format") != kind:
+        found = header.get("format")
+        what = "no format" if found is None else f"format {found!r}"
+        raise _fail(path, f"it has {what}, not {kind!r}: it is not a file of that kind")
+    wrote = header.get("dempoly_version", "an unknown version")
+    if "schema_version" not in header:
+        raise _fail(
+            path,
+            f"it has no schema_version: it was written by dempoly {wrote}, before files were versioned; "
+            f"this dempoly ({__version__}) reads schema version {version}. Re-create it with this version.",
+        )
+    found = header["schema_version"]
+    if found != version:
+        raise _fail(
+            path,
+            f"it was written with schema version {found!r} by dempoly {wrote}; this dempoly ({__version__}) "
+            f"reads schema version {version}. Read it with dempoly {wrote}, or re-create it with this one.",
+        )
+
+
+def _open_bytes(path: Path) -> bytes:
+    if not path.exists():
+        raise _fail(path, "no such file")
+    if path.is_dir():
+        raise _fail(path, "it is a folder, not a file")
+    try:
+        return path.read_bytes()
+    except OSError as e:
+        raise _fail(path, f"it cannot be opened: {e.strerror or e}") from e
+
+
+def read_npz(
+    path: str | Path,
+    kind: str = STATE_FORMAT,
+    required: Mapping[str, ArraySpec] | None = None,
+    optional: Mapping[str, ArraySpec] | None = None,
+    version: int = SCHEMA_VERSION,
+) -> tuple[dict, dict[str, NDArray]]:
+    """Read a file written by `atomic_save_npz`, checking everything before returning.
+
+    Parameters
+    ----------
+    path : the file.
+    kind : the ``format`` the header must name.
+    required : members that must be present, with what they must be (`ArraySpec`). With it given,
+        members that are neither required nor ``optional`` are an error (a file of another layout).
+    optional : members that may be present.
+    version : the schema version the caller reads.
+
+    Returns
+    -------
+    header : dict, the JSON header.
+    arrays : dict of name -> ndarray, every member but the header.
+
+    Raises
+    ------
+    StateFileError
+        For every failure, naming the file and the problem.
+    """
+    path = Path(path)
+    data = _open_bytes(path)
+    if not data:
+        raise _fail(path, "the file is empty (0 bytes): it was not written completely")
+    if data.startswith(_NPY_MAGIC):
+        raise _fail(path, "it is a .npy file (a single array), not a dempoly .npz file")
+    if not data.startswith(_ZIP_MAGIC):
+        raise _fail(path, "it is not a dempoly .npz file (not a zip archive at all)")
+    arrays: dict[str, NDArray] = {}
+    try:
+        with np.load(_io.BytesIO(data), allow_pickle=False) as z:
+            names = list(z.files)
+            for name in names:
+                arrays[name] = z[name]
+    except ValueError as e:
+        if "pickle" in str(e).lower() or "object arrays" in str(e).lower():
+            raise _fail(path, "a member holds pickled objects, which dempoly never writes or reads") from e
+        raise _fail(path, f"it is corrupted ({e})") from e
+    # A damaged zip fails in many ways (BadZipFile, a CRC mismatch, zlib.error, EOFError, OSError, a
+    # struct.error or KeyError from a bad directory entry): each is the same problem to the caller.
+    except Exception as e:
+        raise _fail(path, f"it is truncated or corrupted ({type(e).__name__}: {e})") from e
+    if "header" not in arrays:
+        raise _fail(path, "it has no 'header' member: it was not written by dempoly")
+    raw = arrays.pop("header")
+    if raw.dtype.kind != "U" or raw.shape != ():
+        raise _fail(path, f"its header is a {raw.dtype} array of shape {raw.shape}, not JSON text")
+    try:
+        header = json.loads(str(raw))
+    except json.JSONDecodeError as e:
+        raise _fail(path, f"its header is not valid JSON ({e})") from e
+    if not isinstance(header, dict):
+        raise _fail(path, f"its header is a JSON {type(header).__name__}, not an object")
+    _check_version(path, header, kind, version)
+    if required is not None:
+        _check_members(path, arrays, required, optional or {})
+    return header, arrays
+
+
+def _check_members(
+    path: Path, arrays: Mapping[str, NDArray], required: Mapping[str, ArraySpec], optional: Mapping
+) -> None:
+    missing = sorted(set(required) - set(arrays))
+    if missing:
+        raise _fail(path, f"members {missing} are missing")
+    extra = sorted(set(arrays) - set(required) - set(optional))
+    if extra:
+        raise _fail(path, f"it has members {extra} that this layout does not have")
+    sizes: dict[str, int] = {}
+    for name, spec in {**required, **optional}.items():
+        if name not in arrays:
+            continue
+        a = arrays[name]
+        if a.dtype.kind not in spec.kinds:
+            raise _fail(path, f"member {name!r} has dtype {a.dtype}, expected kind {spec.kinds!r}")
+        if a.ndim != len(spec.shape):
+            raise _fail(path, f"member {name!r} has shape {a.shape}, expected {len(spec.shape)} dimensions")
+        for axis, (got, want) in enumerate(zip(a.shape, spec.shape, strict=True)):
+            if isinstance(want, str):
+                want = sizes.setdefault(want, got)
+            if want is not None and got != want:
+                raise _fail(
+                    path, f"member {name!r} has shape {a.shape}: axis {axis} should be {want}, not {got}"
+                )
+        if spec.finite and a.dtype.kind == "f" and not np.isfinite(a).all():
+            bad = np.argwhere(~np.isfinite(a))[0]
+            raise _fail(path, f"member {name!r} has a non-finite value at index {tuple(int(k) for k in bad)}")
+
+
+def read_json(
+    path: str | Path, required: Iterable[str] = (), kind: str | None = None, version: int = SCHEMA_VERSION
+) -> dict:
+    """Read a JSON object, checking that it parses, is an object and has the ``required`` keys; with
+    ``kind``, also its ``format`` and ``schema_version`` (see `write_json`).
+
+    Raises
+    ------
+    StateFileError
+        For every failure, naming the file and the problem.
+    """
+    path = Path(path)
+    data = _open_bytes(path)
+    if not data:
+        raise _fail(path, "the file is empty (0 bytes)")
+    try:
+        value = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise _fail(path, f"it is not valid JSON ({e})") from e
+    if not isinstance(value, dict):
+        raise _fail(path, f"it holds a JSON {type(value).__name__}, not an object")
+    if kind is not None:
+        _check_version(path, value, kind, version)
+    missing = [k for k in required if k not in value]
+    if missing:
+        raise _fail(path, f"keys {missing} are missing")
+    return value
+
+
+def finite_number(path: str | Path, header: Mapping, key: str, positive: bool = False) -> float:
+    """``header[key]`` as a float, which must be a finite (and, with ``positive``, positive) number.
+
+    Raises StateFileError otherwise (booleans and text are not numbers).
+    """
+    value = header.get(key)
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or (positive and value <= 0):
+        need = "a positive finite number" if positive else "a finite number"
+        raise _fail(Path(path), f"header field {key!r} is {value!r}, not {need}")
+    return float(value)
