@@ -28,9 +28,18 @@ from pathlib import Path
 
 import numpy as np
 
+from dempoly import checks
 from dempoly._version import __version__
+from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
+from dempoly.io import read_json
 
-__all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS"]
+__all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
+
+# What load_heap needs from summary.json.
+HEAP_SUMMARY_KEYS = ("kind", "parameters", "floor_level_m", "relaxation", "construction", "wall_time_s")
+# Exit status of a heap run whose relaxation criterion was not reached (without --accept-unrelaxed);
+# 2 is argparse's and main's for bad input.
+EXIT_UNRELAXED = 3
 
 # Defaults of `dempoly heap`: each finishes in about a minute on one core of a small machine with the
 # compiled engine (h2 and h3 pour and then avalanche for a while, so they get a smaller base).
@@ -41,6 +50,11 @@ HEAP_DEFAULTS = {
     "h3": {"base": 10, "mu": 0.6},
     "all": {"base": 13, "mu": None},
 }
+
+
+# The smallest heap the builders make (`dempoly.heaps`); the engines a command may name.
+HEAP_MIN_BASE = 4
+ENGINE_CHOICES = ["reference", "numpy", "compiled"]
 
 
 def _jsonable(value):
@@ -95,12 +109,19 @@ def write_heap(heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
 
 
 def load_heap(out: str | Path, engine: str | None = None):
-    """Rebuild a `dempoly.heaps.Heap` from a folder written by `write_heap` (state.npz + summary.json)."""
+    """Rebuild a `dempoly.heaps.Heap` from a folder written by `write_heap` (state.npz + summary.json).
+
+    Raises StateFileError (`dempoly.io`) for a folder that is missing, or whose files cannot be read.
+    """
     from dempoly.heaps import Heap
     from dempoly.simulation import Simulation
 
     out = Path(out)
-    summary = json.loads((out / "summary.json").read_text())
+    if not out.is_dir():
+        raise StateFileError(
+            out, "no such folder (a heap result is a folder with summary.json and state.npz)"
+        )
+    summary = read_json(out / "summary.json", required=HEAP_SUMMARY_KEYS)
     sim = Simulation.load(out / "state.npz", engine=engine)
     return Heap(
         kind=summary["kind"],
@@ -149,6 +170,7 @@ def _heap(args: argparse.Namespace) -> int:
         return _heap_all(args)
     out = Path(args.out or f"heap-out/{args.kind}")
     parameters = _heap_parameters(args, args.kind)
+    _check_heap_run(args, [args.kind], out)
     print(
         f"dempoly {__version__} heap {args.kind}: base {parameters['base']}, mu = {parameters['mu']}, "
         f"gamma_n = {parameters['gamma_n']}, seed {parameters['seed']}, "
@@ -160,7 +182,7 @@ def _heap(args: argparse.Namespace) -> int:
     print(_describe(heap))
     for name, path in paths.items():
         print(f"{name}: {path.resolve()}")
-    return 0
+    return _relaxed_status(args, [heap])
 
 
 def _heap_all(args: argparse.Namespace) -> int:
@@ -169,6 +191,7 @@ def _heap_all(args: argparse.Namespace) -> int:
     from dempoly import heap_plots, heaps
 
     out = Path(args.out or "heap-out/all")
+    _check_heap_run(args, ["h1"] + ["h2", "h3"] * args.seeds, out)
     out.mkdir(parents=True, exist_ok=True)
     seeds = range(args.seed, args.seed + args.seeds)
     jobs = [("h1", {**_heap_parameters(args, "h1"), "seed": args.seed})]
@@ -209,7 +232,48 @@ def _heap_all(args: argparse.Namespace) -> int:
     print(f"Fig. 2: {(out / 'fig2.png').resolve()}")
     print(f"Fig. 3: {(out / 'fig3.png').resolve()}")
     print(f"everything else: {out.resolve()}")
-    return 0
+    return _relaxed_status(args, [h for hs in group.values() for h in hs])
+
+
+def _check_heap_run(args: argparse.Namespace, kinds: list[str], out: Path) -> None:
+    """Everything about a heap command that can be checked before a simulation starts.
+
+    The values of single arguments are checked by argparse (`dempoly.checks`); here: their
+    combination (the contact parameters, the base each kind needs), the output folder, and the run's
+    size (its estimate is printed for a large run; one that cannot fit in memory is refused).
+    """
+    from dempoly.contact import ContactParams
+    from dempoly.heaps import heap_dt
+
+    if out.exists() and not out.is_dir():
+        raise InvalidParameterError(
+            f"--out {str(out)!r} is a file, not a folder: give a folder for the results"
+        )
+    parameters = _heap_parameters(args, kinds[0])
+    params = ContactParams(mu=parameters["mu"], gamma_n=parameters["gamma_n"])  # refuses by field name
+    if parameters["base"] < HEAP_MIN_BASE:
+        raise InvalidParameterError(
+            f"--base must be at least {HEAP_MIN_BASE} particles, got {parameters['base']}"
+        )
+    dt = args.dt if args.dt is not None else heap_dt(params)
+    relax = args.max_relax_time if args.max_relax_time is not None else 0.02 + 1e-4 * parameters["base"] ** 2
+    workers = getattr(args, "workers", 1) if args.kind == "all" else 1
+    cost = checks.heap_cost(kinds, parameters["base"], dt, relax, workers=workers)
+    checks.check_heap_cost(cost, announce=lambda line: print(line, flush=True))
+
+
+def _relaxed_status(args: argparse.Namespace, heaps: list) -> int:
+    """0, or EXIT_UNRELAXED when a heap's relaxation criterion was not reached (unless accepted)."""
+    unrelaxed = [h for h in heaps if not h.summary()["relaxation_criterion_reached"]]
+    if not unrelaxed or args.accept_unrelaxed:
+        return 0
+    names = ", ".join(f"{h.kind} seed {h.parameters['seed']}" for h in unrelaxed)
+    print(
+        f"dempoly: error: relaxation NOT reached for {names} within --max-relax-time: the stresses are not "
+        "those of a heap at rest. Raise --max-relax-time, or pass --accept-unrelaxed to accept the result",
+        file=sys.stderr,
+    )
+    return EXIT_UNRELAXED
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -251,17 +315,25 @@ def _warm_up(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dempoly`` console script."""
-    parser = argparse.ArgumentParser(prog="dempoly", description="2D polygonal DEM after Matuttis & Luding")
+    parser = _Parser(prog="dempoly", description="2D polygonal DEM after Matuttis & Luding")
     parser.add_argument("--version", action="version", version=f"dempoly {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser(
         "demo", help="relax a small h1 heap and draw it with its force network and stresses"
     )
     demo.add_argument("--out", default="dempoly-out", help="output folder (default: dempoly-out)")
-    demo.add_argument("--engine", default=None, help="engine (default: the fastest available)")
-    demo.add_argument("--base", type=int, default=16, help="particles in the fixed lowest row (default 16)")
-    demo.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
+    demo.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
+    demo.add_argument(
+        "--base",
+        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
+        default=16,
+        help="particles in the fixed lowest row (default 16)",
+    )
+    demo.add_argument(
+        "--mu", type=checks.real_number_arg("--mu", minimum=0.0), default=0.0, help="friction (default 0)"
+    )
     demo.set_defaults(func=_demo)
 
     heap = sub.add_parser(
@@ -273,23 +345,55 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument("kind", choices=["h1", "h2", "h3", "all"])
     heap.add_argument(
         "--base",
-        type=int,
+        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
         default=None,
         help="particles in the lowest layer (default: h1 31, h2/h3 10, all 13; the paper: 100)",
     )
     heap.add_argument(
-        "--mu", type=float, default=None, help="friction coefficient (default: h1 0, h2/h3 0.6)"
+        "--mu",
+        type=checks.real_number_arg("--mu", minimum=0.0),
+        default=None,
+        help="friction coefficient (default: h1 0, h2/h3 0.6)",
     )
-    heap.add_argument("--gamma", type=float, default=0.1, help="normal damping gamma_n (default 0.1)")
-    heap.add_argument("--seed", type=int, default=0, help="random seed (h2, h3; default 0)")
-    heap.add_argument("--seeds", type=int, default=2, help="'all': seeds of h2 and h3 to average (default 2)")
-    heap.add_argument("--workers", type=int, default=2, help="'all': worker processes (default 2)")
-    heap.add_argument("--engine", default=None, help="engine (default: the fastest available)")
-    heap.add_argument("--integrator", default="gear6", help="gear6 (default), gear6-3/20 or verlet")
-    heap.add_argument("--dt", type=float, default=None, help="time step in s (default: suggest_dt)")
+    heap.add_argument(
+        "--gamma",
+        type=checks.real_number_arg("--gamma", minimum=0.0),
+        default=0.1,
+        help="normal damping gamma_n (default 0.1)",
+    )
+    heap.add_argument(
+        "--seed", type=checks.whole_number_arg("--seed", minimum=0), default=0, help="random seed (default 0)"
+    )
+    heap.add_argument(
+        "--seeds",
+        type=checks.whole_number_arg("--seeds", minimum=1),
+        default=2,
+        help="'all': seeds of h2 and h3 to average (default 2)",
+    )
+    heap.add_argument(
+        "--workers",
+        type=checks.whole_number_arg("--workers", minimum=1),
+        default=2,
+        help="'all': worker processes (default 2)",
+    )
+    heap.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
+    heap.add_argument(
+        "--integrator", default="gear6", choices=["gear6", "gear6-3/20", "verlet"], help="default gear6"
+    )
+    heap.add_argument(
+        "--dt",
+        type=checks.real_number_arg("--dt", minimum=0.0, strict=True),
+        default=None,
+        help="time step in s (default: suggest_dt)",
+    )
+    heap.add_argument(
+        "--accept-unrelaxed",
+        action="store_true",
+        help=f"exit 0 even if the relaxation criterion was not reached (default: exit {EXIT_UNRELAXED})",
+    )
     heap.add_argument(
         "--max-relax-time",
-        type=float,
+        type=checks.real_number_arg("--max-relax-time", minimum=0.0, strict=True),
         default=None,
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
     )
@@ -303,7 +407,21 @@ def main(argv: list[str] | None = None) -> int:
     warm.set_defaults(func=_warm_up)
 
     args = parser.parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except DempolyError as e:
+        # dempoly's own errors say what is wrong and what to change: one line is the whole message
+        if args.debug:
+            raise
+        print(f"dempoly: error: {e}", file=sys.stderr)
+        return 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``dempoly: error: …``, exit 2), the usage only with --help."""
+
+    def error(self, message: str):
+        self.exit(2, f"dempoly: error: {message} (see '{self.prog} --help')\n")
 
 
 if __name__ == "__main__":
