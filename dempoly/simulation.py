@@ -874,7 +874,10 @@ def _simulation_from_file(cls, path: Path, header: dict, data: dict, engine: str
         raise bad(f"integrator history {names!r} does not fit the integrator {integrator!r}")
     present = sorted(k[len("extra_") :] for k in data if k.startswith("extra_"))
     if present != sorted(names):
-        raise bad(f"integrator history members {present} differ from the header's {names}")
+        raise bad(
+            f"integrator history members {['extra_' + k for k in present]} differ from the header's "
+            f"{['extra_' + k for k in names]}"
+        )
 
     n = len(data["q"])
     if n == 0:
