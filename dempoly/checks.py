@@ -127,6 +127,7 @@ class HeapCost:
     steps : int, time steps per heap (relaxation cap plus pouring).
     """
 
+    kinds: tuple[str, ...]
     base: int
     bodies: int
     heaps: int
@@ -196,16 +197,23 @@ def heap_cost(
         n * (s * SECONDS_PER_BODY_STEP + SECONDS_PER_BODY_BUILD) for n, s in zip(bodies, steps, strict=True)
     ]
     at_once = max(1, min(workers, len(kinds)))
-    memory = sum(sorted(bodies, reverse=True)[:at_once]) * BYTES_PER_BODY
+    bodies = [heap_bodies(k, base) for k in kinds]
     return HeapCost(
+        kinds=tuple(kinds),
         base=int(base),
         bodies=max(bodies),
         heaps=len(kinds),
         workers=at_once,
-        memory_bytes=float(memory),
+        memory_bytes=_memory(kinds, base, at_once),
         seconds=float(sum(seconds) / at_once),
         steps=max(steps),
     )
+
+
+def _memory(kinds, base: int, at_once: int) -> float:
+    """Bytes of the ``at_once`` largest heaps of ``kinds`` at ``base``, built at the same time."""
+    bodies = sorted((heap_bodies(k, base) for k in kinds), reverse=True)
+    return float(sum(bodies[:at_once]) * BYTES_PER_BODY)
 
 
 def available_memory() -> float | None:
@@ -242,8 +250,11 @@ def check_heap_cost(
     """
     memory = available_memory() if memory is None else memory
     if memory is not None and cost.memory_bytes > MEMORY_FRACTION * memory:
-        # bodies ∝ base²: the base that fits scales with the square root of the memory ratio
-        fits = int(cost.base * math.sqrt(MEMORY_FRACTION * memory / cost.memory_bytes))
+        # bodies ∝ base²: start from the square root of the memory ratio, then step to the exact bound
+        limit = MEMORY_FRACTION * memory
+        fits = int(cost.base * math.sqrt(limit / cost.memory_bytes)) + 2
+        while fits > 1 and _memory(cost.kinds, fits, cost.workers) > limit:
+            fits -= 1
         raise InvalidParameterError(
             f"this run cannot fit in memory: {cost.describe()}, but {_bytes(memory)} is available. Use "
             f"--base {fits} or less (memory grows as base²), fewer --workers, or a machine with more memory"
