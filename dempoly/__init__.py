@@ -13,15 +13,19 @@ from dempoly._version import __version__
 from dempoly.contact import ContactParams
 from dempoly.errors import (
     DempolyError,
+    InitialOverlapWarning,
     InvalidParameterError,
     InvalidPolygonError,
+    SceneChangedError,
+    SceneChangedWarning,
     SimulationBlowUp,
+    StateFileError,
     TimeStepError,
     TimeStepWarning,
 )
 from dempoly.geometry import regular_polygon
 from dempoly.overlap import Overlap, overlap, overlap_batch
-from dempoly.scene import Scene, collision_time, suggest_dt
+from dempoly.scene import Scene, collision_time, stable_dt, suggest_dt
 from dempoly.simulation import Simulation
 
 __all__ = [
@@ -30,7 +34,11 @@ __all__ = [
     "DempolyError",
     "InvalidParameterError",
     "InvalidPolygonError",
+    "InitialOverlapWarning",
+    "SceneChangedError",
+    "SceneChangedWarning",
     "SimulationBlowUp",
+    "StateFileError",
     "TimeStepError",
     "TimeStepWarning",
     "regular_polygon",
@@ -40,5 +48,6 @@ __all__ = [
     "Scene",
     "Simulation",
     "collision_time",
+    "stable_dt",
     "suggest_dt",
 ]

@@ -13,6 +13,10 @@ says how long that took: for installers and CI, so that the first real run start
 - ``state.npz``: the final simulation (`Simulation.load` continues it; `load_heap` re-analyses it);
 - ``heap.png`` (particles coloured by pressure, force network) and ``stress.png`` (S_zz, S_xz, φ).
 
+Errors in the arguments or the input are printed as one line, ``dempoly: error: …``, with exit status 2
+(``dempoly --debug …`` shows the traceback), before any simulation starts; a heap whose relaxation
+criterion was not reached exits with status 3 (`EXIT_UNRELAXED`) unless ``--accept-unrelaxed``.
+
 ``dempoly heap all`` builds h1 and several seeds of h2 and h3 in parallel and adds the paper's
 Fig. 2 (``fig2.png``) and Fig. 3 (``fig3.png``, seeds averaged with their spread).
 """
@@ -31,7 +35,7 @@ import numpy as np
 from dempoly import checks
 from dempoly._version import __version__
 from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
-from dempoly.io import read_json
+from dempoly.io import atomic_write_text, read_json
 
 __all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
 
@@ -72,8 +76,7 @@ def _jsonable(value):
 
 
 def _write_json(path: Path, data) -> Path:
-    path.write_text(json.dumps(_jsonable(data), indent=2, allow_nan=False))
-    return path
+    return atomic_write_text(path, json.dumps(_jsonable(data), indent=2, allow_nan=False))
 
 
 def write_heap(heap, out: str | Path, figures: bool = True) -> dict[str, Path]:

@@ -69,8 +69,9 @@ __all__ = ["Simulation"]
 Observer = Callable[["Simulation"], object]
 
 # An initial overlap above this fraction of the smaller polygon's area warns before the first step
-# (InitialOverlapWarning): a resting contact of 1 mm particles overlaps by ~1e-6 of the area, a
-# compressed packing by ~1e-3; 1 % stores enough energy to launch the pair at ~0.5 m/s.
+# (InitialOverlapWarning): a 1 mm 12-gon resting on the floor overlaps by ~1e-5 of its area (A = m g l / Y),
+# one under the 34 rows of a paper-scale heap by ~3e-4; 1 % pushes two 1 mm squares apart at 0.2 m/s
+# (9.2 %: 1.9 m/s; measured).
 INITIAL_OVERLAP_WARNING = 0.01
 
 
@@ -156,7 +157,7 @@ class Simulation:
             raise InvalidParameterError(f"skin must be None or a length >= 0 in m, got {skin!r}")
         if threads is not None and (not isinstance(threads, int | np.integer) or isinstance(threads, bool)
                                     or threads < 1):  # fmt: skip
-            raise InvalidParameterError(f"threads must be None or a whole number >= 1, got {threads!r}")
+            raise InvalidParameterError(f"threads = {threads!r}: use None or a whole number >= 1")
         if not isinstance(shortcuts, bool | np.bool_):
             raise InvalidParameterError(f"shortcuts must be True or False, got {shortcuts!r}")
         if not isinstance(engine, str):

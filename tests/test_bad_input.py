@@ -193,6 +193,13 @@ def test_bad_simulation_arguments(kwargs, text):
         Simulation(_scene(), **kwargs)
 
 
+def test_bad_thread_count_in_the_environment(monkeypatch):
+    pytest.importorskip("numba")
+    monkeypatch.setenv("DEMPOLY_THREADS", "two")
+    with pytest.raises(InvalidParameterError, match="DEMPOLY_THREADS"):
+        Simulation(_scene(), 1e-7, engine="compiled")
+
+
 def test_scene_must_be_a_scene():
     with pytest.raises(InvalidParameterError, match="Scene"):
         Simulation(None, 1e-7)

@@ -504,7 +504,10 @@ def set_threads(threads: int | None) -> int:
     ``NUMBA_NUM_THREADS``). Results do not depend on it (see the module docstring).
     """
     if threads is None:
-        threads = int(os.environ.get("DEMPOLY_THREADS", "0") or 0) or numba.config.NUMBA_NUM_THREADS
+        text = os.environ.get("DEMPOLY_THREADS", "").strip()
+        if text and not text.isdigit():
+            raise InvalidParameterError(f"DEMPOLY_THREADS = {text!r}: use a whole number of threads >= 1")
+        threads = int(text or 0) or numba.config.NUMBA_NUM_THREADS
     if not isinstance(threads, int | np.integer) or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
         raise InvalidParameterError(
             f"threads = {threads!r}: use a whole number from 1 to {numba.config.NUMBA_NUM_THREADS} "
