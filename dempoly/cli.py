@@ -15,7 +15,8 @@ says how long that took: for installers and CI, so that the first real run start
 
 Errors in the arguments or the input are printed as one line, ``dempoly: error: …``, with exit status 2
 (``dempoly --debug …`` shows the traceback), before any simulation starts; a heap whose relaxation
-criterion was not reached exits with status 3 (`EXIT_UNRELAXED`) unless ``--accept-unrelaxed``.
+criterion was not reached exits with status 3 (`EXIT_UNRELAXED`) unless ``--accept-unrelaxed``; a large
+run prints its estimated memory and time first, and one that cannot fit in memory is refused.
 
 ``dempoly heap all`` builds h1 and several seeds of h2 and h3 in parallel and adds the paper's
 Fig. 2 (``fig2.png``) and Fig. 3 (``fig3.png``, seeds averaged with their spread).
@@ -24,26 +25,22 @@ Fig. 2 (``fig2.png``) and Fig. 3 (``fig3.png``, seeds averaged with their spread
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from dempoly import checks
 from dempoly._version import __version__
-from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
-from dempoly.io import atomic_write_text, read_json
+from dempoly.errors import DempolyError
 
 __all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
 
-# What load_heap needs from summary.json.
-HEAP_SUMMARY_KEYS = ("kind", "parameters", "floor_level_m", "relaxation", "construction", "wall_time_s")
 # Exit status of a heap run whose relaxation criterion was not reached (without --accept-unrelaxed);
-# 2 is argparse's and main's for bad input.
+# 2 is argparse's and main's for bad input, 1 a failed job, 130 Ctrl-C.
 EXIT_UNRELAXED = 3
+# The smallest heap the builders make (`HeapParams.base`); the engines a command may name.
+HEAP_MIN_BASE = 4
+ENGINE_CHOICES = ["reference", "numpy", "compiled"]
 
 # Defaults of `dempoly heap`: each finishes in about a minute on one core of a small machine with the
 # compiled engine (h2 and h3 pour and then avalanche for a while, so they get a smaller base).
@@ -56,85 +53,24 @@ HEAP_DEFAULTS = {
 }
 
 
-# The smallest heap the builders make (`dempoly.heaps`); the engines a command may name.
-HEAP_MIN_BASE = 4
-ENGINE_CHOICES = ["reference", "numpy", "compiled"]
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return _jsonable(value.item())
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
 def _write_json(path: Path, data) -> Path:
-    return atomic_write_text(path, json.dumps(_jsonable(data), indent=2, allow_nan=False))
+    from dempoly.heaps.output import write_json
+
+    return write_json(path, data)
 
 
 def write_heap(heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
-    """Write a heap's summary, stress profiles, state and figures to the folder ``out``.
+    """Write a heap's folder: `dempoly.heaps.save` (staged, moved into place file by file)."""
+    from dempoly.heaps import save
 
-    Returns the paths written, by name (``summary``, ``profiles_json``, ``profiles_csv``, ``state``,
-    ``heap_png``, ``stress_png``).
-    """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    profile = heap.profile()
-    paths = {
-        "summary": _write_json(out / "summary.json", heap.summary()),
-        "profiles_json": _write_json(
-            out / "profiles.json", {"kind": heap.kind, "seed": heap.parameters["seed"], **profile.as_dict()}
-        ),
-        "profiles_csv": out / "profiles.csv",
-        "state": heap.sim.save(out / "state.npz"),
-    }
-    with paths["profiles_csv"].open("w", newline="") as f:
-        writer = csv.writer(f)
-        # units as name suffixes, like phi_deg: x_m, S_zz_Pa, …, floor_fz_N (n_particles is a count)
-        writer.writerow(
-            [k if profile.UNITS[k] in ("deg", "1") else f"{k}_{profile.UNITS[k]}" for k in profile.COLUMNS]
-        )
-        writer.writerows(profile.rows())
-    if figures:
-        from dempoly import heap_plots
-
-        paths["heap_png"] = heap_plots.save(heap_plots.figure_heap(heap), out / "heap.png")
-        paths["stress_png"] = heap_plots.save(heap_plots.figure_stress(heap, profile), out / "stress.png")
-    return paths
+    return save(heap, out, figures=figures)
 
 
 def load_heap(out: str | Path, engine: str | None = None):
-    """Rebuild a `dempoly.heaps.Heap` from a folder written by `write_heap` (state.npz + summary.json).
+    """Rebuild a `dempoly.heaps.Heap` from a folder written by `write_heap`: `dempoly.heaps.load`."""
+    from dempoly.heaps import load
 
-    Raises StateFileError (`dempoly.io`) for a folder that is missing, or whose files cannot be read.
-    """
-    from dempoly.heaps import Heap
-    from dempoly.simulation import Simulation
-
-    out = Path(out)
-    if not out.is_dir():
-        raise StateFileError(
-            out, "no such folder (a heap result is a folder with summary.json and state.npz)"
-        )
-    summary = read_json(out / "summary.json", required=HEAP_SUMMARY_KEYS)
-    sim = Simulation.load(out / "state.npz", engine=engine)
-    return Heap(
-        kind=summary["kind"],
-        sim=sim,
-        parameters=summary["parameters"],
-        floor_level=summary["floor_level_m"],
-        relaxation=summary["relaxation"],
-        construction=summary["construction"],
-        wall_time_s=summary["wall_time_s"],
-    )
+    return load(out, engine=engine)
 
 
 def _describe(heap) -> str:
@@ -149,21 +85,31 @@ def _describe(heap) -> str:
     )
 
 
-def _heap_parameters(args: argparse.Namespace, kind: str) -> dict:
-    defaults = HEAP_DEFAULTS[kind if kind in ("h1", "h2", "h3") else "h1"]
-    parameters = {
+def _heap_params(args: argparse.Namespace, kind: str, **changes):
+    """The `HeapParams` of ``kind`` that the arguments ask for (checked: a bad value is named)."""
+    from dempoly.heaps import HeapParams
+
+    fields = {
+        "kind": kind,
         "base": args.base if args.base is not None else HEAP_DEFAULTS[args.kind]["base"],
-        "mu": args.mu if args.mu is not None else defaults["mu"],
         "gamma_n": args.gamma,
         "seed": args.seed,
         "engine": args.engine,
         "integrator": args.integrator,
+        "relaxer": args.relaxer,
+        "dt": args.dt,
+        "max_relax_time": args.max_relax_time,
     }
-    if args.dt is not None:
-        parameters["dt"] = args.dt
-    if args.max_relax_time is not None:
-        parameters["max_relax_time"] = args.max_relax_time
-    return parameters
+    mu = args.mu if args.mu is not None else HEAP_DEFAULTS.get(kind, {}).get("mu")
+    if mu is not None:
+        fields["mu"] = mu
+    return HeapParams(**{**fields, **changes})
+
+
+def _check_out(out: Path) -> Path:
+    from dempoly.heaps import check_output_dir
+
+    return check_output_dir(out)
 
 
 def _heap(args: argparse.Namespace) -> int:
@@ -171,54 +117,111 @@ def _heap(args: argparse.Namespace) -> int:
 
     if args.kind == "all":
         return _heap_all(args)
-    out = Path(args.out or f"heap-out/{args.kind}")
-    parameters = _heap_parameters(args, args.kind)
-    _check_heap_run(args, [args.kind], out)
+    params = _heap_params(args, args.kind)  # checked before anything runs
+    if args.seeds > 1:
+        jobs = heaps.ensemble_params(args.kind, args.seeds, **_ensemble_fields(params))
+        _check_cost(jobs, args.workers)
+        out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
+        return _relaxed_status(args, [o.summary for o in _run_ensemble(args, jobs, out)])
+    _check_cost([params], 1)
+    out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
     print(
-        f"dempoly {__version__} heap {args.kind}: base {parameters['base']}, mu = {parameters['mu']}, "
-        f"gamma_n = {parameters['gamma_n']}, seed {parameters['seed']}, "
-        f"engine {parameters['engine'] or heaps.default_engine()}",
+        f"dempoly {__version__} heap {args.kind}: base {params.base}, mu = {params.mu}, "
+        f"gamma_n = {params.gamma_n}, seed {params.seed}, engine {params.engine or heaps.default_engine()}",
         flush=True,
     )
-    heap = heaps.build(args.kind, progress=None, **parameters)
-    paths = write_heap(heap, out)
+    checkpoint = heaps.Checkpoint(out / ".checkpoint", params, every_s=args.checkpoint_every)
+    if args.resume and checkpoint.exists():
+        print(f"resuming from the checkpoint in {checkpoint.folder}", flush=True)
+    heap = heaps.build(params, progress=None, checkpoint=checkpoint, resume=args.resume)
+    paths = heaps.save(heap, out)
+    checkpoint.remove()
     print(_describe(heap))
     for name, path in paths.items():
         print(f"{name}: {path.resolve()}")
-    return _relaxed_status(args, [heap])
+    return _relaxed_status(args, [heap.summary()])
+
+
+def _check_cost(jobs: list, workers: int | None) -> None:
+    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.checks`)."""
+    import os
+
+    at_once = workers or os.cpu_count() or 1
+    costs = [checks.heap_cost([p.kind], p.base, p.time_step(), p.relax_time_cap()) for p in jobs]
+    biggest = max(costs, key=lambda c: c.memory_bytes)
+    total = checks.heap_cost(
+        [p.kind for p in jobs], biggest.base, min(p.time_step() for p in jobs),
+        max(p.relax_time_cap() for p in jobs), workers=at_once,
+    )  # fmt: skip
+    checks.check_heap_cost(total, announce=lambda line: print(line, flush=True))
+
+
+def _relaxed_status(args: argparse.Namespace, summaries: list[dict]) -> int:
+    """0, or EXIT_UNRELAXED when a heap's relaxation criterion was not reached (unless accepted)."""
+    unrelaxed = [s for s in summaries if not s["relaxation_criterion_reached"]]
+    if not unrelaxed or args.accept_unrelaxed:
+        return 0
+    names = ", ".join(
+        f"{s['kind']} seed {s['seed']}" + (f" stream {s['stream']}" if s.get("stream") is not None else "")
+        for s in unrelaxed
+    )
+    print(
+        f"dempoly: error: relaxation NOT reached for {names} within the relaxation time cap: the stresses "
+        "are not those of a heap at rest. Raise --max-relax-time, or pass --accept-unrelaxed to accept it",
+        file=sys.stderr,
+    )
+    return EXIT_UNRELAXED
+
+
+def _ensemble_fields(params) -> dict:
+    return {k: v for k, v in params.to_dict().items() if k not in ("kind", "seed", "stream")} | {
+        "seed": params.seed
+    }
+
+
+def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
+    """Run ``jobs`` (one folder each in ``out``); Ctrl-C stops them at once, keeping what finished."""
+    from dempoly import heaps
+
+    where = (args.scheduler or "a local dask cluster") if heaps.dask_available() else "a local process pool"
+    workers = args.workers or "one per core"
+    print(
+        f"dempoly {__version__}: {len(jobs)} heap(s) on {where} ({workers} worker(s)), into {out.resolve()}",
+        flush=True,
+    )
+    try:
+        outcomes = heaps.run_jobs(
+            jobs, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+            checkpoint_every=args.checkpoint_every,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished heaps are in {out.resolve()}; --resume continues the others",
+              file=sys.stderr)  # fmt: skip
+        raise SystemExit(130) from None
+    failed = [o for o in outcomes if not o.ok]
+    for o in failed:
+        print(f"failed: {o.params.label}:\n{o.error}", file=sys.stderr)
+    if failed:
+        raise SystemExit(1)
+    return outcomes
 
 
 def _heap_all(args: argparse.Namespace) -> int:
-    from concurrent.futures import as_completed
-
     from dempoly import heap_plots, heaps
 
-    out = Path(args.out or "heap-out/all")
-    _check_heap_run(args, ["h1"] + ["h2", "h3"] * args.seeds, out)
-    out.mkdir(parents=True, exist_ok=True)
-    seeds = range(args.seed, args.seed + args.seeds)
-    jobs = [("h1", {**_heap_parameters(args, "h1"), "seed": args.seed})]
-    jobs += [(kind, {**_heap_parameters(args, kind), "seed": s}) for kind in ("h2", "h3") for s in seeds]
-    print(
-        f"dempoly {__version__} heap all: h1 and {args.seeds} seed(s) of h2 and h3 at base "
-        f"{jobs[0][1]['base']}, {args.workers} worker process(es)",
-        flush=True,
-    )
     start = time.perf_counter()
-    built: dict[int, object] = {}
-    with heaps.process_pool(args.workers) as pool:
-        futures = {
-            pool.submit(heaps.build, kind, **{**p, "progress": False}): k for k, (kind, p) in enumerate(jobs)
-        }
-        for future in as_completed(futures):
-            heap = future.result()
-            built[futures[future]] = heap
-            print(_describe(heap), flush=True)
+    h1 = _heap_params(args, "h1")
+    jobs = [h1] + [
+        p
+        for kind in ("h2", "h3")
+        for p in heaps.ensemble_params(kind, args.seeds, **_ensemble_fields(_heap_params(args, kind)))
+    ]
+    _check_cost(jobs, args.workers)
+    out = _check_out(Path(args.out or "heap-out/all"))
+    outcomes = _run_ensemble(args, jobs, out)
     group: dict[str, list] = {"h1": [], "h2": [], "h3": []}
-    for k in range(len(jobs)):
-        heap = built[k]
-        group[heap.kind].append(heap)
-        write_heap(heap, out / f"{heap.kind}-seed{heap.parameters['seed']}")
+    for o in outcomes:
+        group[o.params.kind].append(heaps.load(o.folder))
     profiles = {kind: [h.profile() for h in hs] for kind, hs in group.items()}
     heap_plots.save(heap_plots.figure2({kind: hs[0] for kind, hs in group.items()}), out / "fig2.png")
     heap_plots.save(heap_plots.figure3(profiles), out / "fig3.png")
@@ -229,54 +232,27 @@ def _heap_all(args: argparse.Namespace) -> int:
         {
             "wall_time_s": time.perf_counter() - start,
             "workers": args.workers,
-            "heaps": {kind: [h.summary() for h in hs] for kind, hs in group.items()},
+            "heaps": {kind: [o.summary for o in outcomes if o.params.kind == kind] for kind in group},
         },
     )
     print(f"Fig. 2: {(out / 'fig2.png').resolve()}")
     print(f"Fig. 3: {(out / 'fig3.png').resolve()}")
     print(f"everything else: {out.resolve()}")
-    return _relaxed_status(args, [h for hs in group.values() for h in hs])
+    return _relaxed_status(args, [o.summary for o in outcomes])
 
 
-def _check_heap_run(args: argparse.Namespace, kinds: list[str], out: Path) -> None:
-    """Everything about a heap command that can be checked before a simulation starts.
+def _paper(args: argparse.Namespace) -> int:
+    from dempoly.heaps import paper
 
-    The values of single arguments are checked by argparse (`dempoly.checks`); here: their
-    combination (the contact parameters, the base each kind needs), the output folder, and the run's
-    size (its estimate is printed for a large run; one that cannot fit in memory is refused).
-    """
-    from dempoly.contact import ContactParams
-    from dempoly.heaps import heap_dt
-
-    if out.exists() and not out.is_dir():
-        raise InvalidParameterError(
-            f"--out {str(out)!r} is a file, not a folder: give a folder for the results"
-        )
-    parameters = _heap_parameters(args, kinds[0])
-    params = ContactParams(mu=parameters["mu"], gamma_n=parameters["gamma_n"])  # refuses by field name
-    if parameters["base"] < HEAP_MIN_BASE:
-        raise InvalidParameterError(
-            f"--base must be at least {HEAP_MIN_BASE} particles, got {parameters['base']}"
-        )
-    dt = args.dt if args.dt is not None else heap_dt(params)
-    relax = args.max_relax_time if args.max_relax_time is not None else 0.02 + 1e-4 * parameters["base"] ** 2
-    workers = getattr(args, "workers", 1) if args.kind == "all" else 1
-    cost = checks.heap_cost(kinds, parameters["base"], dt, relax, workers=workers)
-    checks.check_heap_cost(cost, announce=lambda line: print(line, flush=True))
-
-
-def _relaxed_status(args: argparse.Namespace, heaps: list) -> int:
-    """0, or EXIT_UNRELAXED when a heap's relaxation criterion was not reached (unless accepted)."""
-    unrelaxed = [h for h in heaps if not h.summary()["relaxation_criterion_reached"]]
-    if not unrelaxed or args.accept_unrelaxed:
-        return 0
-    names = ", ".join(f"{h.kind} seed {h.parameters['seed']}" for h in unrelaxed)
-    print(
-        f"dempoly: error: relaxation NOT reached for {names} within --max-relax-time: the stresses are not "
-        "those of a heap at rest. Raise --max-relax-time, or pass --accept-unrelaxed to accept the result",
-        file=sys.stderr,
-    )
-    return EXIT_UNRELAXED
+    jobs = paper.jobs(base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine)
+    _check_cost(jobs, args.workers)
+    out = _check_out(Path(args.out))
+    start = time.perf_counter()
+    outcomes = _run_ensemble(args, jobs, out)
+    written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
+    for name, path in written.items():
+        print(f"{name}: {path.resolve()}")
+    return _relaxed_status(args, [o.summary for o in outcomes])
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -370,14 +346,8 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument(
         "--seeds",
         type=checks.whole_number_arg("--seeds", minimum=1),
-        default=2,
-        help="'all': seeds of h2 and h3 to average (default 2)",
-    )
-    heap.add_argument(
-        "--workers",
-        type=checks.whole_number_arg("--workers", minimum=1),
-        default=2,
-        help="'all': worker processes (default 2)",
+        default=None,
+        help="heaps per kind, streams of numpy.random.SeedSequence(--seed) (default: 1; 'all': 2)",
     )
     heap.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
     heap.add_argument(
@@ -387,7 +357,13 @@ def main(argv: list[str] | None = None) -> int:
         "--dt",
         type=checks.real_number_arg("--dt", minimum=0.0, strict=True),
         default=None,
-        help="time step in s (default: suggest_dt)",
+        help="time step in s (default: t_c/50 of two particles, within the damped stability limit)",
+    )
+    heap.add_argument(
+        "--relaxer",
+        default="dynamic",
+        choices=["dynamic", "fire"],
+        help="dynamic (the paper's, default) or fire (faster; a departure from the paper at mu > 0)",
     )
     heap.add_argument(
         "--accept-unrelaxed",
@@ -401,7 +377,43 @@ def main(argv: list[str] | None = None) -> int:
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
     )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
+    _add_run_options(heap)
     heap.set_defaults(func=_heap)
+
+    paper = sub.add_parser(
+        "paper",
+        help="the paper's Fig. 2 and Fig. 3 at paper scale: h1 (mu 0, 0.3, 0.6), h2 and h3 over seeds",
+        description="Build h1 at mu = 0, 0.3, 0.6 and --seeds heaps each of h2 and h3 at --base (the paper: "
+        "100), and write fig2.png, fig3.png, paper.json and paper.md, which sets each statement of the "
+        "paper beside the measured figure.",
+    )
+    paper.add_argument("--out", required=True, help="output folder")
+    paper.add_argument(
+        "--base",
+        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
+        default=100,
+        help="particles in the lowest layer (default 100)",
+    )
+    paper.add_argument(
+        "--seeds",
+        type=checks.whole_number_arg("--seeds", minimum=1),
+        default=8,
+        help="heaps of h2 and of h3 (default 8)",
+    )
+    paper.add_argument(
+        "--seed",
+        type=checks.whole_number_arg("--seed", minimum=0),
+        default=0,
+        help="root seed of numpy.random.SeedSequence (default 0)",
+    )
+    paper.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
+    paper.add_argument(
+        "--accept-unrelaxed",
+        action="store_true",
+        help=f"exit 0 even if a relaxation criterion was not reached (default: exit {EXIT_UNRELAXED})",
+    )
+    _add_run_options(paper)
+    paper.set_defaults(func=_paper)
 
     warm = sub.add_parser(
         "warm-up",
@@ -410,6 +422,8 @@ def main(argv: list[str] | None = None) -> int:
     warm.set_defaults(func=_warm_up)
 
     args = parser.parse_args(argv)
+    if getattr(args, "seeds", 0) is None:
+        args.seeds = 2 if args.kind == "all" else 1
     try:
         return args.func(args)
     except DempolyError as e:
@@ -425,6 +439,27 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"dempoly: error: {message} (see '{self.prog} --help')\n")
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--workers",
+        type=checks.whole_number_arg("--workers", minimum=1),
+        default=None,
+        help="local worker processes (default: one per core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="address of a running dask scheduler (default: DASK_SCHEDULER_ADDRESS, else a LocalCluster)",
+    )
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoints in --out")
+    p.add_argument(
+        "--checkpoint-every",
+        type=checks.real_number_arg("--checkpoint-every", minimum=0.0),
+        default=300.0,
+        help="wall-clock seconds between checkpoints (default 300)",
+    )
 
 
 if __name__ == "__main__":

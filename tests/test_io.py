@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from dempoly import ContactParams, Scene, Simulation, regular_polygon
 from dempoly.cli import load_heap
 from dempoly.errors import StateFileError
+from dempoly.heaps import HeapParams
 from dempoly.io import (
     SCHEMA_VERSION,
     ArraySpec,
@@ -325,11 +326,16 @@ def heap_folder(saved, tmp_path):
     folder.mkdir()
     (folder / "state.npz").write_bytes(saved[2])
     summary = {
-        "kind": "h1", "parameters": {"seed": 0}, "floor_level_m": 0.0, "relaxation": {},
+        "kind": "h1", "parameters": HeapParams(kind="h1").to_dict(), "floor_level_m": 0.0, "relaxation": {},
         "construction": {}, "wall_time_s": 1.0,
     }  # fmt: skip
     (folder / "summary.json").write_text(json.dumps(summary))
     return folder
+
+
+def _edit_summary(folder, **change):
+    summary = json.loads((folder / "summary.json").read_text())
+    (folder / "summary.json").write_text(json.dumps({**summary, **change}))
 
 
 def test_heap_folder_loads(heap_folder):
@@ -343,6 +349,8 @@ def test_heap_folder_loads(heap_folder):
         (lambda f: (f / "summary.json").write_text("{oops"), "JSON"),
         (lambda f: (f / "summary.json").write_text("[]"), "object"),
         (lambda f: (f / "summary.json").write_text('{"kind": "h1"}'), "missing"),
+        (lambda f: _edit_summary(f, parameters={"base": -3}), "parameters are invalid"),
+        (lambda f: _edit_summary(f, parameters=[1]), "parameters are invalid"),
         (lambda f: (f / "state.npz").write_bytes(b"PK\x03\x04 truncated"), "state.npz"),
         (lambda f: (f / "state.npz").unlink(), "state.npz"),
     ],
