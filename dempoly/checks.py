@@ -31,16 +31,20 @@ __all__ = [
     "check_heap_cost",
     "BYTES_PER_BODY",
     "SECONDS_PER_BODY_STEP",
+    "seconds_per_body_step",
 ]
 
-# Measured on the project's 2-core Xeon (issue 11): 10⁵ bodies take 0.4 GB, 1.25 s per step with the
-# compiled engine on one thread, and 97 s to build (Scene.add_body, suggest_dt, the neighbour list).
+# Measured on the project's 2-core Xeon: 10⁵ bodies take 0.4 GB, 1.25 s per step and 97 s to build
+# (Scene.add_body, suggest_dt, the neighbour list; issue 11); h1 at base 100 (1717 bodies) took 532 s for
+# 397 995 steps with the compiled engine on one thread (benchmarks/results/xeon-2core), 7.8e-7 s per body
+# and step. Between the two the cost per body and step is interpolated in log N (the large runs leave
+# the caches).
 BYTES_PER_BODY = 4.0e3
-SECONDS_PER_BODY_STEP = 1.25e-5
+SECONDS_PER_BODY_STEP = ((1717, 7.8e-7), (100_000, 1.25e-5))
 SECONDS_PER_BODY_BUILD = 1.0e-3
 # Runs above either are announced with their estimate before they start.
 ANNOUNCE_BODIES = 20_000
-ANNOUNCE_SECONDS = 600.0
+ANNOUNCE_SECONDS = 1800.0
 # A run may use at most this fraction of the memory available now (the rest: the OS, other work).
 MEMORY_FRACTION = 0.8
 
@@ -176,6 +180,13 @@ def heap_bodies(kind: str, base: int) -> int:
     return poured + (2 * math.ceil(1.5 * base) + 1 if kind == "h2" else 0)
 
 
+def seconds_per_body_step(bodies: int) -> float:
+    """Wall time (s) per body and step at ``bodies`` bodies: `SECONDS_PER_BODY_STEP`, interpolated."""
+    (n0, t0), (n1, t1) = SECONDS_PER_BODY_STEP
+    x = min(max((math.log(max(bodies, 1)) - math.log(n0)) / (math.log(n1) - math.log(n0)), 0.0), 1.0)
+    return t0 * (t1 / t0) ** x
+
+
 def heap_cost(
     kinds: list[str], base: int, dt: float, relax_time: float, workers: int = 1, pour_time: float = 0.3
 ) -> HeapCost:
@@ -189,15 +200,16 @@ def heap_cost(
     workers : heaps built at once.
 
     The constants (`BYTES_PER_BODY`, `SECONDS_PER_BODY_STEP`, `SECONDS_PER_BODY_BUILD`) were measured on
-    the project's machine; the estimate is for planning, within a factor of a few.
+    the project's machine; the estimate is for planning, within a factor of a few (a poured heap is
+    counted at its cap of particles, an upper bound).
     """
     bodies = [heap_bodies(k, base) for k in kinds]
     steps = [math.ceil((relax_time + (0.0 if k == "h1" else pour_time)) / dt) for k in kinds]
     seconds = [
-        n * (s * SECONDS_PER_BODY_STEP + SECONDS_PER_BODY_BUILD) for n, s in zip(bodies, steps, strict=True)
+        n * (s * seconds_per_body_step(n) + SECONDS_PER_BODY_BUILD)
+        for n, s in zip(bodies, steps, strict=True)
     ]
     at_once = max(1, min(workers, len(kinds)))
-    bodies = [heap_bodies(k, base) for k in kinds]
     return HeapCost(
         kinds=tuple(kinds),
         base=int(base),
