@@ -220,11 +220,11 @@ class Scene:
         return len(self.bodies)
 
     def copy(self) -> Scene:
-        """An independent copy: bodies, walls and gravity copied array by array (params is frozen)."""
-        other = Scene.__new__(Scene)
-        other.gravity = self.gravity.copy()
-        other.params = self.params
-        other.thickness = self.thickness
+        """An independent copy: bodies, walls and gravity copied array by array (params is frozen).
+
+        Gravity, params and thickness are checked again: they may have been replaced since `Scene`.
+        """
+        other = Scene(self.gravity, self.params, self.thickness)
         other.bodies = [
             replace(r, vertices=r.vertices.copy(), position=r.position.copy(), velocity=r.velocity.copy())
             for r in self.bodies

@@ -155,8 +155,8 @@ class Simulation:
             raise InvalidParameterError(f"energy_growth must be > 0 (inf disables), got {energy_growth!r}")
         if skin is not None and (not is_number(skin) or not math.isfinite(skin) or skin < 0):
             raise InvalidParameterError(f"skin must be None or a length >= 0 in m, got {skin!r}")
-        if threads is not None and (not isinstance(threads, int | np.integer) or isinstance(threads, bool)
-                                    or threads < 1):  # fmt: skip
+        whole = isinstance(threads, int | np.integer) and not isinstance(threads, bool)
+        if threads is not None and not (whole and threads >= 1):
             raise InvalidParameterError(f"threads = {threads!r}: use None or a whole number >= 1")
         if not isinstance(shortcuts, bool | np.bool_):
             raise InvalidParameterError(f"shortcuts must be True or False, got {shortcuts!r}")

@@ -200,6 +200,16 @@ def test_bad_thread_count_in_the_environment(monkeypatch):
         Simulation(_scene(), 1e-7, engine="compiled")
 
 
+@pytest.mark.parametrize(
+    ("name", "value"), [("gravity", (0.0, "down")), ("params", {"mu": 0.3}), ("thickness", -1.0)]
+)
+def test_scene_attribute_replaced_before_simulation(name, value):
+    scene = _scene()
+    setattr(scene, name, value)
+    with pytest.raises(InvalidParameterError, match=name):
+        Simulation(scene, 1e-7, engine="numpy")
+
+
 def test_scene_must_be_a_scene():
     with pytest.raises(InvalidParameterError, match="Scene"):
         Simulation(None, 1e-7)
