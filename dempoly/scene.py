@@ -354,7 +354,8 @@ def suggest_dt(
         raise InvalidParameterError("the scene has no bodies: add some with Scene.add_body")
     if all(r.fixed for r in scene.bodies):
         raise InvalidParameterError(
-            f"all {len(scene.bodies)} bodies of the scene are fixed: nothing moves, so there is no time step "
+            f"every body of the scene ({len(scene.bodies)}) is fixed: "
+            "nothing moves, so there is no time step "
             "to suggest; add a body with fixed=False (or give Simulation any dt: no step changes anything)"
         )
     return min(fraction * collision_time(scene), DT_STABILITY_MARGIN * stable_dt(scene, integrator))
