@@ -254,8 +254,10 @@ def _run_pool(args: list[tuple], finished, workers: int) -> None:
                 finished(futures[future], None, traceback.format_exc())
     except KeyboardInterrupt:
         # stop at once: cancel what is queued and end the workers (their checkpoints stay for --resume)
+        # the worker list is taken first: shutdown may already have set pool._processes to None
+        processes = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
-        for process in list(getattr(pool, "_processes", {}).values()):
+        for process in processes:
             process.terminate()
         raise
     pool.shutdown()
