@@ -115,6 +115,34 @@ def test_bad_body_arguments(kwargs, text):
         Scene().add_body(regular_polygon(6, R), **arguments)
 
 
+JUNK = st.one_of(
+    st.none(), st.booleans(), st.text(max_size=4), st.floats(), st.integers(-3, 3),
+    st.lists(st.one_of(st.floats(), st.text(max_size=2), st.none()), max_size=3),
+    st.lists(st.lists(st.floats(-1, 1), max_size=3), max_size=3),
+)  # fmt: skip
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    field=st.sampled_from(["position", "velocity", "angle", "omega", "density", "fixed", "rotation"]),
+    value=JUNK,
+)
+def test_any_body_argument_is_taken_or_named(field, value):
+    """Whatever a field gets, add_body either stores finite numbers of the right shape or names the field."""
+    scene = Scene()
+    arguments = {"position": (0.0, 0.0), field: value}
+    try:
+        k = scene.add_body(regular_polygon(6, R), **arguments)
+    except InvalidParameterError as e:
+        assert field in str(e)
+        return
+    body = scene.bodies[k]
+    assert body.position.shape == (2,) and np.isfinite(body.position).all()
+    assert body.velocity.shape == (2,) and np.isfinite(body.velocity).all()
+    assert all(math.isfinite(x) for x in (body.angle, body.omega)) and body.mass > 0
+    assert isinstance(body.fixed, bool) and isinstance(body.rotation, bool)
+
+
 def test_far_bodies_would_have_lost_their_contact():
     """Why x = 1e20 m is refused: two overlapping bodies there have no contact (the overlap rounds away)."""
     a, b = regular_polygon(4, R), regular_polygon(4, R)
