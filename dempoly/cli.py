@@ -248,7 +248,13 @@ def _paper(args: argparse.Namespace) -> int:
     _check_cost(jobs, args.workers)
     out = _check_out(Path(args.out))
     start = time.perf_counter()
-    outcomes = _run_ensemble(args, jobs, out)
+    if args.page_only:
+        from dempoly.heaps.ensemble import found_outcomes
+
+        outcomes = found_outcomes(jobs, out)
+        print(f"{sum(o.ok for o in outcomes)} of {len(jobs)} heaps found in {out.resolve()}", flush=True)
+    else:
+        outcomes = _run_ensemble(args, jobs, out)
     written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
     for name, path in written.items():
         print(f"{name}: {path.resolve()}")
@@ -411,6 +417,11 @@ def main(argv: list[str] | None = None) -> int:
         "--accept-unrelaxed",
         action="store_true",
         help=f"exit 0 even if a relaxation criterion was not reached (default: exit {EXIT_UNRELAXED})",
+    )
+    paper.add_argument(
+        "--page-only",
+        action="store_true",
+        help="build nothing: write the figures and the page from the heaps already in --out",
     )
     _add_run_options(paper)
     paper.set_defaults(func=_paper)

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from dempoly._version import __version__
+from dempoly.errors import InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, ensemble_params
 from dempoly.heaps.output import atomic_write_text, write_json
 from dempoly.heaps.params import HeapParams
@@ -35,10 +36,19 @@ CRITERIA = {
 
 def jobs(base: int = 100, seeds: int = 8, seed: int = 0, engine: str | None = None) -> list[HeapParams]:
     """The heaps of the paper's Fig. 2 and 3: h1 at three μ, ``seeds`` heaps each of h2 and h3."""
-    out = [HeapParams(kind="h1", base=base, mu=mu, engine=engine) for mu in H1_FRICTION]
-    for kind in ("h2", "h3"):
-        out += ensemble_params(kind, seeds, seed=seed, base=base, engine=engine)
-    return out
+    # h1 at μ = 0 relaxed by FIRE: rocking frictionless 12-gons are hardly damped, and at base 100 the
+    # dynamic relaxation's bottom forces are still 2e-3 of the peak from rest when its cap (1.02 s) is
+    # reached; FIRE reaches the rest the dynamics tends to (to 1e-5 of the peak at base 30, where both
+    # converge; validation heaps.relaxation.*). At μ > 0 the rest depends on the path: the paper's
+    # dynamic relaxation, which meets the criterion there.
+    out = [
+        HeapParams(kind="h1", base=base, mu=mu, engine=engine, relaxer="fire" if mu == 0 else "dynamic")
+        for mu in H1_FRICTION
+    ]
+    h2 = ensemble_params("h2", seeds, seed=seed, base=base, engine=engine)
+    h3 = ensemble_params("h3", seeds, seed=seed, base=base, engine=engine)
+    # h2 and h3 by turns: a run stopped early has as many seeds of each
+    return out + [p for pair in zip(h2, h3, strict=True) for p in pair]
 
 
 def _mean_std(values) -> dict:
@@ -191,6 +201,11 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
     return out
 
 
+def _num(value, spec: str) -> str:
+    """``value`` formatted, or "—" where there is none (a heap too small for a slope: NaN, JSON null)."""
+    return "—" if value is None or not math.isfinite(value) else format(value, spec)
+
+
 def _dip(s_zz: np.ndarray, sem: np.ndarray) -> dict:
     n = s_zz.size
     centre = n // 2
@@ -211,6 +226,12 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
     h1 = {o.params.mu: h for o, h in heaps if o.params.kind == "h1"}
     h2 = [h for o, h in heaps if o.params.kind == "h2"]
     h3 = [h for o, h in heaps if o.params.kind == "h3"]
+    if 0.0 not in h1 or not h2 or not h3:
+        raise InvalidParameterError(
+            f"the page needs h1 at μ = 0 and at least one finished heap each of h2 and h3 in {out}; "
+            f"found h1 at μ = {sorted(h1)}, {len(h2)} of h2, {len(h3)} of h3 "
+            "(build them first: dempoly paper without --page-only)"
+        )
     found = statements(h1, h2, h3)
     fig2 = heap_plots.save(heap_plots.figure2({"h1": h1[0.0], "h2": h2[0], "h3": h3[0]}), out / "fig2.png")
     profiles = {"h1": [h1[0.0].profile()], "h2": [h.profile() for h in h2], "h3": [h.profile() for h in h3]}
@@ -224,7 +245,13 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
          "angle_deg": o.summary["angle_of_repose_deg"]}
         for o in outcomes if o.ok
     ]  # fmt: skip
+    builds = sum(r["wall_time_s"] for r in runs)
+    import os
+
+    machine = f"{os.cpu_count()} cores"
     data = {"dempoly_version": __version__, "base": base, "wall_time_s": wall_time_s,
+            "build_time_s": builds, "machine": machine, "not_built": [o.params.label for o in outcomes
+            if not o.ok and o.error == "not built"],
             "statements": found, "runs": runs,
             "failed": [o.params.label for o in outcomes if not o.ok]}  # fmt: skip
     json_path = write_json(out / "paper.json", data)
@@ -233,8 +260,9 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
         "",
         f"dempoly {__version__}; {len(runs)} heaps (h1 at μ = {', '.join(f'{m:g}' for m in h1)}; "
         f"{len(h2)} of h2, {len(h3)} of h3, μ = {h2[0].params.mu if h2 else math.nan:g}); "
-        f"{wall_time_s / 60:.1f} min of wall time in all. Criteria were fixed before the heaps were built "
-        "(`dempoly.heaps.paper.CRITERIA`).",
+        f"{builds / 60:.1f} min of build time (the heaps' wall times added up; {machine}), dt = t_c/20, "
+        "the compiled engine. The criteria were fixed before the heaps were built "
+        "(`dempoly.heaps.paper.CRITERIA`). Spreads are standard deviations over the seeds.",
         "",
         "| the paper says | measured as | measured | criterion | holds |",
         "|---|---|---|---|---|",
@@ -244,7 +272,7 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
     lines += ["", "![Fig. 2](fig2.png)", "", "![Fig. 3](fig3.png)", "", "## Runs", "",
               "| heap | particles | slope | steps | relaxation | wall time |",
               "|---|---|---|---|---|---|"]  # fmt: skip
-    lines += [f"| {r['label']} | {r['n_particles']} | {r['angle_deg']:.2f}° | {r['steps']} | "
+    lines += [f"| {r['label']} | {r['n_particles']} | {_num(r['angle_deg'], '.2f')}° | {r['steps']} | "
               f"{'reached' if r['relaxation_reached'] else 'cap'} | {r['wall_time_s']:.0f} s |"
               for r in runs]  # fmt: skip
     md = out / "paper.md"

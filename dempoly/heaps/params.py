@@ -17,7 +17,7 @@ from dempoly.contact import ContactParams
 from dempoly.engines import ENGINES, fastest_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import regular_polygon
-from dempoly.scene import DT_STABILITY_MARGIN, DT_SUGGEST_FRACTION, Scene, collision_time, stable_dt
+from dempoly.scene import Scene, collision_time, stable_dt
 
 __all__ = [
     "HeapParams",
@@ -49,6 +49,13 @@ GRAVITY = 9.81  # m/s²
 # pieces of two almost collinear faces do not cancel), and the heap would start lopsided.
 LATTICE_GAP = 1e-6
 
+# The heaps' time step, from base-stress error against cost at base 30 (benchmarks/heap_dt.py, results in
+# benchmarks/results/heap-dt-xeon-2core.md): at t_c/20 h1's base stresses are within 0.05 % of the peak of
+# those at t_c/100 (the criterion: 1 %); a poured heap differs from step to step as much as from seed to
+# seed whatever the step (pouring is chaotic), and its seed statistics do not move beyond their sampling
+# error; t_c/10 blows up. t_c/20 costs 2.5 times less than `suggest_dt`'s t_c/50.
+HEAP_DT_FRACTION = 1.0 / 20.0
+PAPER_GAMMA_N = 0.1  # the damping at which HEAP_DT_FRACTION was chosen
 KINDS = ("h1", "h2", "h3")
 RELAXERS = ("dynamic", "fire")
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
@@ -69,7 +76,7 @@ def particle(angle: float = FACE_ANGLE) -> NDArray:
     return regular_polygon(SIDES, CIRCUMRADIUS, angle)
 
 
-def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = DT_SUGGEST_FRACTION) -> float:
+def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = HEAP_DT_FRACTION) -> float:
     """Time step (s) for a heap of these particles: ``fraction`` of the collision time of two free
     12-gons meeting face to face (`dempoly.collision_time`).
 
@@ -79,8 +86,13 @@ def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = DT
     scene = Scene(params=params)
     scene.add_body(particle(), (0.0, 0.0), density=density)
     scene.add_body(particle(), (0.0, 2.0 * SPACING), density=density)
-    # within the damped contact's stability limit, as `dempoly.suggest_dt` (γ_n ≳ 0.3; issue 11)
-    return min(fraction * collision_time(scene), DT_STABILITY_MARGIN * stable_dt(scene))
+    # The study chose `fraction` at the paper's γ_n = 0.1 (0.37 of Gear6's damped stability limit there);
+    # heavier damping lowers that limit (`dempoly.stable_dt`; at γ_n = 1 it is 0.019 t_c, below t_c/20):
+    # the step keeps the same share of it, and is never longer than fraction·t_c (issue 11).
+    paper = Scene(params=dataclasses.replace(params, gamma_n=PAPER_GAMMA_N))
+    for body in scene.bodies:
+        paper.bodies.append(body)
+    return fraction * collision_time(scene) * min(1.0, stable_dt(scene) / stable_dt(paper))
 
 
 def _is_number(value) -> bool:
@@ -122,7 +134,8 @@ class HeapParams:
     dt : float or None
         Time step in s; None: ``dt_fraction`` of the collision time of two particles (`heap_dt`).
     dt_fraction : float
-        See ``dt``; default `dempoly.scene.DT_SUGGEST_FRACTION` (1/50).
+        See ``dt``; default `HEAP_DT_FRACTION`, 1/20, from the heaps' error against cost (t_c/50 is
+        `dempoly.suggest_dt`'s).
     engine : str or None
         None: the fastest available. The engines agree bit for bit, so it is not a physical input.
     integrator : {"gear6", "gear6-3/20", "verlet"}
@@ -157,7 +170,7 @@ class HeapParams:
     k_t: float = 0.1
     density: float = 5000.0
     dt: float | None = None
-    dt_fraction: float = DT_SUGGEST_FRACTION
+    dt_fraction: float = HEAP_DT_FRACTION
     engine: str | None = None
     integrator: str = "gear6"
     relaxer: str = "dynamic"
@@ -262,9 +275,11 @@ class HeapParams:
 
     @property
     def label(self) -> str:
-        """A short name: ``h2-base100-mu0.6-seed0`` (``-stream3`` for an ensemble member)."""
+        """A short name: ``h2-base100-mu0.6-seed0`` (``-stream3`` for an ensemble member, ``-fire`` when
+        relaxed by FIRE)."""
         name = f"{self.kind}-base{self.base}-mu{self.mu:g}-seed{self.seed}"
-        return name if self.stream is None else f"{name}-stream{self.stream}"
+        name = name if self.stream is None else f"{name}-stream{self.stream}"
+        return name if self.relaxer == "dynamic" else f"{name}-{self.relaxer}"
 
     # -- conversions ------------------------------------------------------------------------------
     def to_dict(self) -> dict:
