@@ -158,7 +158,8 @@ def _check_cost(jobs: list, workers: int | None) -> None:
 
 def _relaxed_status(args: argparse.Namespace, summaries: list[dict]) -> int:
     """0, or EXIT_UNRELAXED when a heap's relaxation criterion was not reached (unless accepted)."""
-    unrelaxed = [s for s in summaries if not s["relaxation_criterion_reached"]]
+    # a heap not built (paper --page-only) has no summary: it is reported by its own command, not here
+    unrelaxed = [s for s in summaries if s is not None and not s["relaxation_criterion_reached"]]
     if not unrelaxed or args.accept_unrelaxed:
         return 0
     names = ", ".join(

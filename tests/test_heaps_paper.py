@@ -40,6 +40,11 @@ def test_paper_page_sets_each_statement_beside_its_figure(tmp_path, capsys):
     assert found["paper_md"].read_text().splitlines()[4:12] == page.splitlines()[4:12]
 
 
-def test_page_only_without_heaps_is_a_named_error(tmp_path):
+def test_page_only_without_heaps_is_a_named_error(tmp_path, capsys):
+    argv = ["paper", "--out", str(tmp_path), "--base", "5", "--seeds", "1", "--page-only"]
+    # the command prints dempoly's errors as one line with exit status 2; --debug raises them
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("dempoly: error: ") and "at least one finished heap" in err
     with pytest.raises(InvalidParameterError, match="at least one finished heap"):
-        main(["paper", "--out", str(tmp_path), "--base", "5", "--seeds", "1", "--page-only"])
+        main(["--debug", *argv])
