@@ -13,6 +13,11 @@ says how long that took: for installers and CI, so that the first real run start
 - ``state.npz``: the final simulation (`Simulation.load` continues it; `load_heap` re-analyses it);
 - ``heap.png`` (particles coloured by pressure, force network) and ``stress.png`` (S_zz, S_xz, φ).
 
+Errors in the arguments or the input are printed as one line, ``dempoly: error: …``, with exit status 2
+(``dempoly --debug …`` shows the traceback), before any simulation starts; a heap whose relaxation
+criterion was not reached exits with status 3 (`EXIT_UNRELAXED`) unless ``--accept-unrelaxed``; a large
+run prints its estimated memory and time first, and one that cannot fit in memory is refused.
+
 ``dempoly heap all`` builds h1 and several seeds of h2 and h3 in parallel and adds the paper's
 Fig. 2 (``fig2.png``) and Fig. 3 (``fig3.png``, seeds averaged with their spread).
 """
@@ -24,9 +29,18 @@ import sys
 import time
 from pathlib import Path
 
+from dempoly import checks
 from dempoly._version import __version__
+from dempoly.errors import DempolyError
 
-__all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS"]
+__all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
+
+# Exit status of a heap run whose relaxation criterion was not reached (without --accept-unrelaxed);
+# 2 is argparse's and main's for bad input, 1 a failed job, 130 Ctrl-C.
+EXIT_UNRELAXED = 3
+# The smallest heap the builders make (`HeapParams.base`); the engines a command may name.
+HEAP_MIN_BASE = 4
+ENGINE_CHOICES = ["reference", "numpy", "compiled"]
 
 # Defaults of `dempoly heap`: each finishes in about a minute on one core of a small machine with the
 # compiled engine (h2 and h3 pour and then avalanche for a while, so they get a smaller base).
@@ -104,10 +118,13 @@ def _heap(args: argparse.Namespace) -> int:
     if args.kind == "all":
         return _heap_all(args)
     params = _heap_params(args, args.kind)  # checked before anything runs
-    out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
     if args.seeds > 1:
         jobs = heaps.ensemble_params(args.kind, args.seeds, **_ensemble_fields(params))
-        return _run_ensemble(args, jobs, out)
+        _check_cost(jobs, args.workers)
+        out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
+        return _relaxed_status(args, [o.summary for o in _run_ensemble(args, jobs, out)])
+    _check_cost([params], 1)
+    out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
     print(
         f"dempoly {__version__} heap {args.kind}: base {params.base}, mu = {params.mu}, "
         f"gamma_n = {params.gamma_n}, seed {params.seed}, engine {params.engine or heaps.default_engine()}",
@@ -122,7 +139,39 @@ def _heap(args: argparse.Namespace) -> int:
     print(_describe(heap))
     for name, path in paths.items():
         print(f"{name}: {path.resolve()}")
-    return 0
+    return _relaxed_status(args, [heap.summary()])
+
+
+def _check_cost(jobs: list, workers: int | None) -> None:
+    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.checks`)."""
+    import os
+
+    at_once = workers or os.cpu_count() or 1
+    costs = [checks.heap_cost([p.kind], p.base, p.time_step(), p.relax_time_cap()) for p in jobs]
+    biggest = max(costs, key=lambda c: c.memory_bytes)
+    total = checks.heap_cost(
+        [p.kind for p in jobs], biggest.base, min(p.time_step() for p in jobs),
+        max(p.relax_time_cap() for p in jobs), workers=at_once,
+    )  # fmt: skip
+    checks.check_heap_cost(total, announce=lambda line: print(line, flush=True))
+
+
+def _relaxed_status(args: argparse.Namespace, summaries: list[dict]) -> int:
+    """0, or EXIT_UNRELAXED when a heap's relaxation criterion was not reached (unless accepted)."""
+    # a heap not built (paper --page-only) has no summary: it is reported by its own command, not here
+    unrelaxed = [s for s in summaries if s is not None and not s["relaxation_criterion_reached"]]
+    if not unrelaxed or args.accept_unrelaxed:
+        return 0
+    names = ", ".join(
+        f"{s['kind']} seed {s['seed']}" + (f" stream {s['stream']}" if s.get("stream") is not None else "")
+        for s in unrelaxed
+    )
+    print(
+        f"dempoly: error: relaxation NOT reached for {names} within the relaxation time cap: the stresses "
+        "are not those of a heap at rest. Raise --max-relax-time, or pass --accept-unrelaxed to accept it",
+        file=sys.stderr,
+    )
+    return EXIT_UNRELAXED
 
 
 def _ensemble_fields(params) -> dict:
@@ -161,7 +210,6 @@ def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
 def _heap_all(args: argparse.Namespace) -> int:
     from dempoly import heap_plots, heaps
 
-    out = _check_out(Path(args.out or "heap-out/all"))
     start = time.perf_counter()
     h1 = _heap_params(args, "h1")
     jobs = [h1] + [
@@ -169,6 +217,8 @@ def _heap_all(args: argparse.Namespace) -> int:
         for kind in ("h2", "h3")
         for p in heaps.ensemble_params(kind, args.seeds, **_ensemble_fields(_heap_params(args, kind)))
     ]
+    _check_cost(jobs, args.workers)
+    out = _check_out(Path(args.out or "heap-out/all"))
     outcomes = _run_ensemble(args, jobs, out)
     group: dict[str, list] = {"h1": [], "h2": [], "h3": []}
     for o in outcomes:
@@ -189,14 +239,15 @@ def _heap_all(args: argparse.Namespace) -> int:
     print(f"Fig. 2: {(out / 'fig2.png').resolve()}")
     print(f"Fig. 3: {(out / 'fig3.png').resolve()}")
     print(f"everything else: {out.resolve()}")
-    return 0
+    return _relaxed_status(args, [o.summary for o in outcomes])
 
 
 def _paper(args: argparse.Namespace) -> int:
     from dempoly.heaps import paper
 
-    out = _check_out(Path(args.out))
     jobs = paper.jobs(base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine)
+    _check_cost(jobs, args.workers)
+    out = _check_out(Path(args.out))
     start = time.perf_counter()
     if args.page_only:
         from dempoly.heaps.ensemble import found_outcomes
@@ -208,7 +259,7 @@ def _paper(args: argparse.Namespace) -> int:
     written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
     for name, path in written.items():
         print(f"{name}: {path.resolve()}")
-    return 0
+    return _relaxed_status(args, [o.summary for o in outcomes])
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -250,17 +301,25 @@ def _warm_up(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dempoly`` console script."""
-    parser = argparse.ArgumentParser(prog="dempoly", description="2D polygonal DEM after Matuttis & Luding")
+    parser = _Parser(prog="dempoly", description="2D polygonal DEM after Matuttis & Luding")
     parser.add_argument("--version", action="version", version=f"dempoly {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser(
         "demo", help="relax a small h1 heap and draw it with its force network and stresses"
     )
     demo.add_argument("--out", default="dempoly-out", help="output folder (default: dempoly-out)")
-    demo.add_argument("--engine", default=None, help="engine (default: the fastest available)")
-    demo.add_argument("--base", type=int, default=16, help="particles in the fixed lowest row (default 16)")
-    demo.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
+    demo.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
+    demo.add_argument(
+        "--base",
+        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
+        default=16,
+        help="particles in the fixed lowest row (default 16)",
+    )
+    demo.add_argument(
+        "--mu", type=checks.real_number_arg("--mu", minimum=0.0), default=0.0, help="friction (default 0)"
+    )
     demo.set_defaults(func=_demo)
 
     heap = sub.add_parser(
@@ -272,25 +331,40 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument("kind", choices=["h1", "h2", "h3", "all"])
     heap.add_argument(
         "--base",
-        type=int,
+        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
         default=None,
         help="particles in the lowest layer (default: h1 31, h2/h3 10, all 13; the paper: 100)",
     )
     heap.add_argument(
-        "--mu", type=float, default=None, help="friction coefficient (default: h1 0, h2/h3 0.6)"
+        "--mu",
+        type=checks.real_number_arg("--mu", minimum=0.0),
+        default=None,
+        help="friction coefficient (default: h1 0, h2/h3 0.6)",
     )
-    heap.add_argument("--gamma", type=float, default=0.1, help="normal damping gamma_n (default 0.1)")
-    heap.add_argument("--seed", type=int, default=0, help="random seed (h2, h3; default 0)")
+    heap.add_argument(
+        "--gamma",
+        type=checks.real_number_arg("--gamma", minimum=0.0),
+        default=0.1,
+        help="normal damping gamma_n (default 0.1)",
+    )
+    heap.add_argument(
+        "--seed", type=checks.whole_number_arg("--seed", minimum=0), default=0, help="random seed (default 0)"
+    )
     heap.add_argument(
         "--seeds",
-        type=int,
+        type=checks.whole_number_arg("--seeds", minimum=1),
         default=None,
         help="heaps per kind, streams of numpy.random.SeedSequence(--seed) (default: 1; 'all': 2)",
     )
-    heap.add_argument("--engine", default=None, help="engine (default: the fastest available)")
-    heap.add_argument("--integrator", default="gear6", help="gear6 (default), gear6-3/20 or verlet")
+    heap.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
     heap.add_argument(
-        "--dt", type=float, default=None, help="time step in s (default: t_c/50 of two particles)"
+        "--integrator", default="gear6", choices=["gear6", "gear6-3/20", "verlet"], help="default gear6"
+    )
+    heap.add_argument(
+        "--dt",
+        type=checks.real_number_arg("--dt", minimum=0.0, strict=True),
+        default=None,
+        help="time step in s (default: t_c/50 of two particles, within the damped stability limit)",
     )
     heap.add_argument(
         "--relaxer",
@@ -299,8 +373,13 @@ def main(argv: list[str] | None = None) -> int:
         help="dynamic (the paper's, default) or fire (faster; a departure from the paper at mu > 0)",
     )
     heap.add_argument(
+        "--accept-unrelaxed",
+        action="store_true",
+        help=f"exit 0 even if the relaxation criterion was not reached (default: exit {EXIT_UNRELAXED})",
+    )
+    heap.add_argument(
         "--max-relax-time",
-        type=float,
+        type=checks.real_number_arg("--max-relax-time", minimum=0.0, strict=True),
         default=None,
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
     )
@@ -316,12 +395,30 @@ def main(argv: list[str] | None = None) -> int:
         "paper beside the measured figure.",
     )
     paper.add_argument("--out", required=True, help="output folder")
-    paper.add_argument("--base", type=int, default=100, help="particles in the lowest layer (default 100)")
-    paper.add_argument("--seeds", type=int, default=8, help="heaps of h2 and of h3 (default 8)")
     paper.add_argument(
-        "--seed", type=int, default=0, help="root seed of numpy.random.SeedSequence (default 0)"
+        "--base",
+        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
+        default=100,
+        help="particles in the lowest layer (default 100)",
     )
-    paper.add_argument("--engine", default=None, help="engine (default: the fastest available)")
+    paper.add_argument(
+        "--seeds",
+        type=checks.whole_number_arg("--seeds", minimum=1),
+        default=8,
+        help="heaps of h2 and of h3 (default 8)",
+    )
+    paper.add_argument(
+        "--seed",
+        type=checks.whole_number_arg("--seed", minimum=0),
+        default=0,
+        help="root seed of numpy.random.SeedSequence (default 0)",
+    )
+    paper.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
+    paper.add_argument(
+        "--accept-unrelaxed",
+        action="store_true",
+        help=f"exit 0 even if a relaxation criterion was not reached (default: exit {EXIT_UNRELAXED})",
+    )
     paper.add_argument(
         "--page-only",
         action="store_true",
@@ -345,11 +442,30 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if getattr(args, "seeds", 0) is None:
         args.seeds = 2 if args.kind == "all" else 1
-    return args.func(args)
+    try:
+        return args.func(args)
+    except DempolyError as e:
+        # dempoly's own errors say what is wrong and what to change: one line is the whole message
+        if args.debug:
+            raise
+        print(f"dempoly: error: {e}", file=sys.stderr)
+        return 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``dempoly: error: …``, exit 2), the usage only with --help."""
+
+    def error(self, message: str):
+        self.exit(2, f"dempoly: error: {message} (see '{self.prog} --help')\n")
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument(
+        "--workers",
+        type=checks.whole_number_arg("--workers", minimum=1),
+        default=None,
+        help="local worker processes (default: one per core)",
+    )
     p.add_argument(
         "--scheduler",
         default=None,
@@ -358,7 +474,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="continue from the checkpoints in --out")
     p.add_argument(
         "--checkpoint-every",
-        type=float,
+        type=checks.real_number_arg("--checkpoint-every", minimum=0.0),
         default=300.0,
         help="wall-clock seconds between checkpoints (default 300)",
     )

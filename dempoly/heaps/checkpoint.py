@@ -11,18 +11,20 @@ build resumed from a checkpoint goes on exactly as the uninterrupted one would: 
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from pathlib import Path
 
-from dempoly.errors import InvalidParameterError
+from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
 from dempoly.heaps.output import jsonable, write_json
 from dempoly.heaps.params import HeapParams
+from dempoly.io import read_json
 from dempoly.simulation import Simulation
 
 __all__ = ["Checkpoint", "CHECKPOINT_EVERY_S"]
 
+# What `Checkpoint.load` needs from checkpoint.json.
+INDEX_KEYS = ("params", "phase", "state", "progress")
 CHECKPOINT_EVERY_S = 300.0  # s of wall time between checkpoints: a lost interval costs five minutes
 
 
@@ -83,7 +85,7 @@ class Checkpoint:
     def _state_file(self) -> Path | None:
         if not self.exists():
             return None
-        return self.folder / json.loads(self.index.read_text())["state"]
+        return self.folder / read_json(self.index, required=INDEX_KEYS)["state"]
 
     def load(self, engine: str | None = None) -> tuple[Simulation, str, dict]:
         """The checkpointed simulation, phase and progress.
@@ -95,8 +97,11 @@ class Checkpoint:
         """
         if not self.exists():
             raise InvalidParameterError(f"no checkpoint in {self.folder} to resume from")
-        data = json.loads(self.index.read_text())
-        saved = HeapParams.from_dict(data["params"])
+        data = read_json(self.index, required=INDEX_KEYS)
+        try:
+            saved = HeapParams.from_dict(data["params"])
+        except (DempolyError, TypeError, ValueError) as e:
+            raise StateFileError(self.index, f"its parameters are invalid: {e}") from e
         if saved != self.params:
             ours, theirs = self.params.to_dict(), saved.to_dict()
             differ = {k: (theirs[k], ours[k]) for k in ours if ours[k] != theirs[k]}

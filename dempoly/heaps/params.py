@@ -17,7 +17,7 @@ from dempoly.contact import ContactParams
 from dempoly.engines import ENGINES, fastest_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import regular_polygon
-from dempoly.scene import Scene, collision_time
+from dempoly.scene import Scene, collision_time, stable_dt
 
 __all__ = [
     "HeapParams",
@@ -55,6 +55,7 @@ LATTICE_GAP = 1e-6
 # seed whatever the step (pouring is chaotic), and its seed statistics do not move beyond their sampling
 # error; t_c/10 blows up. t_c/20 costs 2.5 times less than `suggest_dt`'s t_c/50.
 HEAP_DT_FRACTION = 1.0 / 20.0
+PAPER_GAMMA_N = 0.1  # the damping at which HEAP_DT_FRACTION was chosen
 KINDS = ("h1", "h2", "h3")
 RELAXERS = ("dynamic", "fire")
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
@@ -85,7 +86,13 @@ def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = HE
     scene = Scene(params=params)
     scene.add_body(particle(), (0.0, 0.0), density=density)
     scene.add_body(particle(), (0.0, 2.0 * SPACING), density=density)
-    return fraction * collision_time(scene)
+    # The study chose `fraction` at the paper's γ_n = 0.1 (0.37 of Gear6's damped stability limit there);
+    # heavier damping lowers that limit (`dempoly.stable_dt`; at γ_n = 1 it is 0.019 t_c, below t_c/20):
+    # the step keeps the same share of it, and is never longer than fraction·t_c (issue 11).
+    paper = Scene(params=dataclasses.replace(params, gamma_n=PAPER_GAMMA_N))
+    for body in scene.bodies:
+        paper.bodies.append(body)
+    return fraction * collision_time(scene) * min(1.0, stable_dt(scene) / stable_dt(paper))
 
 
 def _is_number(value) -> bool:

@@ -9,7 +9,6 @@ figures ``heap.png`` and ``stress.png``. `save` stages the files and moves them 
 from __future__ import annotations
 
 import csv
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dempoly._version import __version__
+from dempoly.errors import DempolyError, StateFileError
 from dempoly.heaps.output import staged, write_json
 from dempoly.heaps.params import SPACING, HeapParams
 from dempoly.heaps.shape import (
@@ -27,6 +27,7 @@ from dempoly.heaps.shape import (
     surface_profile,
     triangle_misfit,
 )
+from dempoly.io import read_json
 from dempoly.simulation import Simulation
 from dempoly.stress import BaseProfile, base_profile, floor_forces
 
@@ -221,15 +222,33 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
     return {k: out / v for k, v in names.items()}
 
 
+# What `load` needs from summary.json.
+SUMMARY_KEYS = ("kind", "parameters", "floor_level_m", "relaxation", "construction", "wall_time_s")
+
+
 def load(out: str | Path, engine: str | None = None) -> Heap:
-    """Rebuild a `Heap` from a folder written by `save` (``state.npz`` + ``summary.json``)."""
+    """Rebuild a `Heap` from a folder written by `save` (``state.npz`` + ``summary.json``).
+
+    Raises
+    ------
+    StateFileError
+        The folder is missing, or a file in it cannot be read back (`dempoly.io`; the message names it).
+    """
     out = Path(out)
-    summary = json.loads((out / "summary.json").read_text())
+    if not out.is_dir():
+        raise StateFileError(
+            out, "no such folder (a heap result is a folder with summary.json and state.npz)"
+        )
+    summary = read_json(out / "summary.json", required=SUMMARY_KEYS)
+    try:
+        params = HeapParams.from_dict(summary["parameters"])
+    except (DempolyError, TypeError, ValueError) as e:
+        raise StateFileError(out / "summary.json", f"its parameters are invalid: {e}") from e
     sim = Simulation.load(out / "state.npz", engine=engine)
     return Heap(
         kind=summary["kind"],
         sim=sim,
-        params=HeapParams.from_dict(summary["parameters"]),
+        params=params,
         floor_level=summary["floor_level_m"],
         relaxation=summary["relaxation"],
         construction=summary["construction"],
