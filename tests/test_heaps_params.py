@@ -27,7 +27,7 @@ BAD = [
     ("engine", "gpu"),
     ("integrator", "rk4"),
     ("relaxer", "magic"),
-    ("relax_energy", 0.0),
+    ("relax_energy", -1e-9),
     ("max_relax_time", -1.0),
     ("jitter", 0.5),
     ("drop_speed", -0.1),

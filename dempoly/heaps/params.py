@@ -146,7 +146,8 @@ class HeapParams:
         paper's (a departure from §4; `dempoly.heaps.relaxation`).
     relax_energy : float
         Relaxation ends when the mean translational plus rotational kinetic energy per particle over a
-        window is below ``relax_energy``·m·g·d (m the particle mass, d the lattice spacing).
+        window is below ``relax_energy``·m·g·d (m the particle mass, d the lattice spacing); 0 relaxes
+        for the whole cap.
     max_relax_time : float or None
         Cap on the simulated relaxation time in s; None: 0.02 s + 1e-4 s·base² for h1, 0.3 s more for
         h2/h3 (`relax_time_cap`).
@@ -222,7 +223,11 @@ class HeapParams:
         )
         need("integrator", self.integrator in INTEGRATORS, f"must be one of {INTEGRATORS}")
         need("relaxer", self.relaxer in RELAXERS, f"must be one of {RELAXERS}")
-        need("relax_energy", self.relax_energy > 0, "must be > 0 (a fraction of m·g·d; default 1e-9)")
+        need(
+            "relax_energy",
+            self.relax_energy >= 0,
+            "must be >= 0 (a fraction of m·g·d; default 1e-9; 0: to the cap)",
+        )
         if self.max_relax_time is not None:
             value = self.max_relax_time
             need("max_relax_time", _is_number(value) and value > 0 and math.isfinite(value),
