@@ -252,7 +252,8 @@ class Scene:
         return len(self.bodies)
 
     def copy(self) -> Scene:
-        """An independent copy: bodies, walls and gravity copied array by array (params is frozen).
+        """An independent copy: bodies, walls, their motions and gravity copied array by array (params is
+        frozen).
 
         Gravity, params and thickness are checked again: they may have been replaced since `Scene`.
         """
@@ -262,12 +263,19 @@ class Scene:
             for r in self.bodies
         ]
         other.walls = [w.copy() for w in self.walls]
+        other.wall_motion = {
+            w: WallMotion(m.velocity.copy(), m.omega, m.pivot.copy()) for w, m in self.wall_motion.items()
+        }
         return other
 
     def signature(self) -> tuple:
-        """What `Simulation` compares to notice a change: counts, params, thickness and gravity."""
+        """What `Simulation` compares to notice a change: counts, params, thickness, gravity, wall motions."""
         gravity = tuple(np.asarray(self.gravity).ravel().tolist())
-        return (len(self.bodies), len(self.walls), self.params, self.thickness, gravity)
+        motions = tuple(
+            (w, *np.asarray(m.velocity).tolist(), float(m.omega), *np.asarray(m.pivot).tolist())
+            for w, m in sorted(self.wall_motion.items())
+        )
+        return (len(self.bodies), len(self.walls), self.params, self.thickness, gravity, motions)
 
     def model(self) -> Model:
         """The constant arrays every engine reads."""

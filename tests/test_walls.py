@@ -130,3 +130,15 @@ def test_a_wall_too_fast_for_the_step_is_refused():
     scene.add_wall([(-1e-3, 5e-3), (1e-3, 5e-3), (1e-3, 6e-3), (-1e-3, 6e-3)], velocity=(200.0, 0.0))
     with pytest.raises(InvalidParameterError, match="wall 3 moves up to"):
         Simulation(scene, 2e-6)
+
+
+def test_a_simulation_runs_the_wall_motions_of_its_scene_copy():
+    """Simulation copies its scene (it owns what it runs): the copy keeps the walls' motions."""
+    from dempoly import Scene, Simulation, regular_polygon
+
+    scene = Scene(gravity=(0.0, 0.0))
+    scene.add_wall([(-1e-3, -1e-3), (1e-3, -1e-3), (1e-3, 0.0), (-1e-3, 0.0)], velocity=(0.1, 0.0))
+    scene.add_body(regular_polygon(6, 0.5e-3), (0.0, 5e-3))
+    sim = Simulation(scene, dt=1e-6)
+    assert sim.scene.wall_motion[0].velocity.tolist() == [0.1, 0.0]
+    assert sim.scene.wall_motion[0] is not scene.wall_motion[0]
