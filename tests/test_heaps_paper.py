@@ -30,9 +30,14 @@ def test_paper_page_sets_each_statement_beside_its_figure(tmp_path, capsys):
     assert len(data["statements"]) == 7 and len(data["runs"]) == 7
     for s in data["statements"]:
         assert s["paper"] in page and isinstance(s["holds"], bool)
+    # a run stopped before any h3 finished: its page says what was not measured
+    partial = paper.write(out, [o for o in outcomes if o.params.kind != "h3"], wall_time_s=1.0)
+    assert "not measured (no heap finished)" in partial["paper_md"].read_text()
+    paper.write(out, outcomes, wall_time_s=1.0)
     for name in ("fig2.png", "fig3.png"):
         assert (out / name).stat().st_size > 10_000
     # the page again from what is on disk, building nothing (the same jobs: --page-only finds them)
+    page = (out / "paper.md").read_text()
     (out / "paper.md").unlink()
     again = found_outcomes(jobs, out)
     assert [o.ok for o in again] == [True] * 7

@@ -71,6 +71,9 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
     lists of heaps (seeds)."""
     from dempoly.heap_plots import average_profiles
 
+    # a run stopped early may lack one of the random heaps: its statements say so
+    randoms = {k: hs for k, hs in (("h2", h2), ("h3", h3)) if hs}
+
     out = []
     h1_0 = h1[0.0]
     p0 = h1_0.profile()
@@ -107,26 +110,21 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
             "data": change,
         }
     )
-    angle = {
-        k: _mean_std([h.shape()["angle_height_base_deg"] for h in hs]) for k, hs in (("h2", h2), ("h3", h3))
-    }
+    angle = {k: _mean_std([h.shape()["angle_height_base_deg"] for h in hs]) for k, hs in randoms.items()}
     out.append(
         {
             "paper": "the angles of repose of h2 and h3 are smaller than h1's, due to the impacts on the "
             "top (§3)",
             "measure": "atan(2H/W), H the height, W the lowest layer's span (for h1 exactly 30° "
             "only when its top row is one particle, base = 1 mod 3), seed mean ± standard deviation",
-            "measured": f"h1 {slopes[0.0]:.2f}°; h2 {_fmt(angle['h2'], '°', 1)}; "
-            f"h3 {_fmt(angle['h3'], '°', 1)}",
+            "measured": f"h1 {slopes[0.0]:.2f}°; "
+            + "; ".join(f"{k} {_fmt(a, '°', 1)}" for k, a in angle.items()),
             "criterion": "seed mean + 1 std below h1's angle",
             "holds": all(a["mean"] + a["std"] < slopes[0.0] for a in angle.values()),
             "data": {"h1": slopes[0.0], **angle},
         }
     )
-    averaged = {
-        "h2": average_profiles([h.profile() for h in h2]),
-        "h3": average_profiles([h.profile() for h in h3]),
-    }
+    averaged = {k: average_profiles([h.profile() for h in hs]) for k, hs in randoms.items()}
     similar = {}
     for k, avg in averaged.items():
         d = avg["S_zz"]["mean"] - p0.S_zz
@@ -181,10 +179,8 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
         }
     )
     misfit = {"h1": _mean_std([h1_0.shape()["triangle_rms_misfit"]])}
-    misfit |= {
-        k: _mean_std([h.shape()["triangle_rms_misfit"] for h in hs]) for k, hs in (("h2", h2), ("h3", h3))
-    }
-    fill = {k: _mean_std([h.shape()["fill_ratio"] for h in hs]) for k, hs in (("h2", h2), ("h3", h3))}
+    misfit |= {k: _mean_std([h.shape()["triangle_rms_misfit"] for h in hs]) for k, hs in randoms.items()}
+    fill = {k: _mean_std([h.shape()["fill_ratio"] for h in hs]) for k, hs in randoms.items()}
     out.append(
         {
             "paper": "h3 is not triangular: its particles reorder as it compactifies under its own weight "
@@ -194,11 +190,17 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
             + "; fill ratio "
             + "; ".join(f"{k} {_fmt(v, '', 2)}" for k, v in fill.items()),
             "criterion": "h3's seed mean above h1's and h2's",
-            "holds": misfit["h3"]["mean"] > max(misfit["h1"]["mean"], misfit["h2"]["mean"]),
+            "holds": None
+            if "h3" not in misfit
+            else misfit["h3"]["mean"] > max(v["mean"] for k, v in misfit.items() if k != "h3"),
             "data": {"misfit": misfit, "fill_ratio": fill},
         }
     )
     return out
+
+
+def _verdict(holds: bool | None) -> str:
+    return "not measured (no heap finished)" if holds is None else ("yes" if holds else "**no**")
 
 
 def _num(value, spec: str) -> str:
@@ -226,15 +228,17 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
     h1 = {o.params.mu: h for o, h in heaps if o.params.kind == "h1"}
     h2 = [h for o, h in heaps if o.params.kind == "h2"]
     h3 = [h for o, h in heaps if o.params.kind == "h3"]
-    if 0.0 not in h1 or not h2 or not h3:
+    if 0.0 not in h1 or not (h2 or h3):
         raise InvalidParameterError(
-            f"the page needs h1 at μ = 0 and at least one finished heap each of h2 and h3 in {out}; "
+            f"the page needs h1 at μ = 0 and at least one finished heap of h2 or h3 in {out}; "
             f"found h1 at μ = {sorted(h1)}, {len(h2)} of h2, {len(h3)} of h3 "
             "(build them first: dempoly paper without --page-only)"
         )
     found = statements(h1, h2, h3)
-    fig2 = heap_plots.save(heap_plots.figure2({"h1": h1[0.0], "h2": h2[0], "h3": h3[0]}), out / "fig2.png")
-    profiles = {"h1": [h1[0.0].profile()], "h2": [h.profile() for h in h2], "h3": [h.profile() for h in h3]}
+    first = {"h1": h1[0.0]} | {k: hs[0] for k, hs in (("h2", h2), ("h3", h3)) if hs}
+    fig2 = heap_plots.save(heap_plots.figure2(first), out / "fig2.png")
+    profiles = {"h1": [h1[0.0].profile()]}
+    profiles |= {k: [h.profile() for h in hs] for k, hs in (("h2", h2), ("h3", h3)) if hs}
     fig3 = heap_plots.save(heap_plots.figure3(profiles), out / "fig3.png")
     base = outcomes[0].params.base
     runs = [
@@ -268,7 +272,7 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
         "|---|---|---|---|---|",
     ]
     lines += [f"| {s['paper']} | {s['measure']} | {s['measured']} | {s['criterion']} | "
-              f"{'yes' if s['holds'] else '**no**'} |" for s in found]  # fmt: skip
+              f"{_verdict(s['holds'])} |" for s in found]  # fmt: skip
     lines += ["", "![Fig. 2](fig2.png)", "", "![Fig. 3](fig3.png)", "", "## Runs", "",
               "| heap | particles | slope | steps | relaxation | wall time |",
               "|---|---|---|---|---|---|"]  # fmt: skip
