@@ -96,6 +96,10 @@ def process_pool(max_workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("forkserver"))
 
 
+def _print_line(line: str) -> None:
+    print(line, flush=True)  # at once, also into a file (a run under nohup)
+
+
 def dask_available() -> bool:
     """Whether dask.distributed imports (the ``dask`` extra: ``pip install dempoly[dask]``)."""
     try:
@@ -158,7 +162,7 @@ def run_jobs(
     figures: bool = True,
     checkpoint_every: float = CHECKPOINT_EVERY_S,
     resume: bool = False,
-    report: Callable[[str], object] | None = print,
+    report: Callable[[str], object] | None = _print_line,
     use_dask: bool | None = None,
 ) -> list[JobOutcome]:
     """Run ``jobs``, each into ``out/<label>``; return their outcomes in the order of ``jobs``.
@@ -173,7 +177,7 @@ def run_jobs(
     use_dask : bool, optional
         None: dask if it imports, else a local process pool; False: the process pool.
     report : callable
-        Called with a line per finished job (default: print).
+        Called with a line per finished job (default: printed at once).
 
     Ctrl-C (KeyboardInterrupt) cancels the queued jobs and stops the workers at once; what finished
     is kept. A job that fails is reported with its parameters; the others go on.
