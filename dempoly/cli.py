@@ -133,7 +133,12 @@ def _heap(args: argparse.Namespace) -> int:
     checkpoint = heaps.Checkpoint(out / ".checkpoint", params, every_s=args.checkpoint_every)
     if args.resume and checkpoint.exists():
         print(f"resuming from the checkpoint in {checkpoint.folder}", flush=True)
-    heap = heaps.build(params, progress=None, checkpoint=checkpoint, resume=args.resume)
+    observers = []
+    if args.vtk:
+        from dempoly.vtk import VTKWriter
+
+        observers.append((VTKWriter(out / "vtk"), args.vtk))  # a series as it runs: not staged
+    heap = heaps.build(params, progress=None, checkpoint=checkpoint, resume=args.resume, observers=observers)
     paths = heaps.save(heap, out)
     checkpoint.remove()
     print(_describe(heap))
@@ -384,6 +389,13 @@ def main(argv: list[str] | None = None) -> int:
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
     )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
+    heap.add_argument(
+        "--vtk",
+        type=checks.whole_number_arg("--vtk", minimum=1),
+        default=None,
+        metavar="EVERY",
+        help="one heap: a ParaView series (vtk/particles.pvd, contacts.pvd, walls.pvd) every EVERY steps",
+    )
     _add_run_options(heap)
     heap.set_defaults(func=_heap)
 

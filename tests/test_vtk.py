@@ -86,3 +86,21 @@ def test_a_saved_state_becomes_a_vtk_frame_from_the_cli(tmp_path, capsys):
     assert np.array_equal(walls[-1], sim.wall_vertices()[-1])  # the paddle where it had turned to
     assert main(["vtk", str(tmp_path / "missing.npz")]) == 2
     assert "no such state file" in capsys.readouterr().err
+
+
+def test_heap_writes_a_paraview_series(tmp_path):
+    """`dempoly heap ... --vtk EVERY`: the build's frames as a .pvd series that VTK's reader opens."""
+    import vtk as vtklib
+
+    from dempoly.cli import main
+
+    out = tmp_path / "h1"
+    assert main(["heap", "h1", "--base", "4", "--vtk", "500", "--out", str(out)]) == 0
+    pvd = out / "vtk" / "particles.pvd"
+    frames = [line for line in pvd.read_text().splitlines() if "<DataSet" in line]
+    assert len(frames) >= 2
+    reader = vtklib.vtkXMLUnstructuredGridReader()
+    first = sorted((out / "vtk").glob("particles*.vtu"))[-1]
+    reader.SetFileName(str(first))
+    reader.Update()
+    assert reader.GetOutput().GetNumberOfCells() == 5  # rows of 4 and 1: every particle, fixed ones too

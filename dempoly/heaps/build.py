@@ -19,7 +19,7 @@ from dempoly.simulation import Simulation
 
 __all__ = ["Build", "OPTIONS"]
 
-OPTIONS = ("progress", "threads", "checkpoint", "resume")
+OPTIONS = ("progress", "threads", "checkpoint", "resume", "observers")
 
 
 def compile_first(engine: str | None) -> None:
@@ -41,8 +41,10 @@ class Build:
         threads: int | None = None,
         checkpoint: Checkpoint | None = None,
         resume: bool = False,
+        observers: list | None = None,
     ) -> None:
         self.params = params
+        self.observers = list(observers or [])  # (callable, every): e.g. a dempoly.vtk.VTKWriter
         self.show_progress = progress
         self.threads = threads
         self.checkpoint = checkpoint
@@ -55,6 +57,7 @@ class Build:
                 raise InvalidParameterError("resume=True needs a checkpoint (a dempoly.heaps.Checkpoint)")
             if checkpoint.exists():
                 sim, phase, progress_saved = checkpoint.load(engine=params.engine or default_engine())
+                self._observe(sim)
                 self.construction = progress_saved.pop("construction", {})
                 self._before = progress_saved.pop("wall_time_s", 0.0)
                 self.resumed = (sim, phase, progress_saved)
@@ -79,13 +82,20 @@ class Build:
 
     def simulation(self, scene: Scene) -> Simulation:
         p = self.params
-        return Simulation(
+        sim = Simulation(
             scene,
             p.time_step(),
             integrator=p.integrator,
             engine=p.engine or default_engine(),
             threads=self.threads,
         )
+        return self._observe(sim)
+
+    def _observe(self, sim: Simulation) -> Simulation:
+        """Add the build's observers (a resumed simulation gets them too)."""
+        for fn, every in self.observers:
+            sim.add_observer(fn, every)
+        return sim
 
     def progress(self, total: int) -> Progress:
         return Progress(self.show_progress, total, f"{self.params.kind} base {self.params.base}")
