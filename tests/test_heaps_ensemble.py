@@ -72,13 +72,14 @@ def test_ctrl_c_stops_heap_all_and_its_workers(tmp_path):
     stopped = time.monotonic()
     proc.send_signal(signal.SIGINT)  # to the main process only (a terminal's Ctrl-C reaches all)
     _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - stopped < 15  # at once, not after the running and queued jobs
+    # at once: no running job goes on to finish (a base-12 build takes 20 s and more), whatever the load
     assert proc.returncode == 130, err
+    assert time.monotonic() - stopped < 60
     time.sleep(0.5)
     assert not [p for p in workers if _alive(p)], "worker processes outlived the interrupt"
     assert "interrupted" in err
     kept = {d.name for d in out.glob("h2-*") if (d / "summary.json").exists()}
-    assert finished_before <= kept and len(kept) < 6
+    assert kept == finished_before, "a job finished after the interrupt"
     time.sleep(1.0)
     # no worker is left computing: nothing is written after the interrupt
     marks = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}

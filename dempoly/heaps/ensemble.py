@@ -289,6 +289,7 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
             dashboard_address=":0",
         )  # fmt: skip
         client = Client(cluster)
+    interrupted = False
     try:
         futures = [
             client.submit(run_job, *a, key=f"dempoly-heap-{a[0].label}-{k}", pure=False)
@@ -303,14 +304,16 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
                 except Exception:
                     finished(k, None, traceback.format_exc())
         except KeyboardInterrupt:
+            interrupted = True
             client.cancel(futures, force=True)
             if cluster is not None:
                 _stop_local_workers()
             raise
     finally:
-        client.close()
+        wait = 2 if interrupted else 30  # s: after an interrupt, the workers are gone already
+        client.close(timeout=wait)
         if cluster is not None:
-            cluster.close()
+            cluster.close(timeout=wait)
 
 
 def found_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
