@@ -278,7 +278,7 @@ def _stop_local_workers() -> None:
 
 
 def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) -> None:
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     if scheduler:
@@ -295,14 +295,21 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
             client.submit(run_job, *a, key=f"dempoly-heap-{a[0].label}-{k}", pure=False)
             for k, a in enumerate(args)
         ]
-        index = {f.key: k for k, f in enumerate(futures)}
+        # poll rather than block in dask's as_completed: a Ctrl-C must reach this thread at once, and a
+        # sleep is where Python delivers it (a wait inside dask's machinery was seen to swallow it)
+        pending = set(range(len(futures)))
         try:
-            for future in as_completed(futures):
-                k = index[future.key]
-                try:
-                    finished(k, future.result(), None)
-                except Exception:
-                    finished(k, None, traceback.format_exc())
+            while pending:
+                ready = sorted(k for k in pending if futures[k].done())
+                if not ready:
+                    time.sleep(0.2)
+                    continue
+                for k in ready:
+                    pending.discard(k)
+                    try:
+                        finished(k, futures[k].result(), None)
+                    except Exception:
+                        finished(k, None, traceback.format_exc())
         except KeyboardInterrupt:
             interrupted = True
             client.cancel(futures, force=True)
