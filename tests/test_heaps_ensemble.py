@@ -59,7 +59,12 @@ def test_ctrl_c_stops_heap_all_and_its_workers(tmp_path):
     cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "12", "--seeds", "6", "--workers", "2",
            "--out", str(out)]  # fmt: skip
     env = {**os.environ, "DEMPOLY_THREADS": "1"}
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # as from a terminal: a shell that starts a job in the background (nohup, `&` without job control,
+    # some CI runners) leaves SIGINT ignored, and Python then never turns it into KeyboardInterrupt
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
     deadline = time.monotonic() + 240
     while proc.poll() is None and time.monotonic() < deadline:
         if any((d / "summary.json").exists() for d in out.glob("h2-*")):
