@@ -119,7 +119,7 @@ def _heap(args: argparse.Namespace) -> int:
         return _heap_all(args)
     params = _heap_params(args, args.kind)  # checked before anything runs
     if args.seeds > 1:
-        jobs = heaps.ensemble_params(args.kind, args.seeds, **_ensemble_fields(params))
+        jobs = heaps.members(params, args.seeds)
         _check_cost(jobs, args.workers)
         out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
         return _relaxed_status(args, [o.summary for o in _run_ensemble(args, jobs, out)])
@@ -179,12 +179,6 @@ def _relaxed_status(args: argparse.Namespace, summaries: list[dict]) -> int:
     return EXIT_UNRELAXED
 
 
-def _ensemble_fields(params) -> dict:
-    return {k: v for k, v in params.to_dict().items() if k not in ("kind", "seed", "stream")} | {
-        "seed": params.seed
-    }
-
-
 def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
     """Run ``jobs`` (one folder each in ``out``); Ctrl-C stops them at once, keeping what finished."""
     from dempoly import heaps
@@ -217,11 +211,7 @@ def _heap_all(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     h1 = _heap_params(args, "h1")
-    jobs = [h1] + [
-        p
-        for kind in ("h2", "h3")
-        for p in heaps.ensemble_params(kind, args.seeds, **_ensemble_fields(_heap_params(args, kind)))
-    ]
+    jobs = [h1] + [p for kind in ("h2", "h3") for p in heaps.members(_heap_params(args, kind), args.seeds)]
     _check_cost(jobs, args.workers)
     out = _check_out(Path(args.out or "heap-out/all"))
     outcomes = _run_ensemble(args, jobs, out)

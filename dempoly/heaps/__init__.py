@@ -34,6 +34,7 @@ from dempoly.heaps.ensemble import (
     build_many,
     dask_available,
     ensemble_params,
+    members,
     process_pool,
     run_job,
     run_jobs,
@@ -75,6 +76,6 @@ __all__ = [
     "SIDES", "SPACING", "angle_of_repose", "base_width", "bottom_layer", "build", "build_many", "carried",
     "check_output_dir", "continue_relaxation", "dask_available", "default_engine", "ensemble_params",
     "h1", "h1_positions", "h2", "h3", "heap_cluster", "heap_dt", "heap_members", "kinetic_energies",
-    "load", "particle", "process_pool", "relax", "run_job", "run_jobs", "save", "staged",
+    "load", "members", "particle", "process_pool", "relax", "run_job", "run_jobs", "save", "staged",
     "surface_profile", "triangle_misfit", "window_steps",
 ]  # fmt: skip

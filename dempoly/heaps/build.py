@@ -67,11 +67,11 @@ class Build:
         """Split ``options`` into `HeapParams` fields and build options, check them, compile first."""
         extra = {k: options.pop(k) for k in OPTIONS if k in options}
         if params is None:
-            params = HeapParams(kind=kind, **_fields(options))
+            params = HeapParams.from_dict({"kind": kind, **options})  # an unknown name is named
         elif not isinstance(params, HeapParams):
             raise InvalidParameterError(f"params must be a HeapParams, got {type(params).__name__}")
         else:
-            params = params.replace(kind=kind, **options) if options or params.kind != kind else params
+            params = params.replace(kind=kind, **options)
         compile_first(params.engine)
         return cls(params, **extra)
 
@@ -134,16 +134,3 @@ class Build:
             construction=self.construction,
             wall_time_s=self.wall_time_s,
         )
-
-
-def _fields(options: dict) -> dict:
-    import dataclasses
-
-    known = {f.name for f in dataclasses.fields(HeapParams)}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise InvalidParameterError(
-            f"unknown heap parameter(s) {unknown}; HeapParams has {sorted(known)}, "
-            f"the builders also take {list(OPTIONS)}"
-        )
-    return options

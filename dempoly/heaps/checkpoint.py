@@ -11,7 +11,6 @@ build resumed from a checkpoint goes on exactly as the uninterrupted one would: 
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
@@ -64,12 +63,7 @@ class Checkpoint:
     def save(self, sim: Simulation, phase: str, progress: dict) -> Path:
         """Write the simulation and the build's ``progress`` in ``phase``; returns the index file."""
         self.folder.mkdir(parents=True, exist_ok=True)
-        state = self.folder / f"state-{sim.state.step:012d}.npz"
-        tmp = self.folder / f".{state.name}.tmp"
-        sim.save(tmp)
-        with tmp.open("rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, state)
+        state = sim.save(self.folder / f"state-{sim.state.step:012d}.npz")  # atomic (dempoly.io)
         old = self._state_file()
         write_json(
             self.index,
@@ -118,7 +112,7 @@ class Checkpoint:
         if state is not None:
             state.unlink(missing_ok=True)
         self.index.unlink(missing_ok=True)
-        for tmp in self.folder.glob(".state-*.tmp"):
+        for tmp in self.folder.glob(".state-*.tmp"):  # of a save killed half-way (dempoly.io)
             tmp.unlink(missing_ok=True)
         try:
             self.folder.rmdir()

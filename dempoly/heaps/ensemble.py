@@ -33,6 +33,7 @@ __all__ = [
     "build",
     "build_many",
     "ensemble_params",
+    "members",
     "found_outcomes",
     "run_job",
     "run_jobs",
@@ -110,13 +111,18 @@ def dask_available() -> bool:
 
 
 def ensemble_params(kind: str, seeds: int, seed: int = 0, **fields) -> list[HeapParams]:
-    """``seeds`` heaps of ``kind``: streams 0 … seeds−1 of ``SeedSequence(seed)`` (h1 without jitter
-    is not random: one heap)."""
+    """``seeds`` heaps of ``kind``: streams 0 … seeds−1 of ``SeedSequence(seed)`` (`members`)."""
+    return members(HeapParams(kind=kind, seed=seed, **fields), seeds)
+
+
+def members(params: HeapParams, seeds: int) -> list[HeapParams]:
+    """The ensemble of ``seeds`` heaps like ``params``: streams 0 … seeds−1 of its seed (h1 without
+    jitter is not random: one heap)."""
     if int(seeds) != seeds or seeds < 1:
         raise InvalidParameterError(f"seeds must be a whole number >= 1, got {seeds!r}")
-    if kind == "h1" and not fields.get("jitter"):
-        return [HeapParams(kind=kind, seed=seed, **fields)]
-    return [HeapParams(kind=kind, seed=seed, stream=k, **fields) for k in range(int(seeds))]
+    if params.kind == "h1" and not params.jitter:
+        return [params.replace(stream=None)]
+    return [params.replace(stream=k) for k in range(int(seeds))]
 
 
 @dataclass

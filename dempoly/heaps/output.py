@@ -8,7 +8,6 @@ either as it was or as it is now, never a mix inside a file and never a 0-byte `
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import shutil
 import tempfile
@@ -17,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from dempoly import io
 from dempoly.errors import InvalidParameterError
 
-__all__ = ["check_output_dir", "staged", "atomic_write_text", "write_json", "jsonable"]
+__all__ = ["check_output_dir", "staged", "write_json", "jsonable"]
 
 
 def check_output_dir(out: str | Path) -> Path:
@@ -65,23 +65,6 @@ def staged(out: str | Path) -> Iterator[Path]:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file beside it and `os.replace`."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def jsonable(value):
     """``value`` with numpy types and tuples made plain, non-finite floats as None (JSON has no NaN)."""
     if isinstance(value, dict):
@@ -98,5 +81,6 @@ def jsonable(value):
 
 
 def write_json(path: str | Path, data) -> Path:
-    """Write ``data`` as indented JSON (`jsonable`), atomically (`atomic_write_text`)."""
-    return atomic_write_text(path, json.dumps(jsonable(data), indent=2, allow_nan=False))
+    """Write ``data`` as indented JSON, numpy values made plain and NaN as null (`jsonable`), atomically
+    (`dempoly.io.write_json`)."""
+    return io.write_json(path, jsonable(data))

@@ -17,9 +17,10 @@ import numpy as np
 from dempoly._version import __version__
 from dempoly.errors import InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, ensemble_params
-from dempoly.heaps.output import atomic_write_text, write_json
+from dempoly.heaps.output import write_json
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load
+from dempoly.io import atomic_write_text
 
 __all__ = ["jobs", "statements", "write", "H1_FRICTION", "CRITERIA"]
 

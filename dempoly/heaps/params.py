@@ -17,7 +17,7 @@ from dempoly.contact import ContactParams
 from dempoly.engines import ENGINES, fastest_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import regular_polygon
-from dempoly.scene import Scene, collision_time, stable_dt
+from dempoly.scene import Scene, collision_time, is_number, stable_dt
 
 __all__ = [
     "HeapParams",
@@ -95,12 +95,8 @@ def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = HE
     return fraction * collision_time(scene) * min(1.0, stable_dt(scene) / stable_dt(paper))
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-
-
 def _is_whole(value) -> bool:
-    return _is_number(value) and math.isfinite(value) and int(value) == value
+    return is_number(value) and math.isfinite(value) and int(value) == value
 
 
 @dataclass(frozen=True)
@@ -206,14 +202,14 @@ class HeapParams:
         names = ("mu", "gamma_n", "Y", "k_t", "density", "dt_fraction", "relax_energy", "jitter")
         for name in names + ("drop_speed", "clearance", "roughness", "floor_width"):
             value = getattr(self, name)
-            need(name, _is_number(value) and math.isfinite(value), "must be a finite number")
+            need(name, is_number(value) and math.isfinite(value), "must be a finite number")
             object.__setattr__(self, name, float(value))
         ContactParams(Y=self.Y, gamma_n=self.gamma_n, mu=self.mu, k_t=self.k_t)  # its own named checks
         need("density", self.density > 0, "must be > 0 kg/m³ (paper: 5000)")
         need("dt_fraction", 0 < self.dt_fraction <= 1 / 6, "must be in (0, 1/6] of the collision time")
         if self.dt is not None:
             need(
-                "dt", _is_number(self.dt) and math.isfinite(self.dt) and self.dt > 0, "must be > 0 s or None"
+                "dt", is_number(self.dt) and math.isfinite(self.dt) and self.dt > 0, "must be > 0 s or None"
             )
             object.__setattr__(self, "dt", float(self.dt))
         need(
@@ -230,7 +226,7 @@ class HeapParams:
         )
         if self.max_relax_time is not None:
             value = self.max_relax_time
-            need("max_relax_time", _is_number(value) and value > 0 and math.isfinite(value),
+            need("max_relax_time", is_number(value) and value > 0 and math.isfinite(value),
                  "must be > 0 s or None (the default cap)")  # fmt: skip
             object.__setattr__(self, "max_relax_time", float(value))
         need("jitter", 0 <= self.jitter < 0.1, "must be in [0, 0.1) lattice spacings")
