@@ -120,14 +120,14 @@ def test_out_checked_before_any_work(tmp_path):
     afile.write_text("")
     with pytest.raises(InvalidParameterError, match="is a file"):
         check_output_dir(afile)
-    start = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "30", "--out", str(afile)],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert done.returncode != 0
     assert "is a file" in done.stderr
-    assert time.perf_counter() - start < 30  # refused at once, not after a 100 s build
+    # refused before the build: its first line ("dempoly … heap h2: base 30, …") is never printed
+    assert "heap h2: base" not in done.stdout
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder")

@@ -74,12 +74,10 @@ def test_ctrl_c_stops_heap_all_and_its_workers(tmp_path):
     finished_before = {d.name for d in out.glob("h2-*") if (d / "summary.json").exists()}
     workers = _descendants(proc.pid)
     assert workers, "the jobs run in worker processes"
-    stopped = time.monotonic()
     proc.send_signal(signal.SIGINT)  # to the main process only (a terminal's Ctrl-C reaches all)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=60)  # at once: the queued builds would take minutes
     # at once: no running job goes on to finish (a base-12 build takes 20 s and more), whatever the load
     assert proc.returncode == 130, err
-    assert time.monotonic() - stopped < 60
     time.sleep(0.5)
     assert not [p for p in workers if _alive(p)], "worker processes outlived the interrupt"
     assert "interrupted" in err
