@@ -42,6 +42,12 @@ __all__ = [
 BYTES_PER_BODY = 4.0e3
 SECONDS_PER_BODY_STEP = ((1717, 7.8e-7), (100_000, 1.25e-5))
 SECONDS_PER_BODY_BUILD = 1.0e-3
+# Particles h2/h3 pour until their lowest layer holds `base`, per base²: measured at base 100 (issue 9),
+# h2 1751 and 2051, h3 more than 1719 (its lowest layer then 98), and about 0.2 at base 30.
+POURED_PER_BASE2 = 0.2
+# Time between drops of the default pour (HeapParams.pour_interval: 1.05 circumscribed diameters at
+# 0.2 m/s), in s.
+POUR_INTERVAL = 1.05 * 1e-3 / 0.2
 # Runs above either are announced with their estimate before they start.
 ANNOUNCE_BODIES = 20_000
 ANNOUNCE_SECONDS = 1800.0
@@ -128,7 +134,7 @@ class HeapCost:
     heaps : int, heaps computed; ``workers`` of them at a time.
     memory_bytes : float, peak memory of the heaps running at once (B).
     seconds : float, wall time of the whole command on one thread per heap (s).
-    steps : int, time steps per heap (relaxation cap plus pouring).
+    steps : int, time steps of the longest heap (pouring plus the relaxation cap).
     """
 
     kinds: tuple[str, ...]
@@ -188,7 +194,12 @@ def seconds_per_body_step(bodies: int) -> float:
 
 
 def heap_cost(
-    kinds: list[str], base: int, dt: float, relax_time: float, workers: int = 1, pour_time: float = 0.3
+    kinds: list[str],
+    base: int,
+    dt: float,
+    relax_time: float,
+    workers: int = 1,
+    pour_interval: float = POUR_INTERVAL,
 ) -> HeapCost:
     """Estimate the bodies, memory and time of building ``kinds`` (one entry per heap) at ``base``.
 
@@ -196,24 +207,36 @@ def heap_cost(
     ----------
     kinds : heap kinds, one per heap to build (``["h1", "h2", "h2", "h3", "h3"]`` for ``all``).
     base : particles in the lowest layer.
-    dt : time step in s; ``relax_time`` the relaxation cap in s; ``pour_time`` the pouring time of h2, h3.
+    dt : time step in s; ``relax_time`` the relaxation cap in s.
     workers : heaps built at once.
+    pour_interval : simulated time between two drops of h2, h3 in s (`HeapParams.pour_interval`).
 
-    The constants (`BYTES_PER_BODY`, `SECONDS_PER_BODY_STEP`, `SECONDS_PER_BODY_BUILD`) were measured on
-    the project's machine; the estimate is for planning, within a factor of a few (a poured heap is
-    counted at its cap of particles, an upper bound).
+    h2 and h3 pour about `POURED_PER_BASE2`·base² particles, one per ``pour_interval``; while they
+    pour, the heap holds half of them on average. The constants (`BYTES_PER_BODY`,
+    `SECONDS_PER_BODY_STEP`, `SECONDS_PER_BODY_BUILD`, `POURED_PER_BASE2`) were measured on the
+    project's machine; the estimate is for planning, within a factor of two. Memory counts a poured
+    heap at its cap of particles (`heap_bodies`), an upper bound.
     """
-    bodies = [heap_bodies(k, base) for k in kinds]
-    steps = [math.ceil((relax_time + (0.0 if k == "h1" else pour_time)) / dt) for k in kinds]
-    seconds = [
-        n * (s * seconds_per_body_step(n) + SECONDS_PER_BODY_BUILD)
-        for n, s in zip(bodies, steps, strict=True)
-    ]
+    seconds, steps = [], []
+    for kind in kinds:
+        relax_steps = math.ceil(relax_time / dt)
+        if kind == "h1":
+            n = heap_bodies(kind, base)
+            body_steps, kind_steps = n * relax_steps, relax_steps
+        else:
+            poured = math.ceil(POURED_PER_BASE2 * base * base)
+            floor = heap_bodies(kind, base) - heap_bodies("h3", base)  # h2's fixed floor particles
+            n = floor + poured
+            pour_steps = math.ceil(poured * pour_interval / dt)
+            body_steps = (floor + poured / 2) * pour_steps + n * relax_steps
+            kind_steps = pour_steps + relax_steps
+        seconds.append(body_steps * seconds_per_body_step(n) + n * SECONDS_PER_BODY_BUILD)
+        steps.append(kind_steps)
     at_once = max(1, min(workers, len(kinds)))
     return HeapCost(
         kinds=tuple(kinds),
         base=int(base),
-        bodies=max(bodies),
+        bodies=max(heap_bodies(k, base) for k in kinds),
         heaps=len(kinds),
         workers=at_once,
         memory_bytes=_memory(kinds, base, at_once),

@@ -120,7 +120,7 @@ def _heap(args: argparse.Namespace) -> int:
     params = _heap_params(args, args.kind)  # checked before anything runs
     if args.seeds > 1:
         jobs = heaps.members(params, args.seeds)
-        _check_cost(jobs, args.workers)
+        _check_cost(jobs, args.workers, args.out or f"heap-out/{args.kind}", args.resume)
         out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
         return _relaxed_status(args, [o.summary for o in _run_ensemble(args, jobs, out)])
     _check_cost([params], 1)
@@ -147,16 +147,25 @@ def _heap(args: argparse.Namespace) -> int:
     return _relaxed_status(args, [heap.summary()])
 
 
-def _check_cost(jobs: list, workers: int | None) -> None:
-    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.checks`)."""
+def _check_cost(jobs: list, workers: int | None, out: str | None = None, resume: bool = False) -> None:
+    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.checks`).
+
+    With ``resume``, heaps already finished in ``out`` are not counted (they are not built again).
+    """
     import os
 
+    if resume and out is not None:
+        from dempoly.heaps.ensemble import found_outcomes
+
+        jobs = [o.params for o in found_outcomes(jobs, out) if not o.ok]
+        if not jobs:
+            return
     at_once = workers or os.cpu_count() or 1
-    costs = [checks.heap_cost([p.kind], p.base, p.time_step(), p.relax_time_cap()) for p in jobs]
-    biggest = max(costs, key=lambda c: c.memory_bytes)
+    poured = [p for p in jobs if p.kind != "h1"]
     total = checks.heap_cost(
-        [p.kind for p in jobs], biggest.base, min(p.time_step() for p in jobs),
+        [p.kind for p in jobs], max(p.base for p in jobs), min(p.time_step() for p in jobs),
         max(p.relax_time_cap() for p in jobs), workers=at_once,
+        pour_interval=min(p.pour_interval() for p in poured) if poured else checks.POUR_INTERVAL,
     )  # fmt: skip
     checks.check_heap_cost(total, announce=lambda line: print(line, flush=True))
 
@@ -212,7 +221,7 @@ def _heap_all(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     h1 = _heap_params(args, "h1")
     jobs = [h1] + [p for kind in ("h2", "h3") for p in heaps.members(_heap_params(args, kind), args.seeds)]
-    _check_cost(jobs, args.workers)
+    _check_cost(jobs, args.workers, args.out or "heap-out/all", args.resume)
     out = _check_out(Path(args.out or "heap-out/all"))
     outcomes = _run_ensemble(args, jobs, out)
     group: dict[str, list] = {"h1": [], "h2": [], "h3": []}
@@ -241,7 +250,8 @@ def _paper(args: argparse.Namespace) -> int:
     from dempoly.heaps import paper
 
     jobs = paper.jobs(base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine)
-    _check_cost(jobs, args.workers)
+    if not args.page_only:  # which builds nothing
+        _check_cost(jobs, args.workers, args.out, args.resume)
     out = _check_out(Path(args.out))
     start = time.perf_counter()
     if args.page_only:

@@ -88,3 +88,42 @@ def test_demo_draws_the_quick_heap(tmp_path, capsys):
 def test_unknown_heap_kind_is_refused():
     with pytest.raises(SystemExit):
         main(["heap", "h4"])
+
+
+def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
+    from dempoly import checks
+    from dempoly.cli import _check_cost
+    from dempoly.heaps import HeapParams
+
+    h2, h3 = (HeapParams(kind=k, base=100, seed=0, stream=0) for k in ("h2", "h3"))
+    finished = tmp_path / h2.label  # what run_jobs leaves for a finished heap
+    finished.mkdir()
+    (finished / "summary.json").write_text(json.dumps({"parameters": h2.to_dict()}))
+    (finished / "state.npz").write_bytes(b"")
+
+    def announced(resume: bool) -> str:
+        _check_cost([h2, h3], 1, str(tmp_path), resume)
+        return capsys.readouterr().out.strip().removeprefix("dempoly: ")
+
+    both = checks.heap_cost(["h2", "h3"], 100, h2.time_step(), h2.relax_time_cap(), 1, h2.pour_interval())
+    only_h3 = checks.heap_cost(["h3"], 100, h3.time_step(), h3.relax_time_cap(), 1, h3.pour_interval())
+    assert announced(resume=False) == both.describe()
+    assert announced(resume=True) == only_h3.describe()
+    # a heap of another parameter set in the folder is not this job's: it is built, and counted
+    (finished / "summary.json").write_text(json.dumps({"parameters": h2.replace(mu=0.3).to_dict()}))
+    assert announced(resume=True) == both.describe()
+
+
+def test_the_pour_estimate_counts_the_drops_of_the_pour_loop():
+    from dempoly import checks
+    from dempoly.heaps import CIRCUMRADIUS, HeapParams
+
+    p = HeapParams(kind="h2", base=100, drop_speed=0.5)
+    # a particle leaves the source once it is 1.05 circumscribed diameters clear (heaps.pouring)
+    assert p.pour_interval() == pytest.approx(1.05 * 2 * CIRCUMRADIUS / 0.5, rel=1e-12)
+    dt, relax = p.time_step(), p.relax_time_cap()
+    cost = checks.heap_cost(["h2"], 100, dt, relax, pour_interval=p.pour_interval())
+    drops = checks.POURED_PER_BASE2 * 100**2
+    assert cost.steps == pytest.approx(drops * p.pour_interval() / dt + relax / dt, abs=2)
+    slower = checks.heap_cost(["h2"], 100, dt, relax, pour_interval=2 * p.pour_interval())
+    assert slower.seconds > cost.seconds and slower.steps > cost.steps

@@ -208,9 +208,7 @@ class HeapParams:
         need("density", self.density > 0, "must be > 0 kg/m³ (paper: 5000)")
         need("dt_fraction", 0 < self.dt_fraction <= 1 / 6, "must be in (0, 1/6] of the collision time")
         if self.dt is not None:
-            need(
-                "dt", is_number(self.dt) and math.isfinite(self.dt) and self.dt > 0, "must be > 0 s or None"
-            )
+            need("dt", is_number(self.dt) and math.isfinite(self.dt) and self.dt > 0, "must be > 0 s or None")
             object.__setattr__(self, "dt", float(self.dt))
         need(
             "engine",
@@ -262,6 +260,12 @@ class HeapParams:
         if self.max_relax_time is not None:
             return self.max_relax_time
         return 0.02 + 1e-4 * self.base**2 + (0.0 if self.kind == "h1" else 0.3)
+
+    def pour_interval(self) -> float:
+        """Simulated time (s) between two drops while the source is free: a particle leaves the source
+        once no body is within 1.05 circumscribed diameters of it, so at most every 1.05·2R / drop
+        speed (speeds below 0.05 m/s counted as 0.05: the source would wait too long)."""
+        return 2.0 * CIRCUMRADIUS * 1.05 / max(self.drop_speed, 0.05)
 
     def particle_cap(self) -> int:
         """Most particles h2/h3 pour: ``max_particles``, else 3·base²/6 (a heap at h1's 30° holds

@@ -97,7 +97,7 @@ def _poured(build: Build) -> Heap:
             rng = np.random.default_rng()
             rng.bit_generator.state = loop.pop("rng")
             source = np.array(loop.pop("source"))
-    steps_per_particle = clear / max(p.drop_speed, 0.05) / sim.dt
+    steps_per_particle = p.pour_interval() / sim.dt
     cap = p.relax_time_cap()
     bar = build.progress(int(max_particles * steps_per_particle + cap / sim.dt))
     # A source buried by its own heap would wait for ever: stop pouring after this many steps.
