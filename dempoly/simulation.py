@@ -76,6 +76,9 @@ Observer = Callable[["Simulation"], object]
 INITIAL_OVERLAP_WARNING = 0.01
 
 
+SAVED = object()  # `Simulation.load`'s default: keep what the file says
+
+
 class Simulation:
     """Integrate a scene in time.
 
@@ -814,8 +817,11 @@ class Simulation:
         return atomic_save_npz(path, arrays, header, kind=STATE_FORMAT)
 
     @classmethod
-    def load(cls, path: str | Path, engine: str | None = None) -> Simulation:
-        """Rebuild a simulation written by `save`; ``engine`` overrides the saved engine.
+    def load(
+        cls, path: str | Path, engine: str | None = None, skin: float | None | object = SAVED
+    ) -> Simulation:
+        """Rebuild a simulation written by `save`; ``engine`` overrides the saved engine, ``skin`` the
+        saved Verlet skin (m; None: `NeighbourList`'s default). Neither changes the results by a bit.
 
         Everything is checked before the simulation is made: the format and schema version, every
         member's type and shape, finite state, valid body-frame polygons and constants that agree with
@@ -830,6 +836,8 @@ class Simulation:
         path = Path(path)
         header, data = read_npz(path, STATE_FORMAT, _STATE_MEMBERS, _STATE_OPTIONAL)
         try:
+            if skin is not SAVED:
+                header = {**header, "skin": skin}
             return _simulation_from_file(cls, path, header, data, engine)
         except StateFileError:
             raise

@@ -163,6 +163,24 @@ def test_h2_pours_deterministically_from_the_seed():
     assert np.all(heights <= -0.5 * SPACING) and np.all(heights > -0.6 * SPACING)  # roughness 0.1 d
 
 
+@pytest.mark.parametrize("kind", ["h2", "h3"])
+def test_the_heaps_larger_skin_changes_no_bit(kind, monkeypatch):
+    from dempoly.heaps import params
+
+    def poured(skin):
+        monkeypatch.setattr(params, "HEAP_SKIN", skin)
+        return build(kind, base=8, seed=3, max_relax_time=0.01)
+
+    heap, default = poured(params.CIRCUMRADIUS), poured(None)  # None: NeighbourList's 10 % of R
+    assert heap.sim.neighbour_list.skin == pytest.approx(10 * default.sim.neighbour_list.skin, rel=1e-12)
+    # the skin was used up less often, and with friction: the tangential springs had to survive it
+    assert heap.sim.neighbour_list.builds < default.sim.neighbour_list.builds / 3
+    assert len(heap.sim.state.history) > 0
+    assert np.array_equal(heap.sim.state.q, default.sim.state.q)
+    assert np.array_equal(heap.sim.state.qdot, default.sim.state.qdot)
+    assert np.array_equal(heap.sim.state.history.xi, default.sim.state.history.xi)
+
+
 def test_build_many_with_any_executor():
     kwargs = {"base": 4, "max_relax_time": 0.002}
     serial = build_many("h1", [0, 1], executor=SerialExecutor(), **kwargs)

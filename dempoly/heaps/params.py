@@ -25,6 +25,7 @@ __all__ = [
     "RELAXERS",
     "SIDES",
     "CIRCUMRADIUS",
+    "HEAP_SKIN",
     "FACE_ANGLE",
     "SPACING",
     "ROW_HEIGHT",
@@ -56,6 +57,15 @@ LATTICE_GAP = 1e-6
 # error; t_c/10 blows up. t_c/20 costs 2.5 times less than `suggest_dt`'s t_c/50.
 HEAP_DT_FRACTION = 1.0 / 20.0
 PAPER_GAMMA_N = 0.1  # the damping at which HEAP_DT_FRACTION was chosen
+# The heaps' Verlet skin (m): one circumradius R instead of `NeighbourList`'s 10 % of it. The stream of
+# falling particles (0.4 m/s at the top) used up the default skin every ~10 steps: a profile of h3 at
+# base 100 spent 12 % of its time in the rebuilds, and more in the short compiled runs between them
+# (benchmarks/heap_skin.py measures what the larger skin saves). Two particles are now candidates
+# within 2R + R = 1.5 mm, short of the lattice's second shell (√3·d ≈ 1.67 mm), so the candidate list
+# hardly grows. The result does not change by a bit: the contacts are the overlapping candidates in
+# (i, j) order, and a candidate that does not overlap adds nothing and keeps no tangential spring
+# (tests/test_heaps.py).
+HEAP_SKIN = CIRCUMRADIUS
 KINDS = ("h1", "h2", "h3")
 RELAXERS = ("dynamic", "fire")
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
