@@ -22,6 +22,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -188,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(jobs)} poured heaps, one at a time; cache {cache}", flush=True)
     records = run_all(jobs, cache)
     results = {
-        "command": "python -m benchmarks.heap_pour " + " ".join(sys.argv[1:] if argv is None else argv),
+        "command": "python -m benchmarks.heap_pour " + shlex.join(sys.argv[1:] if argv is None else argv),
         "machine": args.machine,
         "base": args.base,
         "seeds": args.seeds,

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import statistics
 import sys
 import time
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = [compare(kind, args.base, args.repeats) for kind in args.heaps]
     results = {
-        "command": "python -m benchmarks.heap_skin " + " ".join(sys.argv[1:] if argv is None else argv),
+        "command": "python -m benchmarks.heap_skin " + shlex.join(sys.argv[1:] if argv is None else argv),
         "machine": args.machine,
         "threads": os.environ.get("DEMPOLY_THREADS"),
         "repeats": args.repeats,
