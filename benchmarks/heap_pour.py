@@ -141,7 +141,7 @@ def _pm(stat: dict, digits: int = 1) -> str:
 def markdown(results: dict) -> str:
     """The study as a page: one row per kind and clearance."""
     lines = [
-        "# Poured heaps: slope against impact speed",
+        f"# Poured heaps at base {results['base']}: slope against impact speed",
         "",
         f"`{results['command']}` on {results['machine']}; base {results['base']}, μ = 0.6, dt = t_c/20, "
         f"{results['seeds']} seeds (streams of SeedSequence(0)); mean ± standard deviation over the seeds. "
