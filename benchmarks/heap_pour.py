@@ -13,7 +13,8 @@ above the top particle's centre; a falling particle touches it about one spacing
 
 Each build is cached in ``STEM-runs/`` (not committed), so an interrupted study resumes. Writes
 ``STEM.json`` (every run) and ``STEM.md``. Run: ``DEMPOLY_THREADS=1 python -m benchmarks.heap_pour
---out benchmarks/results/heap-pour-xeon-2core --base 30 --seeds 4 --clearances 8 25 80``.
+--out benchmarks/results/heap-pour-base50-xeon-2core --base 50 --seeds 4 --heaps h2`` (the clearances
+8, 40 and 100 spacings: 0.42, 0.88 and 1.38 m/s at impact).
 """
 
 from __future__ import annotations
@@ -174,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="stem of STEM.json and STEM.md")
     parser.add_argument("--base", type=int, default=30)
     parser.add_argument("--seeds", type=int, default=4, help="streams 0 … N−1 of SeedSequence(0)")
-    parser.add_argument("--clearances", type=float, nargs="+", default=[8.0, 25.0, 80.0])
+    parser.add_argument("--clearances", type=float, nargs="+", default=[8.0, 40.0, 100.0])
     parser.add_argument("--drop-speed", type=float, default=0.2, help="m/s at the source")
     parser.add_argument("--heaps", nargs="+", default=["h2", "h3"], choices=["h2", "h3"])
     parser.add_argument("--machine", default="the 2-core Xeon VM (benchmarks/results/xeon-2core.md)")
