@@ -45,9 +45,6 @@ SECONDS_PER_BODY_BUILD = 1.0e-3
 # Particles h2/h3 pour until their lowest layer holds `base`, per base²: measured at base 100 (issue 9),
 # h2 1751 and 2051, h3 more than 1719 (its lowest layer then 98), and about 0.2 at base 30.
 POURED_PER_BASE2 = 0.2
-# Time between drops of the default pour (HeapParams.pour_interval: 1.05 circumscribed diameters at
-# 0.2 m/s), in s.
-POUR_INTERVAL = 1.05 * 1e-3 / 0.2
 # Runs above either are announced with their estimate before they start.
 ANNOUNCE_BODIES = 20_000
 ANNOUNCE_SECONDS = 1800.0
@@ -199,7 +196,7 @@ def heap_cost(
     dt: float,
     relax_time: float,
     workers: int = 1,
-    pour_interval: float = POUR_INTERVAL,
+    pour_interval: float | None = None,
 ) -> HeapCost:
     """Estimate the bodies, memory and time of building ``kinds`` (one entry per heap) at ``base``.
 
@@ -209,7 +206,8 @@ def heap_cost(
     base : particles in the lowest layer.
     dt : time step in s; ``relax_time`` the relaxation cap in s.
     workers : heaps built at once.
-    pour_interval : simulated time between two drops of h2, h3 in s (`HeapParams.pour_interval`).
+    pour_interval : simulated time between two drops of h2, h3 in s (`HeapParams.pour_interval`);
+        needed when ``kinds`` has h2 or h3.
 
     h2 and h3 pour about `POURED_PER_BASE2`·base² particles, one per ``pour_interval``; while they
     pour, the heap holds half of them on average. The constants (`BYTES_PER_BODY`,
@@ -217,9 +215,11 @@ def heap_cost(
     project's machine; the estimate is for planning, within a factor of two. Memory counts a poured
     heap at its cap of particles (`heap_bodies`), an upper bound.
     """
+    if pour_interval is None and set(kinds) - {"h1"}:
+        raise InvalidParameterError("heap_cost of h2 or h3 needs pour_interval (HeapParams.pour_interval)")
+    relax_steps = math.ceil(relax_time / dt)
     seconds, steps = [], []
     for kind in kinds:
-        relax_steps = math.ceil(relax_time / dt)
         if kind == "h1":
             n = heap_bodies(kind, base)
             body_steps, kind_steps = n * relax_steps, relax_steps

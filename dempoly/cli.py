@@ -161,11 +161,10 @@ def _check_cost(jobs: list, workers: int | None, out: str | None = None, resume:
         if not jobs:
             return
     at_once = workers or os.cpu_count() or 1
-    poured = [p for p in jobs if p.kind != "h1"]
     total = checks.heap_cost(
         [p.kind for p in jobs], max(p.base for p in jobs), min(p.time_step() for p in jobs),
         max(p.relax_time_cap() for p in jobs), workers=at_once,
-        pour_interval=min(p.pour_interval() for p in poured) if poured else checks.POUR_INTERVAL,
+        pour_interval=min((p.pour_interval() for p in jobs if p.kind != "h1"), default=None),
     )  # fmt: skip
     checks.check_heap_cost(total, announce=lambda line: print(line, flush=True))
 

@@ -163,6 +163,28 @@ def test_h2_pours_deterministically_from_the_seed():
     assert np.all(heights <= -0.5 * SPACING) and np.all(heights > -0.6 * SPACING)  # roughness 0.1 d
 
 
+def test_the_pour_interval_bounds_the_drops_of_a_falling_stream():
+    from dempoly.heaps import GRAVITY, HeapParams
+    from dempoly.heaps.params import SOURCE_CLEARANCE
+    from dempoly.heaps.pouring import CHECK_EVERY
+
+    p = HeapParams(kind="h2", base=30, max_particles=6, max_relax_time=0.001)
+    heap = build(p)
+    drops = heap.construction["dropped"] - 1  # the first particle is in the scene from the start
+    assert heap.construction["stopped_because"] == "max_particles dropped" and drops == 5
+    interval = heap.construction["drop_time_s"] / drops
+    # the previous particle falls freely from the source at drop_speed: it is clear after t_free
+    # (0.5·g·t² + v0·t = clearance); its sideways offset (σ = 0.02 d) shortens that by at most 2 %
+    # of the clearance, and the source looks every CHECK_EVERY steps
+    v0 = p.drop_speed
+
+    def t_free(c):
+        return (math.sqrt(v0**2 + 2 * GRAVITY * c) - v0) / GRAVITY
+
+    assert t_free(0.98 * SOURCE_CLEARANCE) <= interval <= t_free(SOURCE_CLEARANCE) + CHECK_EVERY * heap.sim.dt
+    assert interval <= p.pour_interval()  # the estimate's interval is an upper bound
+
+
 @pytest.mark.parametrize("kind", ["h2", "h3"])
 def test_the_heaps_larger_skin_changes_no_bit(kind, monkeypatch):
     from dempoly.heaps import params

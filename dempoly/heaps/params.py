@@ -26,6 +26,7 @@ __all__ = [
     "SIDES",
     "CIRCUMRADIUS",
     "HEAP_SKIN",
+    "SOURCE_CLEARANCE",
     "FACE_ANGLE",
     "SPACING",
     "ROW_HEIGHT",
@@ -66,6 +67,9 @@ PAPER_GAMMA_N = 0.1  # the damping at which HEAP_DT_FRACTION was chosen
 # (i, j) order, and a candidate that does not overlap adds nothing and keeps no tangential spring
 # (tests/test_heaps.py).
 HEAP_SKIN = CIRCUMRADIUS
+# h2/h3: the point source drops the next particle once no body is within this distance (m) of it,
+# 1.05 circumscribed diameters: the stream is as dense as it can be without overlaps.
+SOURCE_CLEARANCE = 2.0 * CIRCUMRADIUS * 1.05
 KINDS = ("h1", "h2", "h3")
 RELAXERS = ("dynamic", "fire")
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
@@ -272,10 +276,13 @@ class HeapParams:
         return 0.02 + 1e-4 * self.base**2 + (0.0 if self.kind == "h1" else 0.3)
 
     def pour_interval(self) -> float:
-        """Simulated time (s) between two drops while the source is free: a particle leaves the source
-        once no body is within 1.05 circumscribed diameters of it, so at most every 1.05·2R / drop
-        speed (speeds below 0.05 m/s counted as 0.05: the source would wait too long)."""
-        return 2.0 * CIRCUMRADIUS * 1.05 / max(self.drop_speed, 0.05)
+        """Upper bound on the simulated time (s) between two drops while the source is free.
+
+        A particle leaves the source once no body is within `SOURCE_CLEARANCE` of it, so the previous
+        one must have moved that far: at its drop speed (speeds below 0.05 m/s counted as 0.05) this
+        takes SOURCE_CLEARANCE / speed, and gravity makes it sooner (tests/test_cli.py measures it).
+        """
+        return SOURCE_CLEARANCE / max(self.drop_speed, 0.05)
 
     def particle_cap(self) -> int:
         """Most particles h2/h3 pour: ``max_particles``, else 3·base²/6 (a heap at h1's 30° holds

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from dempoly.heaps.build import Build
-from dempoly.heaps.params import CIRCUMRADIUS, ROW_HEIGHT, SIDES, SPACING, HeapParams, particle
+from dempoly.heaps.params import ROW_HEIGHT, SIDES, SOURCE_CLEARANCE, SPACING, HeapParams, particle
 from dempoly.heaps.result import Heap
 from dempoly.heaps.shape import bottom_layer, heap_cluster, heap_members
 from dempoly.scene import Scene
@@ -64,7 +64,6 @@ def _poured(build: Build) -> Heap:
     p = build.params
     max_particles = p.particle_cap()
     clearance = p.clearance * SPACING
-    clear = 2.0 * CIRCUMRADIUS * 1.05
     if build.resumed is None:
         rng = p.rng()
         scene = Scene(params=p.contact)
@@ -83,8 +82,7 @@ def _poured(build: Build) -> Heap:
         # The point source sits above the middle, `clearance` above the centre of the heap's highest
         # particle (it rises with the heap, never falls), so that every particle meets the apex at the
         # same speed whatever the heap's size (it falls about clearance − d before it touches). A
-        # particle leaves it as soon as no body is within 1.05 circumscribed diameters: the stream is
-        # as dense as it can be, and the pouring rate is about drop_speed / (1.05·2R).
+        # particle leaves it as soon as no body is within SOURCE_CLEARANCE (`HeapParams.pour_interval`).
         source = np.array([0.0, floor_level + 0.5 * SPACING + clearance])
         first = _drop(scene, rng, source, p)  # the scene must not be empty when the simulation starts
         sim = build.simulation(scene)
@@ -124,7 +122,7 @@ def _poured(build: Build) -> Heap:
                         loop["lowest"] = int(np.sum(bottom_layer(pos[heap], floor_level)))
                         if loop["lowest"] >= p.base:
                             break
-                if np.min(np.hypot(*(pos - source).T)) < clear:
+                if np.min(np.hypot(*(pos - source).T)) < SOURCE_CLEARANCE:
                     continue
                 _drop(sim, rng, source, p)
                 loop["dropped"] += 1
