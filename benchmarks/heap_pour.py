@@ -30,14 +30,14 @@ from pathlib import Path
 
 import numpy as np
 
-G = 9.81  # m/s², DESIGN.md §1
+from dempoly import io
 
 
 def impact_speed(drop_speed: float, clearance: float) -> float:
     """Free-fall estimate (m/s) of the speed at which a poured particle meets the heap's top."""
-    from dempoly.heaps import SPACING
+    from dempoly.heaps import GRAVITY, SPACING
 
-    return math.sqrt(drop_speed**2 + 2.0 * G * max(clearance - 1.0, 0.0) * SPACING)
+    return math.sqrt(drop_speed**2 + 2.0 * GRAVITY * max(clearance - 1.0, 0.0) * SPACING)
 
 
 def run_one(job: dict) -> dict:
@@ -91,9 +91,7 @@ def run_all(jobs: list[dict], cache: Path, log=print) -> list[dict]:
             records.append(json.loads(path.read_text()))
             continue
         record = run_one(job)
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(record))
-        os.replace(tmp, path)
+        io.write_json(path, record)  # atomically: an interrupted study resumes from whole records
         records.append(record)
         what = record["failed"] or (
             f"{record['n_particles']} particles, slope {record['angle_of_repose_deg']:.1f}°, "
