@@ -29,6 +29,9 @@ CPU time, steps, particles, relaxation, the profile; the errors, the spread and 
 ``STEM.md`` and ``STEM.png``. Runs are cached one file per run in ``STEM-runs/`` (not committed), so
 an interrupted study resumes and the analysis can be redone without simulating.
 
+``--clearance C`` pours h2/h3 from a source C spacings above the top (`HeapParams.clearance`), i.e. at
+another impact speed (`benchmarks.heap_pour`): a faster pour needs its own time-step check.
+
 Run it as the brief of issue 9 says: ``DEMPOLY_THREADS=1 nice -n 5 python -m benchmarks.heap_dt
 --out benchmarks/results/heap-dt-xeon-2core`` (two worker processes, one numba thread each).
 """
@@ -39,6 +42,7 @@ import argparse
 import json
 import math
 import os
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -87,7 +91,7 @@ def run_one(job: dict) -> dict:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            extra = {"relax_energy": job["relax_energy"]} if "relax_energy" in job else {}
+            extra = {key: job[key] for key in ("relax_energy", "clearance") if key in job}
             heap = heaps.build(
                 kind,
                 base=job["base"],
@@ -137,6 +141,7 @@ def run_one(job: dict) -> dict:
 
 def _job_name(job: dict) -> str:
     name = f"{job['kind']}-base{job['base']}-mu{job['mu']}-seed{job['seed']}-tc{job['k']}"
+    name += f"-clear{job['clearance']:g}" if "clearance" in job else ""
     return name + (f"-relax{job['relax_energy']:g}" if "relax_energy" in job else "")
 
 
@@ -172,6 +177,7 @@ def run_jobs(jobs: list[dict], cache: Path | None, workers: int, log=print) -> l
 def _store(records: dict, cache: Path | None, job: dict, rec: dict, log) -> None:
     records[_job_name(job)] = rec
     if cache is not None:
+        # not dempoly.io.write_json: a profile's empty bins are NaN, which strict JSON refuses
         cache.mkdir(parents=True, exist_ok=True)
         tmp = cache / f"{_job_name(job)}.json.tmp"
         tmp.write_text(json.dumps(rec))
@@ -411,7 +417,7 @@ def make_figure(results: dict):
     from matplotlib.ticker import FuncFormatter
 
     panels = [name for name in ("h1", "h2", "h3") if results.get(name)]
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 6.0), squeeze=False)
     for ax, name in zip(axes[0], panels, strict=True):
         data = results[name]
         failed = [r for r in data["rows"] if r["failed"]]
@@ -472,7 +478,9 @@ def make_figure(results: dict):
             ax.axhline(data["threshold_Pa"], color="k", ls="--", label="spread / 3")
             ax.set_title(
                 f"{name}, base {data['base']}, μ = {data['mu']}, {len(data['seeds'])} seeds "
-                f"({min(counts)}–{max(counts)} particles)"
+                f"({min(counts)}–{max(counts)} particles)\nimpact ≈ {data['impact_speed_m_s']:.2f} m/s "
+                f"(source {data['clearance']:g} spacings above the top)",
+                fontsize=10,
             )
             ax.set_ylabel(f"rms over base bins of the difference to t_c/{data['finest_k']} (Pa)")
             finest = next(r for r in data["rows"] if r["k"] == data["finest_k"])
@@ -489,10 +497,13 @@ def make_figure(results: dict):
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(FuncFormatter(_two_and_five))
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, loc="center right" if name == "h1" else "best")
+        # below the axes: inside, it hides points wherever the errors fall
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+    # one panel is too narrow for the title on one line
     fig.suptitle(
-        "Heap time step: base-stress error against cost (compression positive); "
-        f"chosen dt = t_c/{results['chosen']['k']}"
+        "Heap time step: base-stress error against cost (compression positive)"
+        + ("; " if len(panels) > 1 else "\n")
+        + f"chosen dt = t_c/{results['chosen']['k']}"
     )
     fig.tight_layout()
     return fig
@@ -526,6 +537,16 @@ def h1_results(records: list[dict]) -> dict:
     }
 
 
+def _pour(record: dict) -> dict:
+    """The pour of a poured heap's runs: its clearance (spacings) and the impact speed it gives (m/s)."""
+    from benchmarks.heap_pour import impact_speed
+    from dempoly.heaps import HeapParams
+
+    default = HeapParams(kind=record["kind"], base=record["base"])
+    clearance = record.get("clearance", default.clearance)
+    return {"clearance": clearance, "impact_speed_m_s": impact_speed(default.drop_speed, clearance)}
+
+
 def analyse(
     h1_records: list[dict],
     h2_records: list[dict],
@@ -547,7 +568,12 @@ def analyse(
         results["h1_equal_time"] = h1_results(h1_equal_time)
     for name, records in (("h2", h2_records), ("h3", h3_records)):
         if records:
-            results[name] = {"base": records[0]["base"], "mu": records[0]["mu"], **h2_errors(records)}
+            results[name] = {
+                "base": records[0]["base"],
+                "mu": records[0]["mu"],
+                **_pour(records[0]),
+                **h2_errors(records),
+            }
             finest = max(finest, results[name]["finest_k"])
     poured = {name: results[name] for name in ("h2", "h3") if name in results}
     results["chosen"] = choose(results.get("h1", {}).get("rows"), poured, finest)
@@ -558,10 +584,12 @@ def markdown(results: dict) -> str:
     lines = [
         f"# Heap time step: error against cost ({results['machine']['name']})",
         "",
+        *([f"`{results['command']}`", ""] if "command" in results else []),
         f"t_c = {results['t_c_s']:.4g} s (`collision_time` of two heap particles); today's default "
         f"`heap_dt` = t_c/{results['default_k']} = {results['t_c_s'] / results['default_k']:.4g} s. "
         "Gear6 (c0 = 3/16), compiled engine, "
-        f"DEMPOLY_THREADS={results['threads']}, {results['workers']} builds in parallel, nice 5, "
+        f"DEMPOLY_THREADS={results['threads']}, {results['workers']} builds in parallel, "
+        f"nice {results.get('nice', 5)}, "
         f"on a machine shared with other work. The builds took {results['sum_of_build_cpu_times_s']:.0f} s "
         f"of CPU ({results['sum_of_build_wall_times_s']:.0f} s of wall time summed over builds).",
         "",
@@ -605,7 +633,8 @@ def markdown(results: dict) -> str:
             continue
         d = results[name]
         lines += [
-            f"## {name}, base {d['base']}, μ = {d['mu']}, seeds {d['seeds']}; seed spread of S_zz "
+            f"## {name}, base {d['base']}, μ = {d['mu']}, seeds {d['seeds']}, source {d['clearance']:g} "
+            f"spacings above the top (impact ≈ {d['impact_speed_m_s']:.2f} m/s); seed spread of S_zz "
             f"{d['spread_S_zz_Pa']:.4g} Pa ({d['spread_definition']}); peak of the seed mean "
             f"{d['peak_mean_S_zz_Pa']:.4g} Pa",
             "",
@@ -651,6 +680,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--heaps", nargs="+", default=["h1", "h2"], choices=["h1", "h2", "h3"])
     parser.add_argument("--h3-seeds", type=int, default=4, help="h3 seeds 0 … N−1")
     parser.add_argument("--h3-fractions", type=int, nargs="+", help="k for h3 (default: --fractions)")
+    parser.add_argument(
+        "--clearance",
+        type=float,
+        default=None,
+        help="h2/h3 source height above the top in spacings (HeapParams.clearance; default: dempoly's)",
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--machine", default="xeon-2core")
     args = parser.parse_args(argv)
@@ -658,6 +693,8 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.perf_counter()
     h2_base = args.base if args.h2_base is None else args.h2_base
+    # the key only when asked for, so that the default pour's cached runs keep their names
+    pour = {} if args.clearance is None else {"clearance": args.clearance}
     jobs = []
     if "h1" in args.heaps:
         jobs += [{"kind": "h1", "base": args.base, "mu": 0.0, "seed": 0, "k": k} for k in args.fractions]
@@ -667,13 +704,13 @@ def main(argv: list[str] | None = None) -> int:
         ]
     if "h2" in args.heaps:
         jobs += [
-            {"kind": "h2", "base": h2_base, "mu": 0.6, "seed": s, "k": k}
+            {"kind": "h2", "base": h2_base, "mu": 0.6, "seed": s, "k": k, **pour}
             for s in range(args.seeds)
             for k in args.fractions
         ]
     if "h3" in args.heaps:
         jobs += [
-            {"kind": "h3", "base": h2_base, "mu": 0.6, "seed": s, "k": k}
+            {"kind": "h3", "base": h2_base, "mu": 0.6, "seed": s, "k": k, **pour}
             for s in range(args.h3_seeds)
             for k in args.h3_fractions or args.fractions
         ]
@@ -690,6 +727,8 @@ def main(argv: list[str] | None = None) -> int:
         "fractions_k": args.fractions,
         "threads": os.environ.get("DEMPOLY_THREADS"),
         "workers": args.workers,
+        "nice": os.nice(0),  # the study's niceness (the docstring's command sets 5)
+        "command": "python -m benchmarks.heap_dt " + " ".join(sys.argv[1:] if argv is None else argv),
         **analyse(h1_records, h2_records, h1_equal, [r for r in records if r["kind"] == "h3"]),
         "runs": records,
         "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
