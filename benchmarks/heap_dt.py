@@ -492,6 +492,11 @@ def make_figure(results: dict):
             ax.plot([], [], " ", label=f"t_c/{r['k']}: {what} (not plotted)")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        lo, hi = ax.get_xlim()
+        if hi < 3.0 * lo:
+            # widen to a factor of 3, so that two ticks at least are labelled
+            centre = math.sqrt(lo * hi)
+            ax.set_xlim(centre / math.sqrt(3.0), centre * math.sqrt(3.0))
         ax.set_xlabel("wall time per heap build (s); one numba thread, shared machine")
         # plain numbers: a panel may span less than a decade, where 10^x labels crowd
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
