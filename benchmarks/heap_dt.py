@@ -478,8 +478,7 @@ def make_figure(results: dict):
             ax.axhline(data["threshold_Pa"], color="k", ls="--", label="spread / 3")
             ax.set_title(
                 f"{name}, base {data['base']}, μ = {data['mu']}, {len(data['seeds'])} seeds "
-                f"({min(counts)}–{max(counts)} particles)\nimpact ≈ {data['impact_speed_m_s']:.2f} m/s "
-                f"(source {data['clearance']:g} spacings above the top)",
+                f"({min(counts)}–{max(counts)} particles)" + _pour_line(data, "\n"),
                 fontsize=10,
             )
             ax.set_ylabel(f"rms over base bins of the difference to t_c/{data['finest_k']} (Pa)")
@@ -550,6 +549,17 @@ def _pour(record: dict) -> dict:
     default = HeapParams(kind=record["kind"], base=record["base"])
     clearance = record.get("clearance", default.clearance)
     return {"clearance": clearance, "impact_speed_m_s": impact_speed(default.drop_speed, clearance)}
+
+
+def _pour_line(data: dict, sep: str) -> str:
+    """``sep`` and the pour of a poured heap's results, or nothing where they do not say (older results,
+    the validation case)."""
+    if "clearance" not in data:
+        return ""
+    return (
+        f"{sep}impact ≈ {data['impact_speed_m_s']:.2f} m/s (source {data['clearance']:g} spacings above "
+        "the top)"
+    )
 
 
 def analyse(
@@ -638,8 +648,8 @@ def markdown(results: dict) -> str:
             continue
         d = results[name]
         lines += [
-            f"## {name}, base {d['base']}, μ = {d['mu']}, seeds {d['seeds']}, source {d['clearance']:g} "
-            f"spacings above the top (impact ≈ {d['impact_speed_m_s']:.2f} m/s); seed spread of S_zz "
+            f"## {name}, base {d['base']}, μ = {d['mu']}, seeds {d['seeds']}{_pour_line(d, ', ')}; "
+            "seed spread of S_zz "
             f"{d['spread_S_zz_Pa']:.4g} Pa ({d['spread_definition']}); peak of the seed mean "
             f"{d['peak_mean_S_zz_Pa']:.4g} Pa",
             "",
