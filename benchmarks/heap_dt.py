@@ -597,7 +597,13 @@ def analyse(
 
 def markdown(results: dict) -> str:
     lines = [
-        f"# Heap time step: error against cost ({results['machine']['name']})",
+        f"# Heap time step: error against cost ({results['machine']['name']})"
+        # a study of another pour says so in its title, where a table of contents shows it
+        + "".join(
+            f", {name} at base {results[name]['base']}, {results[name]['impact_speed_m_s']:.2f} m/s impact"
+            for name in ("h2", "h3")
+            if "clearance" in results.get(name, {})
+        ),
         "",
         *([f"`{results['command']}`", ""] if "command" in results else []),
         f"t_c = {results['t_c_s']:.4g} s (`collision_time` of two heap particles); today's default "
