@@ -177,11 +177,11 @@ def run_jobs(jobs: list[dict], cache: Path | None, workers: int, log=print) -> l
 def _store(records: dict, cache: Path | None, job: dict, rec: dict, log) -> None:
     records[_job_name(job)] = rec
     if cache is not None:
-        # not dempoly.io.write_json: a profile's empty bins are NaN, which strict JSON refuses
+        from dempoly.io import atomic_write_text
+
+        # not write_json: a profile's empty bins are NaN, which its strict JSON refuses
         cache.mkdir(parents=True, exist_ok=True)
-        tmp = cache / f"{_job_name(job)}.json.tmp"
-        tmp.write_text(json.dumps(rec))
-        os.replace(tmp, cache / f"{_job_name(job)}.json")
+        atomic_write_text(cache / f"{_job_name(job)}.json", json.dumps(rec))
     if rec["failed"]:
         log(f"  {_job_name(job)}: FAILED after {rec['wall_time_s']:.1f} s: {rec['failed']['message']}")
         return
@@ -541,19 +541,27 @@ def h1_results(records: list[dict]) -> dict:
     }
 
 
-def _pour(record: dict) -> dict:
-    """The pour of a poured heap's runs: its clearance (spacings) and the impact speed it gives (m/s)."""
+def poured_results(records: list[dict]) -> dict:
+    """A poured heap's results from its runs (one kind, one base): base, μ, the pour (clearance in
+    spacings, impact speed in m/s) and `h2_errors`."""
     from benchmarks.heap_pour import impact_speed
     from dempoly.heaps import HeapParams
 
-    default = HeapParams(kind=record["kind"], base=record["base"])
-    clearance = record.get("clearance", default.clearance)
-    return {"clearance": clearance, "impact_speed_m_s": impact_speed(default.drop_speed, clearance)}
+    first = records[0]
+    default = HeapParams(kind=first["kind"], base=first["base"])
+    clearance = first.get("clearance", default.clearance)
+    return {
+        "base": first["base"],
+        "mu": first["mu"],
+        "clearance": clearance,
+        "impact_speed_m_s": impact_speed(default.drop_speed, clearance),
+        **h2_errors(records),
+    }
 
 
 def _pour_line(data: dict, sep: str) -> str:
-    """``sep`` and the pour of a poured heap's results, or nothing where they do not say (older results,
-    the validation case)."""
+    """``sep`` and the pour of a poured heap's results, or nothing for results written before the pour
+    was recorded (the committed default study, `heap-dt-xeon-2core.json`)."""
     if "clearance" not in data:
         return ""
     return (
@@ -583,12 +591,7 @@ def analyse(
         results["h1_equal_time"] = h1_results(h1_equal_time)
     for name, records in (("h2", h2_records), ("h3", h3_records)):
         if records:
-            results[name] = {
-                "base": records[0]["base"],
-                "mu": records[0]["mu"],
-                **_pour(records[0]),
-                **h2_errors(records),
-            }
+            results[name] = poured_results(records)
             finest = max(finest, results[name]["finest_k"])
     poured = {name: results[name] for name in ("h2", "h3") if name in results}
     results["chosen"] = choose(results.get("h1", {}).get("rows"), poured, finest)

@@ -34,8 +34,8 @@ from benchmarks.heap_dt import (  # noqa: E402
     default_k,
     h1_errors,
     h1_results,
-    h2_errors,
     make_figure,
+    poured_results,
     run_jobs,
 )
 
@@ -112,7 +112,7 @@ def test_work_precision_heap(report, mode):
         h1_equal = [r for r in records if r["kind"] == "h1" and "relax_energy" in r]
         h1 = h1_errors(h1_records)
         h1_eq = h1_errors(h1_equal)
-        h2 = h2_errors([r for r in records if r["kind"] == "h2"])
+        h2 = poured_results([r for r in records if r["kind"] == "h2"])
         h1_ok = {
             f"t_c/{r['k']}": not r["failed"]
             and r["error_S_zz"] < H1_THRESHOLD
@@ -170,7 +170,7 @@ def test_work_precision_heap(report, mode):
         results = {
             "h1": h1_results(h1_records),
             "h1_equal_time": h1_results(h1_equal),
-            "h2": {"base": settings["h2_base"], "mu": 0.6, **h2},
+            "h2": h2,
             "chosen": {"k": k_default},
         }
         fig = make_figure(results)

@@ -280,7 +280,7 @@ class HeapParams:
 
         A particle leaves the source once no body is within `SOURCE_CLEARANCE` of it, so the previous
         one must have moved that far: at its drop speed (speeds below 0.05 m/s counted as 0.05) this
-        takes SOURCE_CLEARANCE / speed, and gravity makes it sooner (tests/test_cli.py measures it).
+        takes SOURCE_CLEARANCE / speed, and gravity makes it sooner (tests/test_heaps.py measures it).
         """
         return SOURCE_CLEARANCE / max(self.drop_speed, 0.05)
 
