@@ -8,9 +8,10 @@
   recorded frames (`dempoly.film`).
 - ``dempoly vtk STATE.npz [-o DIR]``: one VTK frame (and its ``.pvd``) of a saved simulation — the
   ``state.npz`` of ``dempoly heap`` or ``dempoly run`` — for ParaView.
-- ``dempoly reference check THEIRS.json [--kind K]``: compare another code's answers with dempoly's
-  reference cases, case by case (`dempoly.conformance`); ``dempoly reference cases [-o FILE]`` writes the
-  cases file that other codes read.
+- ``dempoly reference check THEIRS.json [--kind K] [--tier T] [--strict]``: compare another code's
+  answers with dempoly's reference cases, case by case, with a summary per kind and tier
+  (`dempoly.conformance`); ``dempoly reference cases [-o FILE]`` writes the cases file that other codes
+  read.
 
 Errors dempoly raises on purpose (a bad key in a scene file, a missing package) are printed as one line
 on stderr with exit status 2.
@@ -109,7 +110,7 @@ def _reference_check(args: argparse.Namespace) -> int:
 
     cases = load_cases(args.cases)
     answers = load_answers(args.answers)
-    rows = check_answers(cases, answers, kinds=args.kind)
+    rows = check_answers(cases, answers, kinds=args.kind, tiers=args.tier)
     print(format_table(rows, answers.get("code", args.answers)))
     failed = sum(r.status == "fail" for r in rows)
     missing = sum(r.status == "missing" for r in rows)
@@ -191,6 +192,9 @@ def register(sub) -> None:
         action="append",
         default=None,
         help="only cases of this kind (overlap, force, collision, trajectory)",
+    )
+    check.add_argument(
+        "--tier", action="append", default=None, choices=["exact", "engine"], help="only cases of this tier"
     )
     check.add_argument("--strict", action="store_true", help="missing answers fail too")
     check.set_defaults(func=_reference_check)

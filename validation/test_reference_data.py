@@ -60,7 +60,7 @@ def _compare(stored: dict, fresh: dict, where: str, out: list) -> None:
             out.append({"where": where, "ok": False, "ratio": math.inf, "why": "different keys"})
             return
         for k in stored:
-            if k == "dempoly_version":
+            if k in ("dempoly_version", "ode_spread"):  # the offline convergence study: not regenerated
                 continue
             _compare(stored[k], fresh[k], f"{where}.{k}", out)
         return
@@ -79,13 +79,14 @@ def _compare(stored: dict, fresh: dict, where: str, out: list) -> None:
 def test_reference_data_regenerates(report, mode):
     with report.case(
         "reference_data.regenerate",
-        setup="regenerate overlaps.json, forces.json and collisions.json with reference_data/generate.py and "
-        "compare with the committed files",
+        setup="regenerate overlaps.json, forces.json and collisions.json with reference_data/generate.py "
+        "(the collisions without the offline convergence study of several ODE methods) and compare with the "
+        "committed files",
         theory="each number is produced by exact rational arithmetic, the closed-form contact law, the "
         "contact ODE (scipy) or dempoly's reference engine at a stated dt; each must come out within its "
         "own stated tolerance, every input exactly",
     ) as case:
-        stored, fresh = _load(), generate()
+        stored, fresh = _load(), generate(sweep=False)
         checks: list[dict] = []
         for stem in FILES:
             _compare(stored[stem], json.loads(json.dumps(fresh[stem])), stem, checks)
@@ -183,10 +184,23 @@ def _force_scene(c: dict) -> Scene:
             velocity=b["velocity"],
             omega=b["omega"],
             density=c["density_kg_m3"],
+            fixed=b["fixed"],
         )
     if c["wall"] is not None:
         scene.add_wall(c["wall"])
     return scene
+
+
+def _torque_j(c: dict, contacts, ev) -> float:
+    """The torque on j: the engine's, or for a fixed body (the engine leaves it out: it never turns) r_j × F
+    from the contact table; 0 for a wall."""
+    if c["wall"] is not None:
+        return 0.0
+    if not c["bodies"][1]["fixed"]:
+        return ev.torque[1]
+    r = contacts["point"][0] - np.asarray(c["bodies"][1]["position"])
+    f = contacts["force"][0]
+    return float(r[0] * f[1] - r[1] * f[0])
 
 
 def test_reference_data_forces_dempoly(report, mode):
@@ -225,7 +239,7 @@ def test_reference_data_forces_dempoly(report, mode):
                     "xi": contacts["ft"][0],
                     "force_on_j": contacts["force"][0],
                     "torque_i": ev.torque[0],
-                    "torque_j": ev.torque[1] if c["wall"] is None else 0.0,
+                    "torque_j": _torque_j(c, contacts, ev),
                 }
                 ratios = {k: _within(v, c[k]) for k, v in measured.items()}
                 good = all(g for g, _ in ratios.values())
@@ -253,26 +267,33 @@ def test_reference_data_collisions_engine_vs_ode(report, mode):
     data = _load()["collisions"]
     with report.case(
         "reference_data.collisions",
-        setup="collisions.json: the reference engine's t_c and e at dt = t_c/50 against the contact ODE's",
+        setup="collisions.json: the reference engine's t_c and e at dt = t_c/50 (Gear6 and velocity Verlet) "
+        "against the contact ODE's",
         theory="the engine integrates the same law: e within one step's damping impulse at each end "
-        "(2 γ_n sqrt(Y/m) dt), t_c within dt",
+        "(2 γ_n sqrt(Y/m_red) dt), t_c within dt plus, after the clamp, the free flight's share of e's error",
     ) as case:
         rows, worst, ok = [], 0.0, True
         for c in data["cases"]:
-            e_ok, e_ratio = _within(
-                c["engine_e"]["value"], {**c["e"], "tolerance": c["engine_e"]["tolerance"]}
-            )
-            t_ok, t_ratio = _within(
-                c["engine_t_c"]["value"], {**c["t_c"], "tolerance": c["engine_t_c"]["tolerance"]}
-            )
-            worst = max(worst, e_ratio, t_ratio)
-            ok &= e_ok and t_ok
-            rows.append({"name": c["name"], "e_ratio": e_ratio, "t_c_ratio": t_ratio, "ok": e_ok and t_ok})
+            for integrator in ("gear6", "verlet"):
+                e_ok, e_ratio = _within(
+                    c[f"engine_{integrator}_e"]["value"],
+                    {**c["e"], "tolerance": c[f"engine_{integrator}_e"]["tolerance"]},
+                )
+                t_ok, t_ratio = _within(
+                    c[f"engine_{integrator}_t_c"]["value"],
+                    {**c["t_c"], "tolerance": c[f"engine_{integrator}_t_c"]["tolerance"]},
+                )
+                worst = max(worst, e_ratio, t_ratio)
+                ok &= e_ok and t_ok
+                rows.append(
+                    {"name": c["name"], "integrator": integrator, "e_ratio": e_ratio, "t_c_ratio": t_ratio,
+                     "ok": e_ok and t_ok}
+                )  # fmt: skip
         case.record(
             measured=worst,
             expected="<= 1 (|engine − ODE| / engine tolerance)",
             tolerance=1.0,
             passed=ok and len(rows) > 0,
-            details={"why": "engine_e and engine_t_c tolerances stored with the data", "table": rows},
+            details={"why": "the engine tolerances stored with the data", "table": rows},
         )
     assert case.passed, case.summary

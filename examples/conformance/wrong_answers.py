@@ -1,50 +1,71 @@
-"""A deliberately wrong answer to dempoly's geometry cases: the conformance check must fail it.
+"""Deliberately wrong answers to dempoly's cases: one answer file per plausible mistake.
 
-    python wrong_answers.py cases.json wrong-answers.json
-    dempoly reference check wrong-answers.json --kind overlap     # FAIL, exit status 1
+    python wrong_answers.py cases.json OUTDIR [MISTAKE ...]
+    dempoly reference check "OUTDIR/always clamp.json" --tier exact     # FAIL, exit status 1
 
-Two mistakes an implementation could make: the normal along the line between the centroids (instead of
-perpendicular to the chord), and the force point at the mean of the overlap's vertices (instead of its
-area centroid). The area is right (shapely), so the check must find the other two.
+Each file is shapely_answers.py with one of its ``MISTAKES`` switched on (all of `WRONG` by default):
+
+- ``ignore walls``: no contact with a wall;
+- ``ignore thickness``: m = ρA and I = ρ∫r²dA, as if every body were 1 m thick;
+- ``always clamp``: F_n ≥ 0 even under the tensile law;
+- ``cap at mu |F_n|``: the Coulomb cap at μ|F_n| instead of μ max(F_n, 0);
+- ``forces at v_half``: velocity Verlet with the forces at the half-step velocity;
+- ``l = |r_i| + |r_j|``: half the paper's characteristic length between bodies;
+- ``force point at the chord's midpoint``: instead of the overlap's centroid;
+- ``damping with m_i + m_j``: the damping's mass the sum, not the reduced mass.
+
+A mistake lives in the code of some kinds only (``forces at v_half`` in the Verlet loop, the geometry
+and the contact law everywhere else they are used); for a kind whose code it is not in, the right answer
+is reused rather than computed again (it would come out the same).
 """
 
+from __future__ import annotations
+
 import json
-import math
 import sys
+from pathlib import Path
 
-from shapely.geometry import Polygon
+import shapely_answers as right
 
-
-def answer(P: list, Q: list) -> dict:
-    p, q = Polygon(P), Polygon(Q)
-    o = p.intersection(q)
-    if o.area <= 0.0 or o.geom_type != "Polygon":
-        return {"contact": False, "area": 0.0}
-    ring = list(o.exterior.coords)[:-1]
-    mean = [sum(x for x, _ in ring) / len(ring), sum(y for _, y in ring) / len(ring)]
-    dx, dy = q.centroid.x - p.centroid.x, q.centroid.y - p.centroid.y
-    return {
-        "contact": True,
-        "area": o.area,
-        "force_point": mean,
-        "normal": [dx / math.hypot(dx, dy), dy / math.hypot(dx, dy)],
-    }
+# The kinds whose code each mistake is in.
+WRONG = {
+    "ignore walls": ("force", "collision", "trajectory"),
+    "ignore thickness": ("force", "collision", "trajectory"),
+    "always clamp": ("force", "collision", "trajectory"),
+    "cap at mu |F_n|": ("force", "trajectory"),
+    "forces at v_half": ("trajectory",),
+    "l = |r_i| + |r_j|": ("force", "collision", "trajectory"),
+    "force point at the chord's midpoint": ("overlap", "force", "collision", "trajectory"),
+    "damping with m_i + m_j": ("force", "collision", "trajectory"),
+}
 
 
-def main(cases_path: str, answers_path: str) -> None:
+def wrong_answers(cases: dict, mistake: str, correct: dict, kinds=None) -> dict:
+    """The answers with ``mistake`` on; ``correct`` (the right answers) fills the kinds it is not in."""
+    right.MISTAKES.clear()
+    right.MISTAKES.add(mistake)
+    try:
+        touched = [k for k in WRONG[mistake] if not kinds or k in kinds]
+        data = right.answers(cases, f"shapely_answers.py with the mistake {mistake!r}", kinds=touched)
+    finally:
+        right.MISTAKES.clear()
+    by_kind = {c["id"]: c["kind"] for c in cases["cases"]}
+    for cid, a in correct["answers"].items():
+        if cid in by_kind and by_kind[cid] not in touched:
+            data["answers"][cid] = a
+    return data
+
+
+def main(cases_path: str, out_dir: str, mistakes: list[str]) -> None:
     cases = json.load(open(cases_path))
-    answers = {
-        c["id"]: answer(c["input"]["P"], c["input"]["Q"]) for c in cases["cases"] if c["kind"] == "overlap"
-    }
-    out = {
-        "format": "dempoly-reference-answers",
-        "version": 1,
-        "code": "wrong_answers.py",
-        "answers": answers,
-    }
-    json.dump(out, open(answers_path, "w"), indent=1)
-    print(f"{len(answers)} answers written to {answers_path}")
+    correct = right.answers(cases, "shapely_answers.py")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for mistake in mistakes or list(WRONG):
+        path = out / f"{mistake}.json"
+        json.dump(wrong_answers(cases, mistake, correct), open(path, "w"))
+        print(f"{path}: the answers with {mistake!r}")
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:3])
+    main(sys.argv[1], sys.argv[2], sys.argv[3:])

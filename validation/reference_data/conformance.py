@@ -1,4 +1,4 @@
-"""Write dempoly's conformance cases for other codes (``dempoly/reference_cases/cases-v1.json``).
+"""Write dempoly's conformance cases for other codes (``dempoly/reference_cases/cases-v2.json``).
 
 ``python validation/reference_data/conformance.py``: the overlaps, forces and collisions of this folder
 (generate.py) as conformance cases, and short multi-body trajectories computed by dempoly with the
