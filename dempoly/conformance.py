@@ -400,6 +400,14 @@ def _trajectory_scenes() -> list[dict]:
     return [
         {
             "id": "trajectory/three 12-gons land and rest on a floor",
+            "requires": (
+                "wall contact steps",
+                "body contact steps",
+                "capped steps",
+                "stuck steps",
+                "spring sign changes",
+                "contacts at the end",
+            ),  # fmt: skip
             "description": "three 1 mm 12-gons (thickness 0.5 m, density 10000 kg/m³) dropped 2–10 µm onto a "
             "floor (a wall) and onto each other, μ = 0.3, the reduced length: all three rest in contact at "
             "the end",
@@ -421,6 +429,14 @@ def _trajectory_scenes() -> list[dict]:
         },
         {
             "id": "trajectory/a spinning 12-gon rocks and rolls on a fixed block",
+            "requires": (
+                "body contact steps",
+                "capped steps",
+                "stuck steps",
+                "clamped steps",
+                "spring sign changes",
+                "contacts at the end",
+            ),  # fmt: skip
             "description": "a 1 mm 12-gon thrown vertex first at 0.03 m/s, spinning forward faster than it "
             "rolls, onto a fixed 4 mm × 1 mm block "
             "(a body, not a wall), μ = 0.5, tensile off: slip, stick and slip again, the tangential spring "
@@ -446,12 +462,14 @@ def _trajectory_scenes() -> list[dict]:
         },
         {
             "id": "trajectory/a spinning square strikes a hexagon",
+            "requires": ("body contact steps", "capped steps", "stuck steps", "spring sign changes"),
             "description": "no gravity; a 1 mm square at 0.3 m/s, spinning, strikes a resting hexagon "
             "off-centre, μ = 0.5, velocity Verlet",
             "input": {**spinning, "integrator": "verlet"},
         },
         {
             "id": "trajectory/a spinning square strikes a hexagon, Gear6",
+            "requires": ("body contact steps", "capped steps", "stuck steps", "spring sign changes"),
             "description": "the same impact integrated by the paper's Gear predictor–corrector "
             "(c0 = 3/16); no force acts in the first steps, so r_3…r_5 start at 0",
             "input": {**spinning, "integrator": "gear6"},
@@ -490,7 +508,8 @@ def _trajectory(
     from dempoly.integrators import Gear6, Verlet
     from dempoly.simulation import Simulation
 
-    base = {"verlet": Verlet, "gear6": Gear6, "any": Verlet}[inputs["integrator"]]
+    chosen = {"any": "verlet"} | {order: name for order, (name, _) in ORDERS.items()}
+    base = {"verlet": Verlet, "gear6": Gear6}[chosen.get(inputs["integrator"], inputs["integrator"])]
     integrator = base()
     if noise_seed is not None or bias:
         rng = np.random.default_rng(noise_seed)
@@ -553,9 +572,12 @@ def _exercised(inputs: dict, log: list) -> dict:
 def _trajectory_cases(ensemble: int = 6) -> list[dict]:
     cases = []
     for scene in _trajectory_scenes():
-        inputs = scene["input"]
+        inputs, requires = scene["input"], scene.pop("requires")
         log: list = []
         position, angle = _trajectory(inputs, log=log)
+        exercised = _exercised(inputs, log)
+        if missing := [name for name in requires if not exercised[name]]:
+            raise RuntimeError(f"{scene['id']} does not do what it is for: no {missing} ({exercised})")
         spread_x = np.zeros(len(position))
         spread_a = np.zeros(len(position))
         members = [{"noise_seed": k} for k in range(ensemble)]
@@ -567,7 +589,7 @@ def _trajectory_cases(ensemble: int = 6) -> list[dict]:
         size = 1e-3  # the bodies' size (m); angles: 1e-12 rad
         method = (
             f"dempoly's numpy engine (bit-identical to its reference engine), {inputs['integrator']}; "
-            f"what its contacts do: {_exercised(inputs, log)}"
+            f"what its contacts do: {exercised}"
         )
         expected = {
             "position": {
@@ -586,7 +608,73 @@ def _trajectory_cases(ensemble: int = 6) -> list[dict]:
             },
         }
         cases.append({**scene, "kind": "trajectory", "tier": "exact", "expected": expected})
-    return cases + [_stack_case()]
+    stack = _stack_case()
+    return cases + [stack] + _oscillating_stack_cases(stack)
+
+
+# The engine tier's trajectories by order: the integrator a code may use, dempoly's scheme of that order.
+ORDERS = {"second order": ("verlet", 2), "fifth order": ("gear6", 5)}
+
+
+def _oscillating_stack_cases(stack: dict, refine: int = 8) -> list[dict]:
+    """The stack of `_stack_case` released pressed halfway from touching to rest (so that its contacts stay
+    closed and smooth), for 1000 steps: the engine tier for schemes of a given order.
+
+    The value is Gear6 at dt/``refine`` (its error there is 8⁵ times smaller: below rounding); the
+    tolerance at every sample after the first is 10 × the largest error of dempoly's scheme of that order
+    at dt (velocity Verlet, Gear6), whose observed order between dt and dt/2 the method records: another
+    consistent scheme of that order has an error of that size, its own constant within the factor 10.
+    """
+    (_, y1), (_, y2) = stack["expected"]["position"]["value"][1]
+    side = 1e-3
+    d1, d2 = side / 2 - y1, y1 + side - y2
+    base = {**stack["input"], "steps": 1000, "sample_every": 50}
+    base["bodies"] = [
+        base["bodies"][0] | {"position": [0.0, y1 + d1 / 2]},
+        base["bodies"][1] | {"position": [0.0, y2 + d1 / 2 + d2 / 2]},
+    ]
+
+    def run(integrator: str, k: int) -> np.ndarray:
+        inputs = {**base, "integrator": integrator, "dt_s": base["dt_s"] / k, "steps": base["steps"] * k,
+                  "sample_every": base["sample_every"] * k}  # fmt: skip
+        return _trajectory(inputs)[0]
+
+    reference = run("gear6", refine)
+    cases = []
+    for order, (integrator, p) in ORDERS.items():
+        errors = [float(np.max(np.abs(run(integrator, k) - reference))) for k in (1, 2)]
+        observed = math.log2(errors[0] / errors[1])
+        if observed < p - 0.5:
+            raise RuntimeError(f"{integrator} shows order {observed:.2f} on the stack, not {p}")
+        bound = [0.0] + [10 * errors[0]] * (len(reference) - 1)
+        why = (
+            f"10 × the largest error of dempoly's {integrator} at dt_s ({errors[0]:.3g} m; observed order "
+            f"{observed:.2f} between dt and dt/2): a consistent {order} scheme's error at this dt"
+        )
+        method = f"dempoly's Gear6 at dt_s/{refine} (its error below rounding)"
+        cases.append(
+            {
+                "id": f"trajectory/two squares oscillate in a stack, {order}",
+                "kind": "trajectory",
+                "tier": "engine",
+                "description": "the stack of 'two squares settle into a stack on a floor' released pressed "
+                f"halfway to rest, its contacts closed throughout: any consistent {order} scheme at dt_s "
+                "passes by its error bound",
+                "input": {**base, "integrator": order},
+                "expected": {
+                    "position": {"value": reference.tolist(), "unit": "m", "method": method, "why": why,
+                                 "tolerance": {"absolute": bound}},
+                    "angle": {
+                        "value": np.zeros(reference.shape[:2]).tolist(),
+                        "unit": "rad",
+                        "method": "symmetric: no torque",
+                        "why": "the contacts are symmetric about the bodies' axes: only rounding turns them",
+                        "tolerance": {"absolute": [0.0] + [1e-12] * (len(reference) - 1)},
+                    },
+                },
+            }
+        )  # fmt: skip
+    return cases
 
 
 def _stack_case() -> dict:

@@ -7,9 +7,10 @@
 Nothing here imports dempoly: it reads the cases file and follows the conventions as docs/conformance.md
 writes them. It answers every exact-tier case (overlaps, forces, collisions by an ODE solve, trajectories
 by velocity Verlet and Gear6 as the page defines them) and, with the same ODE, the engine-tier collisions
-(an exact answer is within any engine tolerance); it leaves out the engine-tier trajectory (the resting
-stack), which asks for a time-stepped run of any scheme and is answered by the Verlet code here only if
-``--all`` is given.
+(an exact answer is within any engine tolerance); it leaves out the engine-tier trajectories (the stack
+of two squares), which test a time-stepping engine, unless ``--all`` is given: then its Verlet answers
+the "any" and "second order" ones and its Gear6 the "fifth order" one (which it fails: its zero start
+is not fifth order on a contact that is open at t = 0).
 
 ``MISTAKES`` lists deliberate errors that `wrong_answers.py` switches on one at a time: each is a plausible
 slip of another code, and the check must fail exactly the cases that the slip touches.
@@ -389,9 +390,8 @@ def answer(case: dict, every: bool = False) -> dict | None:
             _impacts[key] = (frozenset(MISTAKES), answer_collision(inp))
         return _impacts[key][1]
     if case["kind"] == "trajectory" and (case["tier"] == "exact" or every):
-        return answer_trajectory(
-            inp | {"integrator": "verlet" if inp["integrator"] == "any" else inp["integrator"]}
-        )
+        scheme = {"any": "verlet", "second order": "verlet", "fifth order": "gear6"}
+        return answer_trajectory(inp | {"integrator": scheme.get(inp["integrator"], inp["integrator"])})
     return None
 
 

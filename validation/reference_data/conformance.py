@@ -1,9 +1,10 @@
 """Write dempoly's conformance cases for other codes (``dempoly/reference_cases/cases-v2.json``).
 
-``python validation/reference_data/conformance.py``: the overlaps, forces and collisions of this folder
-(generate.py) as conformance cases, and short multi-body trajectories computed by dempoly with the
-tolerance of an ensemble of noisy runs (`dempoly.conformance.build_cases`). docs/conformance.md
-describes the format; `dempoly reference check` compares another code's answers with it.
+``python validation/reference_data/conformance.py`` (after ``generate.py``; offline, several minutes): the
+overlaps, forces and collisions of this folder (generate.py) as conformance cases in both tiers, and the
+trajectories computed by dempoly — the exact tier's with the tolerance of an ensemble of noisy runs, the
+engine tier's stack with its closed form and its schemes' error bounds (`dempoly.conformance.build_cases`).
+docs/conformance.md describes the format; `dempoly reference check` compares another code's answers.
 """
 
 from __future__ import annotations
