@@ -2,7 +2,9 @@
 
 The cases file (`CASES_PATH`, format ``dempoly-reference-cases``, version `CASES_VERSION`; written by
 ``dempoly reference cases``) holds, for each case, its ``id``, ``kind`` (``overlap``, ``force``,
-``collision``, ``trajectory``), a ``description``, the ``input``, and the ``expected`` quantities, each
+``collision``, ``trajectory``), ``tier`` (``exact``: what a careful independent implementation reaches;
+``engine``: what a code that time-steps at the case's dt reaches), a ``description``, the ``input``, and
+the ``expected`` quantities, each
 ``{"value", "unit", "tolerance", "why", "method"}``: the tolerance is how close an independent, correct
 implementation must come (``{"relative": r}``, ``{"absolute": a}``, or both: ``|x − x₀| ≤ a + r|x₀|``
 component by component; an ``absolute`` list gives one bound per sample of a trajectory), ``why``
@@ -10,14 +12,16 @@ says where that bound comes from, ``method`` how the value was produced (the pro
 
 Another code answers in a file of format ``dempoly-reference-answers`` (version `ANSWERS_VERSION`)::
 
-    {"format": "dempoly-reference-answers", "version": 1, "code": "mycode 2.1",
+    {"format": "dempoly-reference-answers", "version": 2, "code": "mycode 2.1",
      "answers": {"overlap/squares": {"contact": true, "area": 1.25e-07,
                                      "force_point": [0.000875, 0.0005], "normal": [1.0, 0.0]}, ...}}
 
-`check_answers` compares it case by case (pass, fail, missing) and `format_table` prints the table that
-``dempoly reference check THEIRS.json`` shows. docs/conformance.md says how a code in another language
-writes the answer file; `build_cases` (run by ``validation/reference_data/conformance.py``) makes the
-cases from ``validation/reference_data`` and adds short multi-body trajectories computed by dempoly.
+`check_answers` compares it case by case (pass, fail, missing; an unknown case id is an
+`UnknownCaseError`) and `format_table` prints the table, with a summary per kind and tier, that
+``dempoly reference check THEIRS.json`` shows. docs/conformance.md states every convention the cases
+depend on; `build_cases` (run offline by ``validation/reference_data/conformance.py``) makes the cases
+from ``validation/reference_data`` and adds the trajectories computed by dempoly. `dempoly_answers` is
+dempoly's own answer to every case (`ode_collision`, `engine_collision` for the impacts).
 """
 
 from __future__ import annotations
@@ -40,10 +44,15 @@ __all__ = [
     "CASES_PATH",
     "CASES_VERSION",
     "KINDS",
+    "TIERS",
+    "ConformanceFileError",
     "Row",
+    "UnknownCaseError",
     "build_cases",
     "check_answers",
     "dempoly_answers",
+    "engine_collision",
+    "ode_collision",
     "format_table",
     "load_answers",
     "load_cases",
@@ -56,8 +65,8 @@ KINDS = ("overlap", "force", "collision", "trajectory")
 TIERS = ("exact", "engine")
 # What changed at each version, for the message an older answers file gets.
 CHANGES = {
-    1: "version 2 (dempoly 0.x, issue 21) corrected every collision value (the contact ODE now starts at "
-    "δ = 0 with the damping on), changed the collision input (bodies and walls, as the other kinds), added "
+    1: "version 2 corrected every collision value (the contact ODE now starts at δ = 0 with the damping "
+    "on), changed the collision input (bodies and walls, as the other kinds), added "
     "the engine tier and new cases",
 }
 
