@@ -46,8 +46,8 @@ FILES = ("overlaps", "forces", "collisions")
 EXACT = "exact rational arithmetic on the float vertices (validation/strategies_polygons.py), rounded once"
 CLOSED_FORM = "closed-form contact law of DESIGN.md §4 evaluated on the exact overlap, in double precision"
 ODE = (
-    "contact ODE of the model's law (DESIGN.md §4) from δ = 0 with the damping on from the first instant, "
-    "scipy solve_ivp DOP853 at rtol 1e-13, the exit (δ = 0) as an event"
+    "contact ODE of the model's law (docs/design.md §4) from δ = 0 with the damping on from the first "
+    "instant, scipy solve_ivp DOP853 at rtol 1e-13, the exit (δ = 0) as an event"
 )
 # Tolerances for other codes: the overlaps are well conditioned (no slivers, no near-coincident edges),
 # so a double-precision clipper reaches ~1e-14; 1e-12 leaves room for a different summation order.
