@@ -32,8 +32,10 @@ extensions = [
     "myst_nb",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
+    "sphinx.ext.intersphinx",
     "sphinx.ext.napoleon",
     "sphinx.ext.viewcode",
+    "sphinx_design",
 ]
 
 # -- what the build copies in --------------------------------------------------------------------------
@@ -70,6 +72,28 @@ def _copy_in() -> None:
         shutil.rmtree(results)
     skip = shutil.ignore_patterns("*.json", "*.log")
     shutil.copytree(ROOT / "benchmarks" / "results", results, ignore=skip)
+    # the paper's page and its figures (the heaps' records stay in the repository)
+    paper = GENERATED / "paper"
+    if paper.exists():
+        shutil.rmtree(paper)
+    shutil.copytree(ROOT / "validation" / "paper", paper, ignore=shutil.ignore_patterns("heaps", "*.json"))
+    _notebooks()
+
+
+def _notebooks() -> None:
+    """The tutorials as ``.ipynb`` (unexecuted), converted from their jupytext sources for the course
+    page's download links: a teacher hands these out, a student opens them in Jupyter."""
+    import jupytext
+
+    notebooks = GENERATED / "notebooks"
+    notebooks.mkdir(parents=True, exist_ok=True)
+    links = []
+    for path in sorted((ROOT / "tutorials").glob("[01][0-9]_*.py")):
+        notebook = jupytext.read(path)
+        jupytext.write(notebook, notebooks / f"{path.stem}.ipynb")
+        title = next(line for line in path.read_text().splitlines() if line.startswith("# # "))[4:]
+        links.append(f"- {{download}}`{title} <_generated/notebooks/{path.stem}.ipynb>`")
+    (notebooks / "downloads.md").write_text("\n".join(links) + "\n")
 
 
 _copy_in()
@@ -90,6 +114,9 @@ exclude_patterns = [
     "README.md",
     "_generated/validation/report.json",
     "_generated/benchmarks/*.md",  # included by benchmarks.md
+    "_generated/paper/*",  # included by paper.md
+    "_generated/notebooks/*",  # downloads, listed by tutorials.md
+    "_generated/gallery/*",  # included by gallery.md
 ]
 
 # -- API reference ---------------------------------------------------------------------------------------
@@ -102,6 +129,30 @@ napoleon_numpy_docstring = True
 napoleon_google_docstring = False
 napoleon_use_rtype = False
 suppress_warnings = ["myst.header"]  # the copied validation report starts its cases at level 2
+# `name` in a docstring is a cross-reference (to dempoly, or through intersphinx), not italics
+default_role = "py:obj"
+# the annotations stay as written (``ArrayLike``, not numpy's long union; a sentinel default by its name)
+autodoc_type_aliases = {"ArrayLike": "numpy.typing.ArrayLike", "NDArray": "numpy.typing.NDArray"}
+autodoc_preserve_defaults = True
+
+# -- intersphinx -----------------------------------------------------------------------------------------
+# The build runs offline, and none of numpy, scipy, shapely or matplotlib ships its objects.inv in the
+# wheel. An inventory is used when it is present in docs/_inventories/NAME.inv (a copy of the project's
+# objects.inv), or fetched from the project's site when DEMPOLY_DOCS_ONLINE=1; otherwise the names
+# stay plain code, and a missing inventory is no warning (so no -W failure).
+_INTERSPHINX = {
+    "python": "https://docs.python.org/3",
+    "numpy": "https://numpy.org/doc/stable",
+    "scipy": "https://docs.scipy.org/doc/scipy",
+    "shapely": "https://shapely.readthedocs.io/en/stable",
+    "matplotlib": "https://matplotlib.org/stable",
+}
+_ONLINE = os.environ.get("DEMPOLY_DOCS_ONLINE") == "1"
+intersphinx_mapping = {
+    name: (url, str(DOCS / "_inventories" / f"{name}.inv") if not _ONLINE else None)
+    for name, url in _INTERSPHINX.items()
+    if _ONLINE or (DOCS / "_inventories" / f"{name}.inv").exists()
+}
 
 
 def _plain_bars(app, what, name, obj, options, lines) -> None:
@@ -110,8 +161,42 @@ def _plain_bars(app, what, name, obj, options, lines) -> None:
     lines[:] = [line.replace("|", "\\|") for line in lines]
 
 
+def _public_name(app, env, node, contnode):
+    """Resolve a public name as students import it (``dempoly.Simulation``, ``dempoly.heaps.h1``) to
+    the object's page in the module that defines it (``dempoly.simulation.Simulation``)."""
+    import importlib
+
+    if node.get("refdomain") != "py" or not node.get("reftarget", "").startswith("dempoly"):
+        return None
+    parts = node["reftarget"].split(".")
+    for cut in range(len(parts) - 1, 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[cut:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return None
+        break
+    else:
+        return None
+    module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+    if module is None or qualname is None or f"{module}.{qualname}" == node["reftarget"]:
+        return None
+    canonical = f"{module}.{qualname}"
+    domain = env.domains["py"]
+    for role in (node["reftype"], "obj"):  # a function named in the `py:class` role still resolves
+        found = domain.resolve_xref(env, node["refdoc"], app.builder, role, canonical, node, contnode)
+        if found is not None:
+            return found
+    return None
+
+
 def setup(app) -> None:
     app.connect("autodoc-process-docstring", _plain_bars)
+    app.connect("missing-reference", _public_name)
 
 
 # -- HTML -----------------------------------------------------------------------------------------------
