@@ -645,7 +645,9 @@ def markdown(results: dict) -> str:
         ]
         for r in d["rows"]:
             if r["failed"]:
-                lines.append(f"| t_c/{r['k']} | {r['dt_s']:.3g} | failed: {r['failed']['message']} |||||")
+                message = r["failed"]["message"].replace("|", "\\|")
+                # the failure spans the six columns after dt: one cell with the message, five empty
+                lines.append(f"| t_c/{r['k']} | {r['dt_s']:.3g} | failed: {message} |" + " |" * 5)
                 continue
             lines.append(
                 f"| t_c/{r['k']} | {r['dt_s']:.3g} | {r['steps']} | {r['wall_time_s']:.1f} | "

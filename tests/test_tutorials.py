@@ -2,11 +2,13 @@
 
 Each tutorial asserts its own physics as it runs (with the tolerances it states); the tests below run it
 with ``DEMPOLY_TUTORIAL_SIZE=smoke`` and check the headline numbers it returns in ``results`` once more,
-plus its figures. The solutions in ``tutorials/solutions/`` are imported and each exercise checked.
+plus its figures. Its cells run in order, the hidden ones (sizes, output folder, the ``results`` hook)
+included; only the cell tagged ``solutions``, which runs the solutions for the page's dropdowns, is left
+out: the solutions in ``tutorials/solutions/`` are imported here and each exercise checked.
 """
 
 import importlib.util
-import runpy
+import re
 from pathlib import Path
 
 import matplotlib
@@ -30,8 +32,18 @@ def smoke(tmp_path, monkeypatch):
     plt.close("all")
 
 
+def cells(name: str) -> list[tuple[str, str]]:
+    """The (header, source) of each cell of a jupytext percent script, in order."""
+    parts = re.split(r"^(# %%.*)$", (TUTORIALS / f"{name}.py").read_text(), flags=re.M)
+    return list(zip(parts[1::2], parts[2::2], strict=True))
+
+
 def run(name: str) -> dict:
-    return runpy.run_path(str(TUTORIALS / f"{name}.py"), run_name="__main__")["results"]
+    """Run the tutorial's cells but the ``solutions`` one, as a script, and return its ``results``."""
+    source = "".join(f"{header}\n{body}" for header, body in cells(name) if '"solutions"' not in header)
+    namespace = {"__name__": "__main__", "__file__": str(TUTORIALS / f"{name}.py")}
+    exec(compile(source, str(TUTORIALS / f"{name}.py"), "exec"), namespace)
+    return namespace["results"]
 
 
 def solution(name: str):
@@ -45,14 +57,40 @@ def figure(out: Path, name: str) -> None:
     assert (out / name).stat().st_size > 10_000, name
 
 
+NUMBERED = sorted(p.stem for p in TUTORIALS.glob("[01][0-9]_*.py"))
+
+
 def test_tutorials_are_numbered_and_have_solutions():
-    numbered = sorted(p.stem for p in TUTORIALS.glob("[01][0-9]_*.py"))
-    assert [n[:2] for n in numbered] == [f"{k:02d}" for k in range(1, len(numbered) + 1)]
-    for name in numbered:
+    assert [n[:2] for n in NUMBERED] == [f"{k:02d}" for k in range(1, len(NUMBERED) + 1)]
+    for name in NUMBERED:
         text = (TUTORIALS / f"{name}.py").read_text()
         assert text.startswith("# ---\n# jupyter:"), name  # a jupytext percent script
         assert "**Learning goals.**" in text and "## Exercises" in text, name
         assert (SOLUTIONS / f"{name}.py").exists(), name
+
+
+@pytest.mark.parametrize("name", NUMBERED)
+def test_every_exercise_has_a_mark_a_hint_and_its_solution(name):
+    """Exercise k of a tutorial: a heading with a difficulty mark, a hint, and a solution dropdown that
+    shows ``exercise_k`` of the solution module and its executed result; one function per exercise."""
+    text = (TUTORIALS / f"{name}.py").read_text()
+    number = int(name[:2])
+    headings = re.findall(rf"^# ### Exercise {number}\.(\d): .+ (★+)$", text, flags=re.M)
+    assert [int(k) for k, _ in headings] == list(range(1, len(headings) + 1)) and headings, name
+    module = solution(name)
+    assert not hasattr(module, f"exercise_{len(headings) + 1}"), name  # no solution without its exercise
+    for k, _ in headings:
+        assert hasattr(module, f"exercise_{k}"), (name, k)
+        assert f":pyobject: exercise_{k}\n" in text and f"{{glue}} solution-{k}\n" in text, (name, k)
+        if hasattr(module, f"figure_{k}"):
+            assert f"{{glue}} solution-{k}-figure\n" in text, (name, k)
+    assert text.count(":::{dropdown} Hint") == len(headings), name
+    solutions_cells = [h for h, _ in cells(name) if '"solutions"' in h]
+    assert len(solutions_cells) == 1 and "remove-cell" in solutions_cells[0], name
+    # the plumbing is hidden on the page: the sizes' switch and the results hook sit in removed cells
+    for header, body in cells(name):
+        if "SMOKE = " in body or "results = {" in body:
+            assert "remove-cell" in header, (name, body[:60])
 
 
 # -- 1. polygons and their overlap
@@ -157,7 +195,12 @@ def test_06_stacking(smoke):
 def test_06_solutions():
     s = solution("06_stacking")
     e1 = s.exercise_1()
-    assert e1[0.1] > 0.3 and e1[0.4] < 0.01
+    # the exercise asks about the μ it names: the solution runs exactly those
+    text = (TUTORIALS / "06_stacking.py").read_text()
+    asked = re.search(r"Exercise 6\.1:.*?\n#\n# With 3 rows, μ = ([\d., and]+):", text, flags=re.S).group(1)
+    assert sorted(e1) == sorted(float(v) for v in re.findall(r"\d+\.\d+", asked))
+    # 0.1 falls; 0.2 stands although below the 0.29 of the frictionless statics; 0.4 stands
+    assert e1[0.1] > 0.3 and e1[0.2] < 0.01 and e1[0.4] < 0.01
     e2 = s.exercise_2()
     assert e2["vertical_in_W"].sum() == pytest.approx(e2["statics_in_W"].sum(), rel=0.01)
     assert e2["vertical_in_W"][0] == pytest.approx(e2["vertical_in_W"][-1], rel=0.01)  # symmetric
@@ -210,6 +253,10 @@ def test_09_heaps(smoke):
     assert r["phi"][middle] == pytest.approx(90.0, abs=1.0)
     figure(smoke, "09_h1.png")
     figure(smoke, "09_h1_stress.png")
+    figure(smoke, "09_pour.png")
+    # the committed paper-scale heaps: the random ones steeper than h1 (validation/paper/paper.md)
+    assert r["paper_slopes"]["h2"] > r["paper_slopes"]["h3"] > r["paper_slopes"]["h1"]
+    assert np.all(np.diff(r["pour_slopes"]) < 0)  # a faster pour, a flatter heap
 
 
 def test_09_solutions():

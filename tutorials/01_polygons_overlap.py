@@ -22,8 +22,8 @@
 #   the line between the centres;
 # - check all of it against an independent geometry library (shapely).
 #
-# **Theory** (paper §2, Fig. 1; docs: *The model*). Matuttis & Luding let two overlapping polygons repel
-# with a force proportional to the overlap *area*. For convex polygons the overlap is again a convex
+# **Theory** (paper §2, Fig. 1; [the model](../../model.md)). Matuttis & Luding let two overlapping polygons
+# repel with a force proportional to the overlap *area*. For convex polygons the overlap is again a convex
 # polygon. With its vertices $(x_k, y_k)$, $k = 1\dots m$, counter-clockwise, Green's theorem gives
 #
 # $$A = \frac12 \sum_k (x_k y_{k+1} - x_{k+1} y_k), \qquad
@@ -36,6 +36,9 @@
 #
 # Because $\mathbf n$ need not point through the centres of mass, a polygon contact exerts a torque even
 # without friction — the main difference from round particles.
+#
+# The API used here: {py:func}`dempoly.overlap`, {py:func}`dempoly.regular_polygon`,
+# {py:mod}`dempoly.geometry`; the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -48,6 +51,7 @@ import shapely
 from dempoly import overlap, regular_polygon
 from dempoly.geometry import polygon_area, polygon_centroid, world_vertices
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"  # the test suite's small size
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
@@ -152,15 +156,81 @@ assert worst_area < 1e-8 and worst_centroid < 1e-10
 # %% [markdown]
 # ## Exercises
 #
-# 1. *Symmetry.* Show that `overlap(P, Q)` and `overlap(Q, P)` have the same area and force point and
-#    opposite normals, for the pair of 12-gons above.
-# 2. *Flat and corner contacts.* Press a square of side $s = 1$ mm face-down into a wall (a large
-#    rectangle) by $\delta$, and corner-down (turned by 45°). Verify $A = s\,\delta$ and $A = \delta^2$
-#    for $\delta = 1\dots 50\ \mu$m. (These are the exponents of tutorial 3.)
-# 3. *Your own clipper.* Write a Sutherland–Hodgman clipper (clip $Q$ against each edge of $P$ in
-#    turn) and check it against `overlap` on 100 random pairs.
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/01_polygons_overlap.py` (checked by the test suite).
+# ### Exercise 1.1: symmetry ★
+#
+# Show that `overlap(P, Q)` and `overlap(Q, P)` have the same area and force point and opposite normals, for
+# the pair of 12-gons above.
+#
+# :::{dropdown} Hint
+# Call `overlap` both ways and compare the area, the force point and the normal with `np.allclose`; the
+# normal points from the first polygon into the second.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/01_polygons_overlap.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 1.2: flat and corner contacts ★
+#
+# Press a square of side $s = 1$ mm face-down into a wall (a large rectangle) by $\delta$, and corner-down
+# (turned by 45°). Verify $A = s\,\delta$ and $A = \delta^2$ for $\delta = 1\dots 50\ \mu$m. (These are the
+# exponents of tutorial 3.)
+#
+# :::{dropdown} Hint
+# A wall is just a large polygon: place the square so that its lowest face (or, turned by 45°, its corner)
+# lies δ below the wall's top edge. The corner's overlap is a right isosceles triangle.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/01_polygons_overlap.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 1.3: your own clipper ★★★
+#
+# Write a Sutherland–Hodgman clipper (clip $Q$ against each edge of $P$ in turn) and check it against
+# `overlap` on 100 random pairs.
+#
+# :::{dropdown} Hint
+# For each edge of $P$ keep the vertices of $Q$ on its inner side and add the points where $Q$'s edges cross
+# it; the shoelace formula gives the area.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/01_polygons_overlap.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 2, one contact, every force by hand](02_one_contact.py). Back: [the
+# course](../../tutorials.md), [the model](../../model.md), [the API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"area_error": area_error, "worst_area": worst_area, "normal_tilt_deg": tilt}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("01_polygons_overlap")

@@ -22,8 +22,8 @@
 #
 # and you can check each number against what a `Simulation` computes, stage by stage.
 #
-# **Theory** (paper §2.1–2.2; docs: *The model*). With the force point $S_{ij}$ and the centres of mass
-# $C_i$, $C_j$ the lever arms are $\mathbf r_i = S_{ij} - C_i$, $\mathbf r_j = S_{ij} - C_j$ and
+# **Theory** (paper §2.1–2.2; [the model](../../model.md)). With the force point $S_{ij}$ and the centres of
+# mass $C_i$, $C_j$ the lever arms are $\mathbf r_i = S_{ij} - C_i$, $\mathbf r_j = S_{ij} - C_j$ and
 #
 # $$F_e = \frac{Y A}{l},\quad l = 2(|\mathbf r_i| + |\mathbf r_j|), \qquad
 #   F_v = -\gamma_n \sqrt{Y m_\mathrm{red}}\; u_n,\quad m_\mathrm{red} = \frac{m_i m_j}{m_i + m_j},$$
@@ -37,6 +37,10 @@
 #
 # The force on $j$ is $\mathbf F = F_n \mathbf n + \xi \mathbf t$ ($i$ gets $-\mathbf F$), and the torques
 # are $\tau_j = \mathbf r_j \times \mathbf F$, $\tau_i = \mathbf r_i \times (-\mathbf F)$.
+#
+# The API used here: {py:class}`dempoly.Scene`, {py:class}`dempoly.Simulation`,
+# {py:class}`dempoly.ContactParams`, {py:func}`dempoly.overlap`; the [model page](../../model.md) has the
+# equations.
 
 # %%
 import os
@@ -47,6 +51,7 @@ import numpy as np
 
 from dempoly import ContactParams, Scene, Simulation, overlap, regular_polygon
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
@@ -200,14 +205,80 @@ fig.savefig(OUT / "02_collision.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *Reduced length.* Repeat the by-hand computation with `ContactParams(length="reduced")`,
-#    $l = 4|\mathbf r_i||\mathbf r_j| / (|\mathbf r_i| + |\mathbf r_j|)$, and check the simulation.
-# 2. *A wall.* Replace body $i$ by a wall; the characteristic length becomes $l = 4|\mathbf r_i|$ and
-#    the reduced mass $m_j$. Check $F_n$ against the simulation.
-# 3. *Torque without friction.* With $\mu = 0$ show that the torque on $j$ is still non-zero, and that it
-#    equals $F_n\,(\mathbf r_j \times \mathbf n)$.
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/02_one_contact.py`.
+# ### Exercise 2.1: reduced length ★
+#
+# Repeat the by-hand computation with `ContactParams(length="reduced")`, $l = 4|\mathbf r_i||\mathbf r_j| /
+# (|\mathbf r_i| + |\mathbf r_j|)$, and check the simulation.
+#
+# :::{dropdown} Hint
+# Only $l$ changes: recompute $F_e = YA/l$ with the reduced length; the damping term stays as it was.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/02_one_contact.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 2.2: a wall ★★
+#
+# Replace body $i$ by a wall; the characteristic length becomes $l = 4|\mathbf r_i|$ and the reduced mass
+# $m_j$. Check $F_n$ against the simulation.
+#
+# :::{dropdown} Hint
+# A wall has infinite mass, so the reduced mass is the body's own mass, and the characteristic length uses
+# the body's lever arm alone.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/02_one_contact.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 2.3: torque without friction ★
+#
+# With $\mu = 0$ show that the torque on $j$ is still non-zero, and that it equals $F_n\,(\mathbf r_j \times
+# \mathbf n)$.
+#
+# :::{dropdown} Hint
+# The normal force acts at $S_{ij}$, not on the line through the centres: $\mathbf r_j\times\mathbf n$
+# vanishes only if $S_{ij}$ lies on that line.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/02_one_contact.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 3, collision time and restitution](03_collision_time.py). Back: [tutorial
+# 1](01_polygons_overlap.py), [the course](../../tutorials.md), [the model](../../model.md), [the
+# API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"F_n": F_n, "xi": xi, "restitution": u_out / 0.1}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("02_one_contact")

@@ -39,6 +39,9 @@
 #
 # For a linear spring with damping $c = \gamma_n\sqrt{Y m}$: $\omega_0 = \sqrt{k/m}$, $\eta = c/2m$,
 # $t_c = \pi/\sqrt{\omega_0^2 - \eta^2}$ and $e = \exp(-\eta t_c)$.
+#
+# The API used here: {py:class}`dempoly.Simulation`, {py:class}`dempoly.ContactParams`,
+# {py:mod}`dempoly.contact`; the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -51,10 +54,12 @@ from scipy.integrate import solve_ivp
 
 from dempoly import ContactParams, Scene, Simulation, regular_polygon
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
 
+# %%
 Y, DENSITY, SIDE = 1e7, 5000.0, 1e-3
 SPEEDS = np.array([0.1, 0.3, 1.0]) if SMOKE else np.geomspace(0.05, 2.0, 5)  # m/s
 STEPS_PER_CONTACT = 150 if SMOKE else 300
@@ -201,14 +206,82 @@ for gamma_n in (0.05, 0.1, 0.3):
 # %% [markdown]
 # ## Exercises
 #
-# 1. *A hexagon, vertex down.* Its contact is a corner of 120° — which exponent do you expect at small
-#    speeds? Measure it.
-# 2. *Restitution against γ_n.* Plot $e(\gamma_n)$ for $\gamma_n \in [0, 1]$ from the linear formula and
-#    check three points by simulation.
-# 3. *No pulling.* With `ContactParams(tensile=False)` the normal force is clamped at zero, so the
-#    contact ends before $\delta = 0$. Is $e$ larger or smaller? Explain, then check.
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/03_collision_time.py`.
+# ### Exercise 3.1: a hexagon, vertex down ★★
+#
+# Its contact is a corner of 120° — which exponent do you expect at small speeds? Measure it.
+#
+# :::{dropdown} Hint
+# The exponent depends only on how the overlap area grows with the depth: a corner of any angle gives $A
+# \propto \delta^2$, like the square's corner above.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/03_collision_time.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 3.2: restitution against γ_n ★
+#
+# Plot $e(\gamma_n)$ for $\gamma_n \in [0, 1]$ from the linear formula and check three points by simulation.
+#
+# :::{dropdown} Hint
+# The curve is the linear formula of this tutorial; simulate at a low speed, where the overlap stays small
+# and the contact is nearly linear.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/03_collision_time.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+#
+# ```{glue} solution-2-figure
+# ```
+# ::::
+#
+# ### Exercise 3.3: no pulling ★★
+#
+# With `ContactParams(tensile=False)` the normal force is clamped at zero, so the contact ends before
+# $\delta = 0$. Is $e$ larger or smaller? Explain, then check.
+#
+# :::{dropdown} Hint
+# Near the end of a contact the damping term is negative (the bodies separate) and pulls the body back; the
+# clamp cuts that pull off.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/03_collision_time.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 4, time integration: Gear's predictor–corrector and Verlet](04_time_integration.py).
+# Back: [tutorial 2](02_one_contact.py), [the course](../../tutorials.md), [the model](../../model.md), [the
+# API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {kind: m["exponent"] for kind, m in measured.items()} | {"restitution": restitution}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("03_collision_time")

@@ -21,8 +21,8 @@
 # - find their stability limits, from the amplification matrix and by experiment;
 # - compare error against cost (force evaluations) on a real DEM collision.
 #
-# **Theory** (paper §2; Allen & Tildesley app. E; docs: *The model*). Gear keeps the scaled derivatives
-# $r_k = \frac{\Delta t^k}{k!} q^{(k)}$, $k = 0\dots5$. One step:
+# **Theory** (paper §2; Allen & Tildesley app. E; [the model](../../model.md)). Gear keeps the scaled
+# derivatives $r_k = \frac{\Delta t^k}{k!} q^{(k)}$, $k = 0\dots5$. One step:
 #
 # 1. *predict* with the Pascal triangle, $r_k^p = \sum_{l \ge k} \binom{l}{k} r_l$ (a Taylor step);
 # 2. *evaluate* the acceleration $a$ once, at the predicted $q$ and $\dot q = r_1^p/\Delta t$;
@@ -33,6 +33,10 @@
 # Velocity Verlet: $v_{1/2} = v + \tfrac{\Delta t}{2} a$, $q' = q + \Delta t\, v_{1/2}$,
 # $a' = a(q', v + \Delta t a)$,
 # $v' = v_{1/2} + \tfrac{\Delta t}2 a'$. Both evaluate the forces once per step: the cost of DEM.
+#
+# The API used here: {py:mod}`dempoly.integrators` ({py:class}`~dempoly.integrators.Gear6`,
+# {py:class}`~dempoly.integrators.Verlet`), {py:class}`dempoly.Simulation`; the [model page](../../model.md)
+# has the equations.
 
 # %%
 import os
@@ -45,6 +49,7 @@ import numpy as np
 from dempoly import ContactParams, Scene, Simulation
 from dempoly.integrators import Gear6, Verlet
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
@@ -252,13 +257,82 @@ fig.savefig(OUT / "04_integrators.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *c0 = 3/20.* Repeat the stability analysis with $c_0 = 3/20$. Is the limit larger or smaller?
-# 2. *Symplectic or not.* Run the *undamped* oscillator for 10⁴ periods with $\omega\Delta t = 0.1$ and plot
-#    the energy for Gear and Verlet. Which one drifts?
-# 3. *Half-step velocities.* Change Verlet to evaluate the force at $v + a\Delta t/2$ and measure its
-#    order on the damped oscillator.
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/04_time_integration.py`.
+# ### Exercise 4.1: c0 = 3/20 ★★
+#
+# Repeat the stability analysis with $c_0 = 3/20$. Is the limit larger or smaller?
+#
+# :::{dropdown} Hint
+# Build the one-step matrix of the oscillator with $c_0 = 3/20$ as the tutorial did for $3/16$, and find the
+# largest $\omega\Delta t$ whose spectral radius stays at 1.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/04_time_integration.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 4.2: symplectic or not ★★
+#
+# Run the *undamped* oscillator for 10⁴ periods with $\omega\Delta t = 0.1$ and plot the energy for Gear and
+# Verlet. Which one drifts?
+#
+# :::{dropdown} Hint
+# Record $E = (v^2 + \omega^2 x^2)/2$ every step and compare the largest error in the first and the second
+# half of the run.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/04_time_integration.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+#
+# ```{glue} solution-2-figure
+# ```
+# ::::
+#
+# ### Exercise 4.3: half-step velocities ★★★
+#
+# Change Verlet to evaluate the force at $v + a\Delta t/2$ and measure its order on the damped oscillator.
+#
+# :::{dropdown} Hint
+# Measure the order as the tutorial does: halve $\Delta t$ a few times and fit the slope of log(error)
+# against log($\Delta t$).
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/04_time_integration.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 5, friction: the Cundall–Strack spring on an incline](05_friction.py). Back: [tutorial
+# 3](03_collision_time.py), [the course](../../tutorials.md), [the model](../../model.md), [the
+# API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"orders": orders, "gear_limit": gear_limit, "verlet_limit": verlet_limit}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("04_time_integration")

@@ -30,6 +30,9 @@
 # - otherwise it slides with $a = g(\sin\theta - \mu\cos\theta)$;
 # - a regular $n$-gon with enough friction not to slide tips over iff $\theta > \pi/n$ (its centre of mass
 #   passes over the downhill vertex): square 45°, hexagon 30°, 12-gon 15°.
+#
+# The API used here: {py:class}`dempoly.ContactParams` (`mu`, `k_t`), {py:func}`dempoly.suggest_dt`,
+# {py:class}`dempoly.Simulation`; the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -40,9 +43,12 @@ import numpy as np
 
 from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_dt
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
+
+# %%
 G, SIDE = 9.81, 1e-3
 # Ten times softer than the paper: larger steps, and none of the laws below depends on Y as long as the
 # overlaps stay tiny (here ~1e-7 of the size).
@@ -163,13 +169,78 @@ fig.savefig(OUT / "05_friction.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *Sliding against μ.* Measure the sliding acceleration at θ = 30° for μ = 0.1, 0.2, 0.4 and compare
-#    with $g(\sin\theta - \mu\cos\theta)$.
-# 2. *The spring's period.* While the block sticks it swings on the spring $k_t Y$. Measure the period of
-#    $\xi(t)$ and compare with $2\pi\sqrt{m/(k_t Y)}$.
-# 3. *A 12-gon.* Find its tipping angle by simulation (bisect between 10° and 20°) and compare with π/12.
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/05_friction.py`.
+# ### Exercise 5.1: sliding against μ ★
+#
+# Measure the sliding acceleration at θ = 30° for μ = 0.1, 0.2, 0.4 and compare with $g(\sin\theta -
+# \mu\cos\theta)$.
+#
+# :::{dropdown} Hint
+# Fit $x(t) = x_0 + v_0 t + a t^2/2$ to the position over the sliding phase.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/05_friction.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 5.2: the spring's period ★★
+#
+# While the block sticks it swings on the spring $k_t Y$. Measure the period of $\xi(t)$ and compare with
+# $2\pi\sqrt{m/(k_t Y)}$.
+#
+# :::{dropdown} Hint
+# Record $\xi(t)$ while the block sticks and take the period from its zero crossings.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/05_friction.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 5.3: a 12-gon ★★
+#
+# Find its tipping angle by simulation (bisect between 10° and 20°) and compare with π/12.
+#
+# :::{dropdown} Hint
+# A regular $n$-gon on a face tips when the vertical through its centre passes the lower corner. Give it
+# enough friction that it cannot slide first.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/05_friction.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 6, stacking: a pyramid with and without friction, against pymunk](06_stacking.py).
+# Back: [tutorial 4](04_time_integration.py), [the course](../../tutorials.md), [the model](../../model.md),
+# [the API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"a_measured": a_measured, "a_theory": a_theory, "friction_stick": ft_mean}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("05_friction")

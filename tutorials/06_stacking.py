@@ -29,6 +29,9 @@
 #
 # pymunk solves contacts as impulses with position correction: a different physics of contact, the same
 # physics of rigid bodies. Results are compared in units of the size $d$ and the time $T_0 = \sqrt{d/g}$.
+#
+# The API used here: {py:class}`dempoly.Scene`, {py:func}`dempoly.stress.floor_forces`,
+# {py:func}`dempoly.plot.draw_packing`; the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -42,10 +45,12 @@ from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_d
 from dempoly.plot import draw_packing
 from dempoly.stress import floor_forces
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
 
+# %%
 ROWS = 3 if SMOKE else 5
 R, DENSITY, G = 0.5e-3, 5000.0, 9.81
 H = R * np.cos(np.pi / 12)  # inradius: neighbours are 2H apart
@@ -207,13 +212,80 @@ fig.savefig(OUT / "06_pyramid.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *The friction threshold.* With 3 rows, μ = 0.2 and μ = 0.4 (below and above 0.29): does the
-#    pyramid stand? Check with dempoly.
-# 2. *Floor forces.* For the standing 3-row pyramid compare the floor's vertical force on each bottom
-#    body with the statics above (the frictionless answer: outer bodies carry more or less?).
-# 3. *A column.* Stack five hexagons face on face and check that the floor force equals the weight.
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/06_stacking.py`.
+# ### Exercise 6.1: the friction threshold ★
+#
+# With 3 rows, μ = 0.1, 0.2 and 0.4: does the pyramid stand? The statics above asks 0.29 of the floor; does
+# the pyramid fall at 0.2, below it? Check with dempoly and explain.
+#
+# :::{dropdown} Hint
+# Measure how far the top body drops. The 0.29 of the statics assumes that only the floor has friction: here
+# the bodies' contacts have it too.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/06_stacking.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 6.2: floor forces ★★
+#
+# For the standing 3-row pyramid compare the floor's vertical force on each bottom body with the statics
+# above (the frictionless answer: outer bodies carry more or less?).
+#
+# :::{dropdown} Hint
+# Solve the statics top row down (each body's two supports push along ±60°); `floor_forces` gives the
+# simulated force on each bottom body.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/06_stacking.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 6.3: a column ★
+#
+# Stack five hexagons face on face and check that the floor force equals the weight.
+#
+# :::{dropdown} Hint
+# Hexagons face on face stack at twice the inradius; let the column settle with some damping before you read
+# the floor force.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/06_stacking.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 7, a settling packing: the energy books and the force
+# network](07_settling_packing.py). Back: [tutorial 5](05_friction.py), [the course](../../tutorials.md),
+# [the model](../../model.md), [the API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"needed_mu": needed, "drops": drops}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("06_stacking")

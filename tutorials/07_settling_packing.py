@@ -21,9 +21,9 @@
 #   damping and by friction stays equal to the energy at the start;
 # - check that the settled packing's floor carries its weight, and read its force network.
 #
-# **Theory** (paper §2; docs: *The model*). Per contact the force on $j$ is $F_n\mathbf n + \xi\mathbf t$ with
-# $F_n = F_e + F_v$, and $\mathbf u$ is the velocity of $j$ relative to $i$ at the force point. The power
-# the contact puts into the bodies' motion is $P = F_e u_n + F_v u_n + \xi u_t$:
+# **Theory** (paper §2; [the model](../../model.md)). Per contact the force on $j$ is $F_n\mathbf n +
+# \xi\mathbf t$ with $F_n = F_e + F_v$, and $\mathbf u$ is the velocity of $j$ relative to $i$ at the force
+# point. The power the contact puts into the bodies' motion is $P = F_e u_n + F_v u_n + \xi u_t$:
 #
 # - $-F_e u_n$ goes into the overlap: the elastic energy $E_\mathrm{el} = -\int \sum_c F_e u_n\,dt$ (the area
 #   law is not exactly a potential because $l$ moves with the force point, so we book the work);
@@ -36,6 +36,9 @@
 # $E_\mathrm{kin} + E_\mathrm{grav} + E_\mathrm{el} + E_t + W_\mathrm{damp} + W_\mathrm{fric}$
 # $= E_\mathrm{start}$, up to the error of integrating the powers between samples (which shrinks with
 # $\Delta t$).
+#
+# The API used here: {py:func}`dempoly.stress.floor_forces`, {py:func}`dempoly.plot.draw_packing`,
+# {py:class}`dempoly.Simulation`; the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -48,9 +51,12 @@ from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_d
 from dempoly.plot import draw_packing
 from dempoly.stress import floor_forces
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
+
+# %%
 N_BODIES = 8 if SMOKE else 30
 T_END = 0.08 if SMOKE else 0.2  # s: long enough to come to rest
 Y, K_T, MU = 1e6, 0.1, 0.5  # ten times softer than the paper: larger steps
@@ -193,12 +199,77 @@ fig.savefig(OUT / "07_settling.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *Convergence of the books.* Halve the time step: by how much does the books' error shrink?
-# 2. *Without friction.* Set μ = 0. Which term disappears, and how does the packing look?
-# 3. *Floor force per body.* Print the floor's vertical force on each body touching it. Which bodies carry
-#    the most, and do they lie under strong force chains?
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/07_settling_packing.py`.
+# ### Exercise 7.1: convergence of the books ★★
+#
+# Halve the time step: by how much does the books' error shrink?
+#
+# :::{dropdown} Hint
+# Run the settling twice, with $\Delta t$ and $\Delta t/2$, and compare the books' final residual.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/07_settling_packing.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 7.2: without friction ★
+#
+# Set μ = 0. Which term disappears, and how does the packing look?
+#
+# :::{dropdown} Hint
+# With μ = 0 the tangential springs never load: look at which column of the books stays zero.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/07_settling_packing.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 7.3: floor force per body ★★
+#
+# Print the floor's vertical force on each body touching it. Which bodies carry the most, and do they lie
+# under strong force chains?
+#
+# :::{dropdown} Hint
+# `floor_forces(sim, walls=[0])` gives the position and force of each body on the floor; compare with the
+# force network `draw_packing` draws.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/07_settling_packing.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 8, stress: from contact forces to a tensor](08_stress.py). Back: [tutorial
+# 6](06_stacking.py), [the course](../../tutorials.md), [the model](../../model.md), [the
+# API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"residual": residual, "damping": books["damping"][-1], "friction": books["friction"][-1]}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("07_settling_packing")

@@ -20,8 +20,9 @@
 # - average it over a region and see why the total only depends on the forces between regions;
 # - find the principal axes and the angle φ the paper plots in its Fig. 3.
 #
-# **Theory** (paper §3, its refs. 6 and 15; docs: *The model*; `dempoly.stress`). For particle $p$ of area
-# $A_p$ (times the thickness $t$) with contact forces $\mathbf f_c$ acting at the force points $S_c$,
+# **Theory** (paper §3, its refs. 6 and 15; [the model](../../model.md); `dempoly.stress`). For particle $p$
+# of area $A_p$ (times the thickness $t$) with contact forces $\mathbf f_c$ acting at the force points
+# $S_c$,
 #
 # $$\sigma_p = \frac{1}{A_p t}\sum_c \mathbf r_c \otimes \mathbf f_c, \qquad \mathbf r_c = S_c - C_p .$$
 #
@@ -33,6 +34,9 @@
 # it nearly so (paper §3). The major
 # principal axis of the symmetric part makes the angle
 # $\varphi = \tfrac12\operatorname{atan2}(2S_{xz}, S_{xx} - S_{zz})$ with the horizontal.
+#
+# The API used here: {py:mod}`dempoly.stress` ({py:func}`~dempoly.stress.particle_stress`,
+# {py:func}`~dempoly.stress.principal_angle`); the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -45,9 +49,12 @@ from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_d
 from dempoly.plot import draw_packing
 from dempoly.stress import particle_stress, principal_angle
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
+
+# %%
 G, R = 9.81, 0.5e-3
 
 # %% [markdown]
@@ -151,14 +158,80 @@ fig.savefig(OUT / "08_stress.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *Regions.* Split the packing into a lower and an upper half and average each. Which carries more?
-#    Check that the area-weighted mean of the two halves is the whole packing's stress.
-# 2. *Symmetry.* Show that the antisymmetric part of $\sigma_p$, times $A_p t$, is the net contact torque
-#    on particle $p$ (compare with the torques of the engine's contact law). What is it at rest?
-# 3. *Janssen.* In a silo the walls carry part of the weight by friction. Add up the vertical forces of
-#    the floor and of the side walls on the settled packing: which carries what?
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/08_stress.py`.
+# ### Exercise 8.1: regions ★★
+#
+# Split the packing into a lower and an upper half and average each. Which carries more? Check that the
+# area-weighted mean of the two halves is the whole packing's stress.
+#
+# :::{dropdown} Hint
+# Pass each half's particles to the region average and weight the two results by their particles' areas.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/08_stress.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 8.2: symmetry ★★★
+#
+# Show that the antisymmetric part of $\sigma_p$, times $A_p t$, is the net contact torque on particle $p$
+# (compare with the torques of the engine's contact law). What is it at rest?
+#
+# :::{dropdown} Hint
+# The antisymmetric part of $\sum_c \mathbf r_c\otimes\mathbf f_c$ is $\tfrac{\tau}{2}$ times the rotation
+# generator, with $\tau = \sum_c \mathbf r_c\times\mathbf f_c$.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/08_stress.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 8.3: janssen ★★
+#
+# In a silo the walls carry part of the weight by friction. Add up the vertical forces of the floor and of
+# the side walls on the settled packing: which carries what?
+#
+# :::{dropdown} Hint
+# `floor_forces` with `walls=[1, 2]` gives the side walls' forces; at rest floor and sides together carry
+# the weight.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/08_stress.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 9, the paper's heaps: building them, and reproducing a paper](09_heaps.py). Back:
+# [tutorial 7](07_settling_packing.py), [the course](../../tutorials.md), [the model](../../model.md), [the
+# API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"column_S_zz": S[:, 1, 1], "column_theory": S_zz_theory, "phi": phi}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("08_stress")

@@ -55,6 +55,8 @@ from dempoly import heap_plots
 from dempoly.heaps import h1, h2, h3
 
 # %% tags=["remove-cell"]
+
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
@@ -153,7 +155,9 @@ if not SMOKE:
 paper = json.loads((PAPER / "paper.json").read_text())
 runs = paper["runs"]
 slopes = {kind: np.array([r["angle_deg"] for r in runs if r["kind"] == kind]) for kind in ("h1", "h2", "h3")}
-counts = {kind: np.array([r["n_particles"] for r in runs if r["kind"] == kind]) for kind in ("h1", "h2", "h3")}
+counts = {
+    kind: np.array([r["n_particles"] for r in runs if r["kind"] == kind]) for kind in ("h1", "h2", "h3")
+}
 for kind in ("h2", "h3"):
     mean, std = slopes[kind].mean(), slopes[kind].std(ddof=1)
     r = np.corrcoef(counts[kind], slopes[kind])[0, 1]
@@ -191,7 +195,7 @@ assert len(failing) == 3
 # (`python -m benchmarks.heap_pour`, [benchmark results](../../benchmarks.md)) varied the height of the
 # source at base 50, and ran the default pour at base 30 as well.
 
-# %%
+# %% tags=["remove-cell"]
 pour50 = json.loads((RESULTS / "heap-pour-base50-xeon-2core.json").read_text())["table"]
 pour30 = json.loads((RESULTS / "heap-pour-base30-xeon-2core.json").read_text())["table"]
 impact = np.array([row["impact_speed_m_s"] for row in pour50])
@@ -221,7 +225,9 @@ right.errorbar(
     bases, mean_by_base, yerr=std_by_base, fmt="s-", capsize=4, color="C1", label="h2, seed mean ± std"
 )
 for kind, colour, at in (("h2", "C1", 97), ("h3", "C2", 103)):
-    right.plot(np.full(slopes[kind].size, at), slopes[kind], ".", color=colour, alpha=0.6, label=f"{kind} seeds")
+    right.plot(
+        np.full(slopes[kind].size, at), slopes[kind], ".", color=colour, alpha=0.6, label=f"{kind} seeds"
+    )
 right.axhline(30, color="C0", ls="--")
 right.set(xlabel="base (particles)", ylabel="slope (°)", title="and so does the size (impact 0.42 m/s)")
 right.legend(fontsize=8)
@@ -255,14 +261,69 @@ fig.savefig(OUT / "09_pour.png")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *Friction.* Build h1 at the same base with μ = 0.3 and μ = 0.6. The paper: the stress "did not change
-#    noticeably with the friction coefficient". How large is the largest change of $S_{zz}$?
-# 2. *Size.* Compare $S_{zz}$ in the middle with the weight of the column above it per unit width,
-#    $\rho g \phi_A H$ ($\phi_A$ the area fraction, $H$ the heap's height), for two bases.
-# 3. *Relaxation.* Stop the relaxation early (`max_relax_time`): how far is the floor force from the
-#    weight? Is $S_{xz}$ still odd in $x$ — and why?
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/09_heaps.py`.
+# ### Exercise 9.1: friction ★★
+#
+# Build h1 at the same base with μ = 0.3 and μ = 0.6. The paper: the stress "did not change noticeably with
+# the friction coefficient". How large is the largest change of $S_{zz}$?
+#
+# :::{dropdown} Hint
+# Take `profile().S_zz` for each μ and compare bin by bin with μ = 0, relative to the peak.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/09_heaps.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 9.2: size ★★
+#
+# Compare $S_{zz}$ in the middle with the weight of the column above it per unit width, $\rho g \phi_A H$
+# ($\phi_A$ the area fraction, $H$ the heap's height), for two bases.
+#
+# :::{dropdown} Hint
+# The lattice's area fraction is a 12-gon's area over the hexagonal cell, $(\sqrt3/2)d^2$; the height comes
+# from the highest centre.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/09_heaps.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 9.3: relaxation ★
+#
+# Stop the relaxation early (`max_relax_time`): how far is the floor force from the weight? Is $S_{xz}$
+# still odd in $x$ — and why?
+#
+# :::{dropdown} Hint
+# `h1(max_relax_time=...)` stops the relaxation while the heap still rings. For the symmetry ask what in the
+# setup could break it.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/09_heaps.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 10, speed: three engines, one step profiled, scaling with N](10_speed.py). Back:
+# [tutorial 8](08_stress.py), [the course](../../tutorials.md), [the model](../../model.md), [the
+# API](../../api.md).
 
 # %% tags=["remove-cell"]
 plt.close("all")  # after the figures were shown: a script run keeps no figures open
@@ -275,3 +336,14 @@ results = {
     "paper_slopes": {kind: float(v.mean()) for kind, v in slopes.items()},
     "pour_slopes": slope,
 }
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("09_heaps")

@@ -20,13 +20,15 @@
 # - time the named stages of one step (broad phase, narrow phase, contact law) and see where time goes;
 # - measure how the cost per step grows with the number of bodies.
 #
-# **Background** (docs: *User guide*, Engines). The per-pair overlap is written once, as scalar Python: the
-# reference
-# engine runs it as Python, the compiled engine compiles it with numba, and the numpy engine is its
-# vectorized twin. All three do the same floating-point operations in the same order, so their results
-# agree to the last bit, for any number of threads. The broad phase (a k-d tree Verlet list with a skin)
-# keeps the number of candidate pairs proportional to N, so a step should cost $O(N)$.
-# The committed benchmark results of this project are in `benchmarks/results/` (`python -m benchmarks`).
+# **Background** ([the user guide](../../user_guide.md)). The per-pair overlap is written once, as scalar
+# Python: the reference engine runs it as Python, the compiled engine compiles it with numba, and the numpy
+# engine is its vectorized twin. All three do the same floating-point operations in the same order, so their
+# results agree to the last bit, for any number of threads. The broad phase (a k-d tree Verlet list with a
+# skin) keeps the number of candidate pairs proportional to N, so a step should cost $O(N)$. The committed
+# benchmark results of this project are in `benchmarks/results/` (`python -m benchmarks`).
+#
+# The API used here: {py:class}`dempoly.Simulation` (`engine`, `threads`, `skin`),
+# {py:mod}`dempoly.engines`; the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -38,9 +40,12 @@ import numpy as np
 
 from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_dt
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
+
+# %%
 R = 0.5e-3
 D = 2 * R * np.cos(np.pi / 12)
 
@@ -157,13 +162,75 @@ fig.savefig(OUT / "10_speed.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *Threads.* Time N = 1600 with `threads=1` and `threads=2`, and check that the trajectories are still
-#    bit-identical.
-# 2. *A profile.* Run `cProfile` on 20 steps of the `reference` engine at N = 100. Which function takes
-#    most of the time?
-# 3. *The skin.* Change `Simulation(skin=...)` and watch the time per step: why is there an optimum?
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/10_speed.py`.
+# ### Exercise 10.1: threads ★
+#
+# Time N = 1600 with `threads=1` and `threads=2`, and check that the trajectories are still bit-identical.
+#
+# :::{dropdown} Hint
+# `Simulation(threads=...)`; compare the final states with `np.array_equal`, not `allclose`.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/10_speed.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 10.2: a profile ★
+#
+# Run `cProfile` on 20 steps of the `reference` engine at N = 100. Which function takes most of the time?
+#
+# :::{dropdown} Hint
+# `cProfile.Profile` around `sim.run`, then `pstats.Stats(...).sort_stats('tottime')`.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/10_speed.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 10.3: the skin ★★
+#
+# Change `Simulation(skin=...)` and watch the time per step: why is there an optimum?
+#
+# :::{dropdown} Hint
+# A larger skin rebuilds the neighbour list less often but checks more pairs every step.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/10_speed.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** [tutorial 11, extending dempoly: a contact law and a scene of your own,
+# validated](11_extending.py). Back: [tutorial 9](09_heaps.py), [the course](../../tutorials.md), [the
+# model](../../model.md), [the API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"timing": timing, "exponent": exponent}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("10_speed")

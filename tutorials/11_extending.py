@@ -36,6 +36,10 @@
 #
 # For a face-on contact $\delta$ is the true depth, so the collision is a damped linear oscillator:
 # $t_c = \pi/\omega_d$, $\omega_d = \sqrt{k/m - (c/2m)^2}$, $e = \exp(-c\,t_c/2m)$.
+#
+# The API used here: {py:class}`dempoly.ContactParams`, {py:func}`dempoly.overlap`,
+# {py:mod}`dempoly.integrators`, {py:mod}`dempoly.conformance`; the [model page](../../model.md) has the
+# equations.
 
 # %%
 import os
@@ -48,11 +52,13 @@ from dempoly import ContactParams, Scene, Simulation, overlap, suggest_dt
 from dempoly.geometry import world_vertices
 from dempoly.integrators import Gear6
 
+# %% tags=["remove-cell"]
 SMOKE = os.environ.get("DEMPOLY_TUTORIAL_SIZE") == "smoke"
 OUT = Path(os.environ.get("DEMPOLY_TUTORIAL_OUT", "tutorial-out"))
 OUT.mkdir(parents=True, exist_ok=True)
 
 
+# %%
 def linear_spring_dashpot(area, chord_length, u_n, k, c):
     """Normal force (N) of the depth-based law: k·A/|c| − c·u_n. Scalars or arrays alike.
 
@@ -206,13 +212,77 @@ fig.savefig(OUT / "11_extending.png", bbox_inches="tight")
 # %% [markdown]
 # ## Exercises
 #
-# 1. *A Hertz-like law.* Write $F_n = k\,\delta^{3/2}$ and check its collision time against the power-law
-#    formula of tutorial 3.
-# 2. *The depth estimate.* For a square at 45° pressed corner first, compare $A/|\mathbf c|$ with the true
-#    depth. By what factor is it off?
-# 3. *The cradle with friction.* Give the squares $\mu = 0.3$ and rotation. Is the momentum still conserved?
+# Each exercise has a difficulty mark (★ to ★★★), a hint and a worked solution, run when this page
+# was built at the size the test suite checks. Try first, then open them; all solutions are also on the
+# [solutions page](../../solutions.md).
 #
-# Solutions: `tutorials/solutions/11_extending.py`.
+# ### Exercise 11.1: a Hertz-like law ★★★
+#
+# Write $F_n = k\,\delta^{3/2}$ and check its collision time against the power-law formula of tutorial 3.
+#
+# :::{dropdown} Hint
+# Tutorial 3 gives the collision time of $F = k\delta^\beta$ in closed form; for $\beta = 3/2$ it scales as
+# $v^{-1/5}$.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/11_extending.py
+# :pyobject: exercise_1
+# ```
+#
+# ```{glue} solution-1
+# ```
+# ::::
+#
+# ### Exercise 11.2: the depth estimate ★★
+#
+# For a square at 45° pressed corner first, compare $A/|\mathbf c|$ with the true depth. By what factor is
+# it off?
+#
+# :::{dropdown} Hint
+# A 45° corner pressed by δ overlaps in a right isosceles triangle: area $\delta^2$, chord $2\delta$.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/11_extending.py
+# :pyobject: exercise_2
+# ```
+#
+# ```{glue} solution-2
+# ```
+# ::::
+#
+# ### Exercise 11.3: the cradle with friction ★★
+#
+# Give the squares $\mu = 0.3$ and rotation. Is the momentum still conserved?
+#
+# :::{dropdown} Hint
+# Add up $m\mathbf v$ over the bodies before and after; contact forces, tangential or not, come in opposite
+# pairs.
+# :::
+#
+# ::::{dropdown} Solution
+# ```{literalinclude} /../tutorials/solutions/11_extending.py
+# :pyobject: exercise_3
+# ```
+#
+# ```{glue} solution-3
+# ```
+# ::::
+#
+# **Next:** the [capstone page](../../paper.md). Back: [tutorial 10](10_speed.py), [the
+# course](../../tutorials.md), [the model](../../model.md), [the API](../../api.md).
 
-# %%
+# %% tags=["remove-cell"]
 results = {"protocol": protocol, "momentum_drift": drift}
+
+# %% tags=["remove-cell", "solutions"]
+# the executed solutions for the dropdowns above; the test suite skips this cell and checks the solutions
+import sys  # noqa: E402
+
+import dempoly  # noqa: E402
+
+sys.path.insert(0, str(Path(dempoly.__file__).resolve().parents[1] / "tutorials" / "solutions"))
+import show  # noqa: E402
+
+show.solutions("11_extending")

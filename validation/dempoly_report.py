@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -127,52 +128,146 @@ class Report:
         (self.directory / "report.json").write_text(json.dumps(data, indent=2))
         (self.directory / "report.md").write_text(self._markdown(cases))
 
+    @classmethod
+    def rewrite(cls, directory: Path) -> Path:
+        """Write ``report.md`` again from the ``report.json`` in ``directory`` (after a change of this
+        formatting, without running the cases again)."""
+        data = json.loads((directory / "report.json").read_text())
+        report = cls(directory, data["mode"])
+        path = directory / "report.md"
+        path.write_text(report._markdown(data["cases"]))
+        return path
+
     def _markdown(self, cases: list[dict]) -> str:
+        """report.md: a contents list of the prefixes (the part of a case's name before its first dot),
+        then one section per prefix with its summary table and its cases as protocols. Numbers are
+        rounded to what their tolerance resolves; every table cell is escaped (see ``cell``)."""
         passed = sum(c["passed"] for c in cases)
+        groups: dict[str, list[dict]] = {}
+        for c in cases:
+            groups.setdefault(c["name"].split(".")[0], []).append(c)
         lines = [
             f"# dempoly {dempoly.__version__} validation report ({self.mode} mode)",
             "",
             f"{passed} of {len(cases)} cases passed. Machine: {_machine()}.",
             "",
-            "| case | measured | expected | tolerance | passed | wall time (s) |",
-            "| --- | --- | --- | --- | --- | --- |",
+            "| prefix | cases | passed |",
+            "| --- | --- | --- |",
         ]
-        for c in cases:
-            lines.append(
-                f"| `{c['name']}` | {_short(c['measured'])} | {_short(c['expected'])} | "
-                f"{_short(c['tolerance'])} | {'yes' if c['passed'] else '**NO**'} | {c['wall_time_s']} |"
-            )
-        for c in cases:
-            d = dict(c["details"])
-            lines += ["", f"## `{c['name']}` — {'passed' if c['passed'] else 'FAILED'}", ""]
-            for key, label in (
-                ("setup", "Setup"),
-                ("theory", "Theory"),
-                ("why", "Tolerance"),
-                ("error", "Error"),
-            ):
-                if d.get(key):
-                    lines.append(f"**{label}.** {d.pop(key)}")
-                    lines.append("")
-                else:
-                    d.pop(key, None)
-            lines.append(
-                f"**Measured** {_short(c['measured'], 400)}; **expected** {_short(c['expected'], 400)}; "
-                f"**tolerance** {_short(c['tolerance'], 200)}; wall time {c['wall_time_s']} s."
-            )
-            if d:
-                # one compact line per entry; the complete values are in report.json
-                lines += ["", "<details><summary>details</summary>", "", "```"]
-                lines += [f"{key}: {_short(value, 3000)}" for key, value in d.items()]
-                lines += ["```", "", "</details>"]
-            for fig in c["figures"]:
-                lines += ["", f"![{fig}]({fig})"]
+        for prefix, group in groups.items():
+            ok = sum(c["passed"] for c in group)
+            lines.append(f"| [{cell(prefix)}](#{_anchor(prefix)}) | {len(group)} | {ok} |")
+        for prefix, group in groups.items():
+            lines += [
+                "",
+                f"## {prefix}",
+                "",
+                "| case | measured | expected | tolerance | passed | wall time (s) |",
+                "| --- | --- | --- | --- | --- | --- |",
+            ]
+            for c in group:
+                tol = c["tolerance"]
+                lines.append(
+                    f"| {cell('`' + c['name'] + '`')} | {cell(fmt(c['measured'], tol))} | "
+                    f"{cell(fmt(c['expected'], tol))} | {cell(fmt(tol))} | "
+                    f"{'yes' if c['passed'] else '**NO**'} | {c['wall_time_s']:.2f} |"
+                )
+            for c in group:
+                lines += self._case(c)
         return "\n".join(lines) + "\n"
 
+    @staticmethod
+    def _case(c: dict) -> list[str]:
+        d = dict(c["details"])
+        tol = c["tolerance"]
+        lines = ["", f"### `{c['name']}` — {'passed' if c['passed'] else 'FAILED'}", ""]
+        for key, label in (
+            ("setup", "Setup"),
+            ("theory", "Theory"),
+            ("why", "Tolerance"),
+            ("error", "Error"),
+        ):
+            if d.get(key):
+                lines += [f"**{label}.** {inline(str(d.pop(key)))}", ""]
+            else:
+                d.pop(key, None)
+        lines.append(
+            f"**Measured** {inline(fmt(c['measured'], tol, 40))}; **expected** "
+            f"{inline(fmt(c['expected'], tol, 40))}; **tolerance** {inline(fmt(tol, None, 40))}; "
+            f"wall time {c['wall_time_s']:.2f} s."
+        )
+        if d:
+            # one line per entry, every digit (a worst example must be reproducible), long lists elided;
+            # the complete values are in report.json
+            lines += ["", "<details><summary>details</summary>", "", "```"]
+            lines += [f"{key}: {fmt(value, 0, 24)}" for key, value in d.items()]
+            lines += ["```", "", "</details>"]
+        for fig in c["figures"]:
+            lines += ["", f"![{c['name']}: {Path(fig).stem.replace('_', ' ')}]({fig})"]
+        return lines
 
-def _short(value, limit: int = 60) -> str:
-    text = json.dumps(value) if not isinstance(value, str) else value
-    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+def _digits(value: float, tolerance) -> int:
+    """Significant digits that resolve a tenth of the tolerance, whether it is meant absolutely or
+    relative to the value (the larger count of the two); 4 without a numeric tolerance."""
+    if not isinstance(tolerance, int | float) or isinstance(tolerance, bool) or not tolerance > 0:
+        return 4
+    if value == 0 or not math.isfinite(value):
+        return 4
+    absolute = math.log10(abs(value) / tolerance) + 1
+    return int(min(12, max(3, math.ceil(absolute) + 1)))
+
+
+def fmt(value, tolerance=None, limit: int = 8) -> str:
+    """A value as text for the report: numbers rounded to their tolerance (a dict tolerance applies key
+    by key), sequences longer than ``limit`` elided by element ("… and 40 more"), never cut mid-word."""
+    if isinstance(value, bool) or value is None:
+        return str(value).lower() if isinstance(value, bool) else "none"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if tolerance == 0 and value != int(value):
+            return repr(value)  # an exact comparison: every digit counts
+        return f"{value:.{_digits(value, tolerance)}g}"
+    if isinstance(value, str):
+        return value
+    if isinstance(value, dict):
+        parts = []
+        for key, item in list(value.items())[:limit]:
+            tol = tolerance.get(key, tolerance.get(str(key))) if isinstance(tolerance, dict) else tolerance
+            parts.append(f"{key}: {fmt(item, tol, limit)}")
+        more = len(value) - limit
+        return "{" + ", ".join(parts) + (f", … and {more} more" if more > 0 else "") + "}"
+    if isinstance(value, list | tuple):
+        parts = [fmt(item, tolerance, limit) for item in value[:limit]]
+        more = len(value) - limit
+        return "[" + ", ".join(parts) + (f", … and {more} more" if more > 0 else "") + "]"
+    return str(value)
+
+
+def _escape(text: str, chars: str) -> str:
+    """Backslash-escape ``chars`` outside code spans (inside one a backslash would show)."""
+    parts = re.split(r"(`[^`]*`)", text)
+    for k in range(0, len(parts), 2):
+        for char in "\\" + chars:
+            parts[k] = parts[k].replace(char, "\\" + char)
+    return " ".join("".join(parts).split())
+
+
+def cell(text: str) -> str:
+    """Text safe in a Markdown table cell: bars escaped everywhere (a bar would split the cell, even
+    in a code span), ``*`` and ``_`` outside code spans (they would start emphasis), lines folded."""
+    return _escape(text, "*_").replace("|", "\\|")
+
+
+def inline(text: str) -> str:
+    """Text safe in running Markdown (not a table): emphasis characters escaped outside code spans."""
+    return _escape(text, "*_")
+
+
+def _anchor(prefix: str) -> str:
+    """The anchor MyST gives the heading ``## prefix`` (lower case, spaces and dots to hyphens)."""
+    return "".join(ch for ch in prefix.lower().replace(" ", "-") if ch.isalnum() or ch in "-_")
 
 
 def _machine() -> str:

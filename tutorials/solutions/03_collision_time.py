@@ -68,6 +68,21 @@ def exercise_2(smoke: bool = True) -> dict:
     return {"points": rows, "curve": [(g, restitution_linear(g)) for g in np.linspace(0, 1, 11)]}
 
 
+def figure_2(result: dict):
+    """The plot the exercise asks for: e(γ_n) of the linear formula, the simulated points on it."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.5), dpi=110)
+    curve = np.array(result["curve"])
+    points = np.array(result["points"])
+    ax.plot(curve[:, 0], curve[:, 1], "-", label="linear formula")
+    ax.plot(points[:, 0], points[:, 1], "o", label="simulated at 0.1 m/s")
+    ax.set(xlabel="γ_n", ylabel="restitution e", title="restitution against the damping")
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
 def exercise_3(smoke: bool = True) -> dict:
     """With tensile=False the damped contact ends when F_n reaches zero, before δ = 0: no pulling back."""
     square = regular_polygon(4, SIDE / np.sqrt(2), np.pi / 4)

@@ -75,6 +75,25 @@ def exercise_2(smoke: bool = True) -> dict:
     return out
 
 
+def figure_2(result: dict, periods: int = 100):
+    """The plot the exercise asks for: the energy error of both integrators against time (the traces
+    of ``exercise_2`` at its smoke length, recomputed: the result keeps only their maxima)."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=110)
+    # Verlet's error oscillates every half period (thin, underneath), Gear's grows steadily (on top)
+    for name, integrator, style in (
+        ("verlet", Verlet(), {"lw": 0.4, "alpha": 0.5}),
+        ("gear6", Gear6(), {"lw": 2}),
+    ):
+        error = np.abs(energy_trace(integrator, 0.1, periods) - 1.0)
+        ax.semilogy(np.arange(error.size) * 0.1 / (2 * np.pi), error + 1e-300, label=name, **style)
+    ax.set(xlabel="time (periods)", ylabel="|E/E₀ − 1|", title="undamped oscillator, ω Δt = 0.1")
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
 def exercise_3(smoke: bool = True) -> dict:
     """Verlet with the force at the half-step velocity v + a dt/2: first order on a damped oscillator."""
     omega, eta = 2 * np.pi, 0.3

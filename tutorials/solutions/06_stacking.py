@@ -24,8 +24,13 @@ def pyramid(mu, rows=3, duration=0.04):
 
 
 def exercise_1(smoke: bool = True) -> dict:
-    """μ = 0.1 (below the 0.29 the frictionless statics needs) and μ = 0.4: the top body's drop / d."""
-    return {mu: pyramid(mu)[1] for mu in (0.1, 0.4)}
+    """μ = 0.1, 0.2 and 0.4: the top body's drop / d.
+
+    0.1 falls and 0.4 stands, but so does 0.2, below the 0.29 of the tutorial's statics: that statics
+    lets only the floor have friction. Here the bodies' contacts have μ too, and their tangential forces
+    hold the bottom row together, so the floor needs less.
+    """
+    return {mu: pyramid(mu)[1] for mu in (0.1, 0.2, 0.4)}
 
 
 def exercise_2(smoke: bool = True) -> dict:

@@ -1,0 +1,162 @@
+"""The documentation's sources, checked without building it (the build, with -W, is CI's): every
+tutorial links to the model, the API, the solutions and the other tutorials; every module of the public
+API has a page; no generated Markdown table has a ragged row; the scene-file reference covers every key
+the parser reads, each with a unit."""
+
+import importlib
+import pkgutil
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+import dempoly
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+TUTORIALS = sorted((ROOT / "tutorials").glob("[01][0-9]_*.py"))
+sys.path.insert(0, str(ROOT / "validation"))
+sys.path.insert(0, str(DOCS / "_ext"))
+sys.path.insert(0, str(ROOT / "tutorials" / "solutions"))
+
+
+@pytest.mark.parametrize("path", TUTORIALS, ids=lambda p: p.stem)
+def test_tutorial_links_to_the_model_the_api_the_solutions_and_the_others(path):
+    text = path.read_text()
+    assert "](../../model.md" in text, "no link to the model page"
+    assert re.search(r"\{py:(class|func|mod|meth|data)\}`~?dempoly", text), "no link into the API"
+    assert "](../../api.md)" in text, "no link to the API reference"
+    assert "](../../solutions.md)" in text, "no link to the solutions"
+    others = set(re.findall(r"\]\((\d\d_\w+)\.py\)", text)) - {path.stem}
+    assert others, "no link to another tutorial"
+    names = {p.stem for p in TUTORIALS}
+    assert others <= names, f"links to tutorials that do not exist: {others - names}"
+
+
+def public_modules() -> list[str]:
+    """Every module of the package but the private ones (a name part starting with _)."""
+    found = ["dempoly"]
+    for info in pkgutil.walk_packages(dempoly.__path__, "dempoly."):
+        if not any(part.startswith("_") for part in info.name.split(".")):
+            found.append(info.name)
+    return found
+
+
+def test_every_public_module_has_an_api_page():
+    listed = set(re.findall(r"^   (dempoly[\w.]*)$", (DOCS / "api.md").read_text(), flags=re.M))
+    missing = sorted(set(public_modules()) - listed)
+    assert not missing, f"modules without an API page (add them to docs/api.md): {missing}"
+    for name in listed:
+        importlib.import_module(name)  # a listed module that is gone would break the build
+
+
+def tables(text: str) -> list[list[str]]:
+    """The Markdown tables in ``text``, each as its lines (outside fenced code)."""
+    found, current, fenced = [], [], False
+    for line in text.splitlines():
+        if line.lstrip().startswith("```"):
+            fenced = not fenced
+        if not fenced and line.lstrip().startswith("|"):
+            current.append(line.strip())
+            continue
+        if current:
+            found.append(current)
+        current = []
+    if current:
+        found.append(current)
+    return found
+
+
+def cells(row: str) -> int:
+    """The number of cells of a table row: bars not escaped by a backslash separate them."""
+    return len(re.split(r"(?<!\\)\|", row.strip()[1:-1] if row.endswith("|") else row.strip()[1:]))
+
+
+def assert_well_formed(text: str, where: str) -> int:
+    """Every table (a block of bar lines whose second line is a separator) has as many cells in each
+    row as in its header; returns how many tables there were."""
+    count = 0
+    for table in tables(text):
+        if len(table) < 2 or not re.fullmatch(r"\|(:?-+:?\|)+", table[1].replace(" ", "")):
+            continue  # a paragraph that starts with |x|, not a table
+        width = cells(table[0])
+        for row in table:
+            assert row.endswith("|") and not row.endswith("\\|"), (where, row)
+            assert cells(row) == width, f"{where}: a ragged row ({cells(row)} cells, header {width}): {row}"
+        count += 1
+    return count
+
+
+def test_the_table_checker_finds_a_ragged_row():
+    good = "| a | b |\n|---|---|\n| 1 | x \\| y |\n"
+    assert assert_well_formed(good, "good") == 1
+    with pytest.raises(AssertionError, match="ragged"):
+        assert_well_formed("| a | b |\n|---|---|\n| 1 | 2 | 3 |\n", "bad")
+
+
+COMMITTED = [
+    *sorted((ROOT / "validation" / "paper").glob("*.md")),
+    *sorted((ROOT / "benchmarks" / "results").glob("*.md")),
+    *sorted(DOCS.glob("*.md")),
+]
+
+
+@pytest.mark.parametrize("path", COMMITTED, ids=lambda p: p.name)
+def test_committed_markdown_tables_are_well_formed(path):
+    assert_well_formed(path.read_text(), path.name)
+
+
+def test_the_validation_report_writes_well_formed_tables(tmp_path):
+    """Values that broke the old report: a bar in a cell, long floats, long containers, formulas."""
+    from dempoly_report import Report
+
+    report = Report(tmp_path, "quick")
+    with report.case("odd.values", setup="F = k*delta^beta, a_n*b_n", theory="|x| < eps*s") as case:
+        case.record(
+            measured={"max |t_sim/t_ode - 1|": 1 / 3, "series": list(range(100))},
+            expected="h2, h3 < h1 | never",
+            tolerance={"max |t_sim/t_ode - 1|": 0.005},
+            passed=True,
+            details={"why": "C*eps*kappa_A", "nested": {"a": [0.1] * 50}},
+        )
+    with report.case("odd.exact") as case:
+        case.record(measured=0.30000000000000004, expected=0.3, tolerance=0.0, passed=False)
+    text = (tmp_path / "report.md").read_text()
+    assert assert_well_formed(text, "report.md") == 2  # the contents and the one prefix
+    row = next(line for line in text.splitlines() if line.startswith("| `odd.values`"))
+    assert ": 0.3333," in row  # 1/3 to the 0.005 tolerance: 4 digits, not 16
+    assert "… and" in row and "…" not in row.replace("… and", "")  # elided by element, not cut
+    assert "k\\*delta" in text and "eps\\*s" in text  # a formula's * is no emphasis
+    assert "0.30000000000000004" in text  # an exact comparison keeps every digit
+    assert "](#odd)" in text  # the contents link to the prefix's section
+
+
+def test_the_solution_tables_are_well_formed():
+    import show
+
+    text = show.table({"a|b": 1 / 3, "rows": [(0.1, 2.0)] * 20, "flag": True, "nested": {"x": "1|2"}})
+    assert assert_well_formed(text, "show.table") == 1
+
+
+def test_the_scene_reference_lists_every_key_with_a_unit(tmp_path):
+    import scene_keys
+
+    found = scene_keys.keys(tmp_path)
+    for table in ("", "scene", "contact", "run", "output"):
+        assert table in found, table
+    for entries in found.values():
+        for key in entries:
+            assert (key.table, key.name) in scene_keys.UNITS, f"no unit for {key.table}.{key.name}"
+    text = scene_keys.markdown(tmp_path)
+    assert_well_formed(text, "scene reference")
+    # the keys the example scenes use are all in it
+    import tomllib
+
+    listed = set(re.findall(r"^\| `(\w+)` \|", text, flags=re.M))
+    for example in sorted((ROOT / "examples").glob("*.toml")):
+        data = tomllib.loads(example.read_text())
+        for table, value in data.items():
+            entries = value if isinstance(value, list) else [value] if isinstance(value, dict) else []
+            for entry in entries:
+                assert set(entry) <= listed, (example.name, table, set(entry) - listed)
