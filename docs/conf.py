@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
@@ -78,6 +79,17 @@ def _copy_in() -> None:
         shutil.rmtree(paper)
     shutil.copytree(ROOT / "validation" / "paper", paper, ignore=shutil.ignore_patterns("heaps", "*.json"))
     _notebooks()
+    # the gallery and the scene-file reference, written from the example scenes and the parser
+    sys.path.insert(0, str(DOCS / "_ext"))
+    import bench_summary
+    import gallery
+    import scene_keys
+
+    (GENERATED / "benchmarks_summary.md").write_text(bench_summary.markdown(results))
+    (GENERATED / "gallery").mkdir(exist_ok=True)
+    (GENERATED / "gallery" / "gallery.md").write_text(gallery.markdown())
+    with tempfile.TemporaryDirectory() as tmp:
+        (GENERATED / "scene_reference.md").write_text(scene_keys.markdown(Path(tmp)))
 
 
 def _notebooks() -> None:
@@ -113,10 +125,12 @@ exclude_patterns = [
     "conf.py",
     "README.md",
     "_generated/validation/report.json",
-    "_generated/benchmarks/*.md",  # included by benchmarks.md
     "_generated/paper/*",  # included by paper.md
     "_generated/notebooks/*",  # downloads, listed by tutorials.md
     "_generated/gallery/*",  # included by gallery.md
+    "_generated/scene_reference.md",  # included by scene_reference.md
+    "_generated/benchmarks_summary.md",  # included by benchmarks.md
+    "_ext",
 ]
 
 # -- API reference ---------------------------------------------------------------------------------------

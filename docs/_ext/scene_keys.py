@@ -100,29 +100,40 @@ DERIVED = {
 }
 
 _FLOOR = '[[walls]]\nshape = "box"\ncenter = [0.0, -1e-3]\nsize = [40e-3, 2e-3]\n'
-_ONE = '[[bodies]]\nsides = 12\nradius = 0.5e-3\nposition = [0.0, 1e-3]\n'
+_ONE = "[[bodies]]\nsides = 12\nradius = 0.5e-3\nposition = [0.0, 1e-3]\n"
 
 # one file per variant: (label, the TOML); the label names the variant in the reference
 VARIANTS = {
     "walls": [
-        ("`shape = \"polygon\"`", '[[walls]]\nshape = "polygon"\nvertices = [[-1, -1], [1, -1], [1, 0]]\n' + _ONE),
-        ("`shape = \"box\"`", _FLOOR + _ONE),
-        ("`shape = \"ring\"`", '[[walls]]\nshape = "ring"\nradius = 8e-3\n' + _ONE),
+        (
+            '`shape = "polygon"`',
+            '[[walls]]\nshape = "polygon"\nvertices = [[-1, -1], [1, -1], [1, 0]]\n' + _ONE,
+        ),
+        ('`shape = "box"`', _FLOOR + _ONE),
+        ('`shape = "ring"`', '[[walls]]\nshape = "ring"\nradius = 8e-3\n' + _ONE),
     ],
     "bodies": [
         ("`single`", _FLOOR + _ONE),
-        ("`single` by `vertices`",
-         _FLOOR + '[[bodies]]\nvertices = [[0, 0], [1e-3, 0], [0, 1e-3]]\nposition = [0.0, 1e-3]\n'),
-        ("`lattice`",
-         _FLOOR + '[[bodies]]\nplacement = "lattice"\nsides = 6\nradius = 0.5e-3\norigin = [0.0, 1e-3]\n'
-         "rows = 2\ncolumns = 2\n"),
-        ("`random`",
-         _FLOOR + '[[bodies]]\nplacement = "random"\nsides = 6\nradius = 0.5e-3\ncount = 2\n'
-         "region = [-5e-3, 0.0, 5e-3, 5e-3]\ninside = {center = [0.0, 0.0], radius = 5e-3}\n"),
-        ("`pour`",
-         _FLOOR + '[[bodies]]\nsides = 6\nradius = 0.5e-3\nposition = [0.0, 1e-3]\nfixed = true\n'
-         '[[bodies]]\nplacement = "pour"\nsides = 6\nradius = 0.5e-3\ncount = 2\nsource = [0.0, 5e-3]\n'
-         "interval = 0.01\n"),
+        (
+            "`single` by `vertices`",
+            _FLOOR + "[[bodies]]\nvertices = [[0, 0], [1e-3, 0], [0, 1e-3]]\nposition = [0.0, 1e-3]\n",
+        ),
+        (
+            "`lattice`",
+            _FLOOR + '[[bodies]]\nplacement = "lattice"\nsides = 6\nradius = 0.5e-3\norigin = [0.0, 1e-3]\n'
+            "rows = 2\ncolumns = 2\n",
+        ),
+        (
+            "`random`",
+            _FLOOR + '[[bodies]]\nplacement = "random"\nsides = 6\nradius = 0.5e-3\ncount = 2\n'
+            "region = [-5e-3, 0.0, 5e-3, 5e-3]\ninside = {center = [0.0, 0.0], radius = 5e-3}\n",
+        ),
+        (
+            "`pour`",
+            _FLOOR + "[[bodies]]\nsides = 6\nradius = 0.5e-3\nposition = [0.0, 1e-3]\nfixed = true\n"
+            '[[bodies]]\nplacement = "pour"\nsides = 6\nradius = 0.5e-3\ncount = 2\nsource = [0.0, 5e-3]\n'
+            "interval = 0.01\n",
+        ),
     ],
 }
 
@@ -173,7 +184,8 @@ def _recording(found: dict):
             return super().number(name, default, required=required, positive=positive, minimum=minimum)
 
         def integer(self, name, default=None, *, required=False, minimum=None):
-            self._note(name, "whole number", default, required, f">= {minimum}" if minimum is not None else "")
+            rule = f">= {minimum}" if minimum is not None else ""
+            self._note(name, "whole number", default, required, rule)
             return super().integer(name, default, required=required, minimum=minimum)
 
         def choice(self, name, choices, default=None, *, required=False):
@@ -215,7 +227,7 @@ def keys(tmp: Path) -> dict[str, list[Key]]:
         path.write_text(_file(_FLOOR + _ONE))
         scenefile.load_scene_file(path)
     contact_defaults = {f.name: f.default for f in dataclasses.fields(ContactParams)}
-    for (where, name), key in found.items():
+    for (_, name), key in found.items():
         table = key.table
         if table == "contact":  # read only when present: its defaults are ContactParams'
             key.kind = {"length": "choice", "tensile": "true or false"}.get(name, "number")
@@ -275,8 +287,11 @@ def markdown(tmp: Path) -> str:
         title = "The top level" if table == "" else f"`[{table}]`"
         lines += [f"## {title}", "", header, "|---|---|---|---|---|"]
         lines += [_row(key) for key in found[table]] + [""]
-    for group, heading in (("walls", "`[[walls]]`"), ("bodies", "`[[bodies]]`"),
-                           ("bodies.inside", "`inside` of a random `[[bodies]]` table")):
+    for group, heading in (
+        ("walls", "`[[walls]]`"),
+        ("bodies", "`[[bodies]]`"),
+        ("bodies.inside", "`inside` of a random `[[bodies]]` table"),
+    ):
         variants = [t for t in found if t.split(" (")[0] == group]
         labels = [t.split(" (", 1)[1][:-1] for t in variants]
         merged: dict[str, tuple[Key, list[str]]] = {}
@@ -288,7 +303,7 @@ def markdown(tmp: Path) -> str:
                     merged[key.name] = (key, entry[1])
         lines += [f"## {heading}", ""]
         if group == "bodies":
-            lines += ["A body's shape is `sides` and `radius` (a regular polygon) or `vertices`, not both.", ""]
+            lines += ["A body's shape is `sides` and `radius` (a regular polygon) or `vertices`.", ""]
         lines += [header[:-1] + "| used with |", "|---|---|---|---|---|---|"]
         for key, used in merged.values():
             lines.append(_row(key, "every table" if len(used) == len(labels) else ", ".join(used)))

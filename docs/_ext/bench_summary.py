@@ -1,0 +1,186 @@
+"""The benchmarks page's results, written from the committed JSON of ``benchmarks/results/`` when the
+documentation is built: one short table per study (medians with their spread), a figure of the pour
+study with its seed spread, and links to each study's full record and raw files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "benchmarks" / "results"
+
+
+def _load(name: str) -> dict:
+    return json.loads((RESULTS / name).read_text())
+
+
+def _record(stem: str, title: str) -> str:
+    raw = [f"{{download}}`{stem}.json <../benchmarks/results/{stem}.json>`"]
+    return f"[{title}](_generated/benchmarks/{stem}.md) (raw: {', '.join(raw)})"
+
+
+def engines() -> list[str]:
+    d = _load("xeon-2core.json")
+    lines = [
+        "| paper-scale h1, 1717 bodies | ms per step (median) | spread | pymunk's time / this |",
+        "|---|---:|---:|---:|",
+    ]
+    for name, m in d["h1"]["methods"].items():
+        ratio = m.get("pymunk_over_this", {})
+        cell = f"{ratio['median']:.2f} ({ratio['min']:.2f}–{ratio['max']:.2f})" if ratio else "—"
+        lines.append(f"| {name} | {m['ms_per_step']:.4g} | ±{100 * m['timing']['spread']:.0f} % | {cell} |")
+    lines += ["", "| overlap of one 12-gon pair | ns (median) | spread |", "|---|---:|---:|"]
+    for name, m in d["overlap"]["methods"].items():
+        lines.append(f"| {name} | {m['ns_per_pair']:.0f} | ±{100 * m['timing']['spread']:.0f} % |")
+    return lines
+
+
+def time_step() -> list[str]:
+    d = _load("heap-dt-xeon-2core.json")
+    chosen = d["chosen"]
+    return [
+        f"**Chosen: dt = t_c/{chosen['k']}.** The reasons, from the study:",
+        "",
+        *[f"- {why}" for why in chosen["why"][:2]],
+        "",
+        "At t_c/10 h1 and every seed of h2 and h3 blew up. For the poured heaps, the shift of the seed mean "
+        "from t_c/20 to the finest step is within what the sampling of the seeds alone gives.",
+    ]
+
+
+def skin() -> list[str]:
+    d = _load("heap-skin-xeon-2core.json")
+    lines = [
+        "| heap | base | skin (mm) | list rebuilds | median CPU (s) | CPU ratio |",
+        "|---|---:|---|---|---|---:|",
+    ]
+    for r in d["rows"]:
+        a, b = r["default"], r["heap"]
+        lines.append(
+            f"| {r['kind']} | {r['base']} | {1e3 * a['skin_m']:.2g} → {1e3 * b['skin_m']:.2g} | "
+            f"{a['rebuilds']} → {b['rebuilds']} | "
+            f"{a['median_cpu_time_s']:.1f} → {b['median_cpu_time_s']:.1f} | "
+            f"{b['median_cpu_time_s'] / a['median_cpu_time_s']:.2f} |"
+        )
+    return lines
+
+
+def pour_rows() -> list[dict]:
+    rows = []
+    for name in ("heap-pour-base30-xeon-2core.json", "heap-pour-base50-xeon-2core.json"):
+        d = _load(name)
+        for r in d["table"]:
+            rows.append({"base": d["base"], **r})
+    return rows
+
+
+def pour() -> list[str]:
+    lines = [
+        "| base | impact speed (m/s) | slope atan(2H/W), mean ± std over seeds | seeds (failed) |",
+        "|---:|---:|---|---|",
+    ]
+    for r in pour_rows():
+        a = r["angle_of_repose_deg"]
+        lines.append(
+            f"| {r['base']} | {r['impact_speed_m_s']:.2f} | {a['mean']:.1f} ± {a['std']:.1f}° | "
+            f"{r['seeds']} ({r['failed']}) |"
+        )
+    return lines
+
+
+def pour_figure(path: Path) -> None:
+    """The slope against the impact speed, with the seeds' standard deviation as error bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
+    for base, marker in ((30, "s"), (50, "o")):
+        rows = [r for r in pour_rows() if r["base"] == base]
+        ax.errorbar(
+            [r["impact_speed_m_s"] for r in rows],
+            [r["angle_of_repose_deg"]["mean"] for r in rows],
+            yerr=[r["angle_of_repose_deg"]["std"] for r in rows],
+            fmt=marker + "-",
+            capsize=4,
+            label=f"h2, base {base} (mean ± std over the seeds)",
+        )
+    ax.axhline(30, color="grey", ls="--", label="h1: 30° by construction")
+    ax.set(xlabel="impact speed (m/s)", ylabel="slope (°)", title="poured heaps: slope against impact speed")
+    ax.legend(fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def markdown(out: Path) -> str:
+    """The results section of the benchmarks page; writes its figure into ``out``."""
+    pour_figure(out / "pour-slope.png")
+    return "\n".join(
+        [
+            "## Engines",
+            "",
+            "On the shared 2-core Xeon VM; medians over repeats, the spread is half the interquartile range.",
+            "",
+            *engines(),
+            "",
+            "```{image} _generated/benchmarks/xeon-2core-scaling.png",
+            ":alt: time per step against the number of bodies for each engine, with the repeats' spread",
+            ":width: 100%",
+            "```",
+            "",
+            "```{image} _generated/benchmarks/xeon-2core-h1.png",
+            ":alt: the paper-scale h1 lattice: time per step of the dempoly engines against pymunk",
+            ":width: 100%",
+            "```",
+            "",
+            "```{image} _generated/benchmarks/xeon-2core-profile.png",
+            ":alt: where the time of one step goes, stage by stage",
+            ":width: 100%",
+            "```",
+            "",
+            f"Full record: {_record('xeon-2core', 'engines on xeon-2core')}, with the "
+            "{download}`log of the full run <../benchmarks/results/xeon-2core-full-run.log>`; earlier: "
+            f"{_record('xeon-2core-d10ad39', 'before the compiled whole-step kernel')}, "
+            f"{_record('vm', 'another VM')}.",
+            "",
+            "## The heaps' time step",
+            "",
+            *time_step(),
+            "",
+            "```{image} _generated/benchmarks/heap-dt-xeon-2core.png",
+            ":alt: the stress error against the cost for each time step, h1, h2 and h3, with the seed spread",
+            ":width: 100%",
+            "```",
+            "",
+            f"Full records: {_record('heap-dt-xeon-2core', 'the default pour')}, "
+            f"{_record('heap-dt-clear40-xeon-2core', '0.88 m/s impact')}, "
+            f"{_record('heap-dt-clear100-xeon-2core', '1.38 m/s impact')}, "
+            f"{_record('heap-dt-base50-clear100-xeon-2core', '1.38 m/s impact at base 50')}.",
+            "",
+            "## The heaps' Verlet skin",
+            "",
+            *skin(),
+            "",
+            "The same heaps bit for bit, a quarter less CPU. Full record: "
+            f"{_record('heap-skin-xeon-2core', 'the skin study')}.",
+            "",
+            "## The poured heaps' slope",
+            "",
+            *pour(),
+            "",
+            "```{image} _generated/benchmarks/pour-slope.png",
+            ":alt: slope of poured heaps h2 against the impact speed, error bars one standard deviation",
+            ":width: 80%",
+            "```",
+            "",
+            "The faster the particles hit, the flatter the heap: the paper's flatter random heaps need a "
+            "faster pour than dempoly's default (see [tutorial 9](_generated/tutorials/09_heaps.py) and the "
+            "[capstone page](paper.md)). Full records: "
+            f"{_record('heap-pour-base50-xeon-2core', 'base 50')}, "
+            f"{_record('heap-pour-base30-xeon-2core', 'base 30')}.",
+            "",
+        ]
+    )
