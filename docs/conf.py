@@ -82,10 +82,12 @@ def _copy_in() -> None:
     # the gallery and the scene-file reference, written from the example scenes and the parser
     sys.path.insert(0, str(DOCS / "_ext"))
     import bench_summary
+    import cli_reference
     import gallery
     import scene_keys
 
     (GENERATED / "benchmarks_summary.md").write_text(bench_summary.markdown(results))
+    (GENERATED / "cli.md").write_text(cli_reference.markdown())
     (GENERATED / "gallery").mkdir(exist_ok=True)
     (GENERATED / "gallery" / "gallery.md").write_text(gallery.markdown())
     with tempfile.TemporaryDirectory() as tmp:
@@ -124,12 +126,13 @@ exclude_patterns = [
     "_build",
     "conf.py",
     "README.md",
-    "_generated/validation/report.json",
+    "_generated/validation/*",  # included by validation.md (not a page of its own)
     "_generated/paper/*",  # included by paper.md
     "_generated/notebooks/*",  # downloads, listed by tutorials.md
     "_generated/gallery/*",  # included by gallery.md
     "_generated/scene_reference.md",  # included by scene_reference.md
     "_generated/benchmarks_summary.md",  # included by benchmarks.md
+    "_generated/cli.md",  # included by cli.md
     "_ext",
 ]
 
