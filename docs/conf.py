@@ -174,8 +174,15 @@ intersphinx_mapping = {
 
 def _plain_bars(app, what, name, obj, options, lines) -> None:
     """Docstrings write norms as |r_i| (plain text, read in a terminal); reST would take |r_i| for a
-    substitution. Escape every bar (no docstring here uses reST line blocks or grid tables)."""
-    lines[:] = [line.replace("|", "\\|") for line in lines]
+    substitution. Escape every bar outside inline literals (no docstring here uses reST line blocks or
+    grid tables); inside ``h1|h2`` a backslash would be printed."""
+    import re
+
+    def escape(line: str) -> str:
+        parts = re.split(r"(``.+?``)", line)
+        return "".join(p if k % 2 else p.replace("|", "\\|") for k, p in enumerate(parts))
+
+    lines[:] = [escape(line) for line in lines]
 
 
 def _public_name(app, env, node, contnode):

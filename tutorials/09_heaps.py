@@ -268,7 +268,8 @@ fig.savefig(OUT / "09_pour.png")
 # ### Exercise 9.1: friction ★★
 #
 # Build h1 at the same base with μ = 0.3 and μ = 0.6. The paper: the stress "did not change noticeably with
-# the friction coefficient". How large is the largest change of $S_{zz}$?
+# the friction coefficient". How large is the largest change of $S_{zz}$? At base 100 the capstone page
+# measured 0.110 of the peak at μ = 0.3, just over its criterion of 0.1: does your smaller heap agree?
 #
 # :::{dropdown} Hint
 # Take `profile().S_zz` for each μ and compare bin by bin with μ = 0, relative to the peak.
