@@ -209,6 +209,8 @@ def heap_cost(
     pour_interval : simulated time between two drops of h2, h3 in s (`HeapParams.pour_interval`);
         needed when ``kinds`` has h2 or h3.
 
+    Notes
+    -----
     h2 and h3 pour about `POURED_PER_BASE2`·base² particles, one per ``pour_interval``; while they
     pour, the heap holds half of them on average. The constants (`BYTES_PER_BODY`,
     `SECONDS_PER_BODY_STEP`, `SECONDS_PER_BODY_BUILD`, `POURED_PER_BASE2`) were measured on the

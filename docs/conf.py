@@ -121,6 +121,7 @@ nb_execution_timeout = 900
 nb_execution_raise_on_error = True  # a failing tutorial (or one of its assertions) fails the build
 nb_execution_show_tb = True
 nb_merge_streams = True
+nb_render_markdown_format = "myst"  # the solutions' tables (glued Markdown) need tables: CommonMark has none
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".py": "myst-nb"}
 exclude_patterns = [
     "_build",
@@ -146,8 +147,9 @@ napoleon_numpy_docstring = True
 napoleon_google_docstring = False
 napoleon_use_rtype = False
 suppress_warnings = ["myst.header"]  # the copied validation report starts its cases at level 2
-# `name` in a docstring is a cross-reference (to dempoly, or through intersphinx), not italics
-default_role = "py:obj"
+# `name` in a docstring is code, not italics; a dotted or CamelCase name (`Simulation.run`, `Scene`) is
+# also a cross-reference (see _name_or_code)
+default_role = "name-or-code"
 # the annotations stay as written (``ArrayLike``, not numpy's long union; a sentinel default by its name)
 autodoc_type_aliases = {"ArrayLike": "numpy.typing.ArrayLike", "NDArray": "numpy.typing.NDArray"}
 autodoc_preserve_defaults = True
@@ -218,7 +220,26 @@ def _public_name(app, env, node, contnode):
     return None
 
 
+def _name_or_code(name, rawtext, text, lineno, inliner, options=None, content=None):
+    """The docstrings' default role: a Python name that can only mean one object (dotted, or a
+    CamelCase class name) becomes a `py:obj` cross-reference, any other word (`velocity`, `dt`, a
+    formula) inline code. A plain word would otherwise link to whichever attribute of that name the
+    domain finds first, or warn that it found several."""
+    import re
+
+    from docutils import nodes
+    from sphinx.domains.python import PythonDomain
+
+    target = text.strip().lstrip("~")
+    if re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)+(\(\))?|[A-Z]\w*[a-z]\w*(\(\))?", target):
+        return PythonDomain.roles["obj"](
+            "py:obj", rawtext, text, lineno, inliner, options or {}, content or []
+        )
+    return [nodes.literal(rawtext, text)], []
+
+
 def setup(app) -> None:
+    app.add_role("name-or-code", _name_or_code)
     app.connect("autodoc-process-docstring", _plain_bars)
     app.connect("missing-reference", _public_name)
 

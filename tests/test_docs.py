@@ -128,7 +128,9 @@ def test_the_validation_report_writes_well_formed_tables(tmp_path):
     assert ": 0.3333," in row  # 1/3 to the 0.005 tolerance: 4 digits, not 16
     assert "… and" in row and "…" not in row.replace("… and", "")  # elided by element, not cut
     assert "k\\*delta" in text and "eps\\*s" in text  # a formula's * is no emphasis
-    assert "0.30000000000000004" in text  # an exact comparison keeps every digit
+    exact = next(line for line in text.splitlines() if line.startswith("| `odd.exact`"))
+    assert "| 0.3 |" in exact  # the table rounds (to 4 digits without a positive tolerance) ...
+    assert "**Measured** 0.30000000000000004" in text  # ... the protocol keeps every digit
     assert "](#odd)" in text  # the contents link to the prefix's section
 
 

@@ -192,24 +192,28 @@ class Report:
             else:
                 d.pop(key, None)
         lines.append(
-            f"**Measured** {inline(fmt(c['measured'], tol, 40))}; **expected** "
-            f"{inline(fmt(c['expected'], tol, 40))}; **tolerance** {inline(fmt(tol, None, 40))}; "
+            f"**Measured** {inline(fmt(c['measured'], EXACT, 40))}; **expected** "
+            f"{inline(fmt(c['expected'], EXACT, 40))}; **tolerance** {inline(fmt(tol, EXACT, 40))}; "
             f"wall time {c['wall_time_s']:.2f} s."
         )
         if d:
             # one line per entry, every digit (a worst example must be reproducible), long lists elided;
             # the complete values are in report.json
             lines += ["", "<details><summary>details</summary>", "", "```"]
-            lines += [f"{key}: {fmt(value, 0, 24)}" for key, value in d.items()]
+            lines += [f"{key}: {fmt(value, EXACT, 24)}" for key, value in d.items()]
             lines += ["```", "", "</details>"]
         for fig in c["figures"]:
             lines += ["", f"![{c['name']}: {Path(fig).stem.replace('_', ' ')}]({fig})"]
         return lines
 
 
+EXACT = object()  # fmt's tolerance for "print every digit"
+
+
 def _digits(value: float, tolerance) -> int:
     """Significant digits that resolve a tenth of the tolerance, whether it is meant absolutely or
-    relative to the value (the larger count of the two); 4 without a numeric tolerance."""
+    relative to the value (the larger count of the two); 4 without a positive numeric tolerance (a
+    tolerance of 0 states an inequality or an identity, whose digits the details and report.json keep)."""
     if not isinstance(tolerance, int | float) or isinstance(tolerance, bool) or not tolerance > 0:
         return 4
     if value == 0 or not math.isfinite(value):
@@ -226,8 +230,8 @@ def fmt(value, tolerance=None, limit: int = 8) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        if tolerance == 0 and value != int(value):
-            return repr(value)  # an exact comparison: every digit counts
+        if tolerance is EXACT:
+            return repr(value)  # every digit (the protocol's measured line, the details)
         return f"{value:.{_digits(value, tolerance)}g}"
     if isinstance(value, str):
         return value
