@@ -197,9 +197,10 @@ def pair_force(
         Overlap area A in m².
     px, py : force point S_ij in m.
     nx, ny : unit normal from i into j.
-    cix, ciy, vix, viy, wi : centre of mass (m), velocity (m/s) and angular velocity (rad/s) of i.
-    cjx, cjy, vjx, vjy, wj : the same for j; for a wall its pivot, velocity and rotation rate (zeros for
-        a wall at rest).
+    cix, ciy, vix, viy, wi : float or ndarray
+        Centre of mass (m), velocity (m/s) and angular velocity (rad/s) of i.
+    cjx, cjy, vjx, vjy, wj : float or ndarray
+        The same for j; for a wall its pivot, velocity and rotation rate (zeros for a wall at rest).
     m_red : reduced mass in kg.
     xi : tangential spring before this step in N (ignored unless ``friction``).
     dt : time step in s.

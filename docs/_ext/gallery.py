@@ -71,28 +71,33 @@ def markdown() -> str:
         name = tomllib.loads(path.read_text()).get("name", path.stem)
         lines += [f"## {name[0].upper() + name[1:]}", "", _description(path), ""]
         picture = MEDIA / f"{path.stem}.png"
+        film = film_name(path)
+        media = f"_static/gallery/{path.stem}{Path(film).suffix}" if film else None
+        lines += ["::::{grid} 1 1 2 2", ""]
         if picture.exists():
             lines += [
-                f"```{{image}} _static/gallery/{picture.name}",
+                ":::{grid-item}",
+                f"```{{figure}} _static/gallery/{picture.name}",
                 f":alt: {name}: the bodies at the end of the run, coloured by pressure, "
                 "with the force network",
-                ":width: 70%",
-                "```",
                 "",
+                "At the end of the run: pressure and force network.",
+                "```",
+                ":::",
             ]
-        film = film_name(path)
-        if film and (MEDIA / f"{path.stem}{Path(film).suffix}").exists():
-            media = f"_static/gallery/{path.stem}{Path(film).suffix}"
+        if media and (ROOT / "docs" / media).exists():
+            lines += [":::{grid-item}"]
             if media.endswith(".mp4"):
                 lines += [
                     "```{raw} html",
-                    f'<video controls loop muted width="70%" src="{media}" aria-label="film of the {name}">'
+                    f'<video controls loop muted width="100%" src="{media}" aria-label="film of the {name}">'
                     "</video>",
                     "```",
-                    "",
                 ]
             else:
-                lines += [f"![film of the {name}]({media})", ""]
+                lines += [f"![film of the {name}]({media})"]
+            lines += ["", "The film, coloured by the `[output] film_field` of the file.", ":::"]
+        lines += ["::::", ""]
         lines += [
             f"`dempoly run examples/{path.name}`",
             "",
