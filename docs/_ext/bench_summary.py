@@ -28,7 +28,7 @@ def engines() -> list[str]:
     ]
     for name, m in d["h1"]["methods"].items():
         ratio = m.get("pymunk_over_this", {})
-        cell = f"{ratio['median']:.2f} ({ratio['min']:.2f}–{ratio['max']:.2f})" if ratio else "—"
+        cell = f"{ratio['median']:.3g} ({ratio['min']:.3g}–{ratio['max']:.3g})" if ratio else "—"
         lines.append(f"| {name} | {m['ms_per_step']:.4g} | ±{100 * m['timing']['spread']:.0f} % | {cell} |")
     lines += ["", "| overlap of one 12-gon pair | ns (median) | spread |", "|---|---:|---:|"]
     for name, m in d["overlap"]["methods"].items():
