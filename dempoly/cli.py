@@ -25,11 +25,12 @@ Fig. 2 (``fig2.png``) and Fig. 3 (``fig3.png``, seeds averaged with their spread
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-from dempoly import checks
+from dempoly import checks, outdir
 from dempoly._version import __version__
 from dempoly.errors import DempolyError
 
@@ -122,23 +123,56 @@ def _heap(args: argparse.Namespace) -> int:
         jobs = heaps.members(params, args.seeds)
         _check_cost(jobs, args.workers, args.out or f"heap-out/{args.kind}", args.resume)
         out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
-        return _relaxed_status(args, [o.summary for o in _run_ensemble(args, jobs, out)])
+        with outdir.lock(out):
+            return _relaxed_status(args, [o.summary for o in _run_ensemble(args, jobs, out)])
     _check_cost([params], 1)
     out = _check_out(Path(args.out or f"heap-out/{args.kind}"))
+    with outdir.lock(out):
+        return _heap_one(args, params, out)
+
+
+def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
+    """One heap into ``out`` (locked): resumed, or a finished one kept, or built; Ctrl-C keeps the
+    checkpoint and says so in one line."""
+    from dempoly import heaps
+    from dempoly.heaps.ensemble import refuse_other
+
     print(
         f"dempoly {__version__} heap {args.kind}: base {params.base}, mu = {params.mu}, "
         f"gamma_n = {params.gamma_n}, seed {params.seed}, engine {params.engine or heaps.default_engine()}",
         flush=True,
     )
     checkpoint = heaps.Checkpoint(out / ".checkpoint", params, every_s=args.checkpoint_every)
-    if args.resume and checkpoint.exists():
-        print(f"resuming from the checkpoint in {checkpoint.folder}", flush=True)
+    if args.resume:
+        status, summary, reason = refuse_other(out, params)
+        if status == "finished":
+            print(f"{out} holds this heap, finished and verified (manifest.json): nothing to build; run "
+                  "without --resume to build it again", flush=True)  # fmt: skip
+            return _relaxed_status(args, [summary])
+        if status == "damaged":
+            print(f"{out}: {reason}: it is built again", flush=True)
+        checkpoint.discard_if_damaged(report=lambda line: print(line, flush=True))
+        if checkpoint.exists():
+            print(f"resuming from the checkpoint in {checkpoint.folder}", flush=True)
+    else:  # a new build: the series and results of an earlier one do not stay beside it
+        outdir.clear_previous(out, also=[out / "vtk"])
     observers = []
     if args.vtk:
         from dempoly.vtk import VTKWriter
 
         observers.append((VTKWriter(out / "vtk"), args.vtk))  # a series as it runs: not staged
-    heap = heaps.build(params, progress=None, checkpoint=checkpoint, resume=args.resume, observers=observers)
+    try:
+        heap = heaps.build(
+            params, progress=None, checkpoint=checkpoint, resume=args.resume, observers=observers
+        )
+    except KeyboardInterrupt:
+        kept = (
+            f"the checkpoint in {checkpoint.folder} is kept; --resume continues from it"
+            if checkpoint.exists()
+            else "no checkpoint was written yet (every --checkpoint-every s): a new build starts afresh"
+        )
+        print(f"dempoly heap: interrupted: {kept}", file=sys.stderr, flush=True)
+        raise SystemExit(130) from None
     paths = heaps.save(heap, out)
     checkpoint.remove()
     print(_describe(heap))
@@ -203,9 +237,9 @@ def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
             checkpoint_every=args.checkpoint_every,
         )  # fmt: skip
     except KeyboardInterrupt:
-        print(f"interrupted: the finished heaps are in {out.resolve()}; --resume continues the others",
-              file=sys.stderr)  # fmt: skip
-        raise SystemExit(130) from None
+        print(f"dempoly: interrupted: the finished heaps are in {out.resolve()}; --resume continues the "
+              "others", file=sys.stderr, flush=True)  # fmt: skip
+        _exit_now(130)
     failed = [o for o in outcomes if not o.ok]
     for o in failed:
         print(f"failed: {o.params.label}:\n{o.error}", file=sys.stderr)
@@ -214,14 +248,31 @@ def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
     return outcomes
 
 
-def _heap_all(args: argparse.Namespace) -> int:
-    from dempoly import heap_plots, heaps
+def _exit_now(status: int) -> None:
+    """End the process at once with ``status``, the output folders' locks released: after a Ctrl-C of
+    an ensemble, dask's and tornado's shutdown would race with the cancelled tasks (a traceback from
+    their event loop once in a few tries); the checkpoints and finished heaps are on disk already."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    outdir.release_all()
+    os._exit(status)
 
-    start = time.perf_counter()
+
+def _heap_all(args: argparse.Namespace) -> int:
+    from dempoly import heaps
+
     h1 = _heap_params(args, "h1")
     jobs = [h1] + [p for kind in ("h2", "h3") for p in heaps.members(_heap_params(args, kind), args.seeds)]
     _check_cost(jobs, args.workers, args.out or "heap-out/all", args.resume)
     out = _check_out(Path(args.out or "heap-out/all"))
+    with outdir.lock(out):
+        return _heap_all_locked(args, jobs, out)
+
+
+def _heap_all_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
+    from dempoly import heap_plots, heaps
+
+    start = time.perf_counter()
     outcomes = _run_ensemble(args, jobs, out)
     group: dict[str, list] = {"h1": [], "h2": [], "h3": []}
     for o in outcomes:
@@ -252,6 +303,13 @@ def _paper(args: argparse.Namespace) -> int:
     if not args.page_only:  # which builds nothing
         _check_cost(jobs, args.workers, args.out, args.resume)
     out = _check_out(Path(args.out))
+    with outdir.lock(out):
+        return _paper_locked(args, jobs, out)
+
+
+def _paper_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
+    from dempoly.heaps import paper
+
     start = time.perf_counter()
     if args.page_only:
         from dempoly.heaps.ensemble import found_outcomes
@@ -267,7 +325,7 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from dempoly import heap_plots, heaps
+    from dempoly import heaps
 
     out = Path(args.out)
     print(
@@ -275,8 +333,15 @@ def _demo(args: argparse.Namespace) -> int:
         f"hexagonal lattice, lowest row fixed, mu = {args.mu} — relaxed under gravity",
         flush=True,
     )
-    heap = heaps.h1(base=args.base, mu=args.mu, engine=args.engine, progress=None)
-    out.mkdir(parents=True, exist_ok=True)
+    with outdir.lock(out):
+        return _demo_locked(
+            args, out, heaps.h1(base=args.base, mu=args.mu, engine=args.engine, progress=None)
+        )
+
+
+def _demo_locked(args: argparse.Namespace, out: Path, heap) -> int:
+    from dempoly import heap_plots
+
     profile = heap.profile()
     picture = heap_plots.save(heap_plots.figure_heap(heap), out / "demo.png")
     stress = heap_plots.save(heap_plots.figure_stress(heap, profile), out / "demo_stress.png")
@@ -455,6 +520,10 @@ def main(argv: list[str] | None = None) -> int:
         args.seeds = 2 if args.kind == "all" else 1
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        # a command that can say what it kept says so itself; any other stops here, in one line
+        print(f"dempoly {args.command}: interrupted (Ctrl-C)", file=sys.stderr, flush=True)
+        return 130
     except DempolyError as e:
         # dempoly's own errors say what is wrong and what to change: one line is the whole message
         if args.debug:

@@ -42,7 +42,7 @@ def _named_errors(fn):
 
 @_named_errors
 def _run(args: argparse.Namespace) -> int:
-    from dempoly.scenefile import load_scene_file, run_scene
+    from dempoly.scenefile import load_scene_file, run_scene, run_steps
 
     spec = load_scene_file(args.scene, args.set)
     moving = sorted(spec.scene.wall_motion)
@@ -50,13 +50,18 @@ def _run(args: argparse.Namespace) -> int:
         f"dempoly run: {spec.name!r} from {spec.source}: {len(spec.scene.bodies)} bodies"
         + (f" (+{sum(p.count for p in spec.pours)} poured)" if spec.pours else "")
         + f", {len(spec.scene.walls)} walls ({len(moving)} moving), dt = {spec.dt:.3g} s, "
-        f"{spec.duration:g} s ({spec.duration / spec.dt:.0f} steps), {spec.integrator}"
+        f"{spec.duration:g} s ({run_steps(spec)} steps), {spec.integrator}"
     )
     if args.check:
         print("dempoly run: the scene file is valid (--check: nothing was run)")
         return 0
     film = "" if args.no_film else args.film
-    result = run_scene(spec, args.out, vtk=args.vtk, film=film, figures=False if args.no_figures else None)
+    out = Path(args.out or spec.output["dir"] or Path("dempoly-out") / Path(spec.source).stem)
+    try:
+        result = run_scene(spec, out, vtk=args.vtk, film=film, figures=False if args.no_figures else None,
+                           resume=args.resume, checkpoint_every=args.checkpoint_every)  # fmt: skip
+    except KeyboardInterrupt:
+        raise SystemExit(_interrupted_run(out)) from None
     s = result.summary
     print(f"dempoly run: {s['steps']} steps on the {s['engine']} engine in {s['wall_time_s']:.1f} s")
     for name, value in s["measures"].items():
@@ -64,6 +69,20 @@ def _run(args: argparse.Namespace) -> int:
     for name, path in result.paths.items():
         print(f"  {name}: {path}")
     return 0
+
+
+def _interrupted_run(out: Path) -> int:
+    """Say in one line what an interrupted ``dempoly run`` kept; the exit status of a Ctrl-C, 130."""
+    from dempoly.io import read_json
+
+    index = out / ".checkpoint" / "checkpoint.json"
+    try:
+        step = read_json(index)["step"]
+        kept = f"its checkpoint at step {step} is in {index.parent}; --resume continues from it"
+    except (DempolyError, KeyError):
+        kept = "no checkpoint was written yet (--checkpoint-every s of wall time): a new run starts afresh"
+    print(f"dempoly run: interrupted: {kept}", file=sys.stderr, flush=True)
+    return 130
 
 
 @_named_errors
@@ -77,6 +96,7 @@ def _animate(args: argparse.Namespace) -> int:
         source = source / "frames.npz"
     frames = load_frames(source)
     out = Path(args.output) if args.output else source.with_name("film.mp4")
+    out.parent.mkdir(parents=True, exist_ok=True)
     began = time.perf_counter()
     render_film(frames, out, field=args.field, fps=args.fps, forces=not args.no_forces, title=args.title)
     took = time.perf_counter() - began
@@ -88,6 +108,7 @@ def _animate(args: argparse.Namespace) -> int:
 
 @_named_errors
 def _vtk(args: argparse.Namespace) -> int:
+    from dempoly import outdir
     from dempoly.simulation import Simulation
     from dempoly.vtk import VTKWriter
 
@@ -96,9 +117,23 @@ def _vtk(args: argparse.Namespace) -> int:
         raise InvalidParameterError(
             f"{state}: no such state file (dempoly heap and dempoly run write state.npz)"
         )
-    out = Path(args.output) if args.output else state.with_name("vtk")
+    # a folder of its own: the run's vtk/ beside the state is the run's series and is never replaced
+    out = Path(args.output) if args.output else state.with_name(f"{state.stem}-vtk")
+    if out.exists() and not out.is_dir():
+        raise InvalidParameterError(f"-o {out}: is a file, not a folder; give a folder for the VTK files")
     sim = Simulation.load(state, engine="numpy")
-    VTKWriter(out)(sim)
+    with outdir.lock(out):
+        owner = outdir.verify(out, "vtk", result_files=("particles.pvd",))
+        if owner.status in ("damaged", "other") and (out / "particles.pvd").exists():
+            raise InvalidParameterError(
+                f"-o {out}: it holds another ParaView series (of a run or a heap: {owner.reason}); "
+                "dempoly vtk never replaces it: give a new folder with -o"
+            )
+        outdir.clear_previous(out)
+        VTKWriter(out)(sim)
+        written = [out / f"{kind}{suffix}" for kind in ("particles", "contacts", "walls")
+                   for suffix in ("_00000.vtu", ".pvd")]  # fmt: skip
+        outdir.write_manifest(out, written, "vtk", str(state.resolve()))
     print(f"dempoly vtk: t = {sim.time:.6g} s, {len(sim.scene.bodies)} bodies, to {out / 'particles.pvd'}")
     return 0
 
@@ -131,6 +166,7 @@ def _reference_cases(args: argparse.Namespace) -> int:
 
 def register(sub) -> None:
     """Add ``run``, ``animate``, ``vtk`` and ``reference`` to the ``dempoly`` command's subparsers."""
+    from dempoly.checks import real_number_arg
     from dempoly.film import FIELDS
 
     run = sub.add_parser(
@@ -157,6 +193,16 @@ def register(sub) -> None:
     run.add_argument("--no-film", action="store_true", help="no film, whatever the file says")
     run.add_argument("--no-figures", action="store_true", help="no figures")
     run.add_argument("--check", action="store_true", help="only check the scene file")
+    run.add_argument(
+        "--resume", action="store_true", help="continue from the checkpoint in the output folder"
+    )
+    run.add_argument(
+        "--checkpoint-every",
+        type=real_number_arg("--checkpoint-every", minimum=0.0),
+        default=300.0,
+        metavar="SECONDS",
+        help="wall-clock seconds between checkpoints (default 300)",
+    )
     run.set_defaults(func=_run)
 
     animate = sub.add_parser(
@@ -174,7 +220,9 @@ def register(sub) -> None:
 
     vtk = sub.add_parser("vtk", help="write a saved simulation (state.npz) as a VTK frame for ParaView")
     vtk.add_argument("state", help="state.npz of dempoly heap or dempoly run")
-    vtk.add_argument("-o", "--output", default=None, help="output folder (default: vtk/ beside the state)")
+    vtk.add_argument(
+        "-o", "--output", default=None, help="output folder (default: STATE-vtk/ beside the state)"
+    )
     vtk.set_defaults(func=_vtk)
 
     reference = sub.add_parser(

@@ -94,3 +94,22 @@ class InitialOverlapWarning(UserWarning):
 
 class SceneChangedWarning(UserWarning):
     """The scene given to a simulation was changed after the simulation copied it: the change is not run."""
+
+
+class OutputFolderError(DempolyError, RuntimeError):
+    """An output folder cannot be used as asked: another run holds it, its finished result is of other
+    parameters, or it holds the files of another command (the message says which and what to do)."""
+
+
+class OutputLockedError(OutputFolderError):
+    """Another dempoly process is writing into the same output folder (the message names it).
+
+    Attributes
+    ----------
+    holder : dict
+        What the lock file says of its holder: ``pid``, ``host``, ``command``, ``started``.
+    """
+
+    def __init__(self, message: str, holder: dict) -> None:
+        super().__init__(message)
+        self.holder = dict(holder)

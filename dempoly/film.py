@@ -4,8 +4,9 @@ Two steps, so that a long run is recorded cheaply and rendered once, or again wi
 
 1. `FrameRecorder` is an observer (``sim.add_observer(FrameRecorder(), every=200)``) that keeps, per
    frame, the time, the bodies' coordinates and speeds, their pressure, the contacts (centres, force
-   points, F_n) and the walls where they are. `FrameRecorder.save` writes them to one ``.npz`` (plain
-   arrays, no pickle); `load_frames` reads it back.
+   points, F_n) and the walls where they are. `FrameRecorder.save` writes them to one versioned
+   ``.npz`` (`dempoly.io`: plain arrays, no pickle, a JSON header); `load_frames` reads it back and
+   raises `StateFileError` for any file it cannot read as written.
 2. `render_film` draws each frame with matplotlib — bodies coloured by a field (``speed`` m/s,
    ``pressure`` Pa compression positive, ``omega`` rad/s, or ``none``) on a colour scale fixed for the
    whole film, the force network as lines of width ∝ F_n, the walls, the time on each frame — and
@@ -18,6 +19,7 @@ renders a film when its scene file asks for one. Install with ``pip install 'dem
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +27,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from dempoly.errors import InvalidParameterError, MissingDependencyError
+from dempoly.errors import InvalidParameterError, MissingDependencyError, StateFileError
+from dempoly.io import ArraySpec, atomic_save_npz, check_members, read_npz
+from dempoly.outdir import file_mode
 from dempoly.stress import particle_stress
 
 __all__ = ["FIELDS", "FrameRecorder", "Frames", "load_frames", "render_film"]
@@ -38,6 +42,7 @@ FIELDS = {
     "none": "",
 }
 SUFFIXES = (".mp4", ".gif")
+FRAMES_FORMAT = "dempoly-frames"
 _PER_FRAME = ("q", "speed", "omega", "pressure", "contact_start", "contact_end", "fn", "walls")
 
 
@@ -107,32 +112,80 @@ class FrameRecorder:
         f.walls.append(padded)
 
     def save(self, path: str | Path) -> Path:
-        """Write the frames to ``path`` (.npz)."""
+        """Write the frames to ``path``: a versioned, compressed ``.npz`` (`dempoly.io`, format
+        ``"dempoly-frames"``), atomically."""
         f = self.frames
         if f is None or not len(f):
             raise InvalidParameterError("no frames were recorded: attach the FrameRecorder to a run first")
         arrays = {"vertices": f.vertices, "counts": f.counts, "fixed": f.fixed, "wall_counts": f.wall_counts,
-                  "times": np.array(f.times)}  # fmt: skip
+                  "times": np.array(f.times, dtype=float)}  # fmt: skip
         for k in range(len(f)):
             for name in _PER_FRAME:
                 arrays[f"{name}_{k:05d}"] = getattr(f, name)[k]
-        path = Path(path)
-        with path.open("wb") as out:
-            np.savez_compressed(out, **arrays)
-        return path
+        return atomic_save_npz(path, arrays, {"frames": len(f)}, kind=FRAMES_FORMAT, compress=True)
+
+
+# What each member of a frames file must be (`dempoly.io.ArraySpec`); per frame k, members name_kkkkk.
+_CONSTANTS = {
+    "vertices": ArraySpec("f", ("N", None, 2), finite=True),
+    "counts": ArraySpec("i", ("N",)),
+    "fixed": ArraySpec("b", ("N",)),
+    "wall_counts": ArraySpec("i", ("W",)),
+    "times": ArraySpec("f", ("T",), finite=True),
+}
+_FRAME_SPECS = {
+    "q": ArraySpec("f", ("n", 3), finite=True),
+    "speed": ArraySpec("f", ("n",), finite=True),
+    "omega": ArraySpec("f", ("n",), finite=True),
+    "pressure": ArraySpec("f", ("n",), finite=True),
+    "contact_start": ArraySpec("f", ("K", 2), finite=True),
+    "contact_end": ArraySpec("f", ("K", 2), finite=True),
+    "fn": ArraySpec("f", ("K",), finite=True),
+    "walls": ArraySpec("f", ("W", None, 2), finite=True),
+}
 
 
 def load_frames(path: str | Path) -> Frames:
-    """Frames written by `FrameRecorder.save`."""
+    """Frames written by `FrameRecorder.save`, every member checked.
+
+    Raises
+    ------
+    InvalidParameterError
+        There is no such file.
+    StateFileError
+        The file cannot be read back as written: not a dempoly frames file, truncated or corrupted,
+        a frame missing, non-finite values, times that do not increase (the message says which).
+    """
     path = Path(path)
     if not path.is_file():
         raise InvalidParameterError(f"{path}: no such frames file (dempoly run writes frames.npz)")
-    with np.load(path, allow_pickle=False) as z:
-        if "times" not in z.files:
-            raise InvalidParameterError(f"{path} is not a dempoly frames file (it has no 'times')")
-        n = len(z["times"])
-        per = {name: [z[f"{name}_{k:05d}"] for k in range(n)] for name in _PER_FRAME}
-        return Frames(z["vertices"], z["counts"], z["fixed"], z["wall_counts"], list(z["times"]), **per)
+    header, z = read_npz(path, FRAMES_FORMAT)
+    n = header.get("frames")
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise StateFileError(path, f"header field 'frames' is {n!r}, not a count of frames >= 1")
+    per_frame = {f"{name}_{k:05d}": spec for k in range(n) for name, spec in _FRAME_SPECS.items()}
+    check_members(path, {k: v for k, v in z.items() if k in _CONSTANTS}, _CONSTANTS, {})
+    missing = sorted(set(per_frame) - set(z))
+    if missing:
+        raise StateFileError(path, f"{len(missing)} frame member(s) are missing, e.g. {missing[0]!r}")
+    extra = sorted(set(z) - set(per_frame) - set(_CONSTANTS))
+    if extra:
+        raise StateFileError(path, f"it has members {extra[:3]} that a frames file does not have")
+    times = z["times"]
+    if len(times) != n:
+        raise StateFileError(path, f"it has {len(times)} times for {n} frames")
+    if n > 1 and not np.all(np.diff(times) > 0):
+        k = int(np.flatnonzero(~(np.diff(times) > 0))[0])
+        raise StateFileError(path, f"its times do not increase: frame {k + 1} at {times[k + 1]!r} s follows "
+                                   f"{times[k]!r} s")  # fmt: skip
+    n_bodies = len(z["counts"])
+    for k in range(n):
+        members = {f"{name}_{k:05d}": spec for name, spec in _FRAME_SPECS.items()}
+        check_members(path, {m: z[m] for m in members}, members, {})
+        if len(z[f"q_{k:05d}"]) > n_bodies or len(z[f"walls_{k:05d}"]) != len(z["wall_counts"]):
+            raise StateFileError(path, f"frame {k} has more bodies or other walls than the file's constants")
+    per = {name: [z[f"{name}_{k:05d}"] for k in range(n)] for name in _PER_FRAME}
+    return Frames(z["vertices"], z["counts"], z["fixed"], z["wall_counts"], [float(t) for t in times], **per)
 
 
 def _writer(path: Path, fps: float):
@@ -190,6 +243,23 @@ def render_film(
         raise InvalidParameterError(f"film fps must be > 0, got {fps!r}")
     if not len(frames):
         raise InvalidParameterError("the film has no frames")
+    if not path.parent.is_dir():
+        raise InvalidParameterError(
+            f"film {path}: the folder {str(path.parent)!r} does not exist: create it first"
+        )
+    if path.is_dir():
+        raise InvalidParameterError(f"film {path}: it is a folder; give a file name ending in .mp4 or .gif")
+    # rendered under a temporary name and moved into place: an interrupted render leaves no half film
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        return _render(frames, path, partial, field, fps, forces, title, progress)
+    except OSError as e:  # a full disk
+        raise StateFileError(path, f"{e.strerror or e}", "write") from e
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def _render(frames, path: Path, partial: Path, field, fps, forces, title, progress) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -197,7 +267,7 @@ def render_film(
     from matplotlib.collections import LineCollection, PolyCollection
     from tqdm import tqdm
 
-    writer = _writer(path, fps)
+    writer = _writer(partial, fps)
     mm = 1e3
     polygons = [_bodies(frames, k) for k in range(len(frames))]
     every = np.concatenate(
@@ -263,6 +333,9 @@ def render_film(
             ax.set_title(f"{head}t = {frames.times[k] * 1e3:9.3f} ms", family="monospace")
             fig.canvas.draw()
             writer.append_data(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        writer.close()
+        os.chmod(partial, file_mode())
+        os.replace(partial, path)
     finally:
         writer.close()
         plt.close(fig)

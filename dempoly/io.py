@@ -15,7 +15,10 @@ CRC-32 of every member is verified as it is read, so a flipped byte in the data 
 
 Writes are atomic: the file is written to a temporary file in the same folder, flushed to disk and
 then moved over the target with `os.replace`, so that a crash or a full disk leaves either the old
-file or the new one, never half of one.
+file or the new one, never half of one. The file gets the mode of any new file under the umask
+(`dempoly.outdir.file_mode`), not the temporary file's private 0600. An ``.npz`` file is the same bytes
+for the same arrays and header: its zip entries carry a fixed date, so that a resumed run's files can
+be compared with an uninterrupted run's byte for byte.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import json
 import math
 import os
 import tempfile
+import zipfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from dempoly._version import __version__
 from dempoly.errors import StateFileError
+from dempoly.outdir import file_mode
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -42,8 +47,10 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "atomic_save_npz",
+    "npz_bytes",
     "write_json",
     "read_npz",
+    "check_members",
     "read_json",
     "finite_number",
 ]
@@ -52,6 +59,13 @@ __all__ = [
 # removed or changes meaning; a reader refuses other versions by name rather than misreading them.
 SCHEMA_VERSION = 1
 STATE_FORMAT = "dempoly-state"
+
+# What each format is, for a message when a file of one kind is given where another is read.
+_KINDS = {
+    STATE_FORMAT: "a saved simulation, the state.npz of dempoly run or dempoly heap",
+    "dempoly-frames": "the recorded frames of a film, frames.npz of dempoly run: dempoly animate reads it",
+    "dempoly-manifest": "the manifest of an output folder",
+}
 
 _ZIP_MAGIC = b"PK\x03\x04"
 _NPY_MAGIC = b"\x93NUMPY"
@@ -101,6 +115,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
         # same folder as the target: os.replace is atomic only within one file system
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), file_mode())
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
@@ -124,8 +139,27 @@ def _header_json(header: Mapping) -> str:
     return json.dumps(dict(header), sort_keys=True)
 
 
+def npz_bytes(members: Mapping[str, NDArray], compress: bool = False) -> bytes:
+    """The bytes of an ``.npz`` of ``members`` (as `numpy.savez` writes, or `numpy.savez_compressed`
+    with ``compress``), each zip entry dated 1980-01-01: the same arrays give the same bytes."""
+    buffer = _io.BytesIO()
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(buffer, "w", compression=method, allowZip64=True) as z:
+        for name, a in members.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = method
+            info.external_attr = 0o644 << 16
+            with z.open(info, "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
+    return buffer.getvalue()
+
+
 def atomic_save_npz(
-    path: str | Path, arrays: Mapping[str, ArrayLike], header: Mapping, kind: str = STATE_FORMAT
+    path: str | Path,
+    arrays: Mapping[str, ArrayLike],
+    header: Mapping,
+    kind: str = STATE_FORMAT,
+    compress: bool = False,
 ) -> Path:
     """Write ``arrays`` and a JSON ``header`` to a versioned ``.npz`` file, atomically.
 
@@ -136,6 +170,7 @@ def atomic_save_npz(
     header : JSON-serializable; ``format`` (= ``kind``), ``schema_version`` and ``dempoly_version``
         are added.
     kind : the ``format`` recorded in the header, checked by `read_npz`.
+    compress : deflate the members (frames of a film compress well; states hardly).
 
     Returns the path written.
     """
@@ -148,9 +183,8 @@ def atomic_save_npz(
             raise ValueError(f"member {name!r} is an object array; dempoly files hold plain arrays only")
         members[name] = a
     full = {**header, "format": kind, "schema_version": SCHEMA_VERSION, "dempoly_version": __version__}
-    buffer = _io.BytesIO()
-    np.savez(buffer, header=np.array(_header_json(full)), **members)
-    return atomic_write_bytes(path, buffer.getvalue())
+    data = npz_bytes({"header": np.array(_header_json(full)), **members}, compress=compress)
+    return atomic_write_bytes(path, data)
 
 
 def write_json(path: str | Path, data: Mapping, kind: str | None = None) -> Path:
@@ -166,7 +200,12 @@ def _check_version(path: Path, header: Mapping, kind: str | None, version: int) 
     if kind is not None and header.get("format") != kind:
         found = header.get("format")
         what = "no format" if found is None else f"format {found!r}"
-        raise _fail(path, f"it has {what}, not {kind!r}: it is not a file of that kind")
+        what_it_is = _KINDS.get(found, "")
+        raise _fail(
+            path,
+            f"it has {what}, not {kind!r}: it is not a file of that kind"
+            + (f" ({what_it_is})" if what_it_is else ""),
+        )
     wrote = header.get("dempoly_version", "an unknown version")
     if "schema_version" not in header:
         raise _fail(
@@ -245,7 +284,11 @@ def read_npz(
     except Exception as e:
         raise _fail(path, f"it is truncated or corrupted ({type(e).__name__}: {e})") from e
     if "header" not in arrays:
-        raise _fail(path, "it has no 'header' member: it was not written by dempoly")
+        raise _fail(
+            path,
+            "it has no 'header' member: it was not written by dempoly, or by a dempoly from before its "
+            "files carried a header; re-create it with this version",
+        )
     raw = arrays.pop("header")
     if raw.dtype.kind != "U" or raw.shape != ():
         raise _fail(path, f"its header is a {raw.dtype} array of shape {raw.shape}, not JSON text")
@@ -257,13 +300,16 @@ def read_npz(
         raise _fail(path, f"its header is a JSON {type(header).__name__}, not an object")
     _check_version(path, header, kind, version)
     if required is not None:
-        _check_members(path, arrays, required, optional or {})
+        check_members(path, arrays, required, optional or {})
     return header, arrays
 
 
-def _check_members(
+def check_members(
     path: Path, arrays: Mapping[str, NDArray], required: Mapping[str, ArraySpec], optional: Mapping
 ) -> None:
+    """Check ``arrays`` (of the file ``path``) against their `ArraySpec`: the ``required`` are present,
+    nothing else but the ``optional``; dtype kinds, shapes (named dimensions agree), finite values.
+    Raises StateFileError naming the member."""
     missing = sorted(set(required) - set(arrays))
     if missing:
         raise _fail(path, f"members {missing} are missing")

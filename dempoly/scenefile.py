@@ -602,6 +602,11 @@ def _measure(spec: SceneSpec, sim, start: NDArray) -> dict[str, float]:
     return values
 
 
+def run_steps(spec: SceneSpec) -> int:
+    """The steps a run of ``spec`` takes: its duration over dt, rounded up (at least one)."""
+    return max(1, math.ceil(spec.duration / spec.dt - 1e-9))
+
+
 def run_scene(
     spec: SceneSpec,
     out: str | Path | None = None,
@@ -610,29 +615,96 @@ def run_scene(
     film: str | None = None,
     figures: bool | None = None,
     progress: bool | None = None,
+    resume: bool = False,
+    checkpoint_every: float | None = None,
+    report=print,
 ) -> RunResult:
     """Run a checked scene file and write its outputs to ``out`` (default: [output] dir, else
-    ``dempoly-out/<file name>``). ``vtk``, ``film``, ``figures`` override the file's [output]."""
-    from dempoly.film import FrameRecorder, render_film
-    from dempoly.simulation import Simulation
+    ``dempoly-out/<file name>``). ``vtk``, ``film``, ``figures`` override the file's [output].
+
+    The folder is locked while the run writes into it (`dempoly.outdir.lock`) and its outputs are
+    listed in ``manifest.json`` when they are all written. Checkpoints go to ``out/.checkpoint`` every
+    ``checkpoint_every`` s of wall time (`dempoly.run_checkpoint`); with ``resume`` the run continues
+    from one bit-identically, a finished and verified result of the same scene is kept as it is, and
+    one of another scene is refused (`OutputFolderError`). Without ``resume`` the outputs an earlier
+    run listed in its manifest (frames, film, VTK series) are removed first. ``report`` is called with
+    a line for what the folder held."""
+    from dempoly import outdir
 
     o = dict(spec.output)
     for key, value in (("vtk", vtk), ("film", film), ("figures", figures)):
         if value is not None:
             o[key] = value
     out = Path(out or o["dir"] or Path("dempoly-out") / Path(spec.source).stem)
+    with outdir.lock(out):
+        return _run_locked(spec, out, o, progress, resume, checkpoint_every, report)
+
+
+def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> RunResult:
+    from dempoly import outdir
+    from dempoly import run_checkpoint as rc
+    from dempoly.errors import OutputFolderError
+    from dempoly.film import FrameRecorder, render_film
+    from dempoly.io import atomic_write_text, read_json
+    from dempoly.simulation import Simulation
+
+    identity = rc.scene_identity(spec.raw)
+    every_s = rc.CHECKPOINT_EVERY_S if checkpoint_every is None else checkpoint_every
+    checkpoint = rc.RunCheckpoint(out / ".checkpoint", identity, every_s=every_s)
+    resumed = None
+    if resume:
+        verdict = outdir.verify(
+            out, "run", identity, result_files=("summary.json", "state.npz", "frames.npz")
+        )
+        if verdict.status == "other":
+            raise OutputFolderError(
+                f"{out}: {verdict.reason}. --resume never replaces a finished run of another scene: give "
+                "another --out, or run without --resume to run it anew"
+            )
+        if verdict.finished:
+            report(f"{out} holds this scene's finished run, verified (manifest.json): nothing to run")
+            summary = read_json(out / "summary.json")
+            paths = {Path(rel).stem: out / rel for rel in verdict.manifest["files"] if "/" not in rel}
+            return RunResult(Simulation.load(out / "state.npz"), summary, paths, summary.get("series", {}))
+        if verdict.status == "damaged":
+            report(f"{out}: {verdict.reason}: it is run again")
+        if checkpoint.exists():
+            problem = checkpoint.problem()
+            if problem is None:
+                resumed = checkpoint.load(engine=spec.engine)
+                report(f"resuming from the checkpoint at step {checkpoint.step} in {checkpoint.folder}")
+            else:
+                report(f"the checkpoint in {checkpoint.folder} is damaged ({problem}): the run starts again")
+                checkpoint.remove()
+    if resumed is None:  # a new run: no stale output of an earlier one stays beside it
+        outdir.clear_previous(out, also=[out / "vtk"])
+        checkpoint.remove()
     out.mkdir(parents=True, exist_ok=True)
     writer = None
     if o["vtk"]:
         from dempoly.vtk import VTKWriter
 
         writer = VTKWriter(out / "vtk")  # fails now, with the install hint, if meshio is missing
-    sim = Simulation(spec.scene, spec.dt, spec.integrator, engine=spec.engine, skin=spec.output["skin"])
-    steps = max(1, math.ceil(spec.duration / spec.dt - 1e-9))
+    steps = run_steps(spec)
     every = max(1, steps // o["frames"])
     recorder = FrameRecorder()
-    start = sim.state.position.copy()
-    series: dict[str, list[float]] = {"time": []}
+    rng = np.random.default_rng(spec.seed + 1) if spec.pours else None
+    if resumed is None:
+        sim = Simulation(spec.scene, spec.dt, spec.integrator, engine=spec.engine, skin=spec.output["skin"])
+        start = sim.state.position.copy()
+        series: dict[str, list[float]] = {"time": []}
+        wall_before = 0.0
+    else:
+        sim, recorder.frames, extra = resumed
+        start = np.array(extra["start"], dtype=float).reshape(-1, 2)
+        series = extra["series"]
+        wall_before = extra["wall_s"]
+        for p, added in zip(spec.pours, extra["pours"], strict=True):
+            p.added = added
+        if rng is not None:
+            rc.restore_rng(rng, extra["rng"])
+        if writer is not None:
+            writer.frames = [tuple(f) for f in extra["vtk_frames"]]
 
     def snapshot(s) -> None:
         recorder(s)
@@ -642,15 +714,27 @@ def run_scene(
         for k, v in _measure(spec, s, start).items():
             series.setdefault(k, []).append(v)
 
-    observers = [(snapshot, every)]
+    def save_checkpoint(s) -> None:
+        if checkpoint.due():
+            extra = {"series": series, "start": start.tolist(), "pours": [p.added for p in spec.pours],
+                     "rng": rc.rng_state(rng) if rng is not None else None,
+                     "wall_s": wall_before + s.wall_time,
+                     "vtk_frames": [list(f) for f in writer.frames] if writer else []}  # fmt: skip
+            checkpoint.save(s, recorder, extra)
+
+    # the checkpoint last: it is taken once every observer of its step has been called
+    observers = [(snapshot, every), (save_checkpoint, every)]
     if spec.pours:
-        pour = _pour_observer(spec, np.random.default_rng(spec.seed + 1))
-        pour(sim)  # the first body of a pour comes at t = 0
+        pour = _pour_observer(spec, rng)
+        if resumed is None:
+            pour(sim)  # the first body of a pour comes at t = 0
         observers.insert(0, (pour, max(1, round(min(p.interval for p in spec.pours) / spec.dt))))
-    snapshot(sim)
-    began = time.perf_counter()
-    sim.run(steps=steps, observers=observers, progress=progress)
-    wall = time.perf_counter() - began
+    if resumed is None:
+        snapshot(sim)
+    sim.run(steps=steps - sim.state.step, observers=observers, progress=progress)
+    if sim.state.step % every:  # the series end with the final state
+        snapshot(sim)
+    wall = wall_before + sim.wall_time
     paths = {"state": sim.save(out / "state.npz"), "frames": recorder.save(out / "frames.npz")}
     measures = _measure(spec, sim, start)
     summary = {
@@ -682,8 +766,13 @@ def run_scene(
     if o["figures"]:
         paths.update(_figures(sim, spec, series, out))
     path = out / "summary.json"
-    path.write_text(json.dumps(summary, indent=2, default=_plain))
+    atomic_write_text(path, json.dumps(summary, indent=2, default=_plain))
     paths["summary"] = path
+    files = [p for name, p in paths.items() if name != "vtk"]
+    if writer is not None:
+        files += sorted((out / "vtk").glob("*_[0-9]*.vtu")) + sorted((out / "vtk").glob("*.pvd"))
+    outdir.write_manifest(out, files, "run", identity)
+    checkpoint.remove()
     return RunResult(sim, summary, paths, series)
 
 

@@ -16,24 +16,25 @@ animations (File → Open ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``):
 - ``walls_NNNNN.vtu``: one polygon per wall where it is at that time (kinematic walls move), with
   ``wall``, ``moving`` (0/1), ``velocity`` (of its pivot, m/s) and ``omega`` (rad/s).
 
-Each ``.pvd`` is rewritten after every frame (write to a temporary file, then rename), so a run that
-stops early leaves a series that opens. The files are written by meshio, a maintained pure-Python
-writer (a few hundred kB with its dependencies; VTK's own Python package is over 500 MB, too heavy for
-an optional output). Polygons of different vertex counts go into separate cell blocks, so cells are
-not in body order in general: the ``body`` and ``wall`` arrays say which is which. Install with
-``pip install 'dempoly[vtk]'``.
+Each ``.pvd`` is rewritten after every frame (write to a temporary file, then rename,
+`dempoly.io.atomic_write_text`), so a run that stops early leaves a series that opens. A write that
+fails (a full disk) raises `StateFileError` naming the file. The files are written by meshio, a
+maintained pure-Python writer (a few hundred kB with its dependencies; VTK's own Python package is
+over 500 MB, too heavy for an optional output). Polygons of different vertex counts go into separate
+cell blocks, so cells are not in body order in general: the ``body`` and ``wall`` arrays say which is
+which. Install with ``pip install 'dempoly[vtk]'``.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dempoly.errors import MissingDependencyError
+from dempoly.errors import MissingDependencyError, StateFileError
+from dempoly.io import atomic_write_text
 from dempoly.stress import particle_stress
 
 __all__ = ["VTKWriter", "require_meshio"]
@@ -104,7 +105,10 @@ class VTKWriter:
 
     def _write(self, path: Path, points, cells, cell_data) -> None:
         mesh = self.meshio.Mesh(points, cells, cell_data=cell_data)
-        self.meshio.write(path, mesh, file_format="vtu", binary=True, compression="zlib")
+        try:
+            self.meshio.write(path, mesh, file_format="vtu", binary=True, compression="zlib")
+        except OSError as e:  # a full disk, a folder removed under the run
+            raise StateFileError(path, f"{e.strerror or e}", "write") from e
 
     def _particles(self, sim, path: Path) -> None:
         m = sim.model
@@ -168,7 +172,5 @@ class VTKWriter:
             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
             f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n"
         )
-        path = self.out / f"{kind}.pvd"
-        partial = path.with_suffix(".pvd.part")
-        partial.write_text(text)
-        os.replace(partial, path)  # a reader never sees half a collection
+        # written atomically: a reader never sees half a collection
+        atomic_write_text(self.out / f"{kind}.pvd", text)

@@ -91,7 +91,7 @@ def test_unknown_heap_kind_is_refused():
 
 
 def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
-    from dempoly import checks
+    from dempoly import checks, outdir
     from dempoly.cli import _check_cost
     from dempoly.heaps import HeapParams
 
@@ -100,6 +100,8 @@ def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
     finished.mkdir()
     (finished / "summary.json").write_text(json.dumps({"parameters": h2.to_dict()}))
     (finished / "state.npz").write_bytes(b"")
+    # finished: its manifest lists its files as they are (without one, --resume builds it again)
+    outdir.write_manifest(finished, [finished / "summary.json", finished / "state.npz"], "heap")
 
     def announced(resume: bool) -> str:
         _check_cost([h2, h3], 1, str(tmp_path), resume)
@@ -109,8 +111,11 @@ def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
     only_h3 = checks.heap_cost(["h3"], 100, h3.time_step(), h3.relax_time_cap(), 1, h3.pour_interval())
     assert announced(resume=False) == both.describe()
     assert announced(resume=True) == only_h3.describe()
-    # a heap of another parameter set in the folder is not this job's: it is built, and counted
+    # a heap of another parameter set in the folder is not this job's: it is counted (and refused by the
+    # run: --resume never replaces it), and so is one whose files changed after its manifest was written
     (finished / "summary.json").write_text(json.dumps({"parameters": h2.replace(mu=0.3).to_dict()}))
+    assert announced(resume=True) == both.describe()
+    outdir.write_manifest(finished, [finished / "summary.json", finished / "state.npz"], "heap")
     assert announced(resume=True) == both.describe()
 
 

@@ -79,10 +79,11 @@ def test_a_saved_state_becomes_a_vtk_frame_from_the_cli(tmp_path, capsys):
     sim = Simulation(moving_wall_scene(), 2e-6, engine="numpy").run(steps=50)
     sim.save(tmp_path / "state.npz")
     assert main(["vtk", str(tmp_path / "state.npz")]) == 0
-    data, polygons = _read(tmp_path / "vtk" / "particles_00000.vtu")
+    # a folder of its own beside the state (a run's vtk/ series is never replaced)
+    data, polygons = _read(tmp_path / "state-vtk" / "particles_00000.vtu")
     assert len(polygons) == len(sim.scene.bodies)
     assert np.array_equal(data["velocity"][np.argsort(data["body"]), :2], sim.state.velocity)
-    _, walls = _read(tmp_path / "vtk" / "walls_00000.vtu")
+    _, walls = _read(tmp_path / "state-vtk" / "walls_00000.vtu")
     assert np.array_equal(walls[-1], sim.wall_vertices()[-1])  # the paddle where it had turned to
     assert main(["vtk", str(tmp_path / "missing.npz")]) == 2
     assert "no such state file" in capsys.readouterr().err

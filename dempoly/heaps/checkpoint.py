@@ -2,7 +2,8 @@
 
 A checkpoint is a pair of files in the build's checkpoint folder: ``state-<step>.npz`` (the
 `Simulation`, `Simulation.save`) and ``checkpoint.json`` (the build's parameters, its phase and the
-loop variables of that phase, the generator's state, and the name of the state file). Each is written
+loop variables of that phase, the generator's state, and the name and SHA-256 of the state file, with
+a digest of it all, so that a damaged or edited checkpoint is found, `problem`). Each is written
 to a temporary file and moved into place with `os.replace`, the state first: whenever the process
 dies, ``checkpoint.json`` names a complete state file. The builders save only at points of their loops
 where nothing is pending (between runs of steps, after the integrator has started any new body), so a
@@ -11,6 +12,9 @@ build resumed from a checkpoint goes on exactly as the uninterrupted one would: 
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import json
 import time
 from pathlib import Path
 
@@ -19,6 +23,7 @@ from dempoly.heaps import params as heap_params
 from dempoly.heaps.output import jsonable, write_json
 from dempoly.heaps.params import HeapParams
 from dempoly.io import read_json
+from dempoly.outdir import sha256
 from dempoly.simulation import Simulation
 
 __all__ = ["Checkpoint", "CHECKPOINT_EVERY_S"]
@@ -26,6 +31,15 @@ __all__ = ["Checkpoint", "CHECKPOINT_EVERY_S"]
 # What `Checkpoint.load` needs from checkpoint.json.
 INDEX_KEYS = ("params", "phase", "state", "progress")
 CHECKPOINT_EVERY_S = 300.0  # s of wall time between checkpoints: a lost interval costs five minutes
+
+
+# Keys of checkpoint.json outside its digest: the digest itself and what dempoly.io.write_json adds.
+_ADDED = ("digest", "format", "schema_version", "dempoly_version")
+
+
+def _digest(body: dict) -> str:
+    """SHA-256 of the checkpoint's content as canonical JSON: an edit of checkpoint.json is found."""
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode("utf-8")).hexdigest()
 
 
 class Checkpoint:
@@ -66,11 +80,9 @@ class Checkpoint:
         self.folder.mkdir(parents=True, exist_ok=True)
         state = sim.save(self.folder / f"state-{sim.state.step:012d}.npz")  # atomic (dempoly.io)
         old = self._state_file()
-        write_json(
-            self.index,
-            {"params": self.params.to_dict(), "phase": phase, "state": state.name, "step": sim.state.step,
-             "progress": jsonable(progress)},
-        )  # fmt: skip
+        body = {"params": self.params.to_dict(), "phase": phase, "state": state.name, "step": sim.state.step,
+                "progress": jsonable(progress), "state_sha256": sha256(state)}  # fmt: skip
+        write_json(self.index, {**body, "digest": _digest(body)})
         if old is not None and old != state:
             old.unlink(missing_ok=True)
         self._last = time.monotonic()
@@ -80,7 +92,33 @@ class Checkpoint:
     def _state_file(self) -> Path | None:
         if not self.exists():
             return None
-        return self.folder / read_json(self.index, required=INDEX_KEYS)["state"]
+        try:
+            name = read_json(self.index, required=INDEX_KEYS)["state"]
+        except StateFileError:
+            return None
+        return self.folder / name if isinstance(name, str) and Path(name).name == name else None
+
+    def problem(self) -> str | None:
+        """What is wrong with the checkpoint here, or None if it is whole: an unreadable or edited
+        ``checkpoint.json`` (its digest no longer matches its content) or a state file that is missing
+        or not the one it names (truncated, replaced)."""
+        try:
+            data = read_json(self.index, required=(*INDEX_KEYS, "digest", "state_sha256"))
+        except StateFileError as e:
+            return e.problem
+        body = {
+            k: v
+            for k, v in data.items()
+            if k not in ("digest", "format", "schema_version", "dempoly_version")
+        }
+        if data["digest"] != _digest(body):
+            return f"{self.index.name} was changed after it was written (its digest does not match)"
+        state = self._state_file()
+        if state is None or not state.is_file():
+            return f"its state file {data['state']!r} is missing"
+        if sha256(state) != data["state_sha256"]:
+            return f"its state file {state.name} was changed after it was written (truncated or replaced)"
+        return None
 
     def load(self, engine: str | None = None) -> tuple[Simulation, str, dict]:
         """The checkpointed simulation, phase and progress.
@@ -92,6 +130,11 @@ class Checkpoint:
         """
         if not self.exists():
             raise InvalidParameterError(f"no checkpoint in {self.folder} to resume from")
+        problem = self.problem()
+        if problem is not None:
+            raise StateFileError(
+                self.index, f"the checkpoint is damaged: {problem}; remove {self.folder} to build afresh"
+            )
         data = read_json(self.index, required=INDEX_KEYS)
         try:
             saved = HeapParams.from_dict(data["params"])
@@ -107,6 +150,25 @@ class Checkpoint:
         # the heaps' skin, whatever the checkpoint's build used: it changes no bit (heaps.params.HEAP_SKIN)
         sim = Simulation.load(self.folder / data["state"], engine=engine, skin=heap_params.HEAP_SKIN)
         return sim, data["phase"], data["progress"]
+
+    def discard_if_damaged(self, report=None) -> str | None:
+        """Remove a damaged checkpoint (`problem`), saying so through ``report``; returns the problem.
+
+        A checkpoint only saves time: a damaged one is dropped and the build starts again, rather than
+        refusing a resume that can only fail."""
+        if not self.exists():
+            return None
+        problem = self.problem()
+        if problem is not None:
+            if report is not None:
+                report(f"the checkpoint in {self.folder} is damaged ({problem}): it is removed and the build "
+                       "starts again")  # fmt: skip
+            self.remove()
+            for state in self.folder.glob("state-*.npz"):
+                state.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                self.folder.rmdir()
+        return problem
 
     def remove(self) -> None:
         """Delete the checkpoint files (the build finished and its results are written)."""

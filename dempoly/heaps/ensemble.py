@@ -21,12 +21,14 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from dempoly.errors import InvalidParameterError
+from dempoly import outdir
+from dempoly.errors import DempolyError, InvalidParameterError, OutputFolderError
 from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
 from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.pouring import h2, h3
 from dempoly.heaps.result import Heap, save
+from dempoly.io import read_json
 
 __all__ = [
     "BUILDERS",
@@ -35,6 +37,8 @@ __all__ = [
     "ensemble_params",
     "members",
     "found_outcomes",
+    "examine",
+    "refuse_other",
     "run_job",
     "run_jobs",
     "JobOutcome",
@@ -153,6 +157,8 @@ def run_job(
     """
     folder = Path(folder)
     checkpoint = Checkpoint(folder / ".checkpoint", params, every_s=checkpoint_every)
+    if resume:
+        checkpoint.discard_if_damaged(report=_print_line)
     heap = build(params, progress=False, threads=threads, checkpoint=checkpoint, resume=resume)
     save(heap, folder, figures=figures)
     checkpoint.remove()
@@ -201,11 +207,14 @@ def run_jobs(
         )
     outcomes = [JobOutcome(p, out / p.label) for p in jobs]
     todo = list(range(len(jobs)))
-    if resume:  # a job whose folder holds its finished heap is not run again
-        for k in list(todo):
-            outcomes[k].summary = finished_summary(outcomes[k])
-            if outcomes[k].summary is not None:
+    if resume:  # a job whose folder holds its finished, verified heap is not run again
+        examined = [refuse_other(outcomes[k].folder, jobs[k]) for k in todo]  # all refused before any work
+        for k, (status, summary, reason) in zip(list(todo), examined, strict=True):
+            outcomes[k].summary = summary
+            if status == "finished":
                 todo.remove(k)
+            elif status == "damaged" and report is not None:
+                report(f"{outcomes[k].folder}: {reason}: it is built again")
     args = [(jobs[k], str(outcomes[k].folder), figures, checkpoint_every, resume) for k in todo]
     start = time.perf_counter()
     done = len(jobs) - len(todo)
@@ -230,26 +239,57 @@ def run_jobs(
     def finished_job(i: int, summary: dict | None, error: str | None) -> None:
         finished(todo[i], summary, error)
 
-    if args and use_dask:
-        _run_dask(args, finished_job, scheduler, workers)
-    elif args:
-        _run_pool(args, finished_job, workers)
+    with outdir.lock(out):  # re-entrant: `dempoly heap` holds it already
+        if args and use_dask:
+            _run_dask(args, finished_job, scheduler, workers)
+        elif args:
+            _run_pool(args, finished_job, workers)
     return outcomes
 
 
-def finished_summary(outcome: JobOutcome) -> dict | None:
-    """The summary in a job's folder if it holds the finished heap of the job's parameters, else None."""
-    import json
+# The files of a heap's folder whose presence without a manifest means an unfinished or foreign result.
+RESULT_FILES = ("summary.json", "profiles.json", "state.npz")
 
-    path = outcome.folder / "summary.json"
-    if not (path.is_file() and (outcome.folder / "state.npz").is_file()):
-        return None
+
+def examine(folder: str | Path, params: HeapParams) -> tuple[str, dict | None, str]:
+    """What a heap's folder holds for a job of ``params``: ``(status, summary, reason)``.
+
+    ``status`` is ``"finished"`` (its manifest verifies and its summary is of ``params``: the summary is
+    returned), ``"empty"``, ``"damaged"`` (a file missing, truncated or edited, or no manifest: the
+    reason names the file) or ``"other"`` (a finished heap of other parameters: the reason names them).
+    """
+    folder = Path(folder)
+    verdict = outdir.verify(folder, result_files=RESULT_FILES)
+    if verdict.status != "finished":
+        return verdict.status, None, verdict.reason
     try:
-        summary = json.loads(path.read_text())
-        same = HeapParams.from_dict(summary["parameters"]) == outcome.params
-    except (ValueError, KeyError, TypeError, InvalidParameterError):
-        return None
-    return summary if same else None
+        summary = read_json(folder / "summary.json", required=("parameters",))
+        theirs = HeapParams.from_dict(summary["parameters"])
+    except (DempolyError, TypeError, ValueError) as e:
+        return "damaged", None, f"summary.json: {e}"
+    if theirs != params:
+        ours, there = params.to_dict(), theirs.to_dict()
+        differ = ", ".join(f"{k}: {there[k]!r} there, {ours[k]!r} asked" for k in ours if ours[k] != there[k])
+        return "other", None, f"it holds a finished heap of other parameters ({differ})"
+    return "finished", summary, ""
+
+
+def finished_summary(outcome: JobOutcome) -> dict | None:
+    """The summary in a job's folder if it holds the verified, finished heap of the job's parameters."""
+    status, summary, _ = examine(outcome.folder, outcome.params)
+    return summary if status == "finished" else None
+
+
+def refuse_other(folder: str | Path, params: HeapParams) -> tuple[str, dict | None, str]:
+    """`examine`, raising `OutputFolderError` for a finished heap of other parameters: ``--resume``
+    never replaces one."""
+    status, summary, reason = examine(folder, params)
+    if status == "other":
+        raise OutputFolderError(
+            f"{folder}: {reason}. --resume continues a build of the same parameters and never replaces a "
+            "finished one: give another --out, or run without --resume to build it anew"
+        )
+    return status, summary, reason
 
 
 def _run_pool(args: list[tuple], finished, workers: int) -> None:
@@ -334,6 +374,6 @@ def found_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
     folder holds its finished heap has its summary, the others the error "not built"."""
     outcomes = [JobOutcome(p, Path(out) / p.label) for p in jobs]
     for o in outcomes:
-        o.summary = finished_summary(o)
-        o.error = None if o.summary is not None else "not built"
+        status, o.summary, reason = examine(o.folder, o.params)
+        o.error = None if status == "finished" else ("not built" if status == "empty" else reason)
     return outcomes

@@ -2,7 +2,8 @@
 
 Files are written into a staging folder inside the output folder and moved into place one by one with
 `os.replace`, which is atomic on POSIX and Windows within one file system: a reader sees each file
-either as it was or as it is now, never a mix inside a file and never a 0-byte ``state.npz``.
+either as it was or as it is now, never a mix inside a file and never a 0-byte ``state.npz``. The last
+file written is the folder's manifest (`dempoly.outdir`), which ``--resume`` verifies.
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dempoly import io
-from dempoly.errors import InvalidParameterError
+from dempoly import io, outdir
+from dempoly.errors import InvalidParameterError, StateFileError
 
 __all__ = ["check_output_dir", "staged", "write_json", "jsonable"]
 
@@ -45,22 +46,31 @@ def check_output_dir(out: str | Path) -> Path:
 
 
 @contextlib.contextmanager
-def staged(out: str | Path) -> Iterator[Path]:
-    """A staging folder inside ``out``; on success its files replace those in ``out`` one by one.
+def staged(out: str | Path, command: str = "heap", identity: object = None) -> Iterator[Path]:
+    """A staging folder inside ``out``; on success its files replace those in ``out`` one by one, and
+    ``manifest.json`` lists them with their sizes and SHA-256 (`dempoly.outdir.write_manifest`:
+    ``command`` and ``identity`` say what the result is of).
 
-    On an exception (or Ctrl-C) the staging folder is removed and ``out`` keeps its old files.
+    On an exception (or Ctrl-C) the staging folder is removed and ``out`` keeps its old files. The old
+    manifest is removed before the first file is replaced: a folder interrupted half-way through the
+    replacement has no manifest, and ``--resume`` rebuilds it rather than trusting a mix.
     """
     out = check_output_dir(out)
     stage = Path(tempfile.mkdtemp(prefix=".staging-", dir=out))
     try:
-        yield stage
-        for path in sorted(stage.rglob("*")):
-            if path.is_file():
-                target = out / path.relative_to(stage)
-                target.parent.mkdir(parents=True, exist_ok=True)
-                with path.open("rb") as f:
-                    os.fsync(f.fileno())
-                os.replace(path, target)
+        try:
+            yield stage
+        except OSError as e:  # a full disk while the files are written: the old ones stay
+            raise StateFileError(out, f"{e.strerror or e} (the folder keeps its old files)", "write") from e
+        files = sorted(p for p in stage.rglob("*") if p.is_file())
+        (out / outdir.MANIFEST_NAME).unlink(missing_ok=True)
+        for path in files:
+            target = out / path.relative_to(stage)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with path.open("rb") as f:
+                os.fsync(f.fileno())
+            os.replace(path, target)
+        outdir.write_manifest(out, [out / p.relative_to(stage) for p in files], command, identity)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 

@@ -1,0 +1,166 @@
+"""Checkpoints of ``dempoly run``: a run of a scene file that is interrupted continues bit-identically.
+
+A checkpoint lives in ``OUT/.checkpoint`` and is three files, each written atomically (`dempoly.io`):
+``state-<step>.npz`` (the `Simulation`, `Simulation.save`), ``frames-<step>.npz`` (the film's frames
+recorded so far, `dempoly.film.FrameRecorder.save`) and ``checkpoint.json``, written last: the scene's
+identity (a SHA-256 of the scene file after ``--set``), the measure series so far, the pours' counts and
+random generator, the positions at t = 0, the VTK frames written so far, and the SHA-256 of the two
+``.npz`` files with a digest of it all. A checkpoint is taken only right after the run's observers
+have all been called at a step (a snapshot), where nothing is pending, so that a run resumed from it
+calls the same observers at the same steps with the same inputs as the uninterrupted one: its final
+``state.npz`` and ``frames.npz`` are the same bytes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dempoly.errors import InvalidParameterError, StateFileError
+from dempoly.io import read_json, write_json
+from dempoly.outdir import sha256
+
+__all__ = ["RunCheckpoint", "scene_identity", "CHECKPOINT_EVERY_S"]
+
+CHECKPOINT_EVERY_S = 300.0  # s of wall time between checkpoints (as the heaps': a lost interval is 5 min)
+FORMAT = "dempoly-run-checkpoint"
+
+
+def scene_identity(raw: dict) -> str:
+    """SHA-256 of a scene file's content after overrides (what a checkpoint or result is of)."""
+    return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode("utf-8")).hexdigest()
+
+
+# Keys of checkpoint.json outside its digest: the digest itself and what dempoly.io.write_json adds.
+_ADDED = ("digest", "format", "schema_version", "dempoly_version")
+
+
+def _digest(body: dict) -> str:
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+class RunCheckpoint:
+    """The checkpoint folder of one ``dempoly run``.
+
+    Parameters
+    ----------
+    folder : where the files go (created at the first save).
+    identity : `scene_identity` of the scene being run: a checkpoint of another scene is refused.
+    every_s : wall-clock seconds between checkpoints (0: at every snapshot, for tests).
+    """
+
+    def __init__(self, folder: str | Path, identity: str, every_s: float = CHECKPOINT_EVERY_S) -> None:
+        if not every_s >= 0:
+            raise InvalidParameterError(f"--checkpoint-every must be >= 0 s, got {every_s!r}")
+        self.folder = Path(folder)
+        self.identity = identity
+        self.every_s = float(every_s)
+        self._last = time.monotonic()
+        self.saved = 0
+        self.step: int | None = None  # of the last checkpoint saved or loaded
+
+    @property
+    def index(self) -> Path:
+        return self.folder / "checkpoint.json"
+
+    def exists(self) -> bool:
+        return self.index.is_file()
+
+    def due(self) -> bool:
+        return time.monotonic() - self._last >= self.every_s
+
+    def save(self, sim, recorder, extra: dict) -> None:
+        """Write the simulation, the recorded frames and the run's ``extra`` state (JSON values)."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        step = int(sim.state.step)
+        old = [p for p in self.folder.glob("*.npz")]
+        state = sim.save(self.folder / f"state-{step:012d}.npz")
+        frames = recorder.save(self.folder / f"frames-{step:012d}.npz")
+        body = {
+            "identity": self.identity,
+            "step": step,
+            "state": state.name,
+            "state_sha256": sha256(state),
+            "frames": frames.name,
+            "frames_sha256": sha256(frames),
+            "extra": extra,
+        }
+        write_json(self.index, {**body, "digest": _digest(body)}, kind=FORMAT)
+        for path in old:
+            if path not in (state, frames):
+                path.unlink(missing_ok=True)
+        self._last = time.monotonic()
+        self.saved += 1
+        self.step = step
+
+    def problem(self) -> str | None:
+        """What is wrong with the checkpoint (unreadable, edited, a file missing or changed), or None."""
+        try:
+            data = read_json(self.index, required=("identity", "step", "state", "frames", "extra", "digest"),
+                             kind=FORMAT)  # fmt: skip
+        except StateFileError as e:
+            return e.problem
+        body = {
+            k: v
+            for k, v in data.items()
+            if k not in ("digest", "format", "schema_version", "dempoly_version")
+        }
+        if data["digest"] != _digest(body):
+            return "checkpoint.json was changed after it was written (its digest does not match)"
+        for key in ("state", "frames"):
+            name = data[key]
+            path = self.folder / name if isinstance(name, str) and Path(name).name == name else None
+            if path is None or not path.is_file():
+                return f"its {key} file {name!r} is missing"
+            if sha256(path) != data.get(f"{key}_sha256"):
+                return f"its {key} file {name} was changed after it was written (truncated or replaced)"
+        return None
+
+    def load(self, engine: str | None = None):
+        """The checkpointed simulation, frames and extra state: ``(sim, frames, extra)``.
+
+        Raises
+        ------
+        StateFileError
+            The checkpoint is damaged (`problem`).
+        InvalidParameterError
+            It is of another scene (other file content or other ``--set`` values).
+        """
+        from dempoly.film import load_frames
+        from dempoly.simulation import Simulation
+
+        problem = self.problem()
+        if problem is not None:
+            raise StateFileError(self.index, f"the checkpoint is damaged: {problem}")
+        data = read_json(self.index, kind=FORMAT)
+        if data["identity"] != self.identity:
+            raise InvalidParameterError(
+                f"the checkpoint in {self.folder} is of another scene (the file or its --set values differ): "
+                "resume with the same scene file and --set values, or run without --resume"
+            )
+        sim = Simulation.load(self.folder / data["state"], engine=engine)
+        frames = load_frames(self.folder / data["frames"])
+        self.step = int(data["step"])
+        return sim, frames, data["extra"]
+
+    def remove(self) -> None:
+        """Delete the checkpoint (the run finished and its results are written)."""
+        for path in list(self.folder.glob("*.npz")) + list(self.folder.glob(".*.tmp")):
+            path.unlink(missing_ok=True)
+        self.index.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            self.folder.rmdir()
+
+
+def rng_state(rng: np.random.Generator) -> dict:
+    """A generator's state as JSON values (`restore_rng` sets it back exactly)."""
+    return rng.bit_generator.state
+
+
+def restore_rng(rng: np.random.Generator, state: dict) -> None:
+    rng.bit_generator.state = state
