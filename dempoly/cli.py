@@ -148,6 +148,7 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
         if status == "finished":
             print(f"{out} holds this heap, finished and verified (manifest.json): nothing to build; run "
                   "without --resume to build it again", flush=True)  # fmt: skip
+            checkpoint.remove()  # of this heap, if it was stopped between its save and this removal
             return _relaxed_status(args, [summary])
         if status == "damaged":
             print(f"{out}: {reason}: it is built again", flush=True)
@@ -225,6 +226,11 @@ def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
     """Run ``jobs`` (one folder each in ``out``); Ctrl-C stops them at once, keeping what finished."""
     from dempoly import heaps
 
+    # The resource tracker (a process that multiprocessing starts with this environment) would warn of
+    # "leaked semaphores" after the immediate exit of a Ctrl-C (`_exit_now`), which skips the finalizers
+    # that release them; it releases them itself, so its warning says nothing a user can act on.
+    quiet = "ignore::UserWarning:multiprocessing.resource_tracker"
+    os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [os.environ.get("PYTHONWARNINGS"), quiet]))
     where = (args.scheduler or "a local dask cluster") if heaps.dask_available() else "a local process pool"
     workers = args.workers or "one per core"
     print(

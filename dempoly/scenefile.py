@@ -663,6 +663,7 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
             )
         if verdict.finished:
             report(f"{out} holds this scene's finished run, verified (manifest.json): nothing to run")
+            checkpoint.remove()  # of this run, if it was stopped between its manifest and this removal
             summary = read_json(out / "summary.json")
             paths = {Path(rel).stem: out / rel for rel in verdict.manifest["files"] if "/" not in rel}
             return RunResult(Simulation.load(out / "state.npz"), summary, paths, summary.get("series", {}))

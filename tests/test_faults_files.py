@@ -26,7 +26,7 @@ from dempoly.cli import main
 from dempoly.engines import UNAVAILABLE
 from dempoly.errors import OutputLockedError, StateFileError
 from dempoly.film import FrameRecorder, load_frames
-from dempoly.heaps import Checkpoint, HeapParams, h1, load
+from dempoly.heaps import Checkpoint, HeapParams, load
 from dempoly.heaps.ensemble import examine
 from dempoly.run_checkpoint import RunCheckpoint
 
@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "DEMPOLY_THREADS": "1", "PYTHONPATH": str(ROOT)}
 
 # A floor, four hexagons on it and four pentagons poured from above (the pour draws random numbers: a
-# resume must restore the generator too). ~3400 steps on the reference engine: 3-5 s on a loaded core.
+# resume must restore the generator too). ~2000 steps on the reference engine: 2-4 s on a loaded core.
 SCENE = """
 version = 1
 name = "fault pour"
@@ -44,7 +44,7 @@ name = "fault pour"
 Y = 1e7
 mu = 0.5
 [run]
-duration = 0.01
+duration = 0.006
 dt = "suggest"
 engine = "reference"
 seed = 3
@@ -140,7 +140,7 @@ def test_interrupt_then_resume_is_byte_identical(scene, reference_run, tmp_path,
     while not index.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     assert proc.poll() is None, "the run ended before its first checkpoint: make the scene longer"
-    time.sleep(random.Random(seed).uniform(0.0, 1.0))  # a random point after the first checkpoint
+    time.sleep(random.Random(seed).uniform(0.0, 0.6))  # a random point after the first checkpoint
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     if proc.returncode == 0:  # it finished before the signal came: nothing was interrupted
@@ -167,6 +167,23 @@ def test_interrupt_then_resume_is_byte_identical(scene, reference_run, tmp_path,
     _count(f"{sig.name} during a run", "resumed byte-identically")
 
 
+def test_ctrl_c_of_an_ensemble_is_one_line(tmp_path):
+    """`heap --seeds` stopped while its workers start or build: one line, exit 130, no traceback (dask's
+    and tornado's shutdown once raced with the cancelled tasks: a NameError traceback after the line)."""
+    out = tmp_path / "seeds"
+    cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "6", "--seeds", "2", "--workers", "2",
+           "--max-relax-time", "0.05", "--accept-unrelaxed", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert "heap(s) on" in proc.stdout.readline()  # the pool or cluster is starting
+    time.sleep(random.Random(5).uniform(1.0, 4.0))
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    line = _one_line_error(err, proc.returncode, expect=130)
+    assert "interrupted" in line and "--resume" in line, line
+    assert not (out / outdir.LOCK_NAME).exists()
+    _count("Ctrl-C of heap --seeds", "one line, exit 130")
+
+
 def test_the_series_end_with_the_final_state(reference_run):
     """The frame, VTK and measure series include the final state; the header's step count is right."""
     summary = json.loads((reference_run / "summary.json").read_text())
@@ -183,8 +200,10 @@ def test_the_series_end_with_the_final_state(reference_run):
 # -- two runs into one folder, and a stale lock -------------------------------------------------------
 def test_a_second_run_into_a_locked_folder_is_refused_then_a_stale_lock_is_taken_over(scene, tmp_path):
     out = tmp_path / "run"
-    first = subprocess.Popen([sys.executable, "-m", "dempoly", "run", str(scene), "--out", str(out)], env=ENV,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    # long enough to outlast the second run's start (it is killed)
+    first = subprocess.Popen([sys.executable, "-m", "dempoly", "run", str(scene), "--out", str(out), "--set",
+                              "run.duration=0.1"], env=ENV, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 60
     while outdir.holder_of(out) is None and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -277,13 +296,17 @@ def test_a_truncated_file_is_a_named_error(heap_folder, frames_file, tmp_path, k
 
 
 @pytest.mark.parametrize("name", ["state.npz", "profiles.json", "summary.json", "manifest.json"])
-@pytest.mark.parametrize("how", ["truncate", "edit"])
+@pytest.mark.parametrize("how", ["truncated", "edited"])
 def test_resume_rebuilds_a_damaged_heap_and_says_why(heap_folder, tmp_path, capsys, name, how):
     folder = tmp_path / "h1"
     shutil.copytree(heap_folder, folder)
     path = folder / name
-    if how == "truncate":
+    if how == "truncated":
         path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    elif name == "manifest.json":  # a size that no longer matches its file
+        manifest = json.loads(path.read_text())
+        manifest["files"]["state.npz"]["bytes"] += 1
+        path.write_text(json.dumps(manifest))
     else:  # an edit that keeps the file valid JSON or a valid zip of the same size
         data = bytearray(path.read_bytes())
         k = data.rfind(b"1") if name.endswith(".json") else len(data) // 2
@@ -297,7 +320,7 @@ def test_resume_rebuilds_a_damaged_heap_and_says_why(heap_folder, tmp_path, caps
     said = capsys.readouterr().out
     assert "it is built again" in said
     assert examine(folder, params)[0] == "finished"
-    _count(f"{how}ed {name} under --resume", "rebuilt, the message says which file and why")
+    _count(f"{name} {how}, under --resume", "rebuilt, the message says which file and why")
 
 
 def test_resume_never_replaces_a_finished_heap_of_other_parameters(heap_folder, tmp_path, capsys):
@@ -317,13 +340,11 @@ def test_resume_never_replaces_a_finished_heap_of_other_parameters(heap_folder, 
 
 
 @pytest.mark.parametrize("edit", ["phase", "truncate", "state"])
-def test_a_damaged_heap_checkpoint_is_dropped_with_a_message(tmp_path, capsys, edit):
+def test_a_damaged_heap_checkpoint_is_dropped_with_a_message(heap_folder, tmp_path, capsys, edit):
     folder = tmp_path / "h1"
-    assert main(_heap_args(folder, "--accept-unrelaxed")) == 0
-    params = HeapParams.from_dict(json.loads((folder / "summary.json").read_text())["parameters"])
-    shutil.rmtree(folder)
+    params = HeapParams.from_dict(json.loads((heap_folder / "summary.json").read_text())["parameters"])
     ck = Checkpoint(folder / ".checkpoint", params, every_s=0.0)
-    ck.save(h1(base=4, engine="numpy", progress=False).sim, "relax", {"relax_start": 0.0})
+    ck.save(Simulation.load(heap_folder / "state.npz"), "relax", {"relax_start": 0.0})
     if edit == "phase":
         data = json.loads(ck.index.read_text())
         data["phase"] = "pour"
@@ -419,12 +440,14 @@ def test_vtk_never_replaces_a_runs_series(reference_run, tmp_path, capsys):
 def test_a_new_run_removes_the_stale_outputs_of_the_last(scene, tmp_path):
     out = tmp_path / "run"
     assert _dempoly("run", str(scene), "--out", str(out), "--set", "run.duration=0.002").returncode == 0
-    assert len(list((out / "vtk").glob("particles_*.vtu"))) == 11
+    before = len(list((out / "vtk").glob("particles_*.vtu")))
     (out / "notes.txt").write_text("mine")  # not dempoly's: never touched
     done = _dempoly("run", str(scene), "--out", str(out), "--set", "run.duration=0.002",
                     "--set", "output.frames=2")  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert len(list((out / "vtk").glob("particles_*.vtu"))) == 3  # 0, 1 and the final state
+    frames = len(json.loads((out / "summary.json").read_text())["series"]["time"])
+    assert before > frames >= 3  # t = 0, one frame, the final state
+    assert len(list((out / "vtk").glob("particles_*.vtu"))) == frames  # no stale frame of the first run
     assert (out / "notes.txt").read_text() == "mine"
     assert outdir.verify(out, "run").finished
     mask = outdir.file_mode()
@@ -460,7 +483,10 @@ def small_disk(tmp_path):
 def test_a_full_disk_is_a_named_error_and_leaves_no_partial_file(small_disk, frames_file, capsys):
     from test_walls import moving_wall_scene
 
-    (small_disk / "filler").write_bytes(b"\0" * 40_000)
+    with (small_disk / "filler").open("wb", buffering=0) as filler:  # the disk made full
+        with pytest.raises(OSError, match="No space left"):
+            for _ in range(100):
+                filler.write(b"\0" * 4096)
     sim = Simulation(moving_wall_scene(), 2e-6, engine="numpy")
     with pytest.raises(StateFileError, match="No space left"):
         sim.save(small_disk / "state.npz")

@@ -213,6 +213,8 @@ def run_jobs(
             outcomes[k].summary = summary
             if status == "finished":
                 todo.remove(k)
+                # a checkpoint left by a build stopped between its save and its removal
+                Checkpoint(outcomes[k].folder / ".checkpoint", jobs[k]).remove()
             elif status == "damaged" and report is not None:
                 report(f"{outcomes[k].folder}: {reason}: it is built again")
     args = [(jobs[k], str(outcomes[k].folder), figures, checkpoint_every, resume) for k in todo]
