@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -155,8 +156,9 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
         checkpoint.discard_if_damaged(report=lambda line: print(line, flush=True))
         if checkpoint.exists():
             print(f"resuming from the checkpoint in {checkpoint.folder}", flush=True)
-    else:  # a new build: the series and results of an earlier one do not stay beside it
-        outdir.clear_previous(out, also=[out / "vtk"])
+    elif (out / "vtk").is_dir():  # a new build: an earlier build's series does not stay beside it (its
+        # results stay until the new ones replace them, `heaps.save`: a Ctrl-C keeps them)
+        shutil.rmtree(out / "vtk")
     observers = []
     if args.vtk:
         from dempoly.vtk import VTKWriter

@@ -13,8 +13,8 @@ Every command that writes into an output folder (``dempoly run``, ``heap``, ``pa
   ``--resume`` trusts it: a missing, truncated or edited file, or a folder without a manifest, is
   reported with the file and what is wrong (`Verdict`), and the caller rebuilds it or refuses.
 - `clear_previous` removes the files a previous result listed in its manifest (frames, films, VTK
-  series of an earlier run into the same folder), so that no stale output stays beside a new one;
-  files dempoly did not list are never touched.
+  series of an earlier run into the same folder) and dempoly's files in the series folders it is
+  given, so that no stale output stays beside a new one; other files are never touched.
 - `file_mode` is the mode of a new file under the process's umask: dempoly's own writers (atomic
   writes go through a private temporary file) give their files the same mode as any other file.
 """
@@ -363,7 +363,8 @@ def _difference(theirs: object, ours: object) -> str:
 
 def clear_previous(out: str | Path, also: Iterable[str | Path] = ()) -> list[Path]:
     """Remove the files the manifest of ``out`` lists, the manifest itself and the paths ``also``
-    (files, or folders removed with what dempoly writes in them); returns what was removed.
+    (files, or series folders: their ``.vtu``, ``.pvd``, ``.npz``, ``.json`` and temporary files, and the
+    folder if that empties it); returns what was removed.
 
     A damaged or unreadable manifest removes only ``also``: dempoly never deletes a file it cannot
     show it wrote.

@@ -81,15 +81,12 @@ mean_displacement_x = true
 @pytest.fixture(scope="module", autouse=True)
 def _report(request):
     yield
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
     total = sum(OUTCOMES.values())
     lines = [f"fault suite (files and interrupts): {total} cases"]
     lines += [f"  {n:3d}  {what}" for what, n in sorted(OUTCOMES.items())]
-    for line in lines:
-        if reporter is not None:
-            reporter.write_line(line)
-        else:  # pragma: no cover - without pytest's terminal
-            print(line)
+    capture = request.config.pluginmanager.getplugin("capturemanager")
+    with capture.global_and_fixture_disabled():  # printed also when the suite passes
+        print("\n" + "\n".join(lines))
 
 
 def _count(kind: str, outcome: str) -> None:
@@ -182,6 +179,40 @@ def test_ctrl_c_of_an_ensemble_is_one_line(tmp_path):
     assert "interrupted" in line and "--resume" in line, line
     assert not (out / outdir.LOCK_NAME).exists()
     _count("Ctrl-C of heap --seeds", "one line, exit 130")
+
+
+def test_ctrl_c_of_a_single_heap_is_one_line_and_resumes(tmp_path):
+    out = tmp_path / "h1"
+    cmd = ["heap", "h1", "--base", "4", "--engine", "reference", "--max-relax-time", "0.008",
+           "--checkpoint-every", "0", "--accept-unrelaxed", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "dempoly", *cmd], env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    index = out / ".checkpoint" / "checkpoint.json"
+    deadline = time.monotonic() + 120
+    while not index.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        _count("SIGINT during a heap", "finished before the signal (no interrupt to test)")
+    else:
+        line = _one_line_error(err, proc.returncode, expect=130)
+        assert "interrupted" in line and "--resume" in line, line
+    done = _dempoly(*cmd, "--resume")
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert outdir.verify(out, "heap").finished
+    _count("SIGINT during a heap", "one line, exit 130, resumed")
+
+
+def test_resume_refuses_a_finished_run_of_another_scene(scene, reference_run, tmp_path, capsys):
+    run = tmp_path / "run"
+    shutil.copytree(reference_run, run)
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    assert main(["run", str(scene), "--out", str(run), "--resume", "--set", "run.seed=9"]) == 2
+    err = capsys.readouterr().err
+    assert "another scene" in err and "never replaces" in err, err
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+    _count("run --resume of another scene on a finished run", "refused, nothing replaced")
 
 
 def test_the_series_end_with_the_final_state(reference_run):
