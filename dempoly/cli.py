@@ -143,6 +143,7 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
         f"gamma_n = {params.gamma_n}, seed {params.seed}, engine {params.engine or heaps.default_engine()}",
         flush=True,
     )
+    outdir.claim(out, "heap")  # a run's (or another command's) folder is refused
     checkpoint = heaps.Checkpoint(out / ".checkpoint", params, every_s=args.checkpoint_every)
     if args.resume:
         status, summary, reason = refuse_other(out, params)

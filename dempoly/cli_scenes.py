@@ -123,13 +123,15 @@ def _vtk(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"-o {out}: is a file, not a folder; give a folder for the VTK files")
     sim = Simulation.load(state, engine="numpy")
     with outdir.lock(out):
+        outdir.claim(out, "vtk")  # a run's or a heap's folder is refused
         owner = outdir.verify(out, "vtk", result_files=("particles.pvd",))
-        if owner.status in ("damaged", "other") and (out / "particles.pvd").exists():
+        if owner.status != "finished" and (out / "particles.pvd").exists():
             raise InvalidParameterError(
                 f"-o {out}: it holds another ParaView series (of a run or a heap: {owner.reason}); "
                 "dempoly vtk never replaces it: give a new folder with -o"
             )
-        outdir.clear_previous(out)
+        if owner.finished:
+            outdir.clear_previous(out)  # of an earlier dempoly vtk
         VTKWriter(out)(sim)
         written = [out / f"{kind}{suffix}" for kind in ("particles", "contacts", "walls")
                    for suffix in ("_00000.vtu", ".pvd")]  # fmt: skip

@@ -12,6 +12,8 @@ Every command that writes into an output folder (``dempoly run``, ``heap``, ``pa
   ``manifest.json``, the last file written. `verify` checks a folder against its manifest before
   ``--resume`` trusts it: a missing, truncated or edited file, or a folder without a manifest, is
   reported with the file and what is wrong (`Verdict`), and the caller rebuilds it or refuses.
+- `claim` refuses a folder whose manifest is another command's: no command writes into a folder
+  another owns.
 - `clear_previous` removes the files a previous result listed in its manifest (frames, films, VTK
   series of an earlier run into the same folder) and dempoly's files in the series folders it is
   given, so that no stale output stays beside a new one; other files are never touched.
@@ -33,7 +35,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from dempoly.errors import OutputLockedError, StateFileError
+from dempoly.errors import OutputFolderError, OutputLockedError, StateFileError
 
 __all__ = [
     "LOCK_NAME",
@@ -45,6 +47,8 @@ __all__ = [
     "verify",
     "Verdict",
     "clear_previous",
+    "claim",
+    "read_manifest",
     "file_mode",
     "release_all",
     "sha256",
@@ -359,6 +363,27 @@ def _difference(theirs: object, ours: object) -> str:
         shown = ", ".join(f"{k}: {a!r} there, {b!r} asked" for k, (a, b) in differ.items())
         return f"it holds a finished result of other parameters ({shown})"
     return "it holds a finished result of another input"
+
+
+def claim(out: str | Path, command: str) -> None:
+    """Refuse to let ``dempoly command`` write into ``out`` if its manifest is another command's.
+
+    Raises
+    ------
+    OutputFolderError
+        ``out`` holds the finished result of another command (a heap's folder given to ``dempoly run``,
+        a run's folder to ``dempoly vtk -o``): nothing is written or removed there.
+    """
+    out = Path(out)
+    try:
+        owner = read_manifest(out)["command"]
+    except StateFileError:  # none, or unreadable: nothing there that dempoly can show it owns
+        return
+    if owner != command:
+        raise OutputFolderError(
+            f"{out} holds the finished result of 'dempoly {owner}' (its {MANIFEST_NAME}); 'dempoly "
+            f"{command}' does not write into another command's folder: give another output folder"
+        )
 
 
 def clear_previous(out: str | Path, also: Iterable[str | Path] = ()) -> list[Path]:

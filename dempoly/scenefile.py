@@ -645,9 +645,10 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
     from dempoly import run_checkpoint as rc
     from dempoly.errors import OutputFolderError
     from dempoly.film import FrameRecorder, render_film
-    from dempoly.io import atomic_write_text, read_json
+    from dempoly.io import SCHEMA_VERSION, atomic_write_text, read_json
     from dempoly.simulation import Simulation
 
+    outdir.claim(out, "run")  # a heap's (or another command's) folder is refused
     identity = rc.scene_identity(spec.raw)
     every_s = rc.CHECKPOINT_EVERY_S if checkpoint_every is None else checkpoint_every
     checkpoint = rc.RunCheckpoint(out / ".checkpoint", identity, every_s=every_s)
@@ -742,6 +743,7 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
         "name": spec.name,
         "scene_file": spec.source,
         "dempoly_version": __version__,
+        "schema_version": SCHEMA_VERSION,
         "engine": sim.engine_name,
         "integrator": spec.integrator,
         "dt_s": spec.dt,

@@ -98,7 +98,7 @@ def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
     h2, h3 = (HeapParams(kind=k, base=100, seed=0, stream=0) for k in ("h2", "h3"))
     finished = tmp_path / h2.label  # what run_jobs leaves for a finished heap
     finished.mkdir()
-    (finished / "summary.json").write_text(json.dumps({"parameters": h2.to_dict()}))
+    (finished / "summary.json").write_text(json.dumps({"parameters": h2.to_dict(), "schema_version": 1}))
     (finished / "state.npz").write_bytes(b"")
     # finished: its manifest lists its files as they are (without one, --resume builds it again)
     outdir.write_manifest(finished, [finished / "summary.json", finished / "state.npz"], "heap")
@@ -113,7 +113,9 @@ def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
     assert announced(resume=True) == only_h3.describe()
     # a heap of another parameter set in the folder is not this job's: it is counted (and refused by the
     # run: --resume never replaces it), and so is one whose files changed after its manifest was written
-    (finished / "summary.json").write_text(json.dumps({"parameters": h2.replace(mu=0.3).to_dict()}))
+    (finished / "summary.json").write_text(
+        json.dumps({"parameters": h2.replace(mu=0.3).to_dict(), "schema_version": 1})
+    )
     assert announced(resume=True) == both.describe()
     outdir.write_manifest(finished, [finished / "summary.json", finished / "state.npz"], "heap")
     assert announced(resume=True) == both.describe()

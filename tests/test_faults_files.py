@@ -464,8 +464,22 @@ def test_vtk_never_replaces_a_runs_series(reference_run, tmp_path, capsys):
     assert "another ParaView series" in capsys.readouterr().err
     assert main(["vtk", str(run / "state.npz"), "-o", str(run / "summary.json")]) == 2
     assert "is a file" in capsys.readouterr().err
+    results = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    assert main(["vtk", str(run / "state.npz"), "-o", str(run)]) == 2  # the run's own folder
+    assert "holds the finished result of 'dempoly run'" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == results
     assert {p.name: p.read_bytes() for p in (run / "vtk").iterdir()} == series
     _count("dempoly vtk beside a run", "a folder of its own; the run's series untouched")
+
+
+def test_a_run_into_a_heaps_folder_is_refused(scene, heap_folder, tmp_path, capsys):
+    folder = tmp_path / "h1"
+    shutil.copytree(heap_folder, folder)
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    assert main(["run", str(scene), "--out", str(folder)]) == 2
+    assert "holds the finished result of 'dempoly heap'" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == before
+    _count("dempoly run --out HEAP_FOLDER", "refused, the heap untouched")
 
 
 def test_a_new_run_removes_the_stale_outputs_of_the_last(scene, tmp_path):

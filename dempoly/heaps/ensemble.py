@@ -28,7 +28,7 @@ from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.pouring import h2, h3
 from dempoly.heaps.result import Heap, save
-from dempoly.io import read_json
+from dempoly.io import SCHEMA_VERSION, read_json
 
 __all__ = [
     "BUILDERS",
@@ -269,6 +269,11 @@ def examine(folder: str | Path, params: HeapParams) -> tuple[str, dict | None, s
         theirs = HeapParams.from_dict(summary["parameters"])
     except (DempolyError, TypeError, ValueError) as e:
         return "damaged", None, f"summary.json: {e}"
+    if summary.get("schema_version") != SCHEMA_VERSION:
+        wrote = summary.get("dempoly_version", "an unknown version")
+        found = summary.get("schema_version")
+        return "other", None, (f"it holds a heap written by dempoly {wrote} with schema version {found!r}; "
+                               f"this dempoly writes {SCHEMA_VERSION}")  # fmt: skip
     if theirs != params:
         ours, there = params.to_dict(), theirs.to_dict()
         differ = ", ".join(f"{k}: {there[k]!r} there, {ours[k]!r} asked" for k in ours if ours[k] != there[k])

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dempoly import io, outdir
+from dempoly._version import __version__
 from dempoly.errors import InvalidParameterError, StateFileError
 
 __all__ = ["check_output_dir", "staged", "write_json", "jsonable"]
@@ -92,5 +93,10 @@ def jsonable(value):
 
 def write_json(path: str | Path, data) -> Path:
     """Write ``data`` as indented JSON, numpy values made plain and NaN as null (`jsonable`), atomically
-    (`dempoly.io.write_json`)."""
-    return io.write_json(path, jsonable(data))
+    (`dempoly.io.write_json`), with the ``schema_version`` of this dempoly's files (`dempoly.io`) and
+    the ``dempoly_version`` that wrote it."""
+    plain = jsonable(data)
+    if isinstance(plain, dict):
+        plain = {**plain, "schema_version": io.SCHEMA_VERSION}
+        plain.setdefault("dempoly_version", __version__)
+    return io.write_json(path, plain)
