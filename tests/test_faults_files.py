@@ -120,6 +120,7 @@ def reference_run(scene, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("reference") / "run"
     done = _dempoly("run", str(scene), "--out", str(out))
     assert done.returncode == 0, done.stderr
+    (out.parent / "stdout.txt").write_text(done.stdout)
     return out
 
 
@@ -220,6 +221,8 @@ def test_the_series_end_with_the_final_state(reference_run):
     summary = json.loads((reference_run / "summary.json").read_text())
     sim = Simulation.load(reference_run / "state.npz")
     assert summary["steps"] == sim.state.step
+    said = (reference_run.parent / "stdout.txt").read_text().splitlines()[0]
+    assert f"({sim.state.step} steps)" in said, said  # the first line announces the steps it runs
     assert summary["series"]["time"][-1] == sim.time
     frames = load_frames(reference_run / "frames.npz")
     assert frames.times[-1] == sim.time and np.array_equal(frames.q[-1], sim.state.q)
