@@ -261,6 +261,12 @@ def _exit_now(status: int) -> None:
     """End the process at once with ``status``, the output folders' locks released: after a Ctrl-C of
     an ensemble, dask's and tornado's shutdown would race with the cancelled tasks (a traceback from
     their event loop once in a few tries); the checkpoints and finished heaps are on disk already."""
+    import logging
+    import multiprocessing
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)  # a nanny's "Restarting worker" is noise
+    for child in multiprocessing.active_children():  # workers still starting (an exit would orphan them)
+        child.kill()
     sys.stdout.flush()
     sys.stderr.flush()
     outdir.release_all()

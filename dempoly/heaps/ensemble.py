@@ -13,6 +13,8 @@ the k-th child of ``SeedSequence(s)`` (``HeapParams(seed=s, stream=k)``).
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import time
 import traceback
@@ -343,6 +345,7 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
         )  # fmt: skip
         client = Client(cluster)
     interrupted = False
+    futures: list = []
     try:
         futures = [
             client.submit(run_job, *a, key=f"dempoly-heap-{a[0].label}-{k}", pure=False)
@@ -351,29 +354,37 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
         # poll rather than block in dask's as_completed: a Ctrl-C must reach this thread at once, and a
         # sleep is where Python delivers it (a wait inside dask's machinery was seen to swallow it)
         pending = set(range(len(futures)))
-        try:
-            while pending:
-                ready = sorted(k for k in pending if futures[k].done())
-                if not ready:
-                    time.sleep(0.2)
-                    continue
-                for k in ready:
-                    pending.discard(k)
-                    try:
-                        finished(k, futures[k].result(), None)
-                    except Exception:
-                        finished(k, None, traceback.format_exc())
-        except KeyboardInterrupt:
-            interrupted = True
+        while pending:
+            ready = sorted(k for k in pending if futures[k].done())
+            if not ready:
+                time.sleep(0.2)
+                continue
+            for k in ready:
+                pending.discard(k)
+                try:
+                    finished(k, futures[k].result(), None)
+                except Exception:
+                    finished(k, None, traceback.format_exc())
+    except KeyboardInterrupt:
+        interrupted = True
+        # the nannies log each worker we end ("Restarting worker"): noise after a Ctrl-C
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        with contextlib.suppress(Exception):
             client.cancel(futures, force=True)
-            if cluster is not None:
-                _stop_local_workers()
-            raise
-    finally:
-        wait = 2 if interrupted else 30  # s: after an interrupt, the workers are gone already
-        client.close(timeout=wait)
         if cluster is not None:
-            cluster.close(timeout=wait)
+            _stop_local_workers()
+        raise
+    finally:
+        if not interrupted:
+            client.close(timeout=30)
+            if cluster is not None:
+                cluster.close(timeout=30)
+        else:  # the workers are gone: a close that times out must not hide the interrupt
+            with contextlib.suppress(Exception):
+                client.close(timeout=2)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=2)
 
 
 def found_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
