@@ -13,6 +13,8 @@ the k-th child of ``SeedSequence(s)`` (``HeapParams(seed=s, stream=k)``).
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import time
 import traceback
@@ -21,12 +23,14 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from dempoly.errors import InvalidParameterError
+from dempoly import outdir
+from dempoly.errors import DempolyError, InvalidParameterError, OutputFolderError
 from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
 from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.pouring import h2, h3
 from dempoly.heaps.result import Heap, save
+from dempoly.io import SCHEMA_VERSION, read_json
 
 __all__ = [
     "BUILDERS",
@@ -35,6 +39,8 @@ __all__ = [
     "ensemble_params",
     "members",
     "found_outcomes",
+    "examine",
+    "refuse_other",
     "run_job",
     "run_jobs",
     "JobOutcome",
@@ -153,6 +159,8 @@ def run_job(
     """
     folder = Path(folder)
     checkpoint = Checkpoint(folder / ".checkpoint", params, every_s=checkpoint_every)
+    if resume:
+        checkpoint.discard_if_damaged(report=_print_line)
     heap = build(params, progress=False, threads=threads, checkpoint=checkpoint, resume=resume)
     save(heap, folder, figures=figures)
     checkpoint.remove()
@@ -201,11 +209,16 @@ def run_jobs(
         )
     outcomes = [JobOutcome(p, out / p.label) for p in jobs]
     todo = list(range(len(jobs)))
-    if resume:  # a job whose folder holds its finished heap is not run again
-        for k in list(todo):
-            outcomes[k].summary = finished_summary(outcomes[k])
-            if outcomes[k].summary is not None:
+    if resume:  # a job whose folder holds its finished, verified heap is not run again
+        examined = [refuse_other(outcomes[k].folder, jobs[k]) for k in todo]  # all refused before any work
+        for k, (status, summary, reason) in zip(list(todo), examined, strict=True):
+            outcomes[k].summary = summary
+            if status == "finished":
                 todo.remove(k)
+                # a checkpoint left by a build stopped between its save and its removal
+                Checkpoint(outcomes[k].folder / ".checkpoint", jobs[k]).remove()
+            elif status == "damaged" and report is not None:
+                report(f"{outcomes[k].folder}: {reason}: it is built again")
     args = [(jobs[k], str(outcomes[k].folder), figures, checkpoint_every, resume) for k in todo]
     start = time.perf_counter()
     done = len(jobs) - len(todo)
@@ -230,26 +243,62 @@ def run_jobs(
     def finished_job(i: int, summary: dict | None, error: str | None) -> None:
         finished(todo[i], summary, error)
 
-    if args and use_dask:
-        _run_dask(args, finished_job, scheduler, workers)
-    elif args:
-        _run_pool(args, finished_job, workers)
+    with outdir.lock(out):  # re-entrant: `dempoly heap` holds it already
+        if args and use_dask:
+            _run_dask(args, finished_job, scheduler, workers)
+        elif args:
+            _run_pool(args, finished_job, workers)
     return outcomes
 
 
-def finished_summary(outcome: JobOutcome) -> dict | None:
-    """The summary in a job's folder if it holds the finished heap of the job's parameters, else None."""
-    import json
+# The files of a heap's folder whose presence without a manifest means an unfinished or foreign result.
+RESULT_FILES = ("summary.json", "profiles.json", "state.npz")
 
-    path = outcome.folder / "summary.json"
-    if not (path.is_file() and (outcome.folder / "state.npz").is_file()):
-        return None
+
+def examine(folder: str | Path, params: HeapParams) -> tuple[str, dict | None, str]:
+    """What a heap's folder holds for a job of ``params``: ``(status, summary, reason)``.
+
+    ``status`` is ``"finished"`` (its manifest verifies and its summary is of ``params``: the summary is
+    returned), ``"empty"``, ``"damaged"`` (a file missing, truncated or edited, or no manifest: the
+    reason names the file) or ``"other"`` (a finished heap of other parameters: the reason names them).
+    """
+    folder = Path(folder)
+    verdict = outdir.verify(folder, result_files=RESULT_FILES)
+    if verdict.status != "finished":
+        return verdict.status, None, verdict.reason
     try:
-        summary = json.loads(path.read_text())
-        same = HeapParams.from_dict(summary["parameters"]) == outcome.params
-    except (ValueError, KeyError, TypeError, InvalidParameterError):
-        return None
-    return summary if same else None
+        summary = read_json(folder / "summary.json", required=("parameters",))
+        theirs = HeapParams.from_dict(summary["parameters"])
+    except (DempolyError, TypeError, ValueError) as e:
+        return "damaged", None, f"summary.json: {e}"
+    if summary.get("schema_version") != SCHEMA_VERSION:
+        wrote = summary.get("dempoly_version", "an unknown version")
+        found = summary.get("schema_version")
+        return "other", None, (f"it holds a heap written by dempoly {wrote} with schema version {found!r}; "
+                               f"this dempoly writes {SCHEMA_VERSION}")  # fmt: skip
+    if theirs != params:
+        ours, there = params.to_dict(), theirs.to_dict()
+        differ = ", ".join(f"{k}: {there[k]!r} there, {ours[k]!r} asked" for k in ours if ours[k] != there[k])
+        return "other", None, f"it holds a finished heap of other parameters ({differ})"
+    return "finished", summary, ""
+
+
+def finished_summary(outcome: JobOutcome) -> dict | None:
+    """The summary in a job's folder if it holds the verified, finished heap of the job's parameters."""
+    status, summary, _ = examine(outcome.folder, outcome.params)
+    return summary if status == "finished" else None
+
+
+def refuse_other(folder: str | Path, params: HeapParams) -> tuple[str, dict | None, str]:
+    """`examine`, raising `OutputFolderError` for a finished heap of other parameters: ``--resume``
+    never replaces one."""
+    status, summary, reason = examine(folder, params)
+    if status == "other":
+        raise OutputFolderError(
+            f"{folder}: {reason}. --resume continues a build of the same parameters and never replaces a "
+            "finished one: give another --out, or run without --resume to build it anew"
+        )
+    return status, summary, reason
 
 
 def _run_pool(args: list[tuple], finished, workers: int) -> None:
@@ -296,6 +345,7 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
         )  # fmt: skip
         client = Client(cluster)
     interrupted = False
+    futures: list = []
     try:
         futures = [
             client.submit(run_job, *a, key=f"dempoly-heap-{a[0].label}-{k}", pure=False)
@@ -304,29 +354,37 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
         # poll rather than block in dask's as_completed: a Ctrl-C must reach this thread at once, and a
         # sleep is where Python delivers it (a wait inside dask's machinery was seen to swallow it)
         pending = set(range(len(futures)))
-        try:
-            while pending:
-                ready = sorted(k for k in pending if futures[k].done())
-                if not ready:
-                    time.sleep(0.2)
-                    continue
-                for k in ready:
-                    pending.discard(k)
-                    try:
-                        finished(k, futures[k].result(), None)
-                    except Exception:
-                        finished(k, None, traceback.format_exc())
-        except KeyboardInterrupt:
-            interrupted = True
+        while pending:
+            ready = sorted(k for k in pending if futures[k].done())
+            if not ready:
+                time.sleep(0.2)
+                continue
+            for k in ready:
+                pending.discard(k)
+                try:
+                    finished(k, futures[k].result(), None)
+                except Exception:
+                    finished(k, None, traceback.format_exc())
+    except KeyboardInterrupt:
+        interrupted = True
+        # the nannies log each worker we end ("Restarting worker"): noise after a Ctrl-C
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        with contextlib.suppress(Exception):
             client.cancel(futures, force=True)
-            if cluster is not None:
-                _stop_local_workers()
-            raise
-    finally:
-        wait = 2 if interrupted else 30  # s: after an interrupt, the workers are gone already
-        client.close(timeout=wait)
         if cluster is not None:
-            cluster.close(timeout=wait)
+            _stop_local_workers()
+        raise
+    finally:
+        if not interrupted:
+            client.close(timeout=30)
+            if cluster is not None:
+                cluster.close(timeout=30)
+        else:  # the workers are gone: a close that times out must not hide the interrupt
+            with contextlib.suppress(Exception):
+                client.close(timeout=2)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=2)
 
 
 def found_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
@@ -334,6 +392,6 @@ def found_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
     folder holds its finished heap has its summary, the others the error "not built"."""
     outcomes = [JobOutcome(p, Path(out) / p.label) for p in jobs]
     for o in outcomes:
-        o.summary = finished_summary(o)
-        o.error = None if o.summary is not None else "not built"
+        status, o.summary, reason = examine(o.folder, o.params)
+        o.error = None if status == "finished" else ("not built" if status == "empty" else reason)
     return outcomes
