@@ -7,7 +7,9 @@ to code as plain functions (`whole_number`, `real_number`) raising `InvalidParam
 
 `heap_cost` estimates the bodies, memory and time of a heap run from its size, so that
 `check_heap_cost` can print the estimate of a large run first and refuse one that cannot fit in
-memory.
+memory. `run_cost` and `check_run_cost` do the same for ``dempoly run`` (a scene file): before the
+scene is built, from the sizes the file asks for, and again before the first step, from the steps; a
+run above `REFUSE_SECONDS` is refused unless the user confirms it (``--yes``).
 """
 
 from __future__ import annotations
@@ -15,8 +17,11 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
+import socket
 from collections.abc import Callable
 from dataclasses import dataclass
+from urllib.parse import urlsplit
 
 from dempoly.errors import InvalidParameterError
 
@@ -32,6 +37,15 @@ __all__ = [
     "BYTES_PER_BODY",
     "SECONDS_PER_BODY_STEP",
     "seconds_per_body_step",
+    "RunCost",
+    "run_cost",
+    "check_run_cost",
+    "SECONDS_PER_STEP",
+    "REFUSE_SECONDS",
+    "MAX_STEPS",
+    "scheduler_address",
+    "scheduler_arg",
+    "in_cli_words",
 ]
 
 # Measured on the project's 2-core Xeon: 10⁵ bodies take 0.4 GB, 1.25 s per step and 97 s to build
@@ -50,6 +64,18 @@ ANNOUNCE_BODIES = 20_000
 ANNOUNCE_SECONDS = 1800.0
 # A run may use at most this fraction of the memory available now (the rest: the OS, other work).
 MEMORY_FRACTION = 0.8
+# What a step costs whatever the number of bodies (Python's loop, the neighbour list's checks, the
+# engine's call): a 2-body scene took 1.1e-4 s a step with the compiled engine on the project's 2-core
+# machine when idle (2.4e-4 s when shared with other work), so small scenes are ruled by it.
+SECONDS_PER_STEP = 1.2e-4
+# Bytes of one recorded frame per body (q, speed, ω, pressure, about two contacts: `dempoly.film`) and
+# per wall (its vertices, padded to 8).
+FRAME_BYTES_PER_BODY = 200.0
+FRAME_BYTES_PER_WALL = 128.0
+# `dempoly run` refuses a run estimated above this wall time (s) unless it is confirmed (--yes); a run of
+# more steps than float64 counts exactly is refused always (its time could not even be told apart).
+REFUSE_SECONDS = 4 * 3600.0
+MAX_STEPS = 2**53
 
 
 def whole_number(name: str, value: object, minimum: int | None = None, maximum: int | None = None) -> int:
@@ -121,6 +147,60 @@ def real_number_arg(
     return _as_arg(lambda text: real_number(name, text, minimum, strict, maximum), "number")
 
 
+# The advice of dempoly's Python API (`Simulation`'s messages) that a command-line user cannot act on, as
+# (pattern, replacement with {dt} for the flag or key of the time step).
+_PYTHON_ADVICE = (
+    (r"(?:dempoly\.)?suggest_dt\(scene\) = ", "{dt} = "),
+    (r"suggest_dt gives", "the suggested step is"),
+    (r"; pass dt_check='ignore' to run anyway", ""),
+    (r", or raise max_overlap_fraction", ""),
+    (r"\bReduce dt\b", "Reduce {dt}"),
+)
+
+
+def in_cli_words(message: str, dt: str = "--dt") -> str:
+    """``message`` with the Python API's advice (``suggest_dt(scene)``, ``dt_check='ignore'``,
+    ``max_overlap_fraction``) turned into what a command's user changes: ``dt``, the flag or the scene
+    file's key of the time step."""
+    for pattern, replacement in _PYTHON_ADVICE:
+        message = re.sub(pattern, replacement.format(dt=dt), message)
+    return message
+
+
+# Seconds to wait for a dask scheduler to answer a connection before the command gives up on it (dask's
+# own client waits 30 s, and only after the heaps' set-up).
+SCHEDULER_TIMEOUT_S = 3.0
+
+
+def scheduler_address(address: object, timeout: float = SCHEDULER_TIMEOUT_S) -> str:
+    """``address`` of a dask scheduler (``tcp://host:port`` or ``host:port``), checked to answer now.
+
+    Raises InvalidParameterError when it is malformed or nothing listens there within ``timeout`` s.
+    """
+    text = str(address).strip()
+    parts = urlsplit(text if "://" in text else f"tcp://{text}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if parts.scheme not in ("tcp", "tls") or not host or port is None:
+        raise InvalidParameterError(
+            f"dask scheduler {text!r}: give the address of a running dask scheduler, tcp://HOST:PORT"
+        )
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as error:
+        raise InvalidParameterError(
+            f"dask scheduler {text!r}: nothing answers there within {timeout:g} s "
+            f"({error.strerror or error}): start one (dask scheduler) or leave --scheduler out for a "
+            "local one"
+        ) from None
+    return text
+
+
+scheduler_arg = _as_arg(scheduler_address, "address")
+
+
 @dataclass(frozen=True)
 class HeapCost:
     """What a heap run will take, estimated before it starts.
@@ -150,6 +230,11 @@ class HeapCost:
             f"({self.workers} at a time): about {_bytes(self.memory_bytes)} of memory and "
             f"{_duration(self.seconds)}"
         )
+
+
+def count(n: float) -> str:
+    """A count for people: digits grouped (12,345), or 3 significant digits beyond 10¹⁵."""
+    return f"{int(n):,}" if n < 1e15 else f"{float(n):.3g}"
 
 
 def _bytes(n: float) -> str:
@@ -295,4 +380,98 @@ def check_heap_cost(
             f"--base {fits} or less (memory grows as base²), fewer --workers, or a machine with more memory"
         )
     if cost.bodies > ANNOUNCE_BODIES or cost.seconds > ANNOUNCE_SECONDS:
+        announce(f"dempoly: {cost.describe()}")
+
+
+@dataclass(frozen=True)
+class RunCost:
+    """What a ``dempoly run`` will take, estimated before it starts.
+
+    Attributes
+    ----------
+    bodies : int, bodies at the end (placed and poured); walls : int.
+    steps : int, time steps (0 before the time step is known).
+    frames : int, frames recorded.
+    memory_bytes : float, peak memory (B): the bodies and walls, and the recorded frames.
+    build_seconds : float, building the scene (s); seconds : float, building and running it (s).
+    """
+
+    bodies: int
+    walls: int
+    steps: int
+    frames: int
+    memory_bytes: float
+    build_seconds: float
+    seconds: float
+
+    def describe(self) -> str:
+        """One line: bodies, walls, steps, memory and time."""
+        steps = f", {count(self.steps)} steps" if self.steps else ""
+        return (
+            f"estimate: {count(self.bodies)} bodies and {count(self.walls)} walls{steps}: about "
+            f"{_bytes(self.memory_bytes)} of memory and {_duration(self.seconds)} on this machine"
+        )
+
+
+def run_cost(bodies: int, walls: int, steps: int = 0, frames: int = 0) -> RunCost:
+    """Estimate the memory and time of a ``dempoly run`` of ``bodies`` bodies and ``walls`` walls.
+
+    Parameters
+    ----------
+    bodies, walls : how many (a wall costs about what a body costs to build and to search).
+    steps : time steps (0: only the build is estimated).
+    frames : frames recorded over the run.
+
+    The time is ``steps`` × (`SECONDS_PER_STEP` + N·`seconds_per_body_step`(N)) with N = bodies + walls,
+    plus N·`SECONDS_PER_BODY_BUILD` to build; memory N·`BYTES_PER_BODY` plus the frames. Measured on the
+    project's machine: for planning, within a factor of two or three.
+    """
+    n = int(bodies) + int(walls)
+    build = n * SECONDS_PER_BODY_BUILD
+    per_step = SECONDS_PER_STEP + n * seconds_per_body_step(max(n, 1))
+    memory = n * BYTES_PER_BODY + frames * (bodies * FRAME_BYTES_PER_BODY + walls * FRAME_BYTES_PER_WALL)
+    return RunCost(int(bodies), int(walls), int(steps), int(frames), float(memory), build,
+                   build + float(steps) * per_step)  # fmt: skip
+
+
+def check_run_cost(
+    cost: RunCost,
+    yes: bool = False,
+    memory: float | None = None,
+    announce: Callable[[str], None] | None = None,
+    change: str = "a smaller scene or a shorter run.duration",
+) -> None:
+    """Refuse a run that cannot fit in memory, or that is too long to be meant, before it allocates.
+
+    Parameters
+    ----------
+    cost : from `run_cost`.
+    yes : the user confirmed a long run (``--yes``): only memory and `MAX_STEPS` still refuse it.
+    memory : bytes available (default: `available_memory`).
+    announce : called with the estimate of a run above `ANNOUNCE_SECONDS` or `ANNOUNCE_BODIES`.
+    change : what the message advises to change (the scene file's keys).
+
+    Raises
+    ------
+    InvalidParameterError
+        Above `MEMORY_FRACTION` of the memory available, above `MAX_STEPS` steps, or above
+        `REFUSE_SECONDS` without ``yes``; the message gives the estimate and what to change.
+    """
+    memory = available_memory() if memory is None else memory
+    if memory is not None and cost.memory_bytes > MEMORY_FRACTION * memory:
+        raise InvalidParameterError(
+            f"this run cannot fit in memory: {cost.describe()}, but {_bytes(memory)} is available. "
+            f"Use {change}"
+        )
+    if cost.steps > MAX_STEPS:
+        raise InvalidParameterError(
+            f"this run cannot be run: {cost.describe()}, more steps than float64 counts ({MAX_STEPS:.3g}); "
+            f"Use {change}"
+        )
+    if cost.seconds > REFUSE_SECONDS and not yes:
+        raise InvalidParameterError(
+            f"this run is too long to start unasked: {cost.describe()} (more than "
+            f"{_duration(REFUSE_SECONDS)}). Use {change}, or pass --yes to run it anyway"
+        )
+    if announce is not None and (cost.seconds > ANNOUNCE_SECONDS or cost.bodies > ANNOUNCE_BODIES):
         announce(f"dempoly: {cost.describe()}")

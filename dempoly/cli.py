@@ -25,8 +25,10 @@ Fig. 2 (``fig2.png``) and Fig. 3 (``fig3.png``, seeds averaged with their spread
 from __future__ import annotations
 
 import argparse
+import errno
 import sys
 import time
+import warnings
 from pathlib import Path
 
 from dempoly import checks
@@ -96,14 +98,27 @@ def _heap_params(args: argparse.Namespace, kind: str, **changes):
         "seed": args.seed,
         "engine": args.engine,
         "integrator": args.integrator,
-        "relaxer": args.relaxer,
         "dt": args.dt,
         "max_relax_time": args.max_relax_time,
     }
     mu = args.mu if args.mu is not None else HEAP_DEFAULTS.get(kind, {}).get("mu")
     if mu is not None:
         fields["mu"] = mu
+    fields["relaxer"] = args.relaxer or default_relaxer(mu)
     return HeapParams(**{**fields, **changes})
+
+
+def default_relaxer(mu: float | None) -> str:
+    """The relaxer of a heap whose ``--relaxer`` is not given: FIRE at μ = 0, the paper's dynamics else.
+
+    Without friction the heap at rest is a minimum of the elastic and gravitational energy whatever
+    the path to it, so FIRE (which only steers the path) reaches the paper's static state; the paper's
+    dynamic relaxation of frictionless 12-gons is hardly damped (they rock) and at ``--base 30`` does not
+    meet the relaxation criterion within its cap (``dempoly heap h1 --base 30 --mu 0`` ended with exit 3).
+    With friction the rest depends on the path (the tangential springs keep it): the paper's dynamics.
+    `dempoly.heaps.paper.jobs` makes the same choice.
+    """
+    return "fire" if mu is not None and mu == 0 else "dynamic"
 
 
 def _check_out(out: Path) -> Path:
@@ -372,9 +387,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     heap.add_argument(
         "--relaxer",
-        default="dynamic",
+        default=None,
         choices=["dynamic", "fire"],
-        help="dynamic (the paper's, default) or fire (faster; a departure from the paper at mu > 0)",
+        help="dynamic (the paper's protocol) or fire (faster; a departure from the paper at mu > 0); "
+        "default: fire at mu = 0, where both reach the same rest, dynamic at mu > 0",
     )
     heap.add_argument(
         "--accept-unrelaxed",
@@ -454,13 +470,35 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "seeds", 0) is None:
         args.seeds = 2 if args.kind == "all" else 1
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            if not args.debug:
+                warnings.showwarning = _one_line_warning
+            return args.func(args)
     except DempolyError as e:
         # dempoly's own errors say what is wrong and what to change: one line is the whole message
         if args.debug:
             raise
-        print(f"dempoly: error: {e}", file=sys.stderr)
+        print(f"dempoly: error: {checks.in_cli_words(str(e))}", file=sys.stderr)
         return 2
+    except OSError as e:
+        # a full disk, a folder where a file was meant, no permission: the file and the reason, in one line
+        if args.debug:
+            raise
+        where = f": {e.filename}" if e.filename else ""
+        full = e.errno in _DISK_FULL
+        advice = "; the disk is full: free some space or choose another folder" if full else ""
+        print(f"dempoly: error: {e.strerror or e}{where}{advice}", file=sys.stderr)
+        return 2
+
+
+# errno of a full disk or an exceeded quota
+_DISK_FULL = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC))
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one ``dempoly: warning: …`` line (Python's format adds the source line: not for users)."""
+    text = " ".join(str(message).split())
+    print(f"dempoly: warning: {text}", file=sys.stderr if file is None else file, flush=True)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -479,6 +517,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--scheduler",
+        type=checks.scheduler_arg,
         default=None,
         help="address of a running dask scheduler (default: DASK_SCHEDULER_ADDRESS, else a LocalCluster)",
     )

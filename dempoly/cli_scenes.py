@@ -1,9 +1,11 @@
 """The ``dempoly`` subcommands for one's own scenes and for other codes: ``run``, ``animate``, ``reference``.
 
 - ``dempoly run SCENE.toml [--set KEY=VALUE ...] [--out DIR] [--vtk | --no-vtk] [--film NAME | --no-film]
-  [--no-figures] [--check]``: check the scene file (`dempoly.scenefile`), run it, and write
+  [--no-figures] [--check] [--yes]``: check the scene file (`dempoly.scenefile`) and its pre-flight
+  (`dempoly.preflight`: initial overlaps, the time step, the estimated cost), run it, and write
   ``summary.json``, ``state.npz``, ``frames.npz``, ``final.png``, ``measures.png``, the film and the
-  VTK series (``vtk/particles.pvd``, ``contacts.pvd``, ``walls.pvd``). ``--check`` only checks.
+  VTK series (``vtk/particles.pvd``, ``contacts.pvd``, ``walls.pvd``). ``--check`` only checks; a
+  run estimated above a few hours (`dempoly.checks.REFUSE_SECONDS`) starts only with ``--yes``.
 - ``dempoly animate FRAMES.npz|RUN_DIR [-o FILM.mp4|.gif] [--field speed|pressure|omega|none]``: render
   recorded frames (`dempoly.film`).
 - ``dempoly vtk STATE.npz [-o DIR]``: one VTK frame (and its ``.pvd``) of a saved simulation — the
@@ -23,7 +25,8 @@ import functools
 import sys
 from pathlib import Path
 
-from dempoly.errors import DempolyError, InvalidParameterError
+from dempoly.checks import in_cli_words
+from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
 
 __all__ = ["register"]
 
@@ -34,29 +37,49 @@ def _named_errors(fn):
         try:
             return fn(args)
         except DempolyError as error:
-            print(f"dempoly {args.command}: error: {error}", file=sys.stderr)
+            print(f"dempoly {args.command}: error: {in_cli_words(str(error), 'run.dt')}", file=sys.stderr)
             return 2
 
     return run
 
 
+def _say(line: str) -> None:
+    print(line, flush=True)
+
+
 @_named_errors
 def _run(args: argparse.Namespace) -> int:
+    from dempoly.checks import count
+    from dempoly.errors import SimulationBlowUp
+    from dempoly.preflight import check
     from dempoly.scenefile import load_scene_file, run_scene
 
-    spec = load_scene_file(args.scene, args.set)
+    spec = load_scene_file(args.scene, args.set, yes=args.yes, announce=_say)
     moving = sorted(spec.scene.wall_motion)
     print(
         f"dempoly run: {spec.name!r} from {spec.source}: {len(spec.scene.bodies)} bodies"
         + (f" (+{sum(p.count for p in spec.pours)} poured)" if spec.pours else "")
         + f", {len(spec.scene.walls)} walls ({len(moving)} moving), dt = {spec.dt:.3g} s, "
-        f"{spec.duration:g} s ({spec.duration / spec.dt:.0f} steps), {spec.integrator}"
+        f"{spec.duration:g} s ({count(spec.duration / spec.dt)} steps), {spec.integrator}",
+        flush=True,
     )
+    cost = check(spec, yes=args.yes)
+    print(f"dempoly run: {cost.describe()}", flush=True)
     if args.check:
-        print("dempoly run: the scene file is valid (--check: nothing was run)")
+        print("dempoly run: the scene file is valid and passed the pre-flight (--check: nothing was run)")
         return 0
     film = "" if args.no_film else args.film
-    result = run_scene(spec, args.out, vtk=args.vtk, film=film, figures=False if args.no_figures else None)
+    try:
+        result = run_scene(
+            spec, args.out, vtk=args.vtk, film=film, figures=False if args.no_figures else None
+        )
+    except SimulationBlowUp as error:
+        raise SimulationBlowUp(
+            f"{spec.source}: {in_cli_words(str(error), 'run.dt')}",
+            step=error.step,
+            bodies=error.bodies,
+            cause=error.cause,
+        ) from None
     s = result.summary
     print(f"dempoly run: {s['steps']} steps on the {s['engine']} engine in {s['wall_time_s']:.1f} s")
     for name, value in s["measures"].items():
@@ -122,7 +145,10 @@ def _reference_cases(args: argparse.Namespace) -> int:
 
     text = CASES_PATH.read_text()
     if args.output:
-        Path(args.output).write_text(text)
+        try:
+            Path(args.output).write_text(text)
+        except OSError as error:
+            raise StateFileError(args.output, error.strerror or str(error), action="write") from None
         print(f"dempoly reference cases: written to {args.output}")
     else:
         sys.stdout.write(text)
@@ -156,7 +182,14 @@ def register(sub) -> None:
     run.add_argument("--film", default=None, help="film file name in the output folder (.mp4 or .gif)")
     run.add_argument("--no-film", action="store_true", help="no film, whatever the file says")
     run.add_argument("--no-figures", action="store_true", help="no figures")
-    run.add_argument("--check", action="store_true", help="only check the scene file")
+    run.add_argument(
+        "--check",
+        action="store_true",
+        help="only check the scene file and its pre-flight (overlaps, time step, cost); run nothing",
+    )
+    run.add_argument(
+        "--yes", action="store_true", help="run a scene estimated to take more than a few hours anyway"
+    )
     run.set_defaults(func=_run)
 
     animate = sub.add_parser(

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from dempoly import pair_overlap as pair_overlap_module
 from dempoly.errors import InvalidPolygonError
+from dempoly.geometry import validate_polygon
 from dempoly.pair_overlap import CHORD_RTOL, CONCENTRIC_RTOL, SNAP_ULPS, pair_overlap
 
 __all__ = ["CHORD_RTOL", "CONCENTRIC_RTOL", "Overlap", "OverlapBatch", "overlap", "overlap_batch"]
@@ -106,10 +107,24 @@ class OverlapBatch:
 
 
 def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
+    """``vertices`` checked as the public input of `overlap`: finite, convex, counter-clockwise.
+
+    `dempoly.geometry.validate_polygon` does the checks (and names the vertex); a clockwise polygon is
+    refused rather than turned: the normal's direction (from P into Q) is defined by P's counter-clockwise
+    outline, and a caller who mixes orientations has a bug to hear about. The engines call the unchecked
+    kernel (`dempoly.pair_overlap`, `overlap_batch`) on polygons `Scene` validated once.
+    """
+    try:
+        checked = validate_polygon(vertices)
+    except InvalidPolygonError as error:
+        raise InvalidPolygonError(f"{name}: {error}") from None
     v = np.asarray(vertices, dtype=float)
-    if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
-        raise InvalidPolygonError(f"{name} must be an (n, 2) array of n >= 3 vertices in m, got {v.shape}")
-    return v
+    if not np.array_equal(checked, v):
+        raise InvalidPolygonError(
+            f"{name}: the vertices run clockwise: list them counter-clockwise "
+            "(dempoly.geometry.validate_polygon returns them so)"
+        )
+    return checked
 
 
 def _unique_points(points: list[tuple[float, float]], tol: float) -> list[tuple[float, float]]:
@@ -128,12 +143,19 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
     ----------
     P, Q : array_like, shapes (n, 2) and (m, 2)
         World-frame vertices in m of two convex polygons, counter-clockwise (as returned by
-        :func:`dempoly.geometry.validate_polygon`; not checked here).
+        :func:`dempoly.geometry.validate_polygon`).
 
     Returns
     -------
     Overlap or None
         None when the polygons are disjoint or only touch (area 0 is no contact, DESIGN.md §3).
+
+    Raises
+    ------
+    InvalidPolygonError
+        If P or Q is not an (n, 2) array of finite vertices of a convex, non-degenerate polygon listed
+        counter-clockwise (a dart, a NaN vertex, a clockwise square): the message names P or Q and the
+        vertex. `overlap_batch` and the engines skip these checks (their polygons come from `Scene`).
 
     Notes
     -----

@@ -195,10 +195,18 @@ class Scene:
                 f"(|x|, |y| below about {limit:.3g} m)"
             )
         area = polygon_area(body)
+        mass, inertia = rho * area * self.thickness, rho * self.thickness * polygon_second_moment(body)
+        if not fixed and not (np.finfo(float).tiny <= min(mass, inertia) and max(mass, inertia) < math.inf):
+            # a mass that underflows (thickness = 1e-300 m) or overflows has no finite acceleration
+            raise InvalidParameterError(
+                f"the body's mass {mass:.3g} kg or moment of inertia {inertia:.3g} kg m² (density {rho:g} "
+                f"kg/m³ × area {area:.3g} m² × thickness {self.thickness:g} m) is not a normal positive "
+                "float64: choose a density and a thickness of physical size"
+            )
         record = BodyRecord(
             vertices=body,
-            mass=math.inf if fixed else rho * area * self.thickness,
-            inertia=math.inf if fixed else rho * self.thickness * polygon_second_moment(body),
+            mass=math.inf if fixed else mass,
+            inertia=math.inf if fixed else inertia,
             area=area,
             radius=radius,
             fixed=fixed,

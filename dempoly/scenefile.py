@@ -16,7 +16,8 @@ are SI, angles in degrees where the key says ``_deg``; `examples/` has complete 
 
     [run]
     duration = 0.4                   # s
-    dt = "suggest"                   # s, or "suggest": dt_fraction × the stiffest collision time
+    dt = "suggest"                   # s, or "suggest": dempoly.suggest_dt (dt_fraction × the stiffest
+                                     # collision time, within the damped stability limit)
     dt_fraction = 0.02
     integrator = "gear6"             # gear6 | gear6-3/20 | verlet
     engine = "auto"                  # auto | reference | numpy | compiled
@@ -49,8 +50,11 @@ are SI, angles in degrees where the key says ``_deg``; `examples/` has complete 
     bed_angle = {center = [0.0, 0.0]}
 
 `load_scene_file` parses and checks the whole file (unknown keys, types, ranges, shapes — a
-`SceneFileError` names the key, e.g. ``bodies[1].sides``, and says what is allowed), builds the
-`Scene` (polygons are checked by `dempoly.geometry`), and returns a `SceneSpec`; `run_scene` runs it and
+`SceneFileError` names the file and the key, e.g. ``bodies[1].sides``, and says what is allowed),
+estimates the size of the scene before it allocates anything (`dempoly.checks.run_cost`: a lattice of
+10¹⁰ bodies is refused, not attempted), builds the `Scene` (polygons are checked by `dempoly.geometry`),
+and returns a `SceneSpec`; `dempoly.preflight.check` evaluates it once (initial overlaps, pour sources
+in walls, the time step against the damped stability limit, the run's cost); `run_scene` runs it and
 writes ``summary.json``, ``state.npz``, ``frames.npz``, the figures, the film and the VTK series to the
 output folder. Overrides (``--set run.duration=0.05``) change the parsed file before it is checked.
 """
@@ -68,13 +72,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from dempoly import checks
 from dempoly._version import __version__
 from dempoly.contact import ContactParams
 from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.geometry import bounding_radius, regular_polygon, to_body_frame
 from dempoly.measures import MEASURES
 from dempoly.neighbors import point_polygons_distance
-from dempoly.scene import Scene, collision_time
+from dempoly.scene import Scene, suggest_dt
 from dempoly.state import pad_polygons
 
 __all__ = [
@@ -95,6 +100,10 @@ PLACEMENTS = ("single", "lattice", "random", "pour")
 FILM_FIELDS = ("speed", "pressure", "omega", "none")
 # Random packings: failed attempts in a row before giving up (the region is too full).
 RANDOM_MISSES = 5000
+# A regular polygon of more sides, or a ring of more segments, than this is a circle to any contact (and
+# its arrays would grow without bound: sides = 1e9 allocates 16 GB, a ring of 1e6 segments builds for
+# minutes and then costs seconds a step).
+MAX_SIDES = 1024
 
 
 class SceneFileError(InvalidParameterError):
@@ -139,12 +148,14 @@ class _Table:
             self.fail(self.key(name), f"must be >= {minimum}, got {v!r}")
         return float(v)
 
-    def integer(self, name, default=None, *, required=False, minimum=None) -> int:
+    def integer(self, name, default=None, *, required=False, minimum=None, maximum=None) -> int:
         v = self.get(name, default, required)
         if isinstance(v, bool) or not isinstance(v, int):
             self.fail(self.key(name), f"must be a whole number, got {v!r}")
         if minimum is not None and v < minimum:
             self.fail(self.key(name), f"must be a whole number >= {minimum}, got {v!r}")
+        if maximum is not None and v > maximum:
+            self.fail(self.key(name), f"must be a whole number <= {maximum}, got {v!r}")
         return v
 
     def choice(self, name, choices, default=None, *, required=False) -> str:
@@ -217,6 +228,7 @@ class Pour:
     spread: float
     density: float
     added: int = 0
+    where: str = ""  # the file's table it comes from (``bodies[2]``), for messages
 
 
 @dataclass
@@ -233,6 +245,10 @@ class SceneSpec:
     output : dict of the [output] settings (frames, vtk, film, film_field, figures, dir).
     measures : {name: parameters} from [measures].
     raw : the parsed file after overrides (written into summary.json).
+    body_tables, wall_tables : for each body and wall of ``scene``, the file's table it comes from
+        (``bodies[0]``, ``walls[2]``): what a message names.
+    dt_given : whether the file gave ``run.dt`` as a number (else it is `suggest_dt`'s).
+    cost : the run's estimate, set by `dempoly.preflight.check` (None until it ran).
     """
 
     scene: Scene
@@ -247,6 +263,10 @@ class SceneSpec:
     output: dict
     measures: dict
     raw: dict = field(default_factory=dict)
+    body_tables: list[str] = field(default_factory=list)
+    wall_tables: list[str] = field(default_factory=list)
+    dt_given: bool = False
+    cost: checks.RunCost | None = None
 
 
 def parse_override(text: str) -> tuple[list, object]:
@@ -281,28 +301,72 @@ def _apply(raw: dict, path: list, value, file: str) -> None:
     node[last] = value
 
 
-def load_scene_file(path: str | Path, overrides: list[str] | None = None) -> SceneSpec:
+def load_scene_file(
+    path: str | Path, overrides: list[str] | None = None, *, yes: bool = False, announce=None
+) -> SceneSpec:
     """Parse, check and build the scene file at ``path`` (see the module docstring).
+
+    Parameters
+    ----------
+    overrides : ``KEY=VALUE`` texts (`parse_override`), applied before the file is checked.
+    yes : build a scene estimated to take longer than `dempoly.checks.REFUSE_SECONDS` (``--yes``).
+    announce : called with the estimate of a large scene before it is built (default: say nothing).
 
     Raises
     ------
     SceneFileError
-        For TOML syntax errors and every key with a wrong name, type or value, naming it.
+        For a file that cannot be read (missing, a folder, not UTF-8), TOML syntax errors and every key
+        with a wrong name, type or value, naming it; for a scene too large to build (before allocating).
     """
     path = Path(path)
     file = str(path)
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise SceneFileError(f"{file}: no such scene file") from None
+    except IsADirectoryError:
+        raise SceneFileError(f"{file}: is a folder, not a scene file (give the .toml file in it)") from None
+    except UnicodeDecodeError as error:
+        raise SceneFileError(
+            f"{file}: is not UTF-8 text (byte {error.start}): TOML files are UTF-8; save it as UTF-8"
+        ) from None
+    except OSError as error:
+        raise SceneFileError(f"{file}: cannot be read: {error.strerror or error}") from None
     except tomllib.TOMLDecodeError as error:
         raise SceneFileError(f"{file}: not valid TOML: {error}") from None
     for text in overrides or []:
         _apply(raw, *parse_override(text), file)
-    return _build(copy.deepcopy(raw), file, path.stem, raw)
+    return _build(copy.deepcopy(raw), file, path.stem, raw, yes, announce)
 
 
-def _build(data: dict, file: str, stem: str, raw: dict) -> SceneSpec:
+def _planned_size(data: dict) -> tuple[int, int]:
+    """(bodies, walls) the file asks for, counted from its tables before anything is allocated.
+
+    Values of the wrong type count as 0 here: the key's own check names them afterwards.
+    """
+
+    def whole(table: dict, key: str, default: int) -> int:
+        v = table.get(key, default)
+        return v if isinstance(v, int) and not isinstance(v, bool) and v > 0 else 0
+
+    bodies = walls = 0
+    for entry in data.get("bodies", []) if isinstance(data.get("bodies"), list) else []:
+        if not isinstance(entry, dict):
+            continue
+        placement = entry.get("placement", "single")
+        if placement == "lattice":
+            bodies += whole(entry, "rows", 0) * whole(entry, "columns", 0)
+        elif placement in ("random", "pour"):
+            bodies += whole(entry, "count", 0)
+        else:
+            bodies += 1
+    for entry in data.get("walls", []) if isinstance(data.get("walls"), list) else []:
+        if isinstance(entry, dict):
+            walls += whole(entry, "segments", 24) if entry.get("shape") == "ring" else 1
+    return bodies, walls
+
+
+def _build(data: dict, file: str, stem: str, raw: dict, yes: bool = False, announce=None) -> SceneSpec:
     top = _Table(data, "", file)
     version = top.integer("version", SCENE_FILE_VERSION)
     if version != SCENE_FILE_VERSION:
@@ -342,27 +406,46 @@ def _build(data: dict, file: str, stem: str, raw: dict) -> SceneSpec:
         dt_value = rn.number("dt", positive=True)
     integrator = rn.choice("integrator", INTEGRATORS, "gear6")
     engine = rn.choice("engine", ENGINES, "auto")
-    seed = rn.integer("seed", 1, minimum=0)
+    seed = rn.integer("seed", 1, minimum=0, maximum=2**63 - 1)
     skin = rn.number("skin", None, positive=True)
     rn.done()
     rng = np.random.default_rng(seed)
 
+    planned_bodies, planned_walls = _planned_size(data)
+    try:
+        checks.check_run_cost(
+            checks.run_cost(planned_bodies, planned_walls), yes, announce=announce,
+            change="fewer bodies (bodies[].count, rows × columns) or wall segments (walls[].segments)",
+        )  # fmt: skip
+    except InvalidParameterError as error:
+        raise SceneFileError(f"{file}: {error}") from None
+
     walls = top.get("walls", [])
     if not isinstance(walls, list):
         top.fail("walls", "must be an array of tables: [[walls]]")
+    wall_tables: list[str] = []
     for k, entry in enumerate(walls):
         _add_walls(scene, _Table(entry, f"walls[{k}]", file))
+        wall_tables += [f"walls[{k}]"] * (len(scene.walls) - len(wall_tables))
 
     bodies = top.get("bodies", [])
     if not isinstance(bodies, list) or not bodies:
         top.fail("bodies", "needs at least one [[bodies]] table")
     pours = []
+    body_tables: list[str] = []
     for k, entry in enumerate(bodies):
         pour = _add_bodies(scene, _Table(entry, f"bodies[{k}]", file), rng)
+        body_tables += [f"bodies[{k}]"] * (len(scene.bodies) - len(body_tables))
         if pour is not None:
             pours.append(pour)
     if not scene.bodies and pours:
         top.fail("bodies", "a pour needs at least one body placed at t = 0 (e.g. a fixed one) to start from")
+    if not pours and all(b.fixed for b in scene.bodies):
+        top.fail(
+            "bodies",
+            f"nothing moves: every body ({len(scene.bodies)}) is fixed and nothing is poured, so there is "
+            "nothing to simulate; make a body movable (fixed = false) or add a pour",
+        )
 
     out = top.table("output") or _Table({}, "output", file)
     output = {
@@ -401,18 +484,32 @@ def _build(data: dict, file: str, stem: str, raw: dict) -> SceneSpec:
     ms.done()
     top.done()
 
-    if dt_value == "suggest":
-        t_c = collision_time(scene) if any(not b.fixed for b in scene.bodies) else math.inf
-        if not math.isfinite(t_c):
-            # only fixed bodies at t = 0 (a pour fills the scene): the poured bodies set the time scale
-            probe = Scene(gravity=gravity, params=contact, thickness=thickness)
-            for p in pours:
-                probe.add_body(p.vertices, (0.0, 0.0), density=p.density)
-            t_c = collision_time(probe)
-        dt_value = dt_fraction * t_c
+    dt_given = dt_value != "suggest"
+    if not dt_given:
+        try:
+            dt_value = suggest_dt(timing_scene(scene, pours), dt_fraction, integrator)
+        except InvalidParameterError as error:
+            rn.fail("run.dt_fraction", str(error))
+        if not dt_value > 0:
+            sc.fail(
+                "scene.thickness",
+                f"the bodies are so light (thickness = {thickness:g} m) that the time step underflows to "
+                f"{dt_value!r} s: use a thickness of the bodies' size or more",
+            )
     output["skin"] = skin
     return SceneSpec(scene, name, file, duration, float(dt_value), integrator, engine, seed, pours, output,
-                     measures, raw)  # fmt: skip
+                     measures, raw, body_tables, wall_tables, dt_given)  # fmt: skip
+
+
+def timing_scene(scene: Scene, pours: list[Pour]) -> Scene:
+    """``scene`` with one movable body of each pour added: what sets the time step of the whole run
+    (the poured bodies are not there at t = 0, but they collide later)."""
+    if not pours:
+        return scene
+    probe = scene.copy()
+    for p in pours:
+        probe.add_body(p.vertices, (0.0, 0.0), density=p.density)
+    return probe
 
 
 def _polygon(t: _Table) -> NDArray:
@@ -422,7 +519,7 @@ def _polygon(t: _Table) -> NDArray:
             t.fail(t.key("vertices"), "give either vertices or sides and radius, not both")
         v = _rotate(t.points("vertices"), math.radians(t.number("angle_deg", 0.0)))
     else:
-        sides = t.integer("sides", required=True, minimum=3)
+        sides = t.integer("sides", required=True, minimum=3, maximum=MAX_SIDES)
         radius = t.number("radius", required=True, positive=True)
         v = regular_polygon(sides, radius, math.radians(t.number("angle_deg", 0.0)))
     try:
@@ -455,7 +552,7 @@ def _add_walls(scene: Scene, t: _Table) -> None:
         center = t.vector("center", [0.0, 0.0])
         r = t.number("radius", required=True, positive=True)
         thick = t.number("thickness", 0.2 * r, positive=True)
-        n = t.integer("segments", 24, minimum=6)
+        n = t.integer("segments", 24, minimum=6, maximum=MAX_SIDES)
         phi = 2 * math.pi * np.arange(n + 1) / n
         polygons = []
         for k in range(n):
@@ -483,8 +580,16 @@ def _add_bodies(scene: Scene, t: _Table, rng: np.random.Generator) -> Pour | Non
     velocity = t.vector("velocity", [0.0, 0.0])
     radius = bounding_radius(body)
 
+    where = {"single": "position", "lattice": "origin", "random": "region"}.get(placement, "source")
+
     def add(position, angle=0.0, omega=0.0) -> None:
-        scene.add_body(body, position, angle, velocity, omega, density, fixed, rotation)
+        try:
+            scene.add_body(body, position, angle, velocity, omega, density, fixed, rotation)
+        except DempolyError as error:
+            text = str(error)
+            key = "velocity" if "fixed=True" in text else "omega" if "rotation=False" in text else where
+            key = f"{t.key('density')} / scene.thickness" if "moment of inertia" in text else t.key(key)
+            t.fail(key, text.replace("fixed=True", "fixed = true").replace("=False", " = false"))
 
     if placement == "single":
         add(t.vector("position", required=True), 0.0, t.number("omega", 0.0))
@@ -533,6 +638,7 @@ def _add_bodies(scene: Scene, t: _Table, rng: np.random.Generator) -> Pour | Non
             velocity=velocity,
             spread=t.number("spread", 0.0, minimum=0.0),
             density=density,
+            where=t.where,
         )
         t.done()
         return pour
@@ -612,9 +718,20 @@ def run_scene(
     progress: bool | None = None,
 ) -> RunResult:
     """Run a checked scene file and write its outputs to ``out`` (default: [output] dir, else
-    ``dempoly-out/<file name>``). ``vtk``, ``film``, ``figures`` override the file's [output]."""
+    ``dempoly-out/<file name>``). ``vtk``, ``film``, ``figures`` override the file's [output].
+
+    The pre-flight (`dempoly.preflight.check`) runs first unless it already has (``spec.cost``); it
+    checks the time step and the initial overlaps with the file's words, so the simulation does not again.
+    """
+    import warnings
+
+    from dempoly.errors import InitialOverlapWarning
     from dempoly.film import FrameRecorder, render_film
+    from dempoly.preflight import check
     from dempoly.simulation import Simulation
+
+    if spec.cost is None:
+        check(spec, yes=True)
 
     o = dict(spec.output)
     for key, value in (("vtk", vtk), ("film", film), ("figures", figures)):
@@ -627,7 +744,8 @@ def run_scene(
         from dempoly.vtk import VTKWriter
 
         writer = VTKWriter(out / "vtk")  # fails now, with the install hint, if meshio is missing
-    sim = Simulation(spec.scene, spec.dt, spec.integrator, engine=spec.engine, skin=spec.output["skin"])
+    sim = Simulation(spec.scene, spec.dt, spec.integrator, engine=spec.engine, skin=spec.output["skin"],
+                     dt_check="ignore")  # fmt: skip
     steps = max(1, math.ceil(spec.duration / spec.dt - 1e-9))
     every = max(1, steps // o["frames"])
     recorder = FrameRecorder()
@@ -647,9 +765,11 @@ def run_scene(
         pour = _pour_observer(spec, np.random.default_rng(spec.seed + 1))
         pour(sim)  # the first body of a pour comes at t = 0
         observers.insert(0, (pour, max(1, round(min(p.interval for p in spec.pours) / spec.dt))))
-    snapshot(sim)
-    began = time.perf_counter()
-    sim.run(steps=steps, observers=observers, progress=progress)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InitialOverlapWarning)  # the pre-flight said it, with the file's keys
+        snapshot(sim)
+        began = time.perf_counter()
+        sim.run(steps=steps, observers=observers, progress=progress)
     wall = time.perf_counter() - began
     paths = {"state": sim.save(out / "state.npz"), "frames": recorder.save(out / "frames.npz")}
     measures = _measure(spec, sim, start)

@@ -21,7 +21,6 @@ failing step is then redone here, so that the error is the one this module raise
 from __future__ import annotations
 
 import math
-import sys
 import time as _time
 import warnings
 from collections.abc import Callable
@@ -49,6 +48,7 @@ from dempoly.geometry import bounding_radius, polygon_area, polygon_centroid, va
 from dempoly.integrators import Gear6, Verlet, get_integrator
 from dempoly.io import STATE_FORMAT, ArraySpec, atomic_save_npz, finite_number, read_npz
 from dempoly.neighbors import NeighbourList
+from dempoly.progress import Reporter
 from dempoly.scene import (
     DT_SAFE_FRACTION,
     DT_UNSTABLE_FRACTION,
@@ -651,7 +651,8 @@ class Simulation:
             Called as ``fn(sim)`` after every ``every``-th step, besides those added with
             `add_observer`.
         progress : bool or None
-            Show a tqdm progress bar; None shows one only on a terminal and for runs over 1000 steps.
+            Show progress (`dempoly.progress.Reporter`: a tqdm bar on a terminal, a line every 30 s off
+            one); None: for runs over 1000 steps.
         """
         if (steps is None) == (until is None):
             raise InvalidParameterError("give exactly one of steps=N or until=t (s)")
@@ -670,13 +671,9 @@ class Simulation:
         if progress is not None and not isinstance(progress, bool):
             raise InvalidParameterError(f"progress must be True, False or None, got {progress!r}")
         self._check_scene()
-        if progress is None:
-            progress = steps > 1000 and sys.stderr.isatty()
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=int(steps), unit="step", desc=f"dempoly {self.engine_name}", leave=False)
+        bar = None  # a bar on a terminal, a line at a steady interval off one (dempoly.progress)
+        if progress or (progress is None and steps > 1000):
+            bar = Reporter(int(steps), f"dempoly {self.engine_name}", dt=self.dt, terminal=progress or None)
         start = _time.perf_counter()
         try:
             remaining = int(steps)

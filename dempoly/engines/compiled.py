@@ -36,7 +36,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
-import sys
 import threading
 import time
 import warnings
@@ -53,6 +52,7 @@ from dempoly import walls as kinematic_walls
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.overlap import OverlapBatch
+from dempoly.progress import Heartbeat
 from dempoly.state import ContactHistory, contact_keys
 
 __all__ = ["CompiledEngine", "StepRun", "ensure_compiled", "overlap_compiled", "set_threads", "warm_up"]
@@ -529,7 +529,7 @@ def set_threads(threads: int | None) -> int:
     """
     if threads is None:
         text = os.environ.get("DEMPOLY_THREADS", "").strip()
-        if text and not text.isdigit():
+        if text and not (text.isdigit() and int(text) >= 1):  # 0 is not "all cores": unset it for that
             raise InvalidParameterError(f"DEMPOLY_THREADS = {text!r}: use a whole number of threads >= 1")
         threads = int(text or 0) or numba.config.NUMBA_NUM_THREADS
     if not isinstance(threads, int | np.integer) or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
@@ -566,14 +566,10 @@ def ensure_compiled(announce: bool = True) -> float:
     if COMPILE_TIME is not None:
         return COMPILE_TIME
     COMPILE_TIME = 0.0  # the warm-up scene below builds a CompiledEngine too
-    if announce and not _cached():
-        print(
-            f"dempoly: compiling the compiled engine once (about {_COLD_COMPILE_SECONDS} s on 2 cores); "
-            "later runs load it from numba's disk cache",
-            file=sys.stderr,
-            flush=True,
-        )
-    with warnings.catch_warnings():  # also where a caller (pytest) has reset the filters
+    note = f"once, about {_COLD_COMPILE_SECONDS} s on 2 cores; later runs load it from numba's disk cache"
+    cold = announce and not _cached()
+    heartbeat = Heartbeat("compiling the compiled engine", note) if cold else contextlib.nullcontext()
+    with heartbeat, warnings.catch_warnings():  # also where a caller (pytest) has reset the filters
         warnings.simplefilter("ignore", NumbaIRAssumptionWarning)
         COMPILE_TIME = warm_up()
     return COMPILE_TIME

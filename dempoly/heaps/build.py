@@ -99,8 +99,8 @@ class Build:
             sim.add_observer(fn, every)
         return sim
 
-    def progress(self, total: int) -> Progress:
-        return Progress(self.show_progress, total, f"{self.params.kind} base {self.params.base}")
+    def progress(self, total: int, dt: float | None = None) -> Progress:
+        return Progress(self.show_progress, total, f"{self.params.kind} base {self.params.base}", dt)
 
     def checkpoint_due(self, sim: Simulation, phase: str, progress: dict) -> None:
         """Save a checkpoint if one is due (nothing without a checkpoint)."""

@@ -74,7 +74,7 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
     else:
         sim, _, relax_from = build.resumed
     cap = p.relax_time_cap()
-    bar = build.progress(int(cap / sim.dt))
+    bar = build.progress(int(cap / sim.dt), sim.dt)
     try:
         relaxation = build.relax(sim, lambda: ~sim.model.fixed, rows, bar, relax_from, {})
     finally:

@@ -97,7 +97,7 @@ def _poured(build: Build) -> Heap:
             source = np.array(loop.pop("source"))
     steps_per_particle = p.pour_interval() / sim.dt
     cap = p.relax_time_cap()
-    bar = build.progress(int(max_particles * steps_per_particle + cap / sim.dt))
+    bar = build.progress(int(max_particles * steps_per_particle + cap / sim.dt), sim.dt)
     # A source buried by its own heap would wait for ever: stop pouring after this many steps.
     max_drop_steps = int(3 * max_particles * steps_per_particle) + 10_000
 

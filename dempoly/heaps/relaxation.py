@@ -25,7 +25,6 @@ FIRE's path is not the paper's: a departure from the paper's protocol, for explo
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 
 import numpy as np
@@ -60,22 +59,19 @@ def kinetic_energies(sim: Simulation, movable: NDArray) -> tuple[float, float]:
 
 
 class Progress:
-    """A tqdm bar over simulated steps when ``enabled`` (None: only on a terminal), else nothing."""
+    """Progress over simulated steps (`dempoly.progress.Reporter`) unless ``enabled`` is False.
 
-    def __init__(self, enabled: bool | None, total: int, desc: str) -> None:
-        if enabled is None:
-            enabled = sys.stderr.isatty()
-        self.bar = None
-        if enabled:
-            from tqdm import tqdm
+    None: a tqdm bar on a terminal, a line at a steady interval off one; True: a bar always.
+    """
 
-            self.bar = tqdm(total=total, unit="step", desc=desc, dynamic_ncols=True)
+    def __init__(self, enabled: bool | None, total: int, desc: str, dt: float | None = None) -> None:
+        from dempoly.progress import Reporter
+
+        self.bar = None if enabled is False else Reporter(total, desc, dt=dt, terminal=enabled or None)
 
     def update(self, steps: int, **info) -> None:
         if self.bar is not None:
-            self.bar.update(steps)
-            if info:
-                self.bar.set_postfix(info, refresh=False)
+            self.bar.update(steps, **info)
 
     def close(self) -> None:
         if self.bar is not None:
