@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from dempoly import pair_overlap as pair_overlap_module
 from dempoly.errors import InvalidPolygonError
-from dempoly.geometry import validate_polygon
+from dempoly.geometry import as_coordinates
 from dempoly.pair_overlap import CHORD_RTOL, CONCENTRIC_RTOL, SNAP_ULPS, pair_overlap
 
 __all__ = ["CHORD_RTOL", "CONCENTRIC_RTOL", "Overlap", "OverlapBatch", "overlap", "overlap_batch"]
@@ -43,6 +43,8 @@ _POINT_RTOL = 1e-12
 # The clamp of dempoly.pair_overlap.clip_edge for denominators, and the machine epsilon of the snap.
 _TINY = float(np.finfo(float).tiny)
 _EPS = float(np.finfo(float).eps)
+# `overlap`'s convexity check: a turn (cross product of two edges) below −this·size² is concave.
+_TURN_RTOL = 1e-12
 # Pairs per block in overlap_batch: the (m, S, block) work arrays stay in the L2 cache.
 _BLOCK = 4096
 
@@ -109,22 +111,44 @@ class OverlapBatch:
 def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
     """``vertices`` checked as the public input of `overlap`: finite, convex, counter-clockwise.
 
-    `dempoly.geometry.validate_polygon` does the checks (and names the vertex); a clockwise polygon is
-    refused rather than turned: the normal's direction (from P into Q) is defined by P's counter-clockwise
-    outline, and a caller who mixes orientations has a bug to hear about. The engines call the unchecked
-    kernel (`dempoly.pair_overlap`, `overlap_batch`) on polygons `Scene` validated once.
+    Convexity allows what rounding makes of a convex polygon (a turn below `_TURN_RTOL`·size² plus a few
+    ulps of its coordinates, so near-degenerate polygons — collinear or repeated vertices, a polygon
+    shrunk to a point — pass, as the clipping handles them); a concave vertex (a dart), a clockwise
+    outline or one that winds around twice (a pentagram) is refused. A clockwise polygon is refused rather
+    than turned: the normal's direction (from P into Q) is defined by P's counter-clockwise outline, and
+    a caller who mixes orientations has a bug to hear about. The engines call the unchecked kernel
+    (`dempoly.pair_overlap`, `overlap_batch`) on polygons `Scene` validated once.
     """
-    try:
-        checked = validate_polygon(vertices)
-    except InvalidPolygonError as error:
-        raise InvalidPolygonError(f"{name}: {error}") from None
-    v = np.asarray(vertices, dtype=float)
-    if not np.array_equal(checked, v):
+    v = as_coordinates(name, vertices, InvalidPolygonError)
+    if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
+        raise InvalidPolygonError(f"{name}: must be an (n, 2) array of at least 3 vertices, got {v.shape}")
+    bad = np.flatnonzero(~np.isfinite(v).all(axis=1))
+    if bad.size:
+        raise InvalidPolygonError(f"{name}: vertex {bad[0]} is not finite: {v[bad[0]].tolist()}")
+    rel = v - v[0]
+    size = float(np.max(np.ptp(rel, axis=0)))
+    edges = np.roll(rel, -1, axis=0) - rel
+    prev = np.roll(edges, 1, axis=0)
+    turn = prev[:, 0] * edges[:, 1] - prev[:, 1] * edges[:, 0]
+    tol = _TURN_RTOL * size**2 + 8.0 * size * float(np.spacing(np.max(np.abs(v))))
+    area = 0.5 * float(np.sum(rel[:, 0] * np.roll(rel[:, 1], -1) - np.roll(rel[:, 0], -1) * rel[:, 1]))
+    if np.all(turn <= tol) and np.any(turn < -tol):
         raise InvalidPolygonError(
-            f"{name}: the vertices run clockwise: list them counter-clockwise "
+            f"{name}: the vertices run clockwise (area {area:.3g} m²): list them counter-clockwise "
             "(dempoly.geometry.validate_polygon returns them so)"
         )
-    return checked
+    concave = np.flatnonzero(turn < -tol)
+    if concave.size:
+        k = int(concave[0])
+        raise InvalidPolygonError(
+            f"{name}: the polygon is not convex at vertex {k} ({v[k].tolist()}): overlap takes convex "
+            "polygons only"
+        )
+    real = np.hypot(edges[:, 0], edges[:, 1]) > 0
+    heading = np.arctan2(edges[real, 1], edges[real, 0])
+    if np.sum(np.mod(np.diff(np.append(heading, heading[:1])), 2.0 * np.pi)) > 3.0 * np.pi:
+        raise InvalidPolygonError(f"{name}: the outline winds around more than once (self-intersecting)")
+    return v
 
 
 def _unique_points(points: list[tuple[float, float]], tol: float) -> list[tuple[float, float]]:

@@ -673,7 +673,7 @@ class Simulation:
         self._check_scene()
         bar = None  # a bar on a terminal, a line at a steady interval off one (dempoly.progress)
         if progress or (progress is None and steps > 1000):
-            bar = Reporter(int(steps), f"dempoly {self.engine_name}", dt=self.dt, terminal=progress or None)
+            bar = Reporter(int(steps), f"{self.engine_name} engine", dt=self.dt, terminal=progress or None)
         start = _time.perf_counter()
         try:
             remaining = int(steps)

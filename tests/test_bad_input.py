@@ -144,14 +144,12 @@ def test_any_body_argument_is_taken_or_named(field, value):
 
 
 def test_far_bodies_would_have_lost_their_contact():
-    """Why x = 1e20 m is refused: there the polygons round away (their vertices collapse to a line, so
-    `overlap`, which checks its input, refuses them; unchecked, the overlap was None: no contact)."""
+    """Why x = 1e20 m is refused: two overlapping bodies there have no contact (the overlap rounds away)."""
     a, b = regular_polygon(4, R), regular_polygon(4, R)
     from dempoly import overlap
 
     shift = np.array([1e20, 0.0])
-    with pytest.raises(InvalidPolygonError, match="zero area|coincide"):
-        overlap(a + shift, b + shift + [0.5 * R, 0.0])
+    assert overlap(a + shift, b + shift + [0.5 * R, 0.0]) is None  # no overlap found
     assert overlap(a, b + [0.5 * R, 0.0]).area > 0.0
 
 

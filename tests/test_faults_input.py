@@ -267,7 +267,7 @@ def test_a_long_simulation_reports_off_a_terminal(monkeypatch, capsys):
     scene.add_body(dempoly.regular_polygon(12, 0.5e-3), (0.0, 0.6e-3))
     sim = dempoly.Simulation(scene, dempoly.suggest_dt(scene), engine="numpy")
     sim.run(steps=1200)  # over 1000 steps: progress by default; stderr is not a terminal under pytest
-    lines = [line for line in capsys.readouterr().err.splitlines() if "dempoly numpy: step" in line]
+    lines = [line for line in capsys.readouterr().err.splitlines() if "dempoly: numpy engine: step" in line]
     assert len(lines) == 12 and "step 1,200 of 1,200 (100 %)" in lines[-1]
 
 
