@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,11 +61,18 @@ class ConformanceFileError(InvalidParameterError):
 
 def _load_json(path: Path, what: str) -> dict:
     try:
-        return json.loads(Path(path).read_text())
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConformanceFileError(f"{path}: no such {what} file") from None
-    except json.JSONDecodeError as error:
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ConformanceFileError(f"{path}: not valid JSON ({error})") from None
+    except OSError as error:
+        raise ConformanceFileError(f"{path}: cannot be read ({error.strerror or error})") from None
+    if not isinstance(data, dict):
+        raise ConformanceFileError(
+            f'{path}: the {what} file must be a JSON object ({{"format": ...}}), got a {type(data).__name__}'
+        )
+    return data
 
 
 def load_cases(path: str | Path | None = None) -> dict:
@@ -136,6 +144,16 @@ def check_answers(cases: dict, answers: dict, kinds: list[str] | None = None) ->
     with no contact, only ``contact`` is compared). ``kinds`` restricts the cases checked.
     """
     given = answers["answers"]
+    unknown = sorted(set(given) - {case["id"] for case in cases["cases"]})
+    if unknown:
+        # a misspelt id would otherwise leave its case "missing" and its answer unread, without a word
+        warnings.warn(
+            f"answers for {len(unknown)} unknown case id(s) were not checked: {', '.join(unknown[:5])}"
+            + (" …" if len(unknown) > 5 else "")
+            + " (dempoly reference cases lists the ids)",
+            UserWarning,
+            stacklevel=2,
+        )
     rows = []
     for case in cases["cases"]:
         if kinds and case["kind"] not in kinds:

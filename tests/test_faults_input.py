@@ -11,6 +11,7 @@ few hundred steps of the numpy engine: the suite stays fast.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import socket
@@ -158,6 +159,15 @@ def _cases(tmp: Path) -> list[Case]:
                                                  "--no-vtk", "--no-figures", "--out", str(tmp / "fast")],
              "error", ("run.dt",)),
     ]  # fmt: skip
+    array = tmp / "array.json"
+    array.write_text("[1, 2]")
+    cases.append(Case("a JSON array to reference check", ["reference", "check", str(array)], "error",
+                      ("JSON object",)))  # fmt: skip
+    unknown = tmp / "unknown.json"
+    answers = {"format": "dempoly-reference-answers", "version": 1, "code": "x"}
+    unknown.write_text(json.dumps({**answers, "answers": {"no-such-id": {}}}))
+    cases.append(Case("an answer for an unknown case id", ["reference", "check", str(unknown)], "ok",
+                      ("dempoly: warning:", "no-such-id")))  # fmt: skip
     if os.path.exists("/dev/full"):
         cases.append(Case("a full disk", ["reference", "cases", "-o", "/dev/full"], "error", ("No space",)))
     return cases
