@@ -65,8 +65,9 @@ ANNOUNCE_SECONDS = 1800.0
 # A run may use at most this fraction of the memory available now (the rest: the OS, other work).
 MEMORY_FRACTION = 0.8
 # What a step costs whatever the number of bodies (Python's loop, the neighbour list's checks, the
-# engine's call): a 2-body scene took 1.1e-4 s a step with the compiled engine on the project's 2-core
-# machine when idle (2.4e-4 s when shared with other work), so small scenes are ruled by it.
+# engine's call), so small scenes are ruled by it: a 2-body scene took 2.4e-4 s a step with the compiled
+# engine on the project's 2-core machine shared with other work (issue 20), and a 1 µm body beside a
+# 1 m one, 3.3e8 steps, was reported to take ~10 h there (1.1e-4 s a step).
 SECONDS_PER_STEP = 1.2e-4
 # Bytes of one recorded frame per body (q, speed, ω, pressure, about two contacts: `dempoly.film`) and
 # per wall (its vertices, padded to 8).
@@ -407,10 +408,21 @@ class RunCost:
     def describe(self) -> str:
         """One line: bodies, walls, steps, memory and time."""
         steps = f", {count(self.steps)} steps" if self.steps else ""
+        busy = load_factor()
+        now = f" ({_duration(self.seconds * busy)} at its present load)" if busy > 1.5 else ""
         return (
             f"estimate: {count(self.bodies)} bodies and {count(self.walls)} walls{steps}: about "
-            f"{_bytes(self.memory_bytes)} of memory and {_duration(self.seconds)} on this machine"
+            f"{_bytes(self.memory_bytes)} of memory and {_duration(self.seconds)} on this machine{now}"
         )
+
+
+def load_factor() -> float:
+    """How many times slower than idle this machine runs one process now: the 1-minute load average per
+    core, at least 1 (1 where the load is not known). The estimates' constants were measured idle."""
+    try:
+        return max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+    except (OSError, AttributeError):
+        return 1.0
 
 
 def run_cost(bodies: int, walls: int, steps: int = 0, frames: int = 0) -> RunCost:

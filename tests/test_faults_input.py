@@ -312,3 +312,19 @@ def test_heap_default_relaxer_is_fire_only_without_friction():
 
     assert default_relaxer(0.0) == "fire"
     assert default_relaxer(0.3) == "dynamic" and default_relaxer(None) == "dynamic"
+
+
+def test_yes_confirms_a_long_run_but_not_one_that_cannot_fit_or_be_counted():
+    from dempoly import checks
+
+    long = checks.run_cost(10, 1, steps=10**10)  # 1e10 steps of 1.2e-4 s: far above REFUSE_SECONDS
+    assert long.seconds > checks.REFUSE_SECONDS
+    with pytest.raises(InvalidParameterError, match="--yes"):
+        checks.check_run_cost(long, memory=1e12)
+    checks.check_run_cost(long, yes=True, memory=1e12)  # confirmed: no error
+    huge = checks.run_cost(10**9, 0)  # 1e9 bodies of BYTES_PER_BODY: 4 TB
+    with pytest.raises(InvalidParameterError, match="cannot fit in memory"):
+        checks.check_run_cost(huge, yes=True, memory=1e12)
+    endless = checks.run_cost(1, 0, steps=2 * checks.MAX_STEPS)
+    with pytest.raises(InvalidParameterError, match="cannot be run"):
+        checks.check_run_cost(endless, yes=True, memory=1e12)
