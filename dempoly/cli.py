@@ -401,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
         "--max-relax-time",
         type=checks.real_number_arg("--max-relax-time", minimum=0.0, strict=True),
         default=None,
-        help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
+        help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.5 s more)",
     )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
     heap.add_argument(

@@ -72,7 +72,7 @@ def test_frozen_and_unknown_fields_named():
 def test_caps_follow_base_not_a_copy():
     small = HeapParams(kind="h2", base=10)
     big = small.replace(base=100)
-    assert big.relax_time_cap() == pytest.approx(0.3 + 0.02 + 1e-4 * 100**2)
+    assert big.relax_time_cap() == pytest.approx(0.5 + 0.02 + 1e-4 * 100**2)
     assert big.particle_cap() > small.particle_cap()
 
 

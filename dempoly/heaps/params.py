@@ -72,6 +72,9 @@ HEAP_SKIN = CIRCUMRADIUS
 SOURCE_CLEARANCE = 2.0 * CIRCUMRADIUS * 1.05
 KINDS = ("h1", "h2", "h3")
 RELAXERS = ("dynamic", "fire")
+# Relaxation time (s) a poured heap (h2, h3) gets beyond h1's cap: its avalanches go on after the last drop
+# (`HeapParams.relax_time_cap` says why 0.5 s).
+POURED_RELAX_EXTRA_S = 0.5
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
 # The paper's Fig. 3 shows h1 at μ = 0; the random heaps need friction to come to rest, and the paper
 # does not say which μ it used: the default is its largest, 0.6 ("the tangential force ... is able to
@@ -159,7 +162,7 @@ class HeapParams:
         window is below ``relax_energy``·m·g·d (m the particle mass, d the lattice spacing); 0 relaxes
         for the whole cap.
     max_relax_time : float or None
-        Cap on the simulated relaxation time in s; None: 0.02 s + 1e-4 s·base² for h1, 0.3 s more for
+        Cap on the simulated relaxation time in s; None: 0.02 s + 1e-4 s·base² for h1, 0.5 s more for
         h2/h3 (`relax_time_cap`).
     jitter : float
         h1: each movable particle is displaced by a random vector with components uniform in
@@ -264,7 +267,12 @@ class HeapParams:
 
     def relax_time_cap(self) -> float:
         """Cap on the relaxation time in s: ``max_relax_time``, else 0.02 s + 1e-4 s·base² (h1) and
-        0.3 s more for h2, h3 (the avalanches and rolling that follow the last drop).
+        `POURED_RELAX_EXTRA_S` more for h2, h3 (the avalanches and rolling that follow the last drop).
+
+        A cap ends a relaxation that has not met its criterion; a heap that meets it stops there, so a
+        longer cap changes no relaxed heap. At 0.3 s more, h3 at base 12 (stream 0 of seed 0, what
+        ``dempoly paper --base 12 --seeds 2`` builds) was cut at 0.334 s with 90 times the criterion's
+        energy left, and met the criterion at 0.361 s when let run (issue 20): 0.5 s leaves it room.
 
         The viscous normal damping takes the energy out of a vibration of frequency ω at a rate
         ~(c/m)(ω/ω₀)²; the slowest mode of a heap of n rows has ω ≈ ω₀π/(2n), so its decay time grows
@@ -273,7 +281,7 @@ class HeapParams:
         """
         if self.max_relax_time is not None:
             return self.max_relax_time
-        return 0.02 + 1e-4 * self.base**2 + (0.0 if self.kind == "h1" else 0.3)
+        return 0.02 + 1e-4 * self.base**2 + (0.0 if self.kind == "h1" else POURED_RELAX_EXTRA_S)
 
     def pour_interval(self) -> float:
         """Upper bound on the simulated time (s) between two drops while the source is free.

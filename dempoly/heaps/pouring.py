@@ -27,7 +27,7 @@ def h2(params: HeapParams | None = None, **options) -> Heap:
     one as soon as the previous one is clear of the source, until the heap's lowest layer holds
     ``base`` particles (paper §3.2: "the number of particles in the lowermost layer was again about
     100"; or until ``max_particles``, default 3·base²/6, are poured); then the heap relaxes. The
-    relaxation cap defaults to 0.3 s more than h1's: a poured heap goes on avalanching for a while.
+    relaxation cap defaults to 0.5 s more than h1's: a poured heap goes on avalanching for a while.
     The point source follows the heap's top, ``clearance``·d above the centre of its highest particle,
     so that particles meet the apex at about sqrt(drop_speed² + 2g(clearance − 1)d) whatever the heap's
     size, and pour at about drop_speed / (1.05·2R) particles per second. The defaults, 0.2 m/s and
