@@ -290,7 +290,8 @@ def _demo(args: argparse.Namespace) -> int:
         f"hexagonal lattice, lowest row fixed, mu = {args.mu} — relaxed under gravity",
         flush=True,
     )
-    heap = heaps.h1(base=args.base, mu=args.mu, engine=args.engine, progress=None)
+    relaxer = default_relaxer(args.mu)  # as `dempoly heap`: FIRE at mu = 0
+    heap = heaps.h1(base=args.base, mu=args.mu, engine=args.engine, relaxer=relaxer, progress=None)
     out.mkdir(parents=True, exist_ok=True)
     profile = heap.profile()
     picture = heap_plots.save(heap_plots.figure_heap(heap), out / "demo.png")
