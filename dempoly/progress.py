@@ -113,9 +113,10 @@ class Reporter:
 class Heartbeat:
     """A context for work of unknown length: a line at its start, one per interval, one at its end.
 
-    ``with Heartbeat("compiling the compiled engine", "later runs load it from the disk cache"):`` prints
-    ``dempoly: compiling the compiled engine (...)…``, then ``dempoly: still compiling the compiled
-    engine (30 s so far)`` every interval, and ``dempoly: compiling the compiled engine: done in 61 s``.
+    ``with Heartbeat("compiling the compiled engine", "once, about 30 s"):`` prints
+    ``dempoly: compiling the compiled engine once, about 30 s ...``, then ``dempoly: still compiling the
+    compiled engine (30 s so far)`` every interval, and ``dempoly: compiling the compiled engine: done in
+    61 s``.
     """
 
     def __init__(self, what: str, note: str = "", stream=None) -> None:
@@ -134,7 +135,7 @@ class Heartbeat:
 
     def __enter__(self) -> Heartbeat:
         self._start = time.perf_counter()
-        self._say(f"{self.what}" + (f" ({self.note})" if self.note else "") + " ...")
+        self._say(f"{self.what}" + (f" {self.note}" if self.note else "") + " ...")
         self._thread = threading.Thread(target=self._beat, daemon=True)
         self._thread.start()
         return self

@@ -285,10 +285,10 @@ def test_heartbeat_says_start_beats_and_end(monkeypatch, capsys):
     import time
 
     monkeypatch.setenv("DEMPOLY_PROGRESS_INTERVAL", "0.05")
-    with Heartbeat("compiling something", "once"):
+    with Heartbeat("compiling something", "once, about 1 s"):
         time.sleep(0.3)
     lines = capsys.readouterr().err.splitlines()
-    assert lines[0] == "dempoly: compiling something (once) ..."
+    assert lines[0] == "dempoly: compiling something once, about 1 s ..."
     assert any(line.startswith("dempoly: still compiling something (") for line in lines[1:-1])
     assert lines[-1].startswith("dempoly: compiling something: done in ")
 
