@@ -418,7 +418,8 @@ class RunCost:
 
 def load_factor() -> float:
     """How many times slower than idle this machine runs one process now: the 1-minute load average per
-    core, at least 1 (1 where the load is not known). The estimates' constants were measured idle."""
+    core, at least 1 (1 where the load is not known). The estimates' constants stand for a machine
+    running little else (`SECONDS_PER_STEP` is nearer the idle figure than the loaded one)."""
     try:
         return max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
     except (OSError, AttributeError):
