@@ -81,11 +81,13 @@ class UnknownCaseError(ConformanceFileError):
 
 def _load_json(path: Path, what: str) -> dict:
     try:
-        data = json.loads(Path(path).read_text())
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConformanceFileError(f"{path}: no such {what} file") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ConformanceFileError(f"{path}: not valid JSON ({error})") from None
+    except OSError as error:
+        raise ConformanceFileError(f"{path}: cannot be read ({error.strerror or error})") from None
     if not isinstance(data, dict):
         raise ConformanceFileError(
             f"{path}: the {what} file is a JSON {type(data).__name__}, expected an object with 'format', "
