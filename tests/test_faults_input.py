@@ -162,12 +162,12 @@ def _cases(tmp: Path) -> list[Case]:
     array = tmp / "array.json"
     array.write_text("[1, 2]")
     cases.append(Case("a JSON array to reference check", ["reference", "check", str(array)], "error",
-                      ("JSON object",)))  # fmt: skip
+                      ("is a JSON list", "expected an object")))  # fmt: skip
     unknown = tmp / "unknown.json"
-    answers = {"format": "dempoly-reference-answers", "version": 1, "code": "x"}
+    answers = {"format": "dempoly-reference-answers", "version": 2, "code": "x"}
     unknown.write_text(json.dumps({**answers, "answers": {"no-such-id": {}}}))
-    cases.append(Case("an answer for an unknown case id", ["reference", "check", str(unknown)], "ok",
-                      ("dempoly: warning:", "no-such-id")))  # fmt: skip
+    cases.append(Case("an answer for an unknown case id", ["reference", "check", str(unknown)], "error",
+                      ("does not have", "no-such-id")))  # fmt: skip
     if os.path.exists("/dev/full"):
         cases.append(Case("a full disk", ["reference", "cases", "-o", "/dev/full"], "error", ("No space",)))
     return cases
