@@ -32,6 +32,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--end-to-end", action="store_true", help="also build h1, h2, h3 with dempoly.heaps")
     parser.add_argument("--heaps", nargs="+", default=["h1", "h2", "h3"], help="heaps for --end-to-end")
     parser.add_argument("--base", type=int, default=100, help="heap base for --end-to-end (paper: 100)")
+    parser.add_argument(
+        "--lattice", type=int, default=100, help="bottom row of the h1 lattice the profile section times"
+    )
     parser.add_argument("--machine", help="name of the results file (default: the host name)")
     parser.add_argument(
         "--before",
@@ -60,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     if "profile" in sections:
         print("profile of one h1 step", flush=True)
         results["profile"] = suite.profile_section(
-            repeats=3 if quick else 5, calls={"compiled": 10, "numpy": 3, "reference": 1}
+            repeats=3 if quick else 5, calls={"compiled": 10, "numpy": 3, "reference": 1}, base=args.lattice
         )
     if "scaling" in sections:
         print("step time against N", flush=True)

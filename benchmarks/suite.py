@@ -281,7 +281,7 @@ def _compiled_stages(sim: Simulation, cand) -> dict[str, tuple[Callable[[], obje
 
     def narrow():
         k._narrow(
-            b.world, eng._counts, q, eng._radius, cand.i, cand.j, eng._walls, eng._wall_counts,
+            b.world, eng._counts, q, eng._radius, cand.i, cand.j, eng.wall_world, eng._wall_counts,
             cand.wall_i, cand.wall, eng.threads, b.hit[:m], b.slots[:m],
         )  # fmt: skip
         return k._compact(
@@ -303,8 +303,8 @@ def _compiled_stages(sim: Simulation, cand) -> dict[str, tuple[Callable[[], obje
 
     def law():
         k._law(
-            n, b.ii, b.jj, b.area, b.point, b.normal, q, qdot, eng._mass, keys, springs, sim.dt, p.Y,
-            p.gamma_n, p.mu, p.k_t, p.reduced, p.tensile, sim.friction, b.law,
+            n, b.ii, b.jj, b.area, b.point, b.normal, q, qdot, eng._mass, eng.wall_q, eng.wall_qdot, keys,
+            springs, sim.dt, p.Y, p.gamma_n, p.mu, p.k_t, p.reduced, p.tensile, sim.friction, b.law,
         )  # fmt: skip
         k._accumulate(n, b.ii, b.jj, b.law, sim.rotation, b.force, b.torque)
 
@@ -356,12 +356,13 @@ def _profile_engine(sim: Simulation, repeats: int, n: int) -> dict:
     }
 
 
-def profile_section(repeats: int, calls: dict[str, int]) -> dict:
-    """Stage times of one h1 step per engine: broad phase, overlap, forces, integration (CPU time).
+def profile_section(repeats: int, calls: dict[str, int], base: int = 100) -> dict:
+    """Stage times of one step of the h1 lattice of ``base`` per engine: broad phase, overlap, forces,
+    integration (CPU time).
 
     The compiled engine on one thread (CPU time of the parallel stages would add the threads' times).
     """
-    scene = h1_lattice(100)
+    scene = h1_lattice(base)
     dt = suggest_dt(scene)
     out = {}
     for engine in _engines():
