@@ -1,6 +1,7 @@
 """What the heaps' Verlet skin saves: ``python -m benchmarks.heap_skin --out STEM``.
 
-`dempoly.heaps.params.HEAP_SKIN` (one circumradius) against `NeighbourList`'s default (10 % of it):
+`HeapParams.skin`'s default (`dempoly.heaps.params.HEAP_SKIN`, one circumradius) against
+`NeighbourList`'s default (10 % of it):
 h2 and h3 poured at ``--base`` (stream 0 of SeedSequence(0)), built ``--repeats`` times with each skin,
 the two skins taking turns so that a change in the machine's load falls on both. Reports the median
 wall and CPU time of each, their ratio, the neighbour-list rebuilds and whether the final states are
@@ -26,16 +27,10 @@ import numpy as np
 def build_once(kind: str, base: int, skin: float | None) -> dict:
     """Build one heap with the heaps' skin set to ``skin`` (None: NeighbourList's default)."""
     from dempoly import heaps
-    from dempoly.heaps import params
 
-    saved = params.HEAP_SKIN
-    params.HEAP_SKIN = skin
-    try:
-        wall, cpu = time.perf_counter(), time.process_time()
-        heap = heaps.build(heaps.HeapParams(kind=kind, base=base, stream=0), progress=False, threads=1)
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    finally:
-        params.HEAP_SKIN = saved
+    wall, cpu = time.perf_counter(), time.process_time()
+    heap = heaps.build(heaps.HeapParams(kind=kind, base=base, stream=0, skin=skin), progress=False, threads=1)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     return {
         "wall_time_s": wall,
         "cpu_time_s": cpu,

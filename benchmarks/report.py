@@ -53,16 +53,22 @@ def write_markdown(results: dict, path: Path) -> None:
         lines += [
             f"## h1 lattice at paper scale: {h['bodies']} bodies ({h['fixed']} fixed), dt {h['dt_s']:.3g} s",
             "",
-            "| method | ms per step | CPU ms | spread | pymunk / this (min–max) | same, CPU | wall/CPU |",
-            "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+            f"{h['contacts']} contacts. µs per body-step and per contact-step from the wall-clock median.",
+            "",
+            "| method | ms per step | CPU ms | spread | pymunk / this (min–max) | same, CPU | wall/CPU "
+            "| µs/body-step | µs/contact-step |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
         ]
         for name, r in h["methods"].items():
             t, p = r["timing"], r["pymunk_over_this"]
+            per = "".join(
+                f" {r[k]:.3f} |" if k in r else " – |" for k in ("us_per_body_step", "us_per_contact_step")
+            )
             lines.append(
                 f"| {name} | {r['ms_per_step']:.3f} | {1e3 * t['cpu_median_s']:.3f} | {_spread(t)} | "
                 f"{p['median']:.2f} ({p['min']:.2f}–{p['max']:.2f}) | "
                 f"{p.get('cpu_median', float('nan')):.2f} | "
-                f"{t['median_s'] / max(t['cpu_median_s'], 1e-12):.2f} |"
+                f"{t['median_s'] / max(t['cpu_median_s'], 1e-12):.2f} |{per}"
             )
         for name, r in h["methods"].items():
             for key, label in (("reference_over_this", "reference"), ("numpy_over_this", "numpy")):

@@ -244,6 +244,9 @@ def h1_section(repeats: int, steps: dict[str, int]) -> dict:
         if name.startswith("dempoly compiled") and "dempoly numpy" in timings:
             rows[name]["numpy_over_this"] = ratio(timings["dempoly numpy"], timings[name])
     first = next(iter(sims.values()))
+    contacts = len(first.contacts())
+    for name in sims:
+        rows[name]["us_per_contact_step"] = 1e6 * timings[name]["median_s"] / max(contacts, 1)
     # the engines' trajectories agree to the last bit: the same state after the same number of steps
     same = {
         name: bool(np.array_equal(sim.state.q, first.state.q))
@@ -254,7 +257,7 @@ def h1_section(repeats: int, steps: dict[str, int]) -> dict:
         "bodies": len(scene.bodies),
         "fixed": int(sum(r.fixed for r in scene.bodies)),
         "dt_s": dt,
-        "contacts": int(len(first.contacts())),
+        "contacts": int(contacts),
         "candidate_pairs": int(first.neighbour_list._candidates.i.size),
         "methods": rows,
         "bit_identical_where_steps_agree": same,

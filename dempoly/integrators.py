@@ -20,7 +20,18 @@ from numpy.typing import NDArray
 
 from dempoly.errors import InvalidParameterError
 
-__all__ = ["Gear6", "Verlet", "get_integrator", "INTEGRATORS", "predict", "step_matrix", "stable_step"]
+__all__ = [
+    "Gear6",
+    "Verlet",
+    "get_integrator",
+    "INTEGRATORS",
+    "predict",
+    "gear_correct",
+    "verlet_drift",
+    "verlet_kick",
+    "step_matrix",
+    "stable_step",
+]
 
 AccelFn = Callable[[NDArray, NDArray], NDArray]
 
@@ -116,10 +127,8 @@ class Gear6:
         r2, r3, r4, r5 = extra["gear_r2_r5"]
         p0, p1, p2, p3, p4, p5 = predict(r0, r1, r2, r3, r4, r5)
         a, aux = _split(accel(p0, p1 / dt), has_aux)
-        delta = a * (0.5 * dt * dt) - p2
-        c0, c1, c2, c3, c4, c5 = self.corrector.tolist()
-        higher = np.stack((p2 + c2 * delta, p3 + c3 * delta, p4 + c4 * delta, p5 + c5 * delta))
-        out = p0 + c0 * delta, (p1 + c1 * delta) / dt, {"gear_r2_r5": higher}
+        q1, qdot1, c2, c3, c4, c5 = gear_correct(p0, p1, p2, p3, p4, p5, a, dt, self.corrector)
+        out = q1, qdot1, {"gear_r2_r5": np.stack((c2, c3, c4, c5))}
         return (*out, aux) if has_aux else out
 
 
@@ -138,6 +147,38 @@ def predict(r0, r1, r2, r3, r4, r5):
         r4 + 5.0 * r5,
         r5,
     )
+
+
+def gear_correct(p0, p1, p2, p3, p4, p5, a, dt, c):
+    """Gear's corrector: r_k = r_k^p + c_k Δ with Δ = a dt²/2 − r_2^p; returns (q, q̇, r_2, …, r_5).
+
+    ``p0…p5`` the predicted scaled derivatives (`predict`), ``a`` the acceleration at the predicted state,
+    ``c`` the six corrector coefficients (`Gear6.corrector`). Works on scalars and arrays alike: the
+    compiled engine runs it degree of freedom by degree of freedom, `Gear6.step` on arrays.
+    """
+    delta = a * (0.5 * dt * dt) - p2
+    return (
+        p0 + c[0] * delta,
+        (p1 + c[1] * delta) / dt,
+        p2 + c[2] * delta,
+        p3 + c[3] * delta,
+        p4 + c[4] * delta,
+        p5 + c[5] * delta,
+    )
+
+
+def verlet_drift(q, qdot, a0, dt):
+    """Velocity Verlet's first half: (q + dt·v_½, v_½ = v + a₀ dt/2, the Euler velocity v + a₀ dt).
+
+    The Euler velocity is where velocity-dependent forces are evaluated (see `Verlet`). Scalars or arrays.
+    """
+    half = qdot + (0.5 * dt) * a0
+    return q + dt * half, half, qdot + dt * a0
+
+
+def verlet_kick(half, a1, dt):
+    """Velocity Verlet's second half: v = v_½ + a₁ dt/2 (scalars or arrays)."""
+    return half + (0.5 * dt) * a1
 
 
 class Verlet:
@@ -161,11 +202,9 @@ class Verlet:
         self, q: NDArray, qdot: NDArray, extra: dict[str, NDArray], accel: AccelFn, dt: float, has_aux=False
     ) -> tuple:
         """Advance ``(q, qdot)`` by one step of length ``dt`` (s); returns new arrays (see `Gear6.step`)."""
-        a0 = extra["verlet_accel"]
-        half = qdot + (0.5 * dt) * a0
-        q_new = q + dt * half
-        a1, aux = _split(accel(q_new, qdot + dt * a0), has_aux)
-        out = q_new, half + (0.5 * dt) * a1, {"verlet_accel": a1}
+        q_new, half, euler = verlet_drift(q, qdot, extra["verlet_accel"], dt)
+        a1, aux = _split(accel(q_new, euler), has_aux)
+        out = q_new, verlet_kick(half, a1, dt), {"verlet_accel": a1}
         return (*out, aux) if has_aux else out
 
 

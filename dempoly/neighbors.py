@@ -17,7 +17,13 @@ from scipy.spatial import cKDTree
 
 from dempoly.state import pad_polygons
 
-__all__ = ["Candidates", "NeighbourList", "point_polygon_distance", "point_polygons_distance"]
+__all__ = [
+    "Candidates",
+    "NeighbourList",
+    "point_polygon_distance",
+    "point_polygons_distance",
+    "squared_displacement",
+]
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,16 @@ def point_polygons_distance(points: NDArray, polygons: NDArray) -> NDArray:
     dist = np.min(np.hypot(gap[..., 0], gap[..., 1]), axis=2)
     inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0, axis=2)
     return np.where(inside, 0.0, dist)
+
+
+def squared_displacement(x, y, x0, y0):
+    """|(x, y) − (x0, y0)|² in m², the skin test's measure of how far a point moved since the last build.
+
+    Scalars or arrays: the compiled engine's run of steps tests each body with it, `NeighbourList` all at
+    once; the list holds while the largest is at most (skin/2)².
+    """
+    dx, dy = x - x0, y - y0
+    return dx * dx + dy * dy
 
 
 class NeighbourList:
@@ -109,11 +125,14 @@ class NeighbourList:
             return self._candidates
         moving = walls is not None and bool(self.moving.any())
         if self._reference is not None and (not moving or self.wall_reference is not None):
-            moved = positions - self._reference
-            far = np.max(moved[:, 0] ** 2 + moved[:, 1] ** 2, initial=0.0)
+            r = self._reference
+            far = np.max(
+                squared_displacement(positions[:, 0], positions[:, 1], r[:, 0], r[:, 1]), initial=0.0
+            )
             if moving:
-                shift = walls[self.moving] - self.wall_reference[self.moving]
-                far = max(far, np.max(shift[..., 0] ** 2 + shift[..., 1] ** 2, initial=0.0))
+                now, then = walls[self.moving], self.wall_reference[self.moving]
+                shift = squared_displacement(now[..., 0], now[..., 1], then[..., 0], then[..., 1])
+                far = max(far, np.max(shift, initial=0.0))
             if far <= (0.5 * self.skin) ** 2:
                 return self._candidates
         self._build(positions, walls if moving else None)

@@ -46,6 +46,7 @@ from dempoly.errors import (
     TimeStepWarning,
 )
 from dempoly.geometry import bounding_radius, polygon_area, polygon_centroid, validate_polygon
+from dempoly.guards import too_deep, too_fast
 from dempoly.integrators import Gear6, Verlet, get_integrator
 from dempoly.io import STATE_FORMAT, ArraySpec, atomic_save_npz, finite_number, read_npz
 from dempoly.neighbors import NeighbourList
@@ -55,6 +56,7 @@ from dempoly.scene import (
     BodyRecord,
     Scene,
     _scalar,
+    _stiffest_contact,
     _vector,
     collision_time,
     damping_ratio,
@@ -62,7 +64,14 @@ from dempoly.scene import (
     stable_dt,
     suggest_dt,
 )
-from dempoly.state import ContactHistory, State, contact_keys
+from dempoly.state import (
+    ContactHistory,
+    State,
+    accelerations,
+    contact_keys,
+    rotational_energy,
+    translational_energy,
+)
 from dempoly.walls import WallMotion, wall_pose, wall_speed_bound
 
 __all__ = ["Simulation"]
@@ -116,8 +125,10 @@ class Simulation:
     dt_check : {"warn", "raise", "ignore"}
         What to do when dt exceeds DT_SAFE_FRACTION of the stiffest collision time.
     threads : int or None
-        Threads for the compiled engine's parallel stages; None: ``DEMPOLY_THREADS`` or one per core.
-        Results are bit-identical for any number.
+        Threads for the compiled engine's parallel stages, used as given; None: ``DEMPOLY_THREADS`` if
+        set, else up to one per core, chosen call by call from the work and the clock (one thread for a
+        small scene or on a machine whose other cores are busy; `dempoly.engines.threads`). Results are
+        bit-identical for any number.
 
     Attributes
     ----------
@@ -189,6 +200,8 @@ class Simulation:
         self.dt_check = dt_check
         self.threads = threads
         self.observers: list[tuple[Observer, int]] = []
+        self._stiffest: tuple[float, float, float] | None = None  # collision_time's bound, for add_body
+        self._sampling: list | None = None  # [settings, samples taken] of a `run_measuring` under way
         self.wall_time = 0.0
         # every force evaluation: the steps', the integrator's start, and those of `contacts` or the
         # energy reference (what error-per-work comparisons count)
@@ -302,6 +315,8 @@ class Simulation:
         The body goes into the simulation's own scene, ``sim.scene`` (not the one it was made from).
         """
         self._check_scene()
+        if self._stiffest is None:  # the bound before the body is added (see `_makes_stiffer`)
+            self._stiffest = _stiffest_contact(self.scene)
         index = self.scene.add_body(*args, **kwargs)
         self._append_state(self.scene.bodies[index])
         return index
@@ -315,8 +330,29 @@ class Simulation:
         s.extra = {
             k: np.concatenate([v, np.zeros(v.shape[:-2] + (1, 3))], axis=-2) for k, v in s.extra.items()
         }
+        stiffer = self._makes_stiffer(record)
         self._rebuild()
-        self._check_dt()
+        if stiffer:
+            self._check_dt()
+
+    def _makes_stiffer(self, record: BodyRecord) -> bool:
+        """Whether adding ``record`` can change `collision_time`'s bound, and with it `_check_dt`'s verdict.
+
+        The bound takes the longest face, the smallest inradius and the smallest movable mass of the scene
+        (`dempoly.scene.collision_time`); a body no longer-faced, no thinner and no lighter than those
+        already there, added to a scene with two movable bodies or more, leaves it as it was. The check
+        is O(N) in Python: a poured heap of 2000 bodies asked it 2000 times (a tenth of a pour's time).
+        """
+        one = Scene(params=self.scene.params)
+        one.bodies.append(record)
+        face, length, _ = _stiffest_contact(one)
+        m = self.model
+        movable = ~m.fixed
+        face_max, length_min, _ = self._stiffest
+        same = face <= face_max and length >= length_min and movable.sum() >= 2
+        same = same and (record.fixed or record.mass >= float(np.min(m.mass[movable])))
+        self._stiffest = None if not same else self._stiffest
+        return not same
 
     # -- packing of the degrees of freedom that move ------------------------------------------------
     # The integrator sees only the coordinates that move: x, y of the movable bodies, then the angles of
@@ -343,12 +379,11 @@ class Simulation:
         ev = self.engine.contact_law(  # 4. contact law
             geometry, q, qdot, s.history, self.dt, friction=self.friction, rotation=self.rotation
         )
-        accel = np.zeros_like(q)  # 5. accelerations
-        accel[:, 0:2] = ev.force * self._inv_mass
-        if self._has_gravity:
-            accel[:, 0:2] += self._gravity
-        if self.rotation:
-            accel[:, 2] = ev.torque * self._inv_inertia
+        accel = np.empty_like(q)  # 5. accelerations
+        accel[:, 0], accel[:, 1], accel[:, 2] = accelerations(
+            ev.force[:, 0], ev.force[:, 1], ev.torque, self._inv_mass[:, 0], self._inv_inertia,
+            self._gravity[:, 0], self._gravity[:, 1], self._has_gravity, self.rotation,
+        )  # fmt: skip
         return self._pack(accel), ev
 
     def _broad_phase(self, q: NDArray):
@@ -385,7 +420,7 @@ class Simulation:
         smaller = np.where(j >= 0, np.minimum(a[c.i], a[np.maximum(j, 0)]), a[c.i])
         ratio = c.area / smaller
         k = int(np.argmax(ratio))
-        if ratio[k] > self.max_overlap_fraction:
+        if too_deep(c.area[k], smaller[k], self.max_overlap_fraction):
             raise SimulationBlowUp(
                 f"step {step}: the overlap of {_pair_name(c, k)} is "
                 f"{ratio[k]:.1%} of the smaller polygon (limit {self.max_overlap_fraction:.1%}): too deep "
@@ -451,30 +486,35 @@ class Simulation:
         if not self._compiled_path():
             for _ in range(steps):
                 self.step()
+                self._sample_here()
             return
-        from dempoly.engines import compiled
+        from dempoly.engines.compiled import Stop
 
         done = 0
         while done < steps:
             self._prepare()
-            run = self._step_run()
-            k, why = self.engine.run_steps(steps - done, run)
-            self.force_evaluations += run.evaluations
-            self._take(run, k)
-            done += k
-            if why == compiled.REBUILD:
+            run = self._step_context()
+            outcome = self.engine.run_steps(steps - done, run)
+            self.force_evaluations += outcome.evaluations
+            self._take(run, outcome)
+            if self._sampling is not None:
+                self._sampling[1] += outcome.samples
+            done += outcome.steps
+            if outcome.stop == Stop.REBUILD:
                 # the kernel placed the walls (engine.wall_world) at the time of the step it stopped at
                 walls = self.engine.wall_world if self.model.moving_walls else None
                 self.neighbour_list.candidates(run.qp[:, 0:2].copy(), walls)
-            elif why in (compiled.UNDEFINED_NORMAL, compiled.DEEP_OVERLAP):
+            elif outcome.stop in (Stop.UNDEFINED_NORMAL, Stop.DEEP_OVERLAP):
                 self.step()  # raises the named error (or, should the checks disagree, takes the step)
                 done += 1
-            elif why in (compiled.NON_FINITE, compiled.TOO_FAST, compiled.ENERGY):
+                self._sample_here()
+            elif outcome.stop in (Stop.NON_FINITE, Stop.TOO_FAST, Stop.ENERGY):
                 self._check_state()  # raises the named error, or finds the energy within its bound
+                self._sample_here()  # the kernel stopped before its sample of this step
 
-    def _step_run(self):
+    def _step_context(self):
         """The state and settings in the form `CompiledEngine.run_steps` advances (the state copied)."""
-        from dempoly.engines.compiled import StepRun
+        from dempoly.engines.compiled import StepContext
 
         s = self.state
         if self._run_constants is None:
@@ -490,7 +530,7 @@ class Simulation:
             self._wall_time = s.step * self.dt
             self._broad_phase(s.q)
         moving = self.model.moving_walls and nl.method != "all"
-        return StepRun(
+        return StepContext(
             **self._run_constants,
             q=np.array(s.q, dtype=float), qdot=np.array(s.qdot, dtype=float), extra=extra,
             candidates=nl._candidates, reference=np.ascontiguousarray(nl._reference, dtype=float),
@@ -499,8 +539,65 @@ class Simulation:
             allowed=float(self.energy_growth * scale) if self._energy_checked else 0.0,
             moving_walls=self.model.moving_walls,
             wall_reference=nl.wall_reference if moving else self._no_wall_reference,
-            contacts=None, evaluations=0,
+            sampling=self._compiled_sampling(),
         )  # fmt: skip
+
+    def _compiled_sampling(self):
+        """The kinetic-energy samples of `run_measuring` in the compiled engine's form, or None."""
+        if self._sampling is None:
+            return None
+        from dempoly.engines.compiled import Sampling
+
+        (every, members, inertia, out), taken = self._sampling[0], self._sampling[1]
+        return Sampling(every, self.model.mass, inertia, members, out[taken:])
+
+    def _sample_here(self) -> None:
+        """Take `run_measuring`'s sample of this step in Python (a step not taken by the compiled run)."""
+        if self._sampling is None:
+            return
+        (every, members, inertia, out), taken = self._sampling[0], self._sampling[1]
+        if self.state.step % every == 0:
+            out[taken] = self.engine.kinetic_energies(self.model.mass, inertia, self.state.qdot, members)
+            self._sampling[1] += 1
+
+    def run_measuring(self, steps: int, every: int, members: ArrayLike) -> NDArray:
+        """`run` ``steps`` steps and measure the mean kinetic energies of ``members`` along the way.
+
+        Parameters
+        ----------
+        steps : int
+            Steps to run (the simulation's observers are called as in `run`; no progress bar).
+        every : int
+            The measure is taken after every step whose number (`State.step`) is divisible by ``every``.
+        members : (N,) bool
+            The bodies measured.
+
+        Returns
+        -------
+        (K, 2) array: the mean translational and rotational kinetic energy per member (J) at each of the
+        K steps measured, `dempoly.state.mean_kinetic_energies`. With the compiled engine the measure is
+        taken inside its run of steps (a relaxation does not return to Python to measure); every engine
+        gives the same bits.
+        """
+        members = np.asarray(members, dtype=bool)
+        if members.shape != (self.model.n_bodies,):
+            raise InvalidParameterError(
+                f"members must be ({self.model.n_bodies},) bools, got {members.shape}"
+            )
+        if not is_number(every) or int(every) != every or every < 1:
+            raise InvalidParameterError(f"every must be a whole number of steps >= 1, got {every!r}")
+        every = int(every)
+        first = self.state.step
+        count = (first + int(steps)) // every - first // every
+        m = self.model
+        inertia = np.where(m.rotation & ~m.fixed, m.inertia, 0.0)
+        self._sampling = [(every, members, inertia, np.zeros((count, 2))), 0]
+        try:
+            self.run(steps=steps, progress=False)
+            out, taken = self._sampling[0][3], self._sampling[1]
+        finally:
+            self._sampling = None
+        return out[:taken]
 
     def _compiled_constants(self) -> dict:
         """What a compiled run needs that changes only with the set of bodies (`_rebuild`), and its work
@@ -521,11 +618,11 @@ class Simulation:
             accel=np.empty((n, 3)), predicted=np.empty((6, n, 3)), qp=np.empty((n, 3)), vp=np.empty((n, 3)),
         )  # fmt: skip
 
-    def _take(self, run, steps: int) -> None:
-        """Take the state of a compiled run of ``steps`` steps."""
-        if run.contacts is not None:
-            self._last = run.contacts
-        if steps == 0:
+    def _take(self, run, outcome) -> None:
+        """Take the state of a compiled run (`StepContext` ``run``, advanced as `StepOutcome` says)."""
+        if outcome.contacts is not None:
+            self._last = outcome.contacts
+        if outcome.steps == 0:
             return
         s = self.state
         s.q, s.qdot = run.q, run.qdot
@@ -533,8 +630,8 @@ class Simulation:
             s.extra = {"gear_r2_r5": run.extra}
         else:
             s.extra = {"verlet_accel": run.extra[0].copy()}
-        s.history = run.history
-        s.step += steps
+        s.history = outcome.history
+        s.step += outcome.steps
         s.time = s.step * self.dt
 
     def _check_state(self) -> None:
@@ -558,7 +655,8 @@ class Simulation:
         # through a thin partner between two force evaluations (tunnelling): contacts would be missed.
         speed2 = s.qdot[:, 0] ** 2 + s.qdot[:, 1] ** 2
         fastest = int(np.argmax(speed2)) if speed2.size else 0
-        if speed2.size and speed2[fastest] * self.dt**2 > (0.25 * self._smallest_radius) ** 2:
+        quarter_radius2 = (0.25 * self._smallest_radius) ** 2
+        if speed2.size and too_fast(s.qdot[fastest, 0], s.qdot[fastest, 1], self.dt, quarter_radius2):
             raise SimulationBlowUp(
                 f"step {s.step}: body {fastest} moves {np.sqrt(speed2[fastest]) * self.dt:.3g} m per step, "
                 f"more than a quarter of the smallest body's radius ({self._smallest_radius:.3g} m): "
@@ -749,9 +847,9 @@ class Simulation:
         m = self.model
         v = self.state.qdot
         free = ~m.fixed
-        ke = 0.5 * np.sum(m.mass[free] * (v[free, 0] ** 2 + v[free, 1] ** 2))
+        ke = np.sum(translational_energy(m.mass[free], v[free, 0], v[free, 1]))
         turn = m.rotation & free
-        return float(ke + 0.5 * np.sum(m.inertia[turn] * v[turn, 2] ** 2))
+        return float(ke + np.sum(rotational_energy(m.inertia[turn], v[turn, 2])))
 
     def potential_energy(self) -> float:
         """Gravitational potential energy −Σ m g·x of the movable bodies in J."""

@@ -13,7 +13,19 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Model", "State", "ContactHistory", "pad_polygons", "contact_keys"]
+__all__ = [
+    "Model",
+    "State",
+    "ContactHistory",
+    "pad_polygons",
+    "contact_key",
+    "contact_keys",
+    "world_point",
+    "accelerations",
+    "translational_energy",
+    "rotational_energy",
+    "mean_kinetic_energies",
+]
 
 
 def pad_polygons(polygons: list[NDArray]) -> tuple[NDArray, NDArray]:
@@ -31,9 +43,65 @@ def pad_polygons(polygons: list[NDArray]) -> tuple[NDArray, NDArray]:
     return out, counts
 
 
+def contact_key(i, j):
+    """The key i·2³² + (j mod 2³²) of contact (i, j) from int64 scalars or arrays; walls (j < 0) sort
+    after the bodies of the same i."""
+    return i * 4294967296 + j % 4294967296
+
+
 def contact_keys(i: NDArray, j: NDArray) -> NDArray[np.int64]:
-    """One int64 per contact; walls (j < 0) sort after bodies of the same i."""
-    return np.asarray(i, dtype=np.int64) * (1 << 32) + np.mod(np.asarray(j, dtype=np.int64), 1 << 32)
+    """One int64 per contact (`contact_key`); walls (j < 0) sort after bodies of the same i."""
+    return contact_key(np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64))
+
+
+def world_point(c, s, x, y, bx, by):
+    """A body-frame point (bx, by) in the world: R(angle)·b + (x, y), with c, s = cos, sin of the angle.
+
+    Scalars or arrays; numba's cos and sin call the same C library as numpy's, so every engine gets the
+    same bits.
+    """
+    return c * bx - s * by + x, s * bx + c * by + y
+
+
+def accelerations(fx, fy, torque, inv_mass, inv_inertia, gx, gy, has_gravity, rotation):
+    """Newton's second law per body: (F/m + g, τ/I) in m/s² and rad/s² (scalars or arrays).
+
+    ``inv_mass``, ``inv_inertia`` are 0 for what does not move; ``has_gravity`` and ``rotation`` skip
+    what the scene does not use (the angular acceleration is then 0).
+    """
+    ax, ay = fx * inv_mass, fy * inv_mass
+    if has_gravity:
+        ax, ay = ax + gx, ay + gy
+    return ax, ay, (torque * inv_inertia if rotation else 0.0)
+
+
+def translational_energy(mass, vx, vy):
+    """½ m |v|² in J (scalars or arrays)."""
+    return 0.5 * mass * (vx * vx + vy * vy)
+
+
+def rotational_energy(inertia, omega):
+    """½ I ω² in J (scalars or arrays)."""
+    return 0.5 * inertia * (omega * omega)
+
+
+def mean_kinetic_energies(mass, inertia, qdot, members):
+    """Mean translational and rotational kinetic energy (J) per body of ``members`` ((N,) bool).
+
+    ``inertia`` (N,) is 0 where the angle does not turn. Summed body by body in index order, one loop
+    that the compiled engine's run of steps compiles and Python runs as is, so that every engine measures
+    the same bits (a relaxation stops on this measure, `dempoly.heaps.relaxation`).
+    """
+    trans = 0.0
+    rot = 0.0
+    count = 0
+    for b in range(members.size):
+        if members[b]:
+            trans += translational_energy(mass[b], qdot[b, 0], qdot[b, 1])
+            rot += rotational_energy(inertia[b], qdot[b, 2])
+            count += 1
+    count = max(count, 1)
+    return trans / count, rot / count
 
 
 @dataclass
@@ -142,11 +210,10 @@ class Model:
         """World vertices (N, n_max, 2) of every body at generalized coordinates q (N, 3)."""
         c = np.cos(q[:, 2])[:, None]
         s = np.sin(q[:, 2])[:, None]
-        bx = self.vertices[:, :, 0]
-        by = self.vertices[:, :, 1]
         out = np.empty_like(self.vertices)
-        out[:, :, 0] = c * bx - s * by + q[:, 0:1]
-        out[:, :, 1] = s * bx + c * by + q[:, 1:2]
+        out[:, :, 0], out[:, :, 1] = world_point(
+            c, s, q[:, 0:1], q[:, 1:2], self.vertices[:, :, 0], self.vertices[:, :, 1]
+        )
         return out
 
 

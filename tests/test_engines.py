@@ -273,3 +273,89 @@ def test_a_process_pool_after_a_parallel_run_works(tmp_path):
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("same"), done.stdout + done.stderr
+
+
+@pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
+def test_the_default_thread_policy_follows_the_clock(monkeypatch):
+    """Below the measured size one thread; above, the faster count by the clock, probing the other."""
+    import numba
+
+    from dempoly.engines import threads as t
+
+    monkeypatch.delenv("DEMPOLY_THREADS", raising=False)
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one core")
+    most = numba.config.NUMBA_NUM_THREADS
+    assert t.ThreadPolicy(2).plan(10, 1000) == (2, 1000)  # explicit: as given, whatever the work
+    policy = t.ThreadPolicy()
+    assert policy.plan(t.PARALLEL_MIN_CANDIDATES - 1, 1000) == (1, 1000)
+    big = t.PARALLEL_MIN_CANDIDATES
+    for faster, slower in ((1, most), (most, 1)):
+        policy = t.ThreadPolicy()
+        chosen = []
+        for _ in range(3 * t.PROBE_EVERY):
+            threads, steps = policy.plan(big, 1000)
+            policy.record(threads, steps * (1e-3 if threads == faster else 3e-3), steps)
+            chosen.append((threads, steps))
+        long_calls = [c for c, s in chosen if s == 1000]
+        probes = [c for c, s in chosen if s == t.PROBE_STEPS]
+        assert set(long_calls) == {faster}
+        assert slower in probes and len(probes) <= 4 + 3 * 2  # the first two of each, then one per round
+
+
+@pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
+def test_every_stage_of_a_step_is_written_once():
+    """The compiled module's rule: each stage listed in its docstring is one function of another dempoly
+    module, compiled from there (in `STAGES`), defined nowhere else — and not in the compiled module."""
+    import ast
+    import importlib
+    import re
+
+    import dempoly
+    from dempoly.engines import compiled
+
+    listed = re.findall(r"^- STAGE [^:]+: (dempoly\.[\w.]+)$", compiled.__doc__, flags=re.M)
+    assert len(listed) >= 15
+    assert listed == [f"{f.__module__}.{f.__name__}" for f in compiled.STAGES]
+    package = Path(dempoly.__file__).parent
+    defined: dict[str, list[str]] = {}
+    for path in package.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.Lambda) and hasattr(node, "name"):
+                defined.setdefault(node.name, []).append(str(path.relative_to(package)))
+    kernel = Path(compiled.__file__).read_text()
+    for dotted in listed:
+        module, name = dotted.rsplit(".", 1)
+        assert getattr(importlib.import_module(module), name) in compiled.STAGES
+        assert defined[name] == [module.removeprefix("dempoly.").replace(".", "/") + ".py"], dotted
+        short = module.removeprefix("dempoly.").replace("walls", "kinematic_walls")
+        assert f"{short}.{name}(" in kernel, f"the compiled module does not call {dotted}"
+
+
+@pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
+def test_kinetic_energy_measured_inside_a_compiled_run_is_the_reference_measure():
+    """`Simulation.run_measuring`: the compiled run measures inside its run of steps (rebuilds and springs
+    along the way) what the reference engine measures in Python after each step, to the last bit."""
+    from dempoly.state import mean_kinetic_energies
+
+    scene = agitated_scene(n=24, mu=0.4)
+    members = np.arange(24) % 3 != 0
+    measured, by_hand = {}, []
+    for name, threads in (("reference", None), ("compiled", 1), ("compiled", 2)):
+        sim = Simulation(scene, suggest_dt(scene), engine=name, threads=threads)
+        sim.run(steps=5)
+        measured[name, threads] = sim.run_measuring(300, 16, members)
+        if name == "reference":
+            ref = Simulation(scene, suggest_dt(scene), engine=name)
+            m = ref.model
+            inertia = np.where(m.rotation & ~m.fixed, m.inertia, 0.0)
+
+            def look(s, m=m, inertia=inertia):
+                by_hand.append(mean_kinetic_energies(m.mass, inertia, s.state.qdot, members))
+
+            ref.run(steps=305, observers=[(look, 16)])
+            assert ref.neighbour_list.builds >= 2
+    assert measured["reference", None].shape == (19, 2)  # steps 16, 32, …, 304
+    assert np.array_equal(measured["reference", None], np.array(by_hand))
+    for key, samples in measured.items():
+        assert np.array_equal(samples, measured["reference", None]), key

@@ -186,12 +186,11 @@ def test_the_pour_interval_bounds_the_drops_of_a_falling_stream():
 
 
 @pytest.mark.parametrize("kind", ["h2", "h3"])
-def test_the_heaps_larger_skin_changes_no_bit(kind, monkeypatch):
+def test_the_heaps_larger_skin_changes_no_bit(kind):
     from dempoly.heaps import params
 
     def poured(skin):
-        monkeypatch.setattr(params, "HEAP_SKIN", skin)
-        return build(kind, base=8, seed=3, max_relax_time=0.01)
+        return build(kind, base=8, seed=3, max_relax_time=0.01, skin=skin)
 
     heap, default = poured(params.CIRCUMRADIUS), poured(None)  # None: NeighbourList's 10 % of R
     assert heap.sim.neighbour_list.skin == pytest.approx(10 * default.sim.neighbour_list.skin, rel=1e-12)

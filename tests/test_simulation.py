@@ -186,6 +186,26 @@ def test_add_body_mid_run():
     assert sim.state.position[5, 1] == pytest.approx(8e-3 - 0.1 * t - 0.5 * 9.81 * t**2, rel=1e-12)
 
 
+def test_add_body_checks_dt_only_when_the_bound_can_change(monkeypatch):
+    """A body like those already there leaves collision_time's bound as it was (the check is skipped); a
+    lighter or thinner one is checked, and a dt too large for it raises as at the start."""
+    scene = agitated_scene(n=4)
+    t_c = collision_time(scene)
+    sim = Simulation(scene, suggest_dt(scene), dt_check="raise")
+    checks = []
+    check = Simulation._check_dt
+    monkeypatch.setattr(Simulation, "_check_dt", lambda self: checks.append(1) or check(self))
+    sim.add_body(regular_polygon(12, 0.5e-3, 0.3), (0.0, 8e-3))  # the scene's 12-gon, turned: no change
+    assert collision_time(sim.scene) == t_c and checks == []
+    with pytest.raises(TimeStepError, match="suggest_dt"):
+        sim.add_body(regular_polygon(12, 0.1e-3), (0.0, 9e-3))  # 25 times lighter: t_c / 5
+    small = Simulation(scene, suggest_dt(scene) / 10, dt_check="raise")
+    small.add_body(regular_polygon(12, 0.1e-3), (0.0, 9e-3))
+    assert collision_time(small.scene) < t_c / 3
+    with pytest.raises(TimeStepError, match="suggest_dt"):  # the new, smaller bound is the one kept
+        small.add_body(regular_polygon(12, 0.02e-3), (0.0, 10e-3))
+
+
 def test_contacts_table():
     sim = Simulation(agitated_scene(n=20), 2e-6)
     sim.run(steps=200)

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from dempoly.errors import InvalidParameterError
 from dempoly.neighbors import Candidates
-from dempoly.state import ContactHistory, Model
+from dempoly.state import ContactHistory, Model, mean_kinetic_energies
 from dempoly.walls import wall_pose
 
 __all__ = [
@@ -233,6 +233,11 @@ class Engine:
         """Forces and torques at state ``(q, qdot)`` (N, 3): narrow phase, then contact law."""
         geometry = self.narrow_phase(q, candidates)
         return self.contact_law(geometry, q, qdot, history, dt, friction=friction, rotation=rotation)
+
+    def kinetic_energies(self, mass: NDArray, inertia: NDArray, qdot: NDArray, members: NDArray):
+        """Mean translational and rotational kinetic energy (J) per body of ``members``
+        (`dempoly.state.mean_kinetic_energies`; the compiled engine runs the same source compiled)."""
+        return mean_kinetic_energies(mass, inertia, qdot, members)
 
 
 ENGINES: dict[str, type[Engine]] = {}

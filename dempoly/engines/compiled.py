@@ -1,8 +1,31 @@
 """The compiled engine: the reference engine's stages, and whole runs of steps, compiled with numba.
 
-Nothing of the physics is copied here: the per-pair geometry is `dempoly.pair_overlap`, the contact law
-`dempoly.contact.pair_force` and Gear's predictor `dempoly.integrators.predict`, each compiled from its
-own source (`register_jitable`). The kernels do the reference engine's floating-point operations in the
+RULE: every stage of a step is written once, in its own module, as scalar/array code that the reference
+path runs as Python and this module compiles (`register_jitable`); this module holds loops and
+scheduling only, no physics of its own. The stages and their one source (`STAGES`; a test checks that
+each is defined once in dempoly, and not here):
+
+- STAGE predictor: dempoly.integrators.predict
+- STAGE corrector (Gear6): dempoly.integrators.gear_correct
+- STAGE drift (Verlet): dempoly.integrators.verlet_drift
+- STAGE kick (Verlet): dempoly.integrators.verlet_kick
+- STAGE world vertices: dempoly.state.world_point
+- STAGE skin test: dempoly.neighbors.squared_displacement
+- STAGE narrow phase: dempoly.pair_overlap.pair_overlap
+- STAGE contact law: dempoly.contact.pair_force
+- STAGE accelerations: dempoly.state.accelerations
+- STAGE guard, overlap depth: dempoly.guards.too_deep
+- STAGE guard, speed: dempoly.guards.too_fast
+- STAGE kinetic energy: dempoly.state.translational_energy
+- STAGE kinetic energy: dempoly.state.rotational_energy
+- STAGE kinetic energy: dempoly.state.mean_kinetic_energies
+- STAGE contact keys: dempoly.state.contact_key
+- STAGE kinematic walls: dempoly.walls.wall_pose
+
+What is left here is the order of work: the loops over bodies and candidate pairs, the parallel
+schedule of the narrow phase, the compaction of its hits, the accumulation of forces in the reference's
+order (−F on i then +F on j, contact by contact; a loop, as the reference engine's) and the finite test
+(numpy's ``isfinite``). The kernels do the reference engine's floating-point operations in the
 reference engine's order — bounding circles, the overlap of each candidate pair, body pairs before
 walls, −F on i then +F on j — so that the engines agree to the last bit. Numba compiles without
 ``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
@@ -40,6 +63,8 @@ import sys
 import threading
 import time
 import warnings
+from dataclasses import dataclass
+from enum import IntEnum
 from pathlib import Path
 
 import numba
@@ -48,18 +73,47 @@ from numba import prange
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
-from dempoly import contact, integrators, pair_overlap
+from dempoly import contact, guards, integrators, neighbors, pair_overlap, state
 from dempoly import walls as kinematic_walls
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
-from dempoly.errors import InvalidParameterError
+from dempoly.engines.threads import ThreadPolicy, most_threads
+from dempoly.neighbors import Candidates
 from dempoly.overlap import OverlapBatch
 from dempoly.state import ContactHistory, contact_keys
 
-__all__ = ["CompiledEngine", "StepRun", "ensure_compiled", "overlap_compiled", "set_threads", "warm_up"]
+__all__ = [
+    "CompiledEngine",
+    "Stop",
+    "StepContext",
+    "StepOutcome",
+    "Sampling",
+    "ensure_compiled",
+    "overlap_compiled",
+    "set_threads",
+    "warm_up",
+]
 
-# The contact law, the per-pair geometry and Gear's predictor are compiled from their own modules:
-# registering each function lets numba compile calls to it inside the kernels, while it stays an
-# ordinary Python function for the other engines.
+# The stages of the module docstring, each from its own module.
+STAGES = (
+    integrators.predict,
+    integrators.gear_correct,
+    integrators.verlet_drift,
+    integrators.verlet_kick,
+    state.world_point,
+    neighbors.squared_displacement,
+    pair_overlap.pair_overlap,
+    contact.pair_force,
+    state.accelerations,
+    guards.too_deep,
+    guards.too_fast,
+    state.translational_energy,
+    state.rotational_energy,
+    state.mean_kinetic_energies,
+    state.contact_key,
+    kinematic_walls.wall_pose,
+)
+# Registering each function lets numba compile calls to it inside the kernels, while it stays an
+# ordinary Python function for the other engines; the helpers of the contact law and of the overlap too.
 for _function in (
     contact.cross,
     contact.characteristic_length,
@@ -69,18 +123,16 @@ for _function in (
     contact.damping_force,
     contact.relative_velocity,
     contact.tangential_spring,
-    contact.pair_force,
     pair_overlap.work_arrays,
-    pair_overlap.pair_overlap,
-    integrators.predict,
-    kinematic_walls.wall_pose,
+    *STAGES,
 ):
     register_jitable(_function)
 # The stages of one pair's overlap are inlined into `pair_overlap` by numba itself: as calls, each
 # passing its arrays, they cost more than the arithmetic they do (528 against ~150 ns per candidate
 # pair in the h1 lattice). Numba's pedantic check of the inlined code warns about variable scopes it
 # cannot follow; the code is correct (the engines are bit-identical to the Python run of the same
-# source), so that warning is silenced for this module's kernels.
+# source), so that warning is silenced while the kernels compile (`ensure_compiled`), and only then: no
+# filter is installed when this module is imported.
 for _function in (
     pair_overlap.relative_vertices,
     pair_overlap.facing_edges,
@@ -95,16 +147,7 @@ for _function in (
     pair_overlap.contained_normal,
 ):
     register_jitable(inline="always")(_function)
-warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
-# GNU OpenMP (numba's threading layer on Linux) lets its idle threads spin for a while before they
-# sleep. With its default spin, a two-thread h1 step on a machine whose other core was busy took 7.8 ms
-# instead of 1.2 ms; a short spin keeps the fast hand-over when the cores are free (1000-body packing:
-# 0.81 ms on two threads, 1.18 ms on one) and costs ~1.4× when one is busy. Set before numba starts its
-# threading layer (at the first parallel kernel); the user's own setting wins. GNU OpenMP also cannot
-# survive a fork after a parallel region: dempoly's own process pools start their workers fresh
-# (`dempoly.heaps.process_pool`); with threads=1 no parallel region runs at all.
-os.environ.setdefault("GOMP_SPINCOUNT", "10000")
 # Parallel kernels are launched one at a time: two Python threads each starting a team of threads would
 # oversubscribe the cores (and numba's workqueue layer aborts on it). Runs with threads=1 run side by side.
 _PARALLEL = threading.Lock()
@@ -115,10 +158,24 @@ _DEPENDENCIES = [
     Path(pair_overlap.__file__),
     Path(integrators.__file__),
     Path(kinematic_walls.__file__),
+    Path(state.__file__),
+    Path(neighbors.__file__),
+    Path(guards.__file__),
 ]
 
-# What `_run` reports in info[0] when it stops early.
-DONE, REBUILD, UNDEFINED_NORMAL, DEEP_OVERLAP, NON_FINITE, TOO_FAST, ENERGY = range(7)
+
+class Stop(IntEnum):
+    """Why a compiled run of steps (`_run`, `CompiledEngine.run_steps`) stopped."""
+
+    DONE = 0  # the steps asked for are done
+    REBUILD = 1  # the predicted positions left the neighbour list's skin: the step is not taken
+    UNDEFINED_NORMAL = 2  # a contact normal is not finite: the step is not taken
+    DEEP_OVERLAP = 3  # an overlap is deeper than max_overlap_fraction: the step is not taken
+    NON_FINITE = 4  # the step is taken; the new state is not finite
+    TOO_FAST = 5  # the step is taken; a body moved more than a quarter of the smallest radius
+    ENERGY = 6  # the step is taken; the energy may have grown beyond its bound (Python checks again)
+
+
 # Columns of the contact-law slots: force on j (x, y), torques on i and j, F_n, ξ.
 _LAW_COLUMNS = 6
 
@@ -178,8 +235,7 @@ def _world_vertices(body, counts, q, out):
     for b in range(body.shape[0]):
         c, s, x, y = np.cos(q[b, 2]), np.sin(q[b, 2]), q[b, 0], q[b, 1]
         for k in range(body.shape[1]):
-            out[b, k, 0] = c * body[b, k, 0] - s * body[b, k, 1] + x
-            out[b, k, 1] = s * body[b, k, 0] + c * body[b, k, 1] + y
+            out[b, k, 0], out[b, k, 1] = state.world_point(c, s, x, y, body[b, k, 0], body[b, k, 1])
 
 
 # Kernels without numba's reference counting: they allocate nothing, and every array they pass on would
@@ -279,7 +335,7 @@ def _law(
             m_red = contact.reduced_mass(mass[i], mass[j])
         xi0 = 0.0
         if friction and keys.size:
-            key = np.int64(i) * (1 << 32) + (np.int64(jj[c]) % (1 << 32))
+            key = state.contact_key(np.int64(i), np.int64(jj[c]))
             at = min(np.searchsorted(keys, key), keys.size - 1)
             if keys[at] == key:
                 xi0 = springs[at]
@@ -317,12 +373,18 @@ def _sorted_history(n, ii, jj, law, keys, springs):
     """The springs of the first ``n`` contacts sorted by `dempoly.state.contact_keys`; returns how many."""
     raw = np.empty(n, dtype=np.int64)
     for c in range(n):
-        raw[c] = np.int64(ii[c]) * (1 << 32) + (np.int64(jj[c]) % (1 << 32))
+        raw[c] = state.contact_key(np.int64(ii[c]), np.int64(jj[c]))
     order = np.argsort(raw)  # keys are unique: any sort gives the stable sort's order
     for c in range(n):
         keys[c] = raw[order[c]]
         springs[c] = law[order[c], 5]
     return n
+
+
+@jit
+def _kinetic_energies(mass, inertia, qdot, members):
+    """`dempoly.state.mean_kinetic_energies`, compiled (FIRE's and the checks' measure between runs)."""
+    return state.mean_kinetic_energies(mass, inertia, qdot, members)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -341,7 +403,8 @@ def _run(
     Y, gamma_n, mu, k_t, reduced, tensile, friction,
     max_overlap, quarter_radius2, first_step, energy_check, e0, allowed,
     world, hit, slots, ii, jj, area, point, normal, law, force, torque, accel,
-    predicted, qp, vp, threads, n_contacts, info,
+    predicted, qp, vp, threads, n_contacts, info, sample_every, sample_mass, sample_inertia, sample_members,
+    samples,
 ):  # fmt: skip
     """Advance ``steps`` steps of Gear6 (``gear``) or Verlet in place; returns the number of steps done.
 
@@ -360,8 +423,6 @@ def _run(
     """
     nb = q.shape[0]
     w1, code1, out1, pieces1 = pair_overlap.work_arrays(max(world.shape[1], walls.shape[1]))
-    half_dt2 = 0.5 * dt * dt
-    half_dt = 0.5 * dt
     for s in range(steps):
         # 1. predict (Gear) or drift (Verlet)
         for b in range(nb):
@@ -381,10 +442,9 @@ def _run(
                     predicted[3, b, d], predicted[4, b, d], predicted[5, b, d] = p3, p4, p5
                     qp[b, d], vp[b, d] = p0, p1 / dt
                 else:
-                    half = qdot[b, d] + half_dt * extra[0, b, d]
-                    predicted[0, b, d] = half
-                    qp[b, d] = q[b, d] + dt * half
-                    vp[b, d] = qdot[b, d] + dt * extra[0, b, d]
+                    qp[b, d], predicted[0, b, d], vp[b, d] = integrators.verlet_drift(
+                        q[b, d], qdot[b, d], extra[0, b, d], dt
+                    )
         # 2. broad phase: is the neighbour list still valid at the predicted positions (and walls)?
         if moving_walls:
             t = (first_step + s + 1) * dt
@@ -395,17 +455,25 @@ def _run(
         if check_list:
             moved = 0.0
             for b in range(nb):
-                dx, dy = qp[b, 0] - reference[b, 0], qp[b, 1] - reference[b, 1]
-                moved = max(moved, dx * dx + dy * dy)
+                moved = max(
+                    moved,
+                    neighbors.squared_displacement(qp[b, 0], qp[b, 1], reference[b, 0], reference[b, 1]),
+                )
             if moving_walls:
                 for v in range(wall_moves.size):
                     if wall_moves[v]:
                         for k in range(walls.shape[1]):
-                            dx = walls[v, k, 0] - wall_reference[v, k, 0]
-                            dy = walls[v, k, 1] - wall_reference[v, k, 1]
-                            moved = max(moved, dx * dx + dy * dy)
+                            moved = max(
+                                moved,
+                                neighbors.squared_displacement(
+                                    walls[v, k, 0],
+                                    walls[v, k, 1],
+                                    wall_reference[v, k, 0],
+                                    wall_reference[v, k, 1],
+                                ),
+                            )
             if not moved <= half_skin2:
-                info[0] = REBUILD
+                info[0] = Stop.REBUILD
                 return s
         # 3. narrow phase and 4. checks of the contacts
         _world_vertices(body, counts, qp, world)
@@ -421,13 +489,13 @@ def _run(
         info[1] += 1  # a force evaluation (the steps stopped before it, for a rebuild, have none)
         for c in range(n):
             if not (np.isfinite(normal[c, 0]) and np.isfinite(normal[c, 1])):
-                info[0] = UNDEFINED_NORMAL
+                info[0] = Stop.UNDEFINED_NORMAL
                 return s
         for c in range(n):
             j = jj[c]
             smaller = min(body_area[ii[c]], body_area[j]) if j >= 0 else body_area[ii[c]]
-            if area[c] / smaller > max_overlap:
-                info[0] = DEEP_OVERLAP
+            if guards.too_deep(area[c], smaller, max_overlap):
+                info[0] = Stop.DEEP_OVERLAP
                 return s
         # 5. contact law and accumulation
         _law(
@@ -438,51 +506,59 @@ def _run(
         _accumulate(n, ii, jj, law, rotation, force, torque)
         # 6. accelerations and 7. correct
         for b in range(nb):
-            accel[b, 0] = force[b, 0] * inv_mass[b]
-            accel[b, 1] = force[b, 1] * inv_mass[b]
-            if has_gravity:
-                accel[b, 0] += gravity[b, 0]
-                accel[b, 1] += gravity[b, 1]
-            accel[b, 2] = torque[b] * inv_inertia[b] if rotation else 0.0
+            accel[b, 0], accel[b, 1], accel[b, 2] = state.accelerations(
+                force[b, 0], force[b, 1], torque[b], inv_mass[b], inv_inertia[b],
+                gravity[b, 0], gravity[b, 1], has_gravity, rotation,
+            )  # fmt: skip
             for d in range(3):
                 if not move[b, d]:
                     continue
                 if gear:
-                    delta = accel[b, d] * half_dt2 - predicted[2, b, d]
-                    q[b, d] = predicted[0, b, d] + corrector[0] * delta
-                    qdot[b, d] = (predicted[1, b, d] + corrector[1] * delta) / dt
-                    for k in range(4):
-                        extra[k, b, d] = predicted[k + 2, b, d] + corrector[k + 2] * delta
+                    q[b, d], qdot[b, d], extra[0, b, d], extra[1, b, d], extra[2, b, d], extra[3, b, d] = (
+                        integrators.gear_correct(
+                            predicted[0, b, d], predicted[1, b, d], predicted[2, b, d], predicted[3, b, d],
+                            predicted[4, b, d], predicted[5, b, d], accel[b, d], dt, corrector,
+                        )
+                    )  # fmt: skip
                 else:
                     q[b, d] = qp[b, d]
-                    qdot[b, d] = predicted[0, b, d] + half_dt * accel[b, d]
+                    qdot[b, d] = integrators.verlet_kick(predicted[0, b, d], accel[b, d], dt)
                     extra[0, b, d] = accel[b, d]
         n_springs[0] = _sorted_history(n, ii, jj, law, keys, springs) if friction else 0
         # 8. checks of the new state
         step = first_step + s + 1
-        fastest = 0.0
+        fastest, top = 0, -1.0
         for b in range(nb):
             for d in range(3):
                 if not (np.isfinite(q[b, d]) and np.isfinite(qdot[b, d])):
-                    info[0] = NON_FINITE
+                    info[0] = Stop.NON_FINITE
                     return s + 1
-            fastest = max(fastest, qdot[b, 0] * qdot[b, 0] + qdot[b, 1] * qdot[b, 1])
-        if fastest * (dt * dt) > quarter_radius2:
-            info[0] = TOO_FAST
+            speed2 = qdot[b, 0] * qdot[b, 0] + qdot[b, 1] * qdot[b, 1]
+            if speed2 > top:
+                fastest, top = b, speed2
+        if guards.too_fast(qdot[fastest, 0], qdot[fastest, 1], dt, quarter_radius2):
+            info[0] = Stop.TOO_FAST
             return s + 1
         if energy_check and step % 16 == 0:
             e = 0.0
             for b in range(nb):
                 if inv_mass[b] > 0.0:
-                    e += 0.5 * mass[b] * (qdot[b, 0] * qdot[b, 0] + qdot[b, 1] * qdot[b, 1])
+                    e += state.translational_energy(mass[b], qdot[b, 0], qdot[b, 1])
                     e -= mass[b] * (q[b, 0] * gravity[b, 0] + q[b, 1] * gravity[b, 1])
                 if inv_inertia[b] > 0.0:
-                    e += 0.5 / inv_inertia[b] * qdot[b, 2] * qdot[b, 2]
+                    e += state.rotational_energy(1.0 / inv_inertia[b], qdot[b, 2])
             # the bound is checked again in Python, with numpy's sums, before anything is raised
             if e - e0 > 0.999999 * allowed:
-                info[0] = ENERGY
+                info[0] = Stop.ENERGY
                 return s + 1
-    info[0] = DONE
+        # 9. the measures of a relaxation (`dempoly.heaps.relaxation`), every ``sample_every`` steps
+        if sample_every > 0 and step % sample_every == 0:
+            k = info[2]
+            samples[k, 0], samples[k, 1] = state.mean_kinetic_energies(
+                sample_mass, sample_inertia, qdot, sample_members
+            )
+            info[2] = k + 1
+    info[0] = Stop.DONE
     return steps
 
 
@@ -522,26 +598,36 @@ def overlap_compiled(P, nP, Q, nQ) -> OverlapBatch:
 
 
 def set_threads(threads: int | None) -> int:
-    """The number of threads the compiled kernels use from now on (in this thread); returns it.
+    """The largest number of threads the compiled kernels use from now on (in this thread); returns it.
 
     ``None`` takes ``DEMPOLY_THREADS`` from the environment, else numba's default (one per core, or
-    ``NUMBA_NUM_THREADS``). Results do not depend on it (see the module docstring).
+    ``NUMBA_NUM_THREADS``); an engine made with ``threads=None`` then chooses up to that many for each
+    call (`dempoly.engines.threads`). Results do not depend on it (see the module docstring).
     """
-    if threads is None:
-        text = os.environ.get("DEMPOLY_THREADS", "").strip()
-        if text and not text.isdigit():
-            raise InvalidParameterError(f"DEMPOLY_THREADS = {text!r}: use a whole number of threads >= 1")
-        threads = int(text or 0) or numba.config.NUMBA_NUM_THREADS
-    if not isinstance(threads, int | np.integer) or not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
-        raise InvalidParameterError(
-            f"threads = {threads!r}: use a whole number from 1 to {numba.config.NUMBA_NUM_THREADS} "
-            "(NUMBA_NUM_THREADS, the cores numba may use)"
-        )
-    numba.set_num_threads(int(threads))
-    return int(threads)
+    most, _ = most_threads(threads)
+    numba.set_num_threads(most)
+    return most
 
 
-_KERNELS = (_world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate, _sorted_history, _run)
+def _before_parallel() -> None:
+    """Settle GNU OpenMP's spin before numba starts its threading layer (at the first parallel kernel).
+
+    GNU OpenMP (numba's threading layer on Linux) lets its idle threads spin for a while before they
+    sleep. With its default spin, a two-thread h1 step on a machine whose other core was busy took 7.8 ms
+    instead of 1.2 ms; a short spin keeps the fast hand-over when the cores are free (1000-body packing:
+    0.81 ms on two threads, 1.18 ms on one) and costs ~1.4× when one is busy. The user's own
+    ``GOMP_SPINCOUNT`` wins. Set here, before the first parallel region, rather than when this module is
+    imported: a process that never runs one (one thread) keeps its environment as it was. GNU OpenMP
+    also cannot survive a fork after a parallel region: dempoly's own process pools start their workers
+    fresh (`dempoly.heaps.process_pool`).
+    """
+    os.environ.setdefault("GOMP_SPINCOUNT", "10000")
+
+
+_KERNELS = (
+    _world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate, _sorted_history, _kinetic_energies,
+    _run,
+)  # fmt: skip
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
 # Measured on a 2-core machine (benchmarks: start-up); said before a cold compile.
@@ -591,7 +677,11 @@ def warm_up() -> float:
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 0.49e-3))
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 1.45e-3))
     for integrator in ("gear6", "verlet"):
-        Simulation(scene, 1e-6, integrator, engine="compiled").run(steps=2)
+        sim = Simulation(scene, 1e-6, integrator, engine="compiled")
+        sim.run(steps=2)
+        sim.run_measuring(2, 1, np.ones(2, dtype=bool))
+        m = sim.model
+        _kinetic_energies(m.mass, m.inertia, sim.state.qdot, np.ones(2, dtype=bool))
     return time.perf_counter() - start
 
 
@@ -636,7 +726,8 @@ class CompiledEngine(Engine):
 
     def __init__(self, model, threads: int | None = None) -> None:
         super().__init__(model)
-        self.threads = set_threads(threads)
+        self.policy = ThreadPolicy(threads)
+        self.threads = set_threads(self.policy.most)  # the most it uses (`dempoly.engines.threads`)
         ensure_compiled()
         self._body = np.ascontiguousarray(model.vertices, dtype=float)
         self._wall_counts = np.asarray(model.wall_counts, dtype=np.int64)
@@ -654,12 +745,12 @@ class CompiledEngine(Engine):
         return b
 
     def narrow_phase(self, q, candidates):
-        numba.set_num_threads(self.threads)
         q = np.ascontiguousarray(q, dtype=float)
         b = self._buffers_for(candidates)
         _world_vertices(self._body, self._counts, q, b.world)
         c = candidates
         k = c.i.size + c.wall_i.size
+        threads = self.policy.for_work(k)
         args = (
             b.world,
             self._counts,
@@ -672,9 +763,11 @@ class CompiledEngine(Engine):
             c.wall_i,
             c.wall,
         )
-        if self.threads > 1:
+        if threads > 1:
             with _PARALLEL:
-                _narrow(*args, self.threads, b.hit[:k], b.slots[:k])
+                _before_parallel()
+                numba.set_num_threads(threads)
+                _narrow(*args, threads, b.hit[:k], b.slots[:k])
         else:
             _narrow_range(*args, 0, k, *pair_overlap.work_arrays(self._width), b.hit[:k], b.slots[:k])
         n = _compact(
@@ -685,7 +778,6 @@ class CompiledEngine(Engine):
         )
 
     def contact_law(self, geometry, q, qdot, history, dt, *, friction, rotation):
-        numba.set_num_threads(self.threads)
         p = self.model.params
         g = geometry
         n = len(g)
@@ -705,22 +797,35 @@ class CompiledEngine(Engine):
         springs_now = ContactHistory.from_arrays(ii, jj, law[:, 5]) if friction else ContactHistory()
         return Evaluation(force, torque, springs_now, contacts)
 
-    def run_steps(self, steps: int, run: StepRun) -> tuple[int, int]:
-        """Advance ``run`` (the state and settings of a `Simulation`) by up to ``steps`` steps in one
-        compiled call; returns ``(steps done, why it stopped)`` (DONE, REBUILD, …, see `_run`)."""
-        numba.set_num_threads(self.threads)
+    def kinetic_energies(self, mass, inertia, qdot, members):
+        return _kinetic_energies(
+            np.ascontiguousarray(mass, dtype=float), np.ascontiguousarray(inertia, dtype=float),
+            np.ascontiguousarray(qdot, dtype=float), np.ascontiguousarray(members, dtype=np.bool_),
+        )  # fmt: skip
+
+    def run_steps(self, steps: int, run: StepContext) -> StepOutcome:
+        """Advance ``run`` (the state and settings of a `Simulation`; its arrays in place) by up to
+        ``steps`` steps in one compiled call; returns what happened (`StepOutcome`)."""
         m = self.model
         p = m.params
         c = run.candidates
         b = self._buffers_for(c, len(run.history))
         k = c.i.size + c.wall_i.size
+        # a probe of the other thread count runs fewer steps; the caller asks again for the rest
+        threads, steps = self.policy.plan(k, steps)
         h = run.history
         n_springs = np.array([len(h)], dtype=np.int64)
         b.keys[: len(h)] = contact_keys(h.i, h.j)
         b.springs[: len(h)] = h.xi
         n_contacts = np.zeros(1, dtype=np.int64)
-        info = np.zeros(2, dtype=np.int64)
-        with _PARALLEL if self.threads > 1 else contextlib.nullcontext():
+        info = np.zeros(3, dtype=np.int64)
+        sampling = run.sampling
+        samples = sampling.samples if sampling is not None else _NO_SAMPLES
+        start = time.perf_counter()
+        with _PARALLEL if threads > 1 else contextlib.nullcontext():
+            if threads > 1:
+                _before_parallel()
+                numba.set_num_threads(threads)
             done = _run(
                 steps, run.gear, run.corrector, run.dt, run.q, run.qdot, run.extra, run.move,
                 self._body, self._counts, self._radius, self._mass, run.inv_mass, run.inv_inertia,
@@ -732,19 +837,21 @@ class CompiledEngine(Engine):
                 float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
                 run.friction, run.max_overlap, run.quarter_radius2, run.first_step, run.energy_check, run.e0,
                 run.allowed, b.world, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal, b.law,
-                b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, self.threads, n_contacts, info,
+                b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, threads, n_contacts, info,
+                *(sampling.arguments() if sampling is not None else _NO_SAMPLING), samples,
             )  # fmt: skip
+        self.policy.record(threads, time.perf_counter() - start, done)
         n, m = int(n_contacts[0]), int(n_springs[0])
-        run.evaluations = int(info[1])
+        contacts = history = None
         if n_contacts[0] or done:
             g = ContactGeometry.from_encoded(
                 b.ii[:n].copy(), b.jj[:n].copy(), b.area[:n].copy(), b.point[:n].copy(), b.normal[:n].copy()
             )
-            run.contacts = Contacts.of(g, b.law[:n, 4].copy(), b.law[:n, 5].copy())
+            contacts = Contacts.of(g, b.law[:n, 4].copy(), b.law[:n, 5].copy())
         if done:
             keys = b.keys[:m]
-            run.history = ContactHistory(keys >> 32, _partner(keys), b.springs[:m].copy())
-        return int(done), int(info[0])
+            history = ContactHistory(keys >> 32, _partner(keys), b.springs[:m].copy())
+        return StepOutcome(int(done), Stop(int(info[0])), int(info[1]), contacts, history, int(info[2]))
 
 
 def _partner(keys: np.ndarray) -> np.ndarray:
@@ -753,11 +860,85 @@ def _partner(keys: np.ndarray) -> np.ndarray:
     return np.where(low >= 1 << 31, low - (1 << 32), low)
 
 
-class StepRun:
-    """The state and settings of a `Simulation` in the form `CompiledEngine.run_steps` advances in place.
+_NO_SAMPLES = np.zeros((0, 2))
+_NO_SAMPLING = (0, np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.bool_))
 
-    Built by `Simulation` from its state (copies), read back after the call.
+
+@dataclass(frozen=True)
+class Sampling:
+    """Mean kinetic energies (`dempoly.state.mean_kinetic_energies`) of ``members`` to take inside a run
+    of steps, at every step divisible by ``every``, into the rows of ``samples`` (K, 2) in J
+    (translational, rotational); `StepOutcome.samples` says how many rows were filled."""
+
+    every: int
+    mass: np.ndarray  # (N,) kg
+    inertia: np.ndarray  # (N,) kg m², 0 where the angle does not turn
+    members: np.ndarray  # (N,) bool
+    samples: np.ndarray  # (K, 2)
+
+    def arguments(self) -> tuple:
+        return self.every, self.mass, self.inertia, self.members
+
+
+@dataclass(frozen=True)
+class StepContext:
+    """The inputs of a compiled run of steps (cf. Box2D v3's ``b2StepContext``), built by `Simulation`.
+
+    The state arrays (``q``, ``qdot``, ``extra``) are copies of the simulation's, advanced in place; the
+    work arrays (``accel``, ``predicted``, ``qp``, ``vp``) are reused from call to call. Units: SI
+    (m, s, kg; coordinates (x, y, angle) per body).
     """
 
-    def __init__(self, **fields) -> None:
-        self.__dict__.update(fields)
+    # the integrator
+    gear: bool  # Gear6 (True) or velocity Verlet
+    corrector: np.ndarray  # (6,) Gear's corrector coefficients (`Gear6.corrector`)
+    dt: float  # s
+    # the state, advanced in place
+    q: np.ndarray  # (N, 3)
+    qdot: np.ndarray  # (N, 3)
+    extra: np.ndarray  # (4, N, 3) Gear's r_2…r_5, or Verlet's last acceleration in extra[0]
+    history: ContactHistory  # the tangential springs before the run
+    first_step: int  # steps done before the run
+    # the bodies
+    move: np.ndarray  # (N, 3) bool: the degrees of freedom that move
+    inv_mass: np.ndarray  # (N,) 1/kg, 0 for fixed bodies
+    inv_inertia: np.ndarray  # (N,) 1/(kg m²), 0 where the angle does not move
+    gravity: np.ndarray  # (N, 2) m/s², 0 for fixed bodies
+    has_gravity: bool
+    rotation: bool
+    friction: bool
+    body_area: np.ndarray  # (N,) m²
+    # the neighbour list
+    candidates: Candidates
+    reference: np.ndarray  # (N, 3) positions at the last build
+    half_skin2: float  # (skin/2)² in m²
+    check_list: bool  # False: every pair is a candidate (no skin test)
+    moving_walls: bool
+    wall_reference: np.ndarray  # (W, n, 2) the walls at the last build (when some move)
+    # the guards
+    max_overlap: float  # fraction of the smaller polygon's area
+    quarter_radius2: float  # (smallest radius / 4)² in m²
+    energy_check: bool
+    e0: float  # J, the energy reference
+    allowed: float  # J, the allowed growth
+    # work arrays
+    accel: np.ndarray  # (N, 3)
+    predicted: np.ndarray  # (6, N, 3)
+    qp: np.ndarray  # (N, 3) predicted coordinates
+    vp: np.ndarray  # (N, 3) predicted rates
+    # the measures of a relaxation, or None
+    sampling: Sampling | None = None
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """What a compiled run of steps did: ``steps`` taken, why it ``stop``-ped, the force ``evaluations``,
+    the ``contacts`` of the last evaluation (None: none was made), the springs after the last step
+    (``history``; None when no step was taken) and the kinetic-energy ``samples`` taken."""
+
+    steps: int
+    stop: Stop
+    evaluations: int
+    contacts: Contacts | None
+    history: ContactHistory | None
+    samples: int = 0  # rows of `Sampling.samples` filled

@@ -10,7 +10,6 @@ from __future__ import annotations
 import time
 
 from dempoly.errors import InvalidParameterError
-from dempoly.heaps import params as heap_params
 from dempoly.heaps.checkpoint import Checkpoint
 from dempoly.heaps.params import HeapParams, default_engine
 from dempoly.heaps.relaxation import Progress, relax
@@ -89,7 +88,7 @@ class Build:
             integrator=p.integrator,
             engine=p.engine or default_engine(),
             threads=self.threads,
-            skin=heap_params.HEAP_SKIN,  # read at each build, so that a test can compare skins
+            skin=p.skin,
         )
         return self._observe(sim)
 

@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
-from dempoly.heaps import params as heap_params
 from dempoly.heaps.output import jsonable, write_json
 from dempoly.heaps.params import HeapParams
 from dempoly.io import read_json
@@ -104,8 +103,8 @@ class Checkpoint:
                 f"the checkpoint in {self.folder} is of a build with other parameters "
                 f"(field: (checkpoint, asked)): {differ}; resume with the same parameters or remove it"
             )
-        # the heaps' skin, whatever the checkpoint's build used: it changes no bit (heaps.params.HEAP_SKIN)
-        sim = Simulation.load(self.folder / data["state"], engine=engine, skin=heap_params.HEAP_SKIN)
+        # the build's skin, whatever the checkpoint's simulation used: it changes no bit (HeapParams.skin)
+        sim = Simulation.load(self.folder / data["state"], engine=engine, skin=self.params.skin)
         return sim, data["phase"], data["progress"]
 
     def remove(self) -> None:

@@ -169,6 +169,9 @@ class HeapParams:
         the heap's top (lattice spacings), the floor's roughness (spacings; None: 0.1 for h2, 0 for
         h3), the floor's width (multiples of base·d), and a cap on the particles poured (None:
         3·base²/6, `particle_cap`).
+    skin : float or None
+        The Verlet skin of the neighbour list in m (default `HEAP_SKIN`, one circumradius; None:
+        `NeighbourList`'s 10 % of it). It changes no bit of the heap, only how often the list is rebuilt.
     """
 
     kind: str = "h1"
@@ -193,6 +196,7 @@ class HeapParams:
     roughness: float | None = None
     floor_width: float = 3.0
     max_particles: int | None = None
+    skin: float | None = HEAP_SKIN
 
     def __post_init__(self) -> None:
         def need(name: str, ok: bool, what: str) -> None:
@@ -247,6 +251,12 @@ class HeapParams:
         need("roughness", 0 <= self.roughness < 0.5, "must be in [0, 0.5) lattice spacings")
         need("roughness", self.kind != "h3" or self.roughness == 0, "h3's floor is smooth: must be 0")
         need("floor_width", self.floor_width >= 1, "must be >= 1 (multiples of base·d)")
+        if self.skin is not None:
+            need(
+                "skin",
+                is_number(self.skin) and math.isfinite(self.skin) and self.skin >= 0,
+                "must be >= 0 m or None",
+            )
         if self.max_particles is not None:
             need("max_particles", _is_whole(self.max_particles) and self.max_particles >= 1,
                  "must be a whole number >= 1 or None")  # fmt: skip

@@ -52,10 +52,8 @@ def window_steps(sim: Simulation, rows: float) -> int:
 def kinetic_energies(sim: Simulation, movable: NDArray) -> tuple[float, float]:
     """Mean translational and rotational kinetic energy (J) per particle of ``movable``."""
     m = sim.model
-    v = sim.state.qdot
-    n = max(int(movable.sum()), 1)
-    trans = 0.5 * np.sum(m.mass[movable] * (v[movable, 0] ** 2 + v[movable, 1] ** 2)) / n
-    rot = 0.5 * np.sum(np.where(m.rotation[movable], m.inertia[movable], 0.0) * v[movable, 2] ** 2) / n
+    inertia = np.where(m.rotation & ~m.fixed, m.inertia, 0.0)
+    trans, rot = sim.engine.kinetic_energies(m.mass, inertia, sim.state.qdot, np.asarray(movable, dtype=bool))
     return float(trans), float(rot)
 
 
@@ -179,22 +177,24 @@ def relax(
     window = window_steps(sim, rows)
     start = sim.time if start_time is None else float(start_time)
     fire = FIRE(state=fire_state) if relaxer == "fire" else None
-    # the energy is sampled 100 times a window (each sample ends a compiled run of steps)
+    # the energy is sampled 100 times a window (inside the compiled run; with FIRE each sample ends one)
     every = fire.every if fire is not None else max(10, window // 100)
     samples: list[tuple[float, float]] = []
     mask = movable()
 
     def sample(s: Simulation) -> None:
         samples.append(kinetic_energies(s, mask))
-        if fire is not None:
-            fire.apply(s, mask)
+        fire.apply(s, mask)
 
     trans = rot = math.inf
     reached = False
     while True:
         samples.clear()
         mask = movable()
-        sim.run(steps=window, observers=[(sample, every)], progress=False)
+        if fire is None:  # measured inside the compiled run of steps: one call a window
+            samples = sim.run_measuring(window, every, mask).tolist()
+        else:  # FIRE turns the velocities between runs of ``every`` steps
+            sim.run(steps=window, observers=[(sample, every)], progress=False)
         trans = float(np.mean([a for a, _ in samples]))
         rot = float(np.mean([b for _, b in samples]))
         if bar is not None:
