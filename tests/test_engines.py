@@ -291,7 +291,7 @@ def test_the_default_thread_policy_follows_the_clock(monkeypatch):
     assert policy.plan(t.PARALLEL_MIN_CANDIDATES - 1, 1000) == (1, 1000)
     big = t.PARALLEL_MIN_CANDIDATES
     for faster, slower in ((1, most), (most, 1)):
-        policy = t.ThreadPolicy()
+        policy = t.ThreadPolicy(memory={})
         chosen = []
         for _ in range(3 * t.PROBE_EVERY):
             threads, steps = policy.plan(big, 1000)
@@ -301,6 +301,14 @@ def test_the_default_thread_policy_follows_the_clock(monkeypatch):
         probes = [c for c, s in chosen if s == t.PROBE_STEPS]
         assert set(long_calls) == {faster}
         assert slower in probes and len(probes) <= 4 + 3 * 2  # the first two of each, then one per round
+    # the default policies of a process share what they measured: a new engine (add_body) does not probe
+    monkeypatch.setattr(t, "_SHARED", {})
+    assert t.ThreadPolicy().plan(big - 1, 1000) == (1, 1000)  # below the size: nothing to measure
+    first = t.ThreadPolicy()
+    for _ in range(6):
+        threads, steps = first.plan(big, 1000)
+        first.record(threads, steps * (1e-3 if threads == 1 else 3e-3) * big, steps)
+    assert t.ThreadPolicy().plan(big, 1000) == (1, 1000)
 
 
 @pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")

@@ -14,8 +14,10 @@ the default policy (``threads=None``) is:
 
 - below `PARALLEL_MIN_CANDIDATES` candidate pairs, one thread (no parallel region at all);
 - above, every core is tried against one thread in short probes (`PROBE_STEPS` steps), and the faster
-  per step, by the median of its last few calls, runs the long calls; the probes are repeated every
-  `PROBE_EVERY` calls, so that a change in the machine's load is followed.
+  per step and candidate pair, by the median of its last few calls, runs the long calls; the probes are
+  repeated every `PROBE_EVERY` calls, so that a change in the machine's load is followed. The load is
+  the machine's, not one engine's: the policies of a process share what they measured, so that a
+  simulation that makes a new engine at every `add_body` (a poured heap) does not probe again each time.
 
 A probe costs at most `PROBE_STEPS` steps at the slower count every `PROBE_EVERY` calls, so the default
 is never slower than one thread by more than that share (a few per cent). An explicit thread count
@@ -42,8 +44,10 @@ PARALLEL_MIN_CANDIDATES = 2000
 # Steps of a probe at the other thread count, and calls between probes.
 PROBE_STEPS = 20
 PROBE_EVERY = 50
-# Calls whose seconds per step are remembered for each thread count (their median decides).
+# Calls whose seconds per step and candidate pair are remembered for each thread count (their median
+# decides), and the process's shared memory of them, by the largest thread count.
 _MEMORY = 5
+_SHARED: dict[int, dict] = {}
 
 
 def most_threads(threads: int | None) -> tuple[int, bool]:
@@ -80,10 +84,17 @@ class ThreadPolicy:
         An explicit count (always used), or None: the policy chooses between 1 and every core.
     """
 
-    def __init__(self, threads: int | None = None) -> None:
+    def __init__(self, threads: int | None = None, memory: dict | None = None) -> None:
         self.most, self.explicit = most_threads(threads)
-        self._seconds: dict[int, deque] = {1: deque(maxlen=_MEMORY), self.most: deque(maxlen=_MEMORY)}
-        self._calls = 0
+        # what was measured: the process's shared memory (see the module docstring), or one's own
+        memory = _SHARED.setdefault(self.most, {}) if memory is None else memory
+        if not memory:
+            memory.update(
+                {"seconds": {1: deque(maxlen=_MEMORY), self.most: deque(maxlen=_MEMORY)}, "calls": 0}
+            )
+        self._memory = memory
+        self._seconds: dict[int, deque] = memory["seconds"]
+        self._work = 0  # candidate pairs of the call `plan` chose the count of by the clock (0: none)
 
     def for_work(self, candidates: int) -> int:
         """The thread count for one force evaluation of ``candidates`` candidate pairs (no probing)."""
@@ -100,18 +111,22 @@ class ThreadPolicy:
         with `record`.
         """
         threads = self.for_work(candidates)
+        self._work = 0
         if self.explicit or self.most == 1 or candidates < PARALLEL_MIN_CANDIDATES:
             return threads, steps
-        self._calls += 1
+        self._work = candidates
+        self._memory["calls"] += 1
+        calls = self._memory["calls"]
         for count, seconds in self._seconds.items():
-            if len(seconds) < 2 or self._calls % PROBE_EVERY == 0 and count != threads:
+            if len(seconds) < 2 or calls % PROBE_EVERY == 0 and count != threads:
                 return count, min(steps, PROBE_STEPS)
         return threads, steps
 
     def record(self, threads: int, seconds: float, steps: int) -> None:
-        """The wall-clock ``seconds`` a call of ``steps`` steps took on ``threads`` threads."""
-        if steps > 0 and threads in self._seconds:
-            self._seconds[threads].append(seconds / steps)
+        """The wall-clock ``seconds`` a call of ``steps`` steps took on ``threads`` threads (the call
+        `plan` planned last)."""
+        if steps > 0 and self._work > 0 and threads in self._seconds:
+            self._seconds[threads].append(seconds / (steps * self._work))
 
     def _faster(self) -> int:
         one, many = (self._seconds[k] for k in (1, self.most))
