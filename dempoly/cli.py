@@ -253,10 +253,8 @@ def _paper(args: argparse.Namespace) -> int:
         _check_cost(jobs, args.workers, args.out, args.resume)
     out = _check_out(Path(args.out))
     start = time.perf_counter()
-    if args.page_only:
-        from dempoly.heaps.ensemble import found_outcomes
-
-        outcomes = found_outcomes(jobs, out)
+    if args.page_only:  # from each heap's summary.json and profiles.json: no state file needed
+        outcomes = paper.recorded_outcomes(jobs, out)
         print(f"{sum(o.ok for o in outcomes)} of {len(jobs)} heaps found in {out.resolve()}", flush=True)
     else:
         outcomes = _run_ensemble(args, jobs, out)

@@ -22,13 +22,14 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from dempoly.heaps import SPACING, Heap  # noqa: E402
-from dempoly.stress import BaseProfile, particle_stress  # noqa: E402
+from dempoly.stress import BaseProfile, axis_mean, particle_stress, principal_angle  # noqa: E402
 
 __all__ = [
     "particle_pressure",
     "draw_heap",
     "plot_profiles",
     "average_profiles",
+    "continuous_axis",
     "figure_heap",
     "figure_stress",
     "figure2",
@@ -134,15 +135,20 @@ def average_profiles(profiles: Sequence[BaseProfile]) -> dict:
 
     Returns ``x`` (m) and, for S_zz, S_xz, S_xx, phi_deg and antisymmetric, ``mean``, ``std``
     (sample standard deviation over the profiles, 0 for one) and ``sem`` (standard error of the mean),
-    ignoring bins a profile left empty; ``n`` is the number of profiles averaged per bin. φ is
-    averaged as a number: fine at the base of a heap, where it stays well inside (0°, 180°).
+    ignoring bins a profile left empty; ``n`` is the number of profiles averaged per bin.
+
+    φ is an axis, defined modulo 180° (docs/design.md §7), and is not averaged as a number (16.9° and
+    174.3° would give 95.6°, perpendicular to both): its ``mean`` is the major principal axis of the
+    seed-mean stress tensor (`principal_angle` of the mean S_xx, S_zz, S_xz), its ``std`` the axial
+    spread of the seeds' φ (`axis_mean`), ``sem`` = std/√n, and ``axis_mean`` their doubled-angle mean
+    (equal to ``mean`` when the seeds' tensors differ only in orientation).
     """
     x = profiles[0].x
     for p in profiles[1:]:
         if p.x.shape != x.shape or not np.allclose(p.x, x):
             raise ValueError("profiles to average must have the same bins")
     out: dict = {"x": x, "count": len(profiles)}
-    for key in ("S_zz", "S_xz", "S_xx", "phi_deg", "antisymmetric"):
+    for key in ("S_zz", "S_xz", "S_xx", "antisymmetric"):
         data = np.array([getattr(p, key) for p in profiles], dtype=float)
         finite = np.isfinite(data)
         n = finite.sum(axis=0)
@@ -151,7 +157,33 @@ def average_profiles(profiles: Sequence[BaseProfile]) -> dict:
         std = np.where(n > 1, np.sqrt(squares.sum(axis=0) / np.maximum(n - 1, 1)), 0.0)
         sem = np.where(n > 0, std / np.sqrt(np.maximum(n, 1)), np.nan)
         out[key] = {"mean": mean, "std": std, "sem": sem, "n": n}
+    phi = np.array([p.phi_deg for p in profiles], dtype=float)
+    n = np.isfinite(phi).sum(axis=0)
+    doubled, spread = axis_mean(phi, axis=0)
+    spread = np.where(n > 1, spread, 0.0)
+    out["phi_deg"] = {
+        "mean": principal_angle(out["S_xx"]["mean"], out["S_zz"]["mean"], out["S_xz"]["mean"]),
+        "std": spread,
+        "sem": np.where(n > 0, spread / np.sqrt(np.maximum(n, 1)), np.nan),
+        "n": n,
+        "axis_mean": doubled,
+    }
+    out["phi_deg"]["mean"] = np.where(np.isfinite(out["S_zz"]["mean"]), out["phi_deg"]["mean"], np.nan)
     return out
+
+
+def continuous_axis(phi_deg: np.ndarray) -> np.ndarray:
+    """Axes φ (degrees, modulo 180°) along x made continuous for drawing: each finite value moved by a
+    multiple of 180° (the same axis) to lie within 90° of its finite neighbour to the left, the whole
+    curve then shifted by a multiple of 180° so that its median lies in [0°, 180°)."""
+    phi = np.asarray(phi_deg, dtype=float).copy()
+    finite = np.isfinite(phi)
+    if not finite.any():
+        return phi
+    values = np.unwrap(phi[finite], period=180.0)
+    values -= 180.0 * np.floor(np.median(values) / 180.0)
+    phi[finite] = values
+    return phi
 
 
 def plot_profiles(axes, label: str, profiles: Sequence[BaseProfile], colour: str | None = None) -> None:
@@ -168,7 +200,7 @@ def plot_profiles(axes, label: str, profiles: Sequence[BaseProfile], colour: str
         )  # fmt: skip
         if many:
             axes[0].fill_between(x, mean - std, mean + std, color=colour, alpha=0.2, lw=0)
-    mean, std = avg["phi_deg"]["mean"], avg["phi_deg"]["std"]
+    mean, std = continuous_axis(avg["phi_deg"]["mean"]), avg["phi_deg"]["std"]
     axes[1].plot(x, mean, "-", color=colour, marker="o", ms=3, label=f"{label}{suffix}")
     if many:
         axes[1].fill_between(x, mean - std, mean + std, color=colour, alpha=0.2, lw=0)
@@ -184,8 +216,12 @@ def _label_stress_axes(axes, band: str, with_xx: bool = False) -> None:
     axes[0].legend(fontsize=7, handlelength=4)
     axes[1].axhline(90.0, color="0.6", lw=0.5)
     axes[1].set_xlabel("x (mm)")
-    axes[1].set_ylabel("φ (degrees, counter-clockwise from horizontal)")
-    axes[1].set_title("major principal axis")
+    axes[1].set_ylabel("φ (degrees, counter-clockwise from horizontal; mod 180°)")
+    axes[1].set_title(
+        "major principal axis: of the seed-mean stress, drawn continuous (φ and φ ± 180° are one axis);\n"
+        "band ± the seeds' axial spread (doubled-angle standard deviation)",
+        fontsize=8,
+    )
     axes[1].legend(fontsize=7)
 
 

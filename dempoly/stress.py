@@ -29,6 +29,8 @@ __all__ = [
     "contact_stress_sums",
     "particle_stress",
     "principal_angle",
+    "axis_difference",
+    "axis_mean",
     "floor_forces",
     "BaseProfile",
     "base_profile",
@@ -91,6 +93,48 @@ def principal_angle(s_xx: ArrayLike, s_zz: ArrayLike, s_xz: ArrayLike) -> NDArra
     phi = 0.5 * np.degrees(np.arctan2(2.0 * np.asarray(s_xz, float), np.subtract(s_xx, s_zz, dtype=float)))
     phi = np.mod(phi, 180.0)
     return np.where(phi >= 180.0, 0.0, phi)  # np.mod(−1e-18, 180) rounds to 180
+
+
+def axis_difference(a_deg: ArrayLike, b_deg: ArrayLike) -> NDArray:
+    """Difference a − b of two axes (degrees), in [−90°, 90°): an axis is defined modulo 180°.
+
+    Two axes at 174.3° and 16.9° are 22.6° apart (174.3° is −5.7°), not 157.4°; this is the difference
+    to take between principal axes φ (`principal_angle`), e.g. a heap's and h1's (docs/design.md §7).
+    """
+    d = np.subtract(a_deg, b_deg, dtype=float)
+    return np.mod(d + 90.0, 180.0) - 90.0
+
+
+def axis_mean(phi_deg: ArrayLike, axis: int = 0) -> tuple[NDArray, NDArray]:
+    """Mean and spread of axes (degrees, defined modulo 180°) by the doubled-angle mean.
+
+    Each axis φ_k is mapped to the unit vector at 2φ_k, where φ and φ + 180° coincide; the mean axis is
+    half the angle of the mean vector, and its length R ∈ [0, 1] measures the agreement. The spread is
+    half the circular standard deviation √(−2 ln R) of the doubled angles (Mardia & Jupp, *Directional
+    Statistics*, 2000), in degrees: for axes within a few degrees of each other it is close to their
+    ordinary standard deviation (with divisor n), and it grows without bound as R → 0 (axes
+    spread evenly). A plain mean of the numbers is wrong for axes: 16.9° and 174.3° (22.6° apart as axes)
+    average to 95.6°, perpendicular to both; their axial mean is 5.6°.
+
+    NaN entries (empty bins) are left out; where none is finite, the mean and spread are NaN.
+
+    Returns
+    -------
+    mean : axes in [0°, 180°). spread : degrees (NaN where R = 0: no mean axis).
+    """
+    phi = np.asarray(phi_deg, dtype=float)
+    finite = np.isfinite(phi)
+    doubled = np.radians(2.0 * np.where(finite, phi, 0.0))
+    n = finite.sum(axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(finite, np.cos(doubled), 0.0).sum(axis=axis) / n
+        s = np.where(finite, np.sin(doubled), 0.0).sum(axis=axis) / n
+        length = np.hypot(c, s)
+        mean = np.mod(0.5 * np.degrees(np.arctan2(s, c)), 180.0)
+        spread = 0.5 * np.degrees(np.sqrt(-2.0 * np.log(length)))
+    mean = np.where(n > 0, np.where(mean >= 180.0, 0.0, mean), np.nan)
+    spread = np.where((n > 0) & (length > 0), spread, np.nan)
+    return mean, spread
 
 
 def floor_forces(
@@ -197,6 +241,14 @@ class BaseProfile:
             "convention": "compression positive; z vertical; phi counter-clockwise from the horizontal",
             **{k: np.asarray(getattr(self, k)).tolist() for k in self.COLUMNS},
         }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> BaseProfile:
+        """A profile from `as_dict` (a heap's ``profiles.json``; JSON's null read back as NaN)."""
+        columns = {
+            k: np.array([np.nan if v is None else v for v in data[k]], dtype=float) for k in cls.COLUMNS
+        }
+        return cls(bin_width=float(data["bin_width_m"]), band=tuple(map(float, data["band_m"])), **columns)
 
     def rows(self) -> list[list[float]]:
         """One row per bin, in the order of `COLUMNS`."""

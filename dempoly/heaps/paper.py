@@ -15,14 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from dempoly._version import __version__
-from dempoly.errors import InvalidParameterError
+from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, ensemble_params
 from dempoly.heaps.output import write_json
 from dempoly.heaps.params import HeapParams
-from dempoly.heaps.result import load
+from dempoly.heaps.result import HeapRecord, load, load_record
 from dempoly.io import atomic_write_text
+from dempoly.stress import axis_difference
 
-__all__ = ["jobs", "statements", "write", "H1_FRICTION", "CRITERIA"]
+__all__ = ["jobs", "statements", "write", "recorded_outcomes", "H1_FRICTION", "CRITERIA"]
 
 H1_FRICTION = (0.0, 0.3, 0.6)  # the paper's three friction coefficients (§3.1)
 
@@ -164,13 +165,15 @@ def statements(h1: dict, h2: list, h3: list) -> list[dict]:
     )
     phi = {}
     for k, avg in averaged.items():
-        d = np.abs(avg["phi_deg"]["mean"] - p0.phi_deg)
+        # φ is an axis: the seed mean is the seed-mean tensor's axis, the difference taken mod 180°
+        d = np.abs(axis_difference(avg["phi_deg"]["mean"], p0.phi_deg))
         phi[k] = {"mean_abs_deg": float(np.nanmean(d)), "max_abs_deg": float(np.nanmax(d))}
     out.append(
         {
             "paper": "the orientation φ of the major principal axis does not change dramatically between "
             "the heaps (§4)",
-            "measure": "mean (and max) over the bins of the absolute difference of seed-mean φ and h1's φ",
+            "measure": "mean (and max) over the bins of the size of φ − φ_h1 taken modulo 180° "
+            "(in [0°, 90°]), φ the major axis of the seed-mean stress tensor",
             "measured": "; ".join(
                 f"{k}: {v['mean_abs_deg']:.1f}° (max {v['max_abs_deg']:.1f}°)" for k, v in phi.items()
             ),
@@ -220,12 +223,33 @@ def _dip(s_zz: np.ndarray, sem: np.ndarray) -> dict:
     }
 
 
+def recorded_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
+    """The outcomes of ``jobs`` as their folders in ``out`` record them, building nothing: a job whose
+    folder holds ``summary.json`` (of the job's parameters) and ``profiles.json`` has its summary, the
+    others the error "not built". The state files are not needed (a committed page keeps none)."""
+    outcomes = [JobOutcome(p, Path(out) / p.label) for p in jobs]
+    for o in outcomes:
+        try:
+            record = load_record(o.folder)
+            same = record.params == o.params
+        except (DempolyError, TypeError, ValueError):
+            same = False
+        o.summary = record.summary if same else None
+        o.error = None if same else "not built"
+    return outcomes
+
+
 def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> dict[str, Path]:
-    """Figures, ``paper.json`` and ``paper.md`` in ``out`` from the finished jobs."""
+    """Figures, ``paper.json`` and ``paper.md`` in ``out`` from the finished jobs.
+
+    The statements and Fig. 3 come from each heap's ``summary.json`` and ``profiles.json``
+    (`load_record`); Fig. 2 draws the heaps and needs their state files: where one is missing (a
+    committed page keeps none) an existing ``fig2.png`` is kept and the page says so.
+    """
     from dempoly import heap_plots
 
     out = Path(out)
-    heaps = [(o, load(o.folder)) for o in outcomes if o.ok]
+    heaps: list[tuple[JobOutcome, HeapRecord]] = [(o, load_record(o.folder)) for o in outcomes if o.ok]
     h1 = {o.params.mu: h for o, h in heaps if o.params.kind == "h1"}
     h2 = [h for o, h in heaps if o.params.kind == "h2"]
     h3 = [h for o, h in heaps if o.params.kind == "h3"]
@@ -237,7 +261,10 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
         )
     found = statements(h1, h2, h3)
     first = {"h1": h1[0.0]} | {k: hs[0] for k, hs in (("h2", h2), ("h3", h3)) if hs}
-    fig2 = heap_plots.save(heap_plots.figure2(first), out / "fig2.png")
+    fig2 = out / "fig2.png"
+    drawn = all((r.folder / "state.npz").is_file() for r in first.values())
+    if drawn:
+        heap_plots.save(heap_plots.figure2({k: load(r.folder) for k, r in first.items()}), fig2)
     profiles = {"h1": [h1[0.0].profile()]}
     profiles |= {k: [h.profile() for h in hs] for k, hs in (("h2", h2), ("h3", h3)) if hs}
     fig3 = heap_plots.save(heap_plots.figure3(profiles), out / "fig3.png")
@@ -267,14 +294,22 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
         f"{len(h2)} of h2, {len(h3)} of h3, μ = {h2[0].params.mu if h2 else math.nan:g}); "
         f"{builds / 60:.1f} min of build time (the heaps' wall times added up; {machine}), dt = t_c/20, "
         "the compiled engine. The criteria were fixed before the heaps were built "
-        "(`dempoly.heaps.paper.CRITERIA`). Spreads are standard deviations over the seeds.",
+        "(`dempoly.heaps.paper.CRITERIA`). Spreads are standard deviations over the seeds. φ is an axis, "
+        "defined modulo 180°: a heap kind's φ is the major axis of its seed-mean stress tensor, and "
+        "differences of φ are taken modulo 180° (pages written before issue 19 averaged φ over the "
+        "seeds as a plain number, which put two seeds at 16.9° and 174.3° at 95.6°, perpendicular to "
+        "both; the φ statement is judged anew on the same heaps).",
         "",
         "| the paper says | measured as | measured | criterion | holds |",
         "|---|---|---|---|---|",
     ]
     lines += [f"| {s['paper']} | {s['measure']} | {s['measured']} | {s['criterion']} | "
               f"{_verdict(s['holds'])} |" for s in found]  # fmt: skip
-    lines += ["", "![Fig. 2](fig2.png)", "", "![Fig. 3](fig3.png)", "", "## Runs", "",
+    fig2_note = [] if drawn else [
+        "", "Fig. 2 is kept from the run that built the heaps: drawing it needs their state files, which "
+        "are not kept here; the statements and Fig. 3 are computed from each heap's summary.json and "
+        "profiles.json."]  # fmt: skip
+    lines += ["", "![Fig. 2](fig2.png)", *fig2_note, "", "![Fig. 3](fig3.png)", "", "## Runs", "",
               "| heap | particles | slope | steps | relaxation | wall time |",
               "|---|---|---|---|---|---|"]  # fmt: skip
     lines += [f"| {r['label']} | {r['n_particles']} | {_num(r['angle_deg'], '.2f')}° | {r['steps']} | "

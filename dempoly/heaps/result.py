@@ -31,7 +31,7 @@ from dempoly.io import read_json
 from dempoly.simulation import Simulation
 from dempoly.stress import BaseProfile, base_profile, floor_forces
 
-__all__ = ["Heap", "save", "load", "compile_time"]
+__all__ = ["Heap", "HeapRecord", "save", "load", "load_record", "compile_time"]
 
 
 def compile_time() -> float:
@@ -254,3 +254,46 @@ def load(out: str | Path, engine: str | None = None) -> Heap:
         construction=summary["construction"],
         wall_time_s=summary["wall_time_s"],
     )
+
+
+@dataclass
+class HeapRecord:
+    """A heap as its folder's JSON files record it (``summary.json``, ``profiles.json``), without its
+    state: what a page needs to judge it when the state files are not kept (a committed study).
+
+    It answers `params`, `profile` and `shape` as `Heap` does, from the recorded values.
+    """
+
+    folder: Path
+    summary: dict
+    profiles: dict
+
+    @property
+    def params(self) -> HeapParams:
+        return HeapParams.from_dict(self.summary["parameters"])
+
+    @property
+    def kind(self) -> str:
+        return self.summary["kind"]
+
+    def profile(self) -> BaseProfile:
+        """The base profile recorded in ``profiles.json`` (`Heap.profile`'s default bins)."""
+        return BaseProfile.from_dict(self.profiles)
+
+    def shape(self) -> dict:
+        """The recorded `Heap.shape` (JSON's null read back as NaN)."""
+        return {k: (float("nan") if v is None else v) for k, v in self.summary["shape"].items()}
+
+
+def load_record(out: str | Path) -> HeapRecord:
+    """The `HeapRecord` of a heap folder written by `save` (its state file is not needed).
+
+    Raises
+    ------
+    StateFileError
+        ``summary.json`` or ``profiles.json`` is missing or unreadable (the message names it).
+    """
+    out = Path(out)
+    summary = read_json(out / "summary.json", required=SUMMARY_KEYS + ("shape",))
+    profiles = read_json(out / "profiles.json", required=("x", "S_zz", "bin_width_m", "band_m"))
+    return HeapRecord(folder=out, summary=summary, profiles=profiles)
