@@ -99,6 +99,10 @@ def _heap_params(args: argparse.Namespace, kind: str, **changes):
         "relaxer": args.relaxer,
         "dt": args.dt,
         "max_relax_time": args.max_relax_time,
+        "grains": args.grains,
+        "disorder": args.disorder if kind == "h1" else 0.0,
+        "protocol": args.protocol if kind != "h1" else None,
+        "impact_speed": args.impact_speed if kind != "h1" else None,
     }
     mu = args.mu if args.mu is not None else HEAP_DEFAULTS.get(kind, {}).get("mu")
     if mu is not None:
@@ -384,6 +388,34 @@ def main(argv: list[str] | None = None) -> int:
         type=checks.real_number_arg("--max-relax-time", minimum=0.0, strict=True),
         default=None,
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.3 s more)",
+    )
+    heap.add_argument(
+        "--grains",
+        default="12-gon",
+        choices=["12-gon", "12-gon-disperse", "irregular"],
+        help="grain set (default 12-gon; 12-gon-disperse: radii uniform in [0.8, 1.0]·R; irregular: 5–8 "
+        "corners on an ellipse, semi-axes in [0.8, 1.0]·R, after Matuttis & Chen); h1 takes 12-gon",
+    )
+    heap.add_argument(
+        "--disorder",
+        type=checks.real_number_arg("--disorder", minimum=0.0),
+        default=0.0,
+        metavar="R",
+        help="h1: Luding's disorder, sizes scaled by 1 + xi, xi uniform in [-R/2, R/2] (default 0)",
+    )
+    heap.add_argument(
+        "--protocol",
+        default=None,
+        choices=["point", "rain"],
+        help="h2/h3: a point source above the middle (default) or rain over the base width",
+    )
+    heap.add_argument(
+        "--impact-speed",
+        type=checks.real_number_arg("--impact-speed", minimum=0.0, strict=True),
+        default=None,
+        metavar="V",
+        help="h2/h3: speed in m/s at which a grain meets the heap; sets the source's height "
+        "(default: 0.42 m/s, the source 8 spacings above the top)",
     )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
     heap.add_argument(

@@ -206,7 +206,7 @@ def plot_profiles(axes, label: str, profiles: Sequence[BaseProfile], colour: str
         axes[1].fill_between(x, mean - std, mean + std, color=colour, alpha=0.2, lw=0)
 
 
-def _label_stress_axes(axes, band: str, with_xx: bool = False) -> None:
+def _label_stress_axes(axes, band: str, with_xx: bool = False, ensemble: bool = True) -> None:
     axes[0].axhline(0.0, color="0.6", lw=0.5)
     axes[0].set_xlabel("x (mm)")
     axes[0].set_ylabel("stress (Pa, compression > 0)")
@@ -216,10 +216,11 @@ def _label_stress_axes(axes, band: str, with_xx: bool = False) -> None:
     axes[0].legend(fontsize=7, handlelength=4)
     axes[1].axhline(90.0, color="0.6", lw=0.5)
     axes[1].set_xlabel("x (mm)")
-    axes[1].set_ylabel("φ (degrees, counter-clockwise from horizontal; mod 180°)")
+    axes[1].set_ylabel("φ (degrees, counter-clockwise, mod 180°)")
+    ensemble_note = "of the seed-mean stress, " if ensemble else ""
     axes[1].set_title(
-        "major principal axis: of the seed-mean stress, drawn continuous (φ and φ ± 180° are one axis);\n"
-        "band ± the seeds' axial spread (doubled-angle standard deviation)",
+        f"major principal axis: {ensemble_note}drawn continuous (φ and φ ± 180° are one axis)"
+        + ("\nband ± the seeds' axial spread (doubled-angle standard deviation)" if ensemble else ""),
         fontsize=8,
     )
     axes[1].legend(fontsize=7)
@@ -254,7 +255,7 @@ def figure_stress(heap: Heap, profile: BaseProfile | None = None):
     colour = _COLOURS.get(heap.kind)
     plot_profiles(axes, heap.kind, [profile], colour)
     axes[0].plot(profile.x * 1e3, profile.S_xx, ":", color=colour, lw=2, label=f"{heap.kind} S_xx")
-    _label_stress_axes(axes, _band_text(profile), with_xx=True)
+    _label_stress_axes(axes, _band_text(profile), with_xx=True, ensemble=False)
     fig.tight_layout()
     return fig
 

@@ -117,10 +117,10 @@ def ensemble_params(kind: str, seeds: int, seed: int = 0, **fields) -> list[Heap
 
 def members(params: HeapParams, seeds: int) -> list[HeapParams]:
     """The ensemble of ``seeds`` heaps like ``params``: streams 0 … seeds−1 of its seed (h1 without
-    jitter is not random: one heap)."""
+    jitter or disorder is not random: one heap)."""
     if int(seeds) != seeds or seeds < 1:
         raise InvalidParameterError(f"seeds must be a whole number >= 1, got {seeds!r}")
-    if params.kind == "h1" and not params.jitter:
+    if params.kind == "h1" and not params.jitter and not params.disorder:
         return [params.replace(stream=None)]
     return [params.replace(stream=k) for k in range(int(seeds))]
 

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dempoly.heaps.build import Build
+from dempoly.heaps.grains import disorder_scales
 from dempoly.heaps.params import LATTICE_GAP, ROW_HEIGHT, SPACING, HeapParams, particle
 from dempoly.heaps.result import Heap
 from dempoly.scene import Scene
@@ -44,6 +45,8 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
     with components uniform in ±jitter·d: a nanometre (jitter ~1e-6) is physically nothing, but under
     the light loads of 1 mm particles the face-to-face overlaps are nanometres deep, so the relaxed
     contact network depends on such details; an ensemble over seeds measures how much.
+    ``disorder`` r > 0 is Luding's (1997): each 12-gon, the fixed row's too, scaled by 1 + ξ, ξ uniform
+    in [−r/2, r/2] from the seed, on a lattice widened by 1 + r/2 (`dempoly.heaps.grains`).
 
     Parameters
     ----------
@@ -59,17 +62,22 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
     rows = math.ceil(p.base / 3)
     if build.resumed is None:
         scene = Scene(params=p.contact)
-        centres, fixed = h1_positions(p.base, LATTICE_GAP)
+        # with disorder r the lattice is wider by 1 + r/2: the largest neighbours just touch (grains.py)
+        gap = (1.0 + LATTICE_GAP) * (1.0 + 0.5 * p.disorder) - 1.0
+        centres, fixed = h1_positions(p.base, gap)
+        rng = p.rng()
+        scales = disorder_scales(rng, len(centres), p.disorder)  # draws nothing at r = 0
         if p.jitter:
-            rng = p.rng()
             centres = centres + np.where(
                 fixed[:, None], 0.0, rng.uniform(-p.jitter, p.jitter, centres.shape) * SPACING
             )
         shape = particle()
-        for c, f in zip(centres, fixed, strict=True):
-            scene.add_body(shape, c, density=p.density, fixed=bool(f))
+        for c, f, scale in zip(centres, fixed, scales, strict=True):
+            scene.add_body(shape * scale, c, density=p.density, fixed=bool(f))
         sim = build.simulation(scene)
-        build.construction = {"placed": int(len(centres)), "rows": int(rows), "fixed_row": int(p.base)}
+        build.construction = {"placed": int(len(centres)), "rows": int(rows), "fixed_row": int(p.base),
+                              "protocol": "lattice", "disorder": p.disorder,
+                              "size_range": [float(scales.min()), float(scales.max())]}  # fmt: skip
         relax_from = {}
     else:
         sim, _, relax_from = build.resumed

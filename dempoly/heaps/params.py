@@ -17,6 +17,7 @@ from dempoly.contact import ContactParams
 from dempoly.engines import ENGINES, fastest_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import regular_polygon
+from dempoly.heaps import grains as grain_sets
 from dempoly.scene import Scene, collision_time, is_number, stable_dt
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "particle",
     "heap_dt",
     "default_engine",
+    "PROTOCOLS",
 ]
 
 SIDES = 12
@@ -71,6 +73,9 @@ HEAP_SKIN = CIRCUMRADIUS
 # 1.05 circumscribed diameters: the stream is as dense as it can be without overlaps.
 SOURCE_CLEARANCE = 2.0 * CIRCUMRADIUS * 1.05
 KINDS = ("h1", "h2", "h3")
+# How a heap is built (docs/design.md §7): h1 on the lattice; h2/h3 from a point source above the middle
+# or by rain, sources spread over the base (`dempoly.heaps.sources`).
+PROTOCOLS = {"h1": ("lattice",), "h2": ("point", "rain"), "h3": ("point", "rain")}
 RELAXERS = ("dynamic", "fire")
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
 # The paper's Fig. 3 shows h1 at μ = 0; the random heaps need friction to come to rest, and the paper
@@ -90,16 +95,24 @@ def particle(angle: float = FACE_ANGLE) -> NDArray:
     return regular_polygon(SIDES, CIRCUMRADIUS, angle)
 
 
-def heap_dt(params: ContactParams, density: float = 5000.0, fraction: float = HEAP_DT_FRACTION) -> float:
-    """Time step (s) for a heap of these particles: ``fraction`` of the collision time of two free
-    12-gons meeting face to face (`dempoly.collision_time`).
+def heap_dt(
+    params: ContactParams,
+    density: float = 5000.0,
+    fraction: float = HEAP_DT_FRACTION,
+    grains: str = "12-gon",
+    disorder: float = 0.0,
+) -> float:
+    """Time step (s) for a heap of these grains: ``fraction`` of the collision time of the stiffest,
+    lightest pair the grain set can form (`dempoly.collision_time` over `grains.extremes`; for the
+    12-gon, two free 12-gons meeting face to face).
 
     A poured heap starts with one particle, whose only partner is the floor (reduced mass m, not m/2):
     its own scene would give a collision time √2 too long for the heap it becomes.
     """
     scene = Scene(params=params)
-    scene.add_body(particle(), (0.0, 0.0), density=density)
-    scene.add_body(particle(), (0.0, 2.0 * SPACING), density=density)
+    shapes = grain_sets.extremes(grains, CIRCUMRADIUS, SIDES, disorder)
+    for k, shape in enumerate(shapes):
+        scene.add_body(shape, (0.0, 2.0 * k * SPACING), density=density)
     # The study chose `fraction` at the paper's γ_n = 0.1 (0.37 of Gear6's damped stability limit there);
     # heavier damping lowers that limit (`dempoly.stable_dt`; at γ_n = 1 it is 0.019 t_c, below t_c/20):
     # the step keeps the same share of it, and is never longer than fraction·t_c (issue 11).
@@ -168,7 +181,18 @@ class HeapParams:
         h2/h3 pouring (`dempoly.heaps.pouring`): speed (m/s) at the source, the source's height above
         the heap's top (lattice spacings), the floor's roughness (spacings; None: 0.1 for h2, 0 for
         h3), the floor's width (multiples of base·d), and a cap on the particles poured (None:
-        3·base²/6, `particle_cap`).
+        3·base²/6, `particle_cap`; rain: base²/6, the lattice heap's count).
+    grains : {"12-gon", "12-gon-disperse", "irregular"}
+        The grain set (`dempoly.heaps.grains`), drawn from the build's generator; h1: "12-gon".
+    disorder : float
+        h1: Luding's disorder r, each 12-gon scaled by 1 + ξ, ξ uniform in [−r/2, r/2] (0: none).
+    protocol : {"lattice", "point", "rain"} or None
+        How the heap is built: h1 "lattice"; h2/h3 "point" (a point source above the middle, the
+        default) or "rain" (sources spread uniformly over the base width, `dempoly.heaps.sources`).
+    impact_speed : float or None
+        m/s at which a grain from the source meets the heap, √(v₀² + 2g·h) with v₀ = ``drop_speed``
+        and h the free fall to first contact: it fixes the source's height (`source_clearance`);
+        None: ``clearance`` fixes it (`nominal_impact_speed`).
     """
 
     kind: str = "h1"
@@ -193,6 +217,10 @@ class HeapParams:
     roughness: float | None = None
     floor_width: float = 3.0
     max_particles: int | None = None
+    grains: str = "12-gon"
+    disorder: float = 0.0
+    protocol: str | None = None
+    impact_speed: float | None = None
 
     def __post_init__(self) -> None:
         def need(name: str, ok: bool, what: str) -> None:
@@ -251,6 +279,28 @@ class HeapParams:
             need("max_particles", _is_whole(self.max_particles) and self.max_particles >= 1,
                  "must be a whole number >= 1 or None")  # fmt: skip
             object.__setattr__(self, "max_particles", int(self.max_particles))
+        need("grains", self.grains in grain_sets.GRAIN_SETS, f"must be one of {grain_sets.GRAIN_SETS}")
+        need("grains", self.kind != "h1" or self.grains == "12-gon",
+             "h1's lattice is of 12-gons: must be '12-gon' (disorder sizes them)")  # fmt: skip
+        need("disorder", is_number(self.disorder) and 0 <= self.disorder <= 0.1,
+             "must be in [0, 0.1] (Luding 1997: 2/3000 … 1/30)")  # fmt: skip
+        object.__setattr__(self, "disorder", float(self.disorder))
+        need("disorder", self.kind == "h1" or self.disorder == 0, "is h1's (the lattice's): must be 0")
+        if self.protocol is None:
+            object.__setattr__(self, "protocol", PROTOCOLS[self.kind][0])
+        need(
+            "protocol",
+            self.protocol in PROTOCOLS[self.kind],
+            f"{self.kind}: must be one of {PROTOCOLS[self.kind]}",
+        )
+        if self.impact_speed is not None:
+            v = self.impact_speed
+            falls = is_number(v) and math.isfinite(v) and v > self.drop_speed
+            need("impact_speed", falls, f"must be > drop_speed = {self.drop_speed} m/s or None")
+            object.__setattr__(self, "impact_speed", float(v))
+            need("impact_speed", self.kind != "h1", "is the pour's (h2, h3): must be None for h1")
+            need("impact_speed", self.source_clearance() >= 1.1,
+                 "too slow: the source would sit less than 1.1 spacings above the heap")  # fmt: skip
 
     # -- what the builders derive -----------------------------------------------------------------
     @property
@@ -259,8 +309,40 @@ class HeapParams:
         return ContactParams(Y=self.Y, gamma_n=self.gamma_n, mu=self.mu, k_t=self.k_t)
 
     def time_step(self) -> float:
-        """dt in s: ``dt``, or ``dt_fraction`` of two particles' collision time (`heap_dt`)."""
-        return self.dt if self.dt is not None else heap_dt(self.contact, self.density, self.dt_fraction)
+        """dt in s: ``dt``, or ``dt_fraction`` of the grain set's shortest collision time (`heap_dt`)."""
+        if self.dt is not None:
+            return self.dt
+        return heap_dt(self.contact, self.density, self.dt_fraction, self.grains, self.disorder)
+
+    def source_clearance(self) -> float:
+        """Height of the source above the centre of the heap's highest grain, in lattice spacings d.
+
+        ``clearance``, or from ``impact_speed``: a grain leaving the source at v₀ = ``drop_speed`` falls
+        h = (clearance − 1)·d before it touches the grain below (centres one spacing apart), and meets
+        it at √(v₀² + 2g·h); so clearance = 1 + (v² − v₀²)/(2 g d).
+        """
+        if self.impact_speed is None:
+            return self.clearance
+        return 1.0 + (self.impact_speed**2 - self.drop_speed**2) / (2.0 * GRAVITY * SPACING)
+
+    def nominal_impact_speed(self) -> float | None:
+        """m/s at which a grain meets the heap, √(v₀² + 2g(clearance − 1)d) (h1: None, nothing falls)."""
+        if self.kind == "h1":
+            return None
+        fall = (self.source_clearance() - 1.0) * SPACING
+        return math.sqrt(self.drop_speed**2 + 2.0 * GRAVITY * fall)
+
+    @property
+    def protocol_key(self) -> dict:
+        """What makes two heaps of one kind comparable: grains, disorder, protocol, impact speed."""
+        speed = self.nominal_impact_speed()
+        return {
+            "kind": self.kind,
+            "grains": self.grains,
+            "disorder": self.disorder,
+            "protocol": self.protocol,
+            "impact_speed_m_s": None if speed is None else round(speed, 6),
+        }
 
     def relax_time_cap(self) -> float:
         """Cap on the relaxation time in s: ``max_relax_time``, else 0.02 s + 1e-4 s·base² (h1) and
@@ -287,7 +369,9 @@ class HeapParams:
     def particle_cap(self) -> int:
         """Most particles h2/h3 pour: ``max_particles``, else 3·base²/6 (a heap at h1's 30° holds
         base²/6, flatter heaps fewer, and particles that roll away are poured too)."""
-        return self.max_particles if self.max_particles is not None else math.ceil(self.base**2 / 6 * 3)
+        if self.max_particles is not None:
+            return self.max_particles
+        return math.ceil(self.base**2 / 6 * (1 if self.protocol == "rain" else 3))
 
     def rng(self) -> np.random.Generator:
         """The build's random generator (see ``seed``, ``stream``)."""
@@ -298,10 +382,20 @@ class HeapParams:
     @property
     def label(self) -> str:
         """A short name: ``h2-base100-mu0.6-seed0`` (``-stream3`` for an ensemble member, ``-fire`` when
-        relaxed by FIRE)."""
+        relaxed by FIRE; the grains, ``-r<disorder>``, ``-rain`` and ``-v<impact speed>`` when not
+        the defaults, so that heaps of two protocols never share a folder)."""
         name = f"{self.kind}-base{self.base}-mu{self.mu:g}-seed{self.seed}"
         name = name if self.stream is None else f"{name}-stream{self.stream}"
-        return name if self.relaxer == "dynamic" else f"{name}-{self.relaxer}"
+        name = name if self.relaxer == "dynamic" else f"{name}-{self.relaxer}"
+        if self.grains != "12-gon":
+            name += f"-{self.grains}"
+        if self.disorder:
+            name += f"-r{self.disorder:.4g}"
+        if self.protocol == "rain":
+            name += "-rain"
+        if self.impact_speed is not None:
+            name += f"-v{self.impact_speed:g}"
+        return name
 
     # -- conversions ------------------------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from dempoly._version import __version__
 from dempoly.errors import DempolyError, StateFileError
+from dempoly.heaps import measures as heap_measures
 from dempoly.heaps.output import staged, write_json
 from dempoly.heaps.params import SPACING, HeapParams
 from dempoly.heaps.shape import (
@@ -142,6 +143,42 @@ class Heap:
             "lowest_layer_particles": int(bottom.sum()),
         }
 
+    def measures(self, profile: BaseProfile | None = None) -> dict:
+        """What the heap's construction left in it (`dempoly.heaps.measures`): the dip D of its base
+        profile, the ordered fraction (|ψ₆| > 0.9 over contact neighbours), the contact-normal
+        anisotropy a_c (plain and weighted by the normal force, body–body contacts of the heap), the
+        slope, and the packing fraction of the core box |x| < base·d/8, one spacing above the floor to
+        half the heap's height (inside any heap whose flanks are straight lines from its top)."""
+        sim = self.sim
+        profile = self.profile() if profile is None else profile
+        members = self.particles
+        pos = sim.state.position
+        c = sim.contacts()
+        body = c["j"] >= 0
+        i, j = c["i"][body], c["j"][body]
+        psi = heap_measures.psi6(pos, i, j, sim.model.n_bodies)
+        inside = members[i] & members[j]
+        normals, fn = c["normal"][body][inside], np.maximum(c["fn"][body][inside], 0.0)
+        height = float(pos[members, 1].max() - self.floor_level) if members.any() else 0.0
+        half = 0.125 * self.base * SPACING
+        box = (-half, half, self.floor_level + SPACING, self.floor_level + 0.5 * height)
+        world = sim.model.body_world_vertices(sim.state.q)
+        near = np.flatnonzero(members & (np.abs(pos[:, 0]) < half + SPACING) & (pos[:, 1] < box[3] + SPACING))
+        polygons = [world[k, : sim.model.counts[k]] for k in near]
+        return {
+            "dip": heap_measures.dip(profile.S_zz),
+            "ordered_fraction": heap_measures.ordered_fraction(psi, members),
+            "order_threshold": heap_measures.ORDER_THRESHOLD,
+            "mean_abs_psi6": float(np.mean(np.abs(psi[members]))) if members.any() else float("nan"),
+            "contact_anisotropy": heap_measures.contact_anisotropy(normals),
+            "contact_anisotropy_force_weighted": heap_measures.contact_anisotropy(normals, fn),
+            "slope_deg": self.shape()["angle_height_base_deg"],
+            "packing_fraction": heap_measures.packing_fraction(polygons, box)
+            if box[3] > box[2]
+            else float("nan"),
+            "packing_box_m": list(box),
+        }
+
     def summary(self) -> dict:
         """Everything `dempoly heap` writes to summary.json (a contract; see the CLI)."""
         sim = self.sim
@@ -169,6 +206,11 @@ class Heap:
             "relaxation": self.relaxation,
             "relaxation_criterion_reached": bool(self.relaxation["reached"]),
             "construction": self.construction,
+            "measures": self.measures(),
+            "grains": self.params.grains,
+            "protocol": self.params.protocol,
+            "impact_speed_m_s": self.params.nominal_impact_speed(),
+            "protocol_key": self.params.protocol_key,
             "parameters": self.params.to_dict(),
             "engine": sim.engine_name,
             "integrator": self.params.integrator,
@@ -201,7 +243,13 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
         write_json(stage / names["summary"], heap.summary())
         write_json(
             stage / names["profiles_json"],
-            {"kind": heap.kind, "seed": heap.params.seed, "stream": heap.params.stream, **profile.as_dict()},
+            {
+                "kind": heap.kind,
+                "seed": heap.params.seed,
+                "stream": heap.params.stream,
+                "dip": heap_measures.dip(profile.S_zz),
+                **profile.as_dict(),
+            },  # fmt: skip
         )
         with (stage / names["profiles_csv"]).open("w", newline="") as f:
             writer = csv.writer(f)

@@ -1,0 +1,80 @@
+"""The heap measures (dempoly.heaps.measures) against closed forms."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dempoly.geometry import regular_polygon
+from dempoly.heaps import measures
+from dempoly.heaps.params import CIRCUMRADIUS, ROW_HEIGHT, SPACING
+
+
+def _lattice(nx: int, ny: int, spacing: float = 1.0):
+    """Sites of a hexagonal lattice (rows shifted by half a spacing) and its nearest-neighbour pairs."""
+    h = 0.5 * math.sqrt(3.0) * spacing
+    sites = np.array([((i + 0.5 * (j % 2)) * spacing, j * h) for j in range(ny) for i in range(nx)])
+    d = np.hypot(*(sites[:, None] - sites[None]).transpose(2, 0, 1))
+    i, j = np.nonzero(np.triu(np.abs(d - spacing) < 1e-9, 1))
+    return sites, i, j
+
+
+def test_psi6_of_a_hexagonal_lattice_is_one_and_of_a_square_lattice_zero():
+    sites, i, j = _lattice(8, 6)
+    psi = measures.psi6(sites, i, j, len(sites))
+    assert np.abs(psi) == pytest.approx(np.ones(len(sites)), abs=1e-12)  # edge sites too: bonds at k·60°
+    assert measures.ordered_fraction(psi) == 1.0
+    # square lattice: bonds at 0°, 90°, 180°, 270°, exp(6iθ) = 1, −1, 1, −1: an interior site has ψ₆ = 0
+    xy = np.array([(x, y) for y in range(5) for x in range(5)], dtype=float)
+    d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+    i, j = np.nonzero(np.triu(np.abs(d - 1.0) < 1e-9, 1))
+    psi = measures.psi6(xy, i, j, len(xy))
+    interior = (xy[:, 0] % 4 != 0) & (xy[:, 1] % 4 != 0)
+    assert np.abs(psi[interior]) == pytest.approx(np.zeros(interior.sum()), abs=1e-12)
+    assert measures.ordered_fraction(psi, interior) == 0.0
+
+
+def test_contact_anisotropy_of_isotropic_and_of_a_known_distribution():
+    theta = 2 * np.pi * np.arange(360) / 360
+    normals = np.column_stack((np.cos(theta), np.sin(theta)))
+    assert measures.contact_anisotropy(normals)["a_c"] == pytest.approx(0.0, abs=1e-12)
+    # P(θ) ∝ 1 + a cos 2(θ − θ₀) as weights on an even grid: the sums are exact quadratures, a_c = a
+    a, theta0 = 0.4, math.radians(70.0)
+    weights = 1 + a * np.cos(2 * (theta - theta0))
+    result = measures.contact_anisotropy(normals, weights)
+    assert result["a_c"] == pytest.approx(a, abs=1e-12)
+    assert result["theta_c_deg"] == pytest.approx(70.0, abs=1e-9)
+    # a normal and its opposite are one direction: flipping half of them changes nothing
+    flipped = np.where((np.arange(360) % 2 == 0)[:, None], -normals, normals)
+    assert measures.contact_anisotropy(flipped, weights)["a_c"] == pytest.approx(a, abs=1e-12)
+    # all normals vertical: P is concentrated, a_c = 2
+    assert measures.contact_anisotropy([[0.0, 1.0], [0.0, -1.0]])["a_c"] == pytest.approx(2.0)
+
+
+def test_dip_of_a_tent_is_zero_and_of_a_known_dip_profile():
+    x = np.arange(-15, 16, dtype=float)  # 31 bins, x = 0 in the middle; the central third: bins 10 … 20
+    assert measures.dip(1.0 - np.abs(x) / 20.0) == 0.0
+    # a volcano: S rises from 0.7 at the centre to 1 at |x| = 5, then falls; inside the central third
+    # (|x| ≤ 5) its maximum is 1, the peak is 1: D = (1 − 0.7) / 1
+    s = np.where(np.abs(x) <= 5, 0.7 + 0.06 * np.abs(x), 1.0 - (np.abs(x) - 5) / 12.0)
+    assert measures.dip(s) == pytest.approx(0.3, abs=1e-12)
+    s[15] = np.nan
+    assert math.isnan(measures.dip(s))
+
+
+def test_packing_fraction_of_the_hexagonal_lattice_of_12_gons():
+    # 12-gons face to face on the lattice: area 3R² per site, (√3/2)·d² of plane per site
+    expected = 3 * CIRCUMRADIUS**2 / (0.5 * math.sqrt(3) * SPACING**2)
+    sites = [((i + 0.5 * (j % 2)) * SPACING, j * ROW_HEIGHT) for j in range(-2, 12) for i in range(-2, 14)]
+    shapes = [regular_polygon(12, CIRCUMRADIUS, math.pi / 12) + c for c in sites]
+    # a rectangle of whole cells (d × 2h, two sites each), anywhere: the fraction is exact
+    box = (0.37 * SPACING, 10.37 * SPACING, 0.21 * ROW_HEIGHT, 8.21 * ROW_HEIGHT)
+    assert measures.packing_fraction(shapes, box) == pytest.approx(expected, rel=1e-9)
+
+
+def test_seed_statistics_with_students_t():
+    s = measures.seed_statistics([1.0, 2.0, 3.0, 4.0, 5.0, math.nan])
+    assert s["n"] == 5 and s["mean"] == 3.0 and s["std"] == pytest.approx(math.sqrt(2.5))
+    assert s["sem"] == pytest.approx(math.sqrt(0.5))
+    t_975_4 = 2.7764451051977987  # Student's t quantile, 4 degrees of freedom (tables: 2.776)
+    assert s["ci95"] == pytest.approx([3 - t_975_4 * math.sqrt(0.5), 3 + t_975_4 * math.sqrt(0.5)])
