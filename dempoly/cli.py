@@ -99,11 +99,15 @@ def _heap_params(args: argparse.Namespace, kind: str, **changes):
         "relaxer": args.relaxer,
         "dt": args.dt,
         "max_relax_time": args.max_relax_time,
-        "grains": args.grains,
-        "disorder": args.disorder if kind == "h1" else 0.0,
-        "protocol": args.protocol if kind != "h1" else None,
-        "impact_speed": args.impact_speed if kind != "h1" else None,
     }
+    # one kind: every option as given (one the kind does not take is refused by name); `all`: each
+    # kind takes the options that are its own (disorder h1's, the pour's h2's and h3's)
+    for name, value, own in (("grains", args.grains, kind != "h1" or args.grains == "12-gon"),
+                             ("disorder", args.disorder, kind == "h1"),
+                             ("protocol", args.protocol, kind != "h1"),
+                             ("impact_speed", args.impact_speed, kind != "h1")):  # fmt: skip
+        if args.kind != "all" or own:
+            fields[name] = value
     mu = args.mu if args.mu is not None else HEAP_DEFAULTS.get(kind, {}).get("mu")
     if mu is not None:
         fields["mu"] = mu

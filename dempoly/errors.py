@@ -94,3 +94,8 @@ class InitialOverlapWarning(UserWarning):
 
 class SceneChangedWarning(UserWarning):
     """The scene given to a simulation was changed after the simulation copied it: the change is not run."""
+
+
+class ProtocolMismatchError(DempolyError, ValueError):
+    """A folder of heaps holds heaps of another construction protocol (grains, disorder, protocol,
+    impact speed) than those asked for: resuming into it would mix two protocols in one ensemble."""

@@ -21,7 +21,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from dempoly.errors import InvalidParameterError
+from dempoly.errors import InvalidParameterError, ProtocolMismatchError
 from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
 from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
@@ -201,6 +201,8 @@ def run_jobs(
         )
     outcomes = [JobOutcome(p, out / p.label) for p in jobs]
     todo = list(range(len(jobs)))
+    if resume:
+        check_one_protocol(jobs, out)
     if resume:  # a job whose folder holds its finished heap is not run again
         for k in list(todo):
             outcomes[k].summary = finished_summary(outcomes[k])
@@ -235,6 +237,34 @@ def run_jobs(
     elif args:
         _run_pool(args, finished_job, workers)
     return outcomes
+
+
+def check_one_protocol(jobs: list[HeapParams], out: str | Path) -> None:
+    """Refuse to resume into ``out`` if a heap finished there was built by a protocol none of ``jobs``
+    has (`HeapParams.protocol_key`: kind, grains, disorder, protocol, impact speed).
+
+    Raises
+    ------
+    ProtocolMismatchError
+        Naming the heap's folder, its protocol and the protocols asked for.
+    """
+    import json
+
+    asked = []
+    for p in jobs:
+        if p.protocol_key not in asked:
+            asked.append(p.protocol_key)
+    for path in sorted(Path(out).glob("*/summary.json")):
+        try:
+            found = HeapParams.from_dict(json.loads(path.read_text())["parameters"]).protocol_key
+        except (ValueError, KeyError, TypeError, InvalidParameterError):
+            continue  # not a heap's summary: finished_summary ignores it as well
+        if found not in asked:
+            raise ProtocolMismatchError(
+                f"--resume into {out}: {path.parent.name} was built as {found}, but this run builds "
+                f"{asked}; resuming would mix two protocols in one "
+                "folder. Give another --out, or resume with the parameters that folder was built with"
+            )
 
 
 def finished_summary(outcome: JobOutcome) -> dict | None:

@@ -17,6 +17,7 @@ import numpy as np
 from dempoly._version import __version__
 from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, ensemble_params
+from dempoly.heaps.measures import dip
 from dempoly.heaps.output import write_json
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import HeapRecord, load, load_record
@@ -213,13 +214,11 @@ def _num(value, spec: str) -> str:
 
 
 def _dip(s_zz: np.ndarray, sem: np.ndarray) -> dict:
-    n = s_zz.size
-    centre = n // 2
-    third = slice(n // 3, n - n // 3)
-    peak = float(np.nanmax(s_zz))
+    """The dip D (`dempoly.heaps.measures.dip`) and twice the standard error at the centre, of the peak."""
+    centre = s_zz.size // 2
     return {
-        "dip": float((np.nanmax(s_zz[third]) - s_zz[centre]) / peak),
-        "two_sem": float(2.0 * (sem[centre] if np.isfinite(sem[centre]) else 0.0) / peak),
+        "dip": dip(s_zz),
+        "two_sem": float(2.0 * (sem[centre] if np.isfinite(sem[centre]) else 0.0) / np.nanmax(s_zz)),
     }
 
 

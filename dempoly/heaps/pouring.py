@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
+from dempoly.heaps import grains, sources
 from dempoly.heaps.build import Build
-from dempoly.heaps.params import ROW_HEIGHT, SIDES, SOURCE_CLEARANCE, SPACING, HeapParams, particle
+from dempoly.heaps.params import CIRCUMRADIUS, ROW_HEIGHT, SIDES, SPACING, HeapParams, particle
 from dempoly.heaps.result import Heap
 from dempoly.heaps.shape import bottom_layer, heap_cluster, heap_members
 from dempoly.scene import Scene
@@ -53,7 +54,7 @@ def h3(params: HeapParams | None = None, **options) -> Heap:
 
 def _drop(sim_or_scene, rng: np.random.Generator, source: np.ndarray, p: HeapParams) -> int:
     return sim_or_scene.add_body(
-        particle(rng.uniform(0, 2 * math.pi / SIDES)),
+        grains.draw(p.grains, rng, CIRCUMRADIUS, SIDES),
         source + [rng.normal(0.0, 0.02 * SPACING), 0.0],
         velocity=(0.0, -p.drop_speed),
         density=p.density,
@@ -63,7 +64,7 @@ def _drop(sim_or_scene, rng: np.random.Generator, source: np.ndarray, p: HeapPar
 def _poured(build: Build) -> Heap:
     p = build.params
     max_particles = p.particle_cap()
-    clearance = p.clearance * SPACING
+    clearance = p.source_clearance() * SPACING
     if build.resumed is None:
         rng = p.rng()
         scene = Scene(params=p.contact)
@@ -83,10 +84,12 @@ def _poured(build: Build) -> Heap:
         # particle (it rises with the heap, never falls), so that every particle meets the apex at the
         # same speed whatever the heap's size (it falls about clearance − d before it touches). A
         # particle leaves it as soon as no body is within SOURCE_CLEARANCE (`HeapParams.pour_interval`).
-        source = np.array([0.0, floor_level + 0.5 * SPACING + clearance])
+        source = sources.first_source(p, rng, floor_level)
         first = _drop(scene, rng, source, p)  # the scene must not be empty when the simulation starts
         sim = build.simulation(scene)
-        loop = {"phase": "pour", "dropped": 1, "lowest": 0, "first": first, "floor_level": floor_level}
+        loop_start = {"phase": "pour", "dropped": 1, "lowest": 0, "first": first, "floor_level": floor_level}
+        source = sources.after_drop(p, rng, sim, source, loop_start, floor_level)
+        loop = loop_start
         resumed_in = None
     else:
         sim, resumed_in, loop = build.resumed
@@ -118,14 +121,16 @@ def _poured(build: Build) -> Heap:
                     # the heap so far: slow particles (not the stream) linked to each other
                     heap = heap_cluster(sim, floor_level, max_speed=0.5 * max(p.drop_speed, 0.1))
                     if heap.any():
-                        source[1] = max(source[1], float(pos[heap, 1].max()) + clearance)
+                        if sources.follows_top(p):
+                            source[1] = max(source[1], float(pos[heap, 1].max()) + clearance)
                         loop["lowest"] = int(np.sum(bottom_layer(pos[heap], floor_level)))
-                        if loop["lowest"] >= p.base:
+                        if loop["lowest"] >= p.base and sources.follows_top(p):
                             break
-                if np.min(np.hypot(*(pos - source).T)) < SOURCE_CLEARANCE:
+                if not sources.ready(p, sim, source, loop):
                     continue
                 _drop(sim, rng, source, p)
                 loop["dropped"] += 1
+                source = sources.after_drop(p, rng, sim, source, loop, floor_level)
                 bar.update(0, dropped=loop["dropped"], lowest=f"{loop['lowest']}/{p.base}")
             lowest, dropped = loop["lowest"], loop["dropped"]
             build.construction = {
@@ -137,11 +142,14 @@ def _poured(build: Build) -> Heap:
                 "drop_time_s": float(sim.time),
                 "stopped_because": (
                     f"the lowest layer holds {lowest} >= {p.base} particles"
-                    if lowest >= p.base
+                    if lowest >= p.base and sources.follows_top(p)
                     else ("max_particles dropped" if dropped >= max_particles else "pouring took too long")
                 ),
                 "lowest_layer_at_stop": lowest,
                 "floor": "rough: fixed 12-gons" if p.kind == "h2" else "smooth: a wall",
+                "protocol": p.protocol,
+                "grains": p.grains,
+                "nominal_impact_speed_m_s": p.nominal_impact_speed(),
                 "floor_level_m": floor_level,
             }
         relax_from = loop if resumed_in == "relax" else {}

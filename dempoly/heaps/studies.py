@@ -16,6 +16,7 @@ Run (resumable: a finished heap is not built again, an interrupted one continues
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import shlex
 import sys
@@ -51,7 +52,125 @@ DISORDER = {"base": 97, "disorder": (2 / 3000, 2 / 300, 1 / 30), "seeds": 40, "s
 # r = 2/3000 gives a hump and r = 1/30 a dip (r = 2/300 is reported, with no criterion).
 CRITERIA = {"disorder": {"dip_threshold": 0.05, "hump_at": 2 / 3000, "dip_at": 1 / 30, "bootstrap": 2000}}
 
+# Study b, impact speed × grains: h2 and h3 at base 50, the three grain sets, impacts spanning 0.4–1.5
+# m/s (0.42 m/s is the default pour's). Descriptive: slope, D, ordered fraction and a_c against the
+# impact speed, and the builds that blew up (`SimulationBlowUp`) at each dt (the grain set's t_c/20).
+IMPACT = {"base": 50, "seeds": 8, "seed": 23, "speeds": (0.42, 0.88, 1.38), "kinds": ("h2", "h3"),
+          "grains": ("12-gon", "12-gon-disperse", "irregular")}  # fmt: skip
+# Study c, construction history: irregular grains on the rough floor (h2) from the point source and by
+# rain at the default impact speed, against the lattice (h1, 12-gons, at the same μ). The experiments
+# (Vanel et al. 1999; Geng et al. 2001): a dip and more anisotropy for the point source, none for rain.
+HISTORY = {"base": 50, "seeds": 16, "seed": 29, "mu": 0.6}
+CRITERIA["history"] = {"dip_difference_in_se": 2.0}  # D(point) − D(rain) > 2 combined s.e.: a dip
+
 STUDIES_DIR = Path("validation/studies")
+BUILD_COMMAND = "nice -n 10 python -m dempoly.heaps.studies disorder --workers 1 --resume"
+
+
+def impact_jobs(seeds: int = IMPACT["seeds"], base: int = IMPACT["base"], **fields) -> list[HeapParams]:
+    """Study b's heaps, stream k of every group before stream k + 1."""
+    return [
+        HeapParams(kind=kind, base=base, grains=g, impact_speed=v, seed=IMPACT["seed"], stream=k, **fields)
+        for k in range(seeds)
+        for kind in IMPACT["kinds"]
+        for g in IMPACT["grains"]
+        for v in IMPACT["speeds"]
+    ]
+
+
+def history_jobs(seeds: int = HISTORY["seeds"], base: int = HISTORY["base"], **fields) -> list[HeapParams]:
+    """Study c's heaps: the lattice (one heap: it is not random), then point and rain by turns."""
+    lattice = HeapParams(kind="h1", base=base, mu=HISTORY["mu"], **{k: v for k, v in fields.items()
+                         if k == "max_relax_time"})  # fmt: skip
+    poured = [
+        HeapParams(kind="h2", base=base, mu=HISTORY["mu"], grains="irregular", protocol=protocol,
+                   seed=HISTORY["seed"], stream=k, **fields)
+        for k in range(seeds)
+        for protocol in ("point", "rain")
+    ]  # fmt: skip
+    return [lattice, *poured]
+
+
+MEASURES = (
+    ("slope (°)", lambda m: m["slope_deg"]),
+    ("D", lambda m: m["dip"]),
+    ("ordered fraction", lambda m: m["ordered_fraction"]),
+    ("a_c", lambda m: m["contact_anisotropy"]["a_c"]),
+    ("a_c (force-weighted)", lambda m: m["contact_anisotropy_force_weighted"]["a_c"]),
+    ("packing fraction", lambda m: m["packing_fraction"]),
+)
+
+
+def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], command: str) -> dict:
+    """``<name>.md`` and ``<name>.json``: per group of heaps (kind, grains, protocol, impact speed) the
+    heaps built and failed (blow-ups named) and each measure's seed statistics (`seed_statistics`)."""
+    groups: dict[str, list[JobOutcome]] = {}
+    for o in outcomes:
+        key = o.params.protocol_key
+        groups.setdefault(json.dumps(key), []).append(o)
+    rows = []
+    for key, members in groups.items():
+        done = [o for o in members if o.ok]
+        failed = [o for o in members if not o.ok and o.error != "not built"]
+        stats = {label: seed_statistics([get(o.summary["measures"]) for o in done if "measures" in o.summary])
+                 for label, get in MEASURES}  # fmt: skip
+        rows.append({"group": json.loads(key), "heaps": len(done), "of": len(members), "failed": len(failed),
+                     "blew_up": sum("SimulationBlowUp" in (o.error or "") for o in failed),
+                     "dt_s": done[0].summary["dt_s"] if done else None, "measures": stats,
+                     "wall_time_s": [o.summary["wall_time_s"] for o in done]})  # fmt: skip
+    result = {"dempoly_version": __version__, "study": name, "command": command, "groups": rows}
+    if name == "history":
+        result["criterion"] = _history_verdict(rows)
+    write_json(out / f"{name}.json", result)
+    head = ["kind", "grains", "protocol", "impact (m/s)", "heaps", "blew up", *[m for m, _ in MEASURES]]
+    lines = [f"# {title}", "", f"dempoly {__version__}. Run: `{command}`. Each measure: seed mean ± "
+             "standard error (n); `dempoly.heaps.measures`.", "", "| " + " | ".join(head) + " |",
+             "|" + "---|" * len(head)]  # fmt: skip
+    for r in rows:
+        g = r["group"]
+        speed = _speed(g["impact_speed_m_s"])
+        cells = [
+            g["kind"],
+            g["grains"],
+            g["protocol"],
+            speed,
+            f"{r['heaps']} of {r['of']}",
+            str(r["blew_up"]),
+        ]
+        cells += [_stat(r["measures"][m]) for m, _ in MEASURES]
+        lines.append("| " + " | ".join(cells) + " |")
+    if name == "history":
+        lines += ["", f"**Criterion** (fixed before the runs): {result['criterion']['text']}"]
+    atomic_write_text(out / f"{name}.md", "\n".join(lines) + "\n")
+    return result
+
+
+def _speed(v) -> str:
+    return "—" if v is None else f"{v:.2f}"
+
+
+def _stat(s: dict) -> str:
+    if s["n"] == 0:
+        return "—"
+    if s["n"] == 1:
+        return f"{s['mean']:.3g} (1)"
+    return f"{s['mean']:.3g} ± {s['sem']:.2g} ({s['n']})"
+
+
+def _history_verdict(rows: list[dict]) -> dict:
+    by = {r["group"]["protocol"]: r["measures"] for r in rows}
+    if "point" not in by or "rain" not in by or by["point"]["D"]["n"] < 2 or by["rain"]["D"]["n"] < 2:
+        return {"holds": None, "text": "not measured yet (needs two heaps each of point and rain)"}
+    d_point, d_rain = by["point"]["D"], by["rain"]["D"]
+    diff = d_point["mean"] - d_rain["mean"]
+    se = math.hypot(d_point["sem"], d_rain["sem"])
+    k = CRITERIA["history"]["dip_difference_in_se"]
+    a_point, a_rain = by["point"]["a_c"]["mean"], by["rain"]["a_c"]["mean"]
+    holds = diff > k * se and a_point > a_rain
+    return {"holds": holds, "D_point_minus_rain": diff, "combined_se": se, "a_c_point": a_point,
+            "a_c_rain": a_rain, "text": f"D(point) − D(rain) = {diff:.3f} ± {se:.3f} (combined s.e.; "
+            f"criterion > {k:g} s.e.), a_c point {a_point:.3f}, rain {a_rain:.3f} (criterion: point larger): "
+            f"{'holds' if holds else '**does not hold**'}"}  # fmt: skip
 
 
 def disorder_jobs(seeds: int = DISORDER["seeds"], base: int = DISORDER["base"]) -> list[HeapParams]:
@@ -92,6 +211,12 @@ def bootstrap_dip(profiles: np.ndarray, resamples: int, seed: int = 0) -> dict:
     return {"D": whole, "ci95": [float(np.percentile(draws, 2.5)), float(np.percentile(draws, 97.5))]}
 
 
+def _times(seconds: list[float]) -> str:
+    if not seconds:
+        return "—"
+    return f"{np.median(seconds):.0f} s ({min(seconds):.0f}–{max(seconds):.0f} s)"
+
+
 def _r_name(r: float) -> str:
     for name, value in (("2/3000", 2 / 3000), ("2/300", 2 / 300), ("1/30", 1 / 30)):
         if math.isclose(r, value):
@@ -128,14 +253,17 @@ def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time
                 "steps": [o.summary["steps"] for o in done],
             }
         )
-        figure_data[r] = (averaged, d)
+        figure_data[r] = (averaged, d, mean_profile)
     first = {x["r"]: x for x in rows}
     hump, dip_at = CRITERIA["disorder"]["hump_at"], CRITERIA["disorder"]["dip_at"]
     holds = None
     if first[hump]["heaps"] > 1 and first[dip_at]["heaps"] > 1:
         holds = first[hump]["verdict"] == "hump" and first[dip_at]["verdict"] == "dip"
+    complete = all(x["heaps"] == x["of"] for x in rows)
     data = {"dempoly_version": __version__, "study": "disorder", "design": DISORDER, "criteria": CRITERIA,
-            "command": command, "wall_time_s": wall_time_s, "results": rows, "published_outcome_holds": holds,
+            "command": command, "built_with": BUILD_COMMAND, "wall_time_s": wall_time_s, "results": rows,
+            "complete": complete, "published_outcome_holds": holds if complete else None,
+            "provisional_outcome_holds": holds,
             "labels": [o.params.label for o in outcomes if o.ok]}  # fmt: skip
     write_json(out / "disorder.json", data)
     _figure(out / "disorder.png", figure_data, threshold)
@@ -161,26 +289,33 @@ def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time
         "hump and r = 1/30 a dip.",
         "",
         "| r | heaps | D of each heap: mean ± s.e. | its 95 % interval | D of the folded seed-mean profile "
-        "[95 % bootstrap] | verdict | unrelaxed |",
-        "|---|---|---|---|---|---|---|",
+        "[95 % bootstrap] | verdict | unrelaxed | wall time per heap: median (range) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for x in rows:
         s, m = x["dip"], x["dip_of_mean_profile"]
         lines.append(
             f"| {x['r_name']} | {x['heaps']} of {x['of']} | {s['mean']:.3f} ± {s['sem']:.3f} | "
             f"[{s['ci95'][0]:.3f}, {s['ci95'][1]:.3f}] | {m['D']:.3f} "
-            f"[{m['ci95'][0]:.3f}, {m['ci95'][1]:.3f}] | {x['verdict']} | {x['unrelaxed']} |"
+            f"[{m['ci95'][0]:.3f}, {m['ci95'][1]:.3f}] | {x['verdict']}"
+            f"{'' if x['heaps'] == x['of'] else ' (provisional)'} | {x['unrelaxed']} | "
+            f"{_times(x['wall_time_s'])} |"
         )
     said = {None: "not measured yet", True: "**yes**", False: "**no**"}[holds]
+    if not complete:
+        said = (f"not decided: the run is incomplete ({sum(x['heaps'] for x in rows)} of "
+                f"{sum(x['of'] for x in rows)} heaps; the design's seeds were fixed before the runs). "
+                f"Provisionally, on the heaps so far: {said}")  # fmt: skip
     lines += [
         "",
         f"**Does the published outcome hold here?** {said}.",
         "",
         "![D and S_zz against r](disorder.png)",
         "",
-        f"Run: `{command}`. {sum(x['heaps'] for x in rows)} heaps, {build_s / 60:.1f} min of build time (the "
-        "heaps' wall times added up, on the project's shared 2-core machine); each heap's wall time and "
-        "steps are in `disorder.json`, its summary and profiles in `heaps/<label>/`.",
+        f"Built with `{BUILD_COMMAND}` (resumable: the command again continues the run); this page "
+        f"written by `{command}`. {sum(x['heaps'] for x in rows)} heaps, {build_s / 60:.1f} min of build "
+        "time (the heaps' wall times added up, on the project's shared 2-core machine); each heap's wall "
+        "time and steps are in `disorder.json`, its summary and profiles in `heaps/<label>/`.",
     ]
     atomic_write_text(out / "disorder.md", "\n".join(lines) + "\n")
     return data
@@ -190,7 +325,7 @@ def _figure(path: Path, data: dict, threshold: float) -> None:
     from dempoly import heap_plots
 
     fig, axes = heap_plots.plt.subplots(1, 2, figsize=(12, 4.5), dpi=120)
-    for k, (r, (averaged, d)) in enumerate(data.items()):
+    for k, (r, (averaged, d, folded)) in enumerate(data.items()):
         if averaged is None:
             continue
         colour = f"C{k}"
@@ -204,6 +339,9 @@ def _figure(path: Path, data: dict, threshold: float) -> None:
             lo, hi = stats["ci95"]
             axes[1].errorbar([k + 0.3], [stats["mean"]], yerr=[[stats["mean"] - lo], [hi - stats["mean"]]],
                              fmt="s", color=colour, capsize=4)  # fmt: skip
+            lo, hi = folded["ci95"]
+            axes[1].errorbar([k + 0.42], [folded["D"]], yerr=[[folded["D"] - lo], [hi - folded["D"]]],
+                             fmt="D", color="k", mfc=colour, capsize=4)  # fmt: skip
     axes[0].set_xlabel("x (mm)")
     axes[0].set_ylabel("S_zz (Pa, compression > 0)")
     axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
@@ -211,7 +349,11 @@ def _figure(path: Path, data: dict, threshold: float) -> None:
     axes[1].axhline(threshold, color="0.5", ls="--", lw=1, label=f"criterion threshold {threshold}")
     axes[1].set_xticks(range(len(data)), [f"r = {_r_name(r)}" for r in data])
     axes[1].set_ylabel("dip D (of the peak)")
-    axes[1].set_title("D of each heap (dots), seed mean with its 95 % interval (squares)", fontsize=9)
+    axes[1].set_title(
+        "D of each heap (dots), their mean with its 95 % interval (squares);\n"
+        "D of the folded seed-mean profile, bootstrap 95 % interval (diamonds: the criterion's)",
+        fontsize=9,
+    )
     axes[1].legend(fontsize=8)
     fig.tight_layout()
     heap_plots.save(fig, path)
@@ -221,16 +363,25 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m dempoly.heaps.studies", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("study", choices=["disorder"])
+    parser.add_argument("study", choices=["disorder", "impact", "history"])
     parser.add_argument("--out", default=None, help="folder (default validation/studies/<study>)")
-    parser.add_argument("--seeds", type=int, default=DISORDER["seeds"])
-    parser.add_argument("--base", type=int, default=DISORDER["base"])
+    parser.add_argument("--seeds", type=int, default=None, help="default: the study's design")
+    parser.add_argument("--base", type=int, default=None, help="default: the study's design")
+    parser.add_argument("--max-relax-time", type=float, default=None, help="s (a smoke test: short)")
+    parser.add_argument("--max-particles", type=int, default=None, help="poured heaps (a smoke test)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--page-only", action="store_true")
     args = parser.parse_args(argv)
     out = Path(args.out or STUDIES_DIR / args.study)
-    jobs = disorder_jobs(args.seeds, args.base)
+    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY}[args.study]
+    seeds, base = args.seeds or design["seeds"], args.base or design["base"]
+    if args.study == "disorder":
+        jobs = disorder_jobs(seeds, base)
+    else:
+        smoke = {k: v for k, v in (("max_relax_time", args.max_relax_time), ("max_particles",
+                 args.max_particles)) if v is not None}  # fmt: skip
+        jobs = (impact_jobs if args.study == "impact" else history_jobs)(seeds, base, **smoke)
     start = time.perf_counter()
     if args.page_only:
         outcomes = recorded_outcomes(jobs, out / "heaps")
@@ -239,8 +390,12 @@ def main(argv: list[str] | None = None) -> int:
     command = shlex.join(
         ["python", "-m", "dempoly.heaps.studies", *(argv if argv is not None else sys.argv[1:])]
     )
-    disorder_page(out, outcomes, command, time.perf_counter() - start)
-    print(f"page: {(out / 'disorder.md').resolve()}")
+    if args.study == "disorder":
+        disorder_page(out, outcomes, command, time.perf_counter() - start)
+    else:
+        title = {"impact": "Study b: impact speed × grains", "history": "Study c: construction history"}
+        group_page(out, args.study, title[args.study], outcomes, command)
+    print(f"page: {(out / (args.study + '.md')).resolve()}")
     return 0
 
 
