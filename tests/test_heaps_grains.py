@@ -170,3 +170,33 @@ def test_heap_command_refuses_an_option_the_kind_does_not_take(argv, field, tmp_
 
     assert main(["heap", *argv, "--out", str(tmp_path)]) == 2
     assert f"HeapParams.{field}" in capsys.readouterr().err
+
+
+def test_rain_with_irregular_grains_resumes_bit_identical(tmp_path):
+    """Rain keeps its next source and the time of its next drop in the checkpoint: stopped mid-pour
+    (at the first checkpoint after the third drop) and resumed, it is the uninterrupted heap, bit for bit."""
+    from dempoly.heaps import Checkpoint, h3
+
+    params = HeapParams(kind="h3", base=6, seed=2, protocol="rain", grains="irregular", max_particles=8,
+                        max_relax_time=0.005)  # fmt: skip
+
+    class Stop(Exception):
+        pass
+
+    class StopAt(Checkpoint):
+        def save(self, sim, at, progress):
+            path = super().save(sim, at, progress)
+            if at == "pour" and progress["dropped"] == 3:
+                raise Stop
+            return path
+
+    whole = h3(params)
+    with pytest.raises(Stop):
+        h3(params, checkpoint=StopAt(tmp_path / "ck", params, every_s=0.0))
+    saved = json.loads((tmp_path / "ck" / "checkpoint.json").read_text())["progress"]
+    assert saved["dropped"] == 3 and saved["next_drop_s"] > 0
+    resumed = h3(params, checkpoint=Checkpoint(tmp_path / "ck", params), resume=True)
+    assert resumed.sim.state.step == whole.sim.state.step
+    assert np.array_equal(resumed.sim.state.q, whole.sim.state.q)
+    assert np.array_equal(resumed.sim.state.qdot, whole.sim.state.qdot)
+    assert whole.construction["protocol"] == "rain" and whole.construction["dropped"] == 8
