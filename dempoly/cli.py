@@ -256,7 +256,10 @@ def _heap_all(args: argparse.Namespace) -> int:
 def _paper(args: argparse.Namespace) -> int:
     from dempoly.heaps import paper
 
-    jobs = paper.jobs(base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine)
+    jobs = paper.jobs(
+        base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine, grains=args.grains,
+        impact_speed=args.impact_speed,
+    )  # fmt: skip
     if not args.page_only:  # which builds nothing
         _check_cost(jobs, args.workers, args.out, args.resume)
     out = _check_out(Path(args.out))
@@ -459,6 +462,19 @@ def main(argv: list[str] | None = None) -> int:
         help="root seed of numpy.random.SeedSequence (default 0)",
     )
     paper.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
+    paper.add_argument(
+        "--grains",
+        default="12-gon",
+        choices=["12-gon", "12-gon-disperse", "irregular"],
+        help="grain set of h2 and h3 (default 12-gon, the paper's; h1 is always of 12-gons)",
+    )
+    paper.add_argument(
+        "--impact-speed",
+        type=checks.real_number_arg("--impact-speed", minimum=0.0, strict=True),
+        default=None,
+        metavar="V",
+        help="h2/h3: speed in m/s at which a grain meets the heap (default: 0.42 m/s)",
+    )
     paper.add_argument(
         "--accept-unrelaxed",
         action="store_true",

@@ -37,8 +37,16 @@ CRITERIA = {
 }
 
 
-def jobs(base: int = 100, seeds: int = 8, seed: int = 0, engine: str | None = None) -> list[HeapParams]:
-    """The heaps of the paper's Fig. 2 and 3: h1 at three μ, ``seeds`` heaps each of h2 and h3."""
+def jobs(
+    base: int = 100,
+    seeds: int = 8,
+    seed: int = 0,
+    engine: str | None = None,
+    grains: str = "12-gon",
+    impact_speed: float | None = None,
+) -> list[HeapParams]:
+    """The heaps of the paper's Fig. 2 and 3: h1 at three μ, ``seeds`` heaps each of h2 and h3 (of the
+    grain set ``grains`` poured at ``impact_speed``, m/s; None: the default pour's 0.42 m/s)."""
     # h1 at μ = 0 relaxed by FIRE: rocking frictionless 12-gons are hardly damped, and at base 100 the
     # dynamic relaxation's bottom forces are still 2e-3 of the peak from rest when its cap (1.02 s) is
     # reached; FIRE reaches the rest the dynamics tends to (to 1e-5 of the peak at base 30, where both
@@ -48,8 +56,9 @@ def jobs(base: int = 100, seeds: int = 8, seed: int = 0, engine: str | None = No
         HeapParams(kind="h1", base=base, mu=mu, engine=engine, relaxer="fire" if mu == 0 else "dynamic")
         for mu in H1_FRICTION
     ]
-    h2 = ensemble_params("h2", seeds, seed=seed, base=base, engine=engine)
-    h3 = ensemble_params("h3", seeds, seed=seed, base=base, engine=engine)
+    pour = {"base": base, "engine": engine, "grains": grains, "impact_speed": impact_speed}
+    h2 = ensemble_params("h2", seeds, seed=seed, **pour)
+    h3 = ensemble_params("h3", seeds, seed=seed, **pour)
     # h2 and h3 by turns: a run stopped early has as many seeds of each
     return out + [p for pair in zip(h2, h3, strict=True) for p in pair]
 
