@@ -78,3 +78,20 @@ def test_seed_statistics_with_students_t():
     assert s["sem"] == pytest.approx(math.sqrt(0.5))
     t_975_4 = 2.7764451051977987  # Student's t quantile, 4 degrees of freedom (tables: 2.776)
     assert s["ci95"] == pytest.approx([3 - t_975_4 * math.sqrt(0.5), 3 + t_975_4 * math.sqrt(0.5)])
+
+
+def test_study_a_verdict_and_the_folded_seed_mean_dip():
+    from dempoly.heaps import studies
+
+    t = studies.CRITERIA["disorder"]["dip_threshold"]
+    assert studies.verdict([0.0, t / 2], t) == "hump"
+    assert studies.verdict([1.5 * t, 3 * t], t) == "dip"
+    assert studies.verdict([t / 2, 2 * t], t) == "undecided"
+    assert studies.verdict([float("nan"), 1.0], t) == "undecided"
+    # a volcano tilted by an odd term: folding removes the tilt, D is the symmetric part's
+    x = np.arange(-15, 16, dtype=float)
+    volcano = np.where(np.abs(x) <= 5, 0.7 + 0.06 * np.abs(x), 1.0 - (np.abs(x) - 5) / 12.0)
+    assert studies.folded_dip(volcano + 0.01 * x) == pytest.approx(0.3, abs=1e-12)
+    # seeds that all have the same profile: every resample is that profile, the interval collapses
+    same = studies.bootstrap_dip(np.tile(volcano, (5, 1)), resamples=50)
+    assert same["D"] == pytest.approx(0.3) and same["ci95"] == pytest.approx([0.3, 0.3])
