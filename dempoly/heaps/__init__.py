@@ -17,7 +17,11 @@ returns a `Heap` (the final `Simulation` with what is needed to analyse it) and 
 - `shape`: which particles form the heap, slopes, outline;
 - `result`: `Heap`, `save`, `load`; `output`: folders written atomically; `checkpoint`;
 - `ensemble`: many heaps on dask.distributed or a process pool;
-- `paper`: the paper's Fig. 2 and Fig. 3 at paper scale and the page that compares them.
+- `paper`: the paper's Fig. 2 and Fig. 3 at paper scale and the page that compares them;
+- `grains`: the grain sets (12-gons, size-disperse 12-gons, irregular polygons) and Luding's disorder;
+- `sources`: where the pour drops its next grain (a point source, or rain over the base);
+- `measures`: the dip, bond-orientational order, contact anisotropy, packing fraction, seed statistics;
+- `studies`: ensembles that ask what builds a dip, each with its criterion and page.
 
 The heap is the largest group of movable particles held together by their contacts (`heap_members`):
 a 12-gon rolls far on a smooth floor, and particles that rolled away or fell off the floor's edge are
