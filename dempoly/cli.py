@@ -103,6 +103,14 @@ def _heap_params(args: argparse.Namespace, kind: str, **changes):
         "dt": args.dt,
         "max_relax_time": args.max_relax_time,
     }
+    # one kind: every option as given (one the kind does not take is refused by name); `all`: each
+    # kind takes the options that are its own (disorder h1's, the pour's h2's and h3's)
+    for name, value, own in (("grains", args.grains, kind != "h1" or args.grains == "12-gon"),
+                             ("disorder", args.disorder, kind == "h1"),
+                             ("protocol", args.protocol, kind != "h1"),
+                             ("impact_speed", args.impact_speed, kind != "h1")):  # fmt: skip
+        if args.kind != "all" or own:
+            fields[name] = value
     mu = args.mu if args.mu is not None else HEAP_DEFAULTS.get(kind, {}).get("mu")
     if mu is not None:
         fields["mu"] = mu
@@ -329,7 +337,10 @@ def _heap_all_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
 def _paper(args: argparse.Namespace) -> int:
     from dempoly.heaps import paper
 
-    jobs = paper.jobs(base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine)
+    jobs = paper.jobs(
+        base=args.base, seeds=args.seeds, seed=args.seed, engine=args.engine, grains=args.grains,
+        impact_speed=args.impact_speed,
+    )  # fmt: skip
     if not args.page_only:  # which builds nothing
         _check_cost(jobs, args.workers, args.out, args.resume)
     out = _check_out(Path(args.out))
@@ -341,10 +352,8 @@ def _paper_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
     from dempoly.heaps import paper
 
     start = time.perf_counter()
-    if args.page_only:
-        from dempoly.heaps.ensemble import found_outcomes
-
-        outcomes = found_outcomes(jobs, out)
+    if args.page_only:  # from each heap's summary.json and profiles.json: no state file needed
+        outcomes = paper.recorded_outcomes(jobs, out)
         print(f"{sum(o.ok for o in outcomes)} of {len(jobs)} heaps found in {out.resolve()}", flush=True)
     else:
         outcomes = _run_ensemble(args, jobs, out)
@@ -491,6 +500,34 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.5 s more)",
     )
+    heap.add_argument(
+        "--grains",
+        default="12-gon",
+        choices=["12-gon", "12-gon-disperse", "irregular"],
+        help="grain set (default 12-gon; 12-gon-disperse: radii uniform in [0.8, 1.0]·R; irregular: 5–8 "
+        "corners on an ellipse, semi-axes in [0.8, 1.0]·R, after Matuttis & Chen); h1 takes 12-gon",
+    )
+    heap.add_argument(
+        "--disorder",
+        type=checks.real_number_arg("--disorder", minimum=0.0),
+        default=0.0,
+        metavar="R",
+        help="h1: Luding's disorder, sizes scaled by 1 + xi, xi uniform in [-R/2, R/2] (default 0)",
+    )
+    heap.add_argument(
+        "--protocol",
+        default=None,
+        choices=["point", "rain"],
+        help="h2/h3: a point source above the middle (default) or rain over the base width",
+    )
+    heap.add_argument(
+        "--impact-speed",
+        type=checks.real_number_arg("--impact-speed", minimum=0.0, strict=True),
+        default=None,
+        metavar="V",
+        help="h2/h3: speed in m/s at which a grain meets the heap; sets the source's height "
+        "(default: 0.42 m/s, the source 8 spacings above the top)",
+    )
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
     heap.add_argument(
         "--vtk",
@@ -529,6 +566,19 @@ def main(argv: list[str] | None = None) -> int:
         help="root seed of numpy.random.SeedSequence (default 0)",
     )
     paper.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
+    paper.add_argument(
+        "--grains",
+        default="12-gon",
+        choices=["12-gon", "12-gon-disperse", "irregular"],
+        help="grain set of h2 and h3 (default 12-gon, the paper's; h1 is always of 12-gons)",
+    )
+    paper.add_argument(
+        "--impact-speed",
+        type=checks.real_number_arg("--impact-speed", minimum=0.0, strict=True),
+        default=None,
+        metavar="V",
+        help="h2/h3: speed in m/s at which a grain meets the heap (default: 0.42 m/s)",
+    )
     paper.add_argument(
         "--accept-unrelaxed",
         action="store_true",

@@ -113,3 +113,8 @@ class OutputLockedError(OutputFolderError):
     def __init__(self, message: str, holder: dict) -> None:
         super().__init__(message)
         self.holder = dict(holder)
+
+
+class ProtocolMismatchError(DempolyError, ValueError):
+    """A folder of heaps holds heaps of another construction protocol (grains, disorder, protocol,
+    impact speed) than those asked for: resuming into it would mix two protocols in one ensemble."""

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dempoly import outdir
-from dempoly.errors import DempolyError, InvalidParameterError, OutputFolderError
+from dempoly.errors import DempolyError, InvalidParameterError, OutputFolderError, ProtocolMismatchError
 from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
 from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
@@ -123,10 +123,10 @@ def ensemble_params(kind: str, seeds: int, seed: int = 0, **fields) -> list[Heap
 
 def members(params: HeapParams, seeds: int) -> list[HeapParams]:
     """The ensemble of ``seeds`` heaps like ``params``: streams 0 … seeds−1 of its seed (h1 without
-    jitter is not random: one heap)."""
+    jitter or disorder is not random: one heap)."""
     if int(seeds) != seeds or seeds < 1:
         raise InvalidParameterError(f"seeds must be a whole number >= 1, got {seeds!r}")
-    if params.kind == "h1" and not params.jitter:
+    if params.kind == "h1" and not params.jitter and not params.disorder:
         return [params.replace(stream=None)]
     return [params.replace(stream=k) for k in range(int(seeds))]
 
@@ -209,6 +209,8 @@ def run_jobs(
         )
     outcomes = [JobOutcome(p, out / p.label) for p in jobs]
     todo = list(range(len(jobs)))
+    if resume:
+        check_one_protocol(jobs, out)  # a folder of another protocol is refused before any work
     if resume:  # a job whose folder holds its finished, verified heap is not run again
         examined = [refuse_other(outcomes[k].folder, jobs[k]) for k in todo]  # all refused before any work
         for k, (status, summary, reason) in zip(list(todo), examined, strict=True):
@@ -253,6 +255,34 @@ def run_jobs(
 
 # The files of a heap's folder whose presence without a manifest means an unfinished or foreign result.
 RESULT_FILES = ("summary.json", "profiles.json", "state.npz")
+
+
+def check_one_protocol(jobs: list[HeapParams], out: str | Path) -> None:
+    """Refuse to resume into ``out`` if a heap finished there was built by a protocol none of ``jobs``
+    has (`HeapParams.protocol_key`: kind, grains, disorder, protocol, impact speed).
+
+    Raises
+    ------
+    ProtocolMismatchError
+        Naming the heap's folder, its protocol and the protocols asked for.
+    """
+    import json
+
+    asked = []
+    for p in jobs:
+        if p.protocol_key not in asked:
+            asked.append(p.protocol_key)
+    for path in sorted(Path(out).glob("*/summary.json")):
+        try:
+            found = HeapParams.from_dict(json.loads(path.read_text())["parameters"]).protocol_key
+        except (ValueError, KeyError, TypeError, InvalidParameterError):
+            continue  # not a heap's summary: finished_summary ignores it as well
+        if found not in asked:
+            raise ProtocolMismatchError(
+                f"--resume into {out}: {path.parent.name} was built as {found}, but this run builds "
+                f"{asked}; resuming would mix two protocols in one "
+                "folder. Give another --out, or resume with the parameters that folder was built with"
+            )
 
 
 def examine(folder: str | Path, params: HeapParams) -> tuple[str, dict | None, str]:
