@@ -24,9 +24,9 @@ step, and the differences are set against the wall time of each build.
 A dt at which any build blows up (`SimulationBlowUp`, recorded as data) is never chosen.
 
 The default is the cheapest (largest) dt that meets every criterion that can be met; the JSON says
-which criterion decided and why. Writes ``STEM.json`` (every run: dt, its fraction of t_c, wall and
+which criterion decided and why. Writes ``OUT.json`` (every run: dt, its fraction of t_c, wall and
 CPU time, steps, particles, relaxation, the profile; the errors, the spread and the choice),
-``STEM.md`` and ``STEM.png``. Runs are cached one file per run in ``STEM-runs/`` (not committed), so
+``OUT.md`` and ``OUT.png``. Runs are cached one file per run in ``OUT-runs/`` (not committed), so
 an interrupted study resumes and the analysis can be redone without simulating.
 
 ``--clearance C`` pours h2/h3 from a source C spacings above the top (`HeapParams.clearance`), i.e. at
@@ -698,7 +698,7 @@ def markdown(results: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.heap_dt", description=__doc__.split("\n")[0])
-    parser.add_argument("--out", type=Path, required=True, help="stem of STEM.json, STEM.md, STEM.png")
+    parser.add_argument("--out", type=Path, required=True, help="stem OUT of OUT.json, OUT.md, OUT.png")
     parser.add_argument("--base", type=int, default=30)
     parser.add_argument("--h2-base", type=int, default=None, help="h2's base (default: --base)")
     parser.add_argument("--seeds", type=int, default=4, help="h2 seeds 0 … N−1")

@@ -11,8 +11,8 @@ The impact speed is estimated as free fall from the source to the top particle's
 v = sqrt(v0² + 2·g·(clearance − 1)·d), d the lattice spacing (the source is ``clearance`` spacings
 above the top particle's centre; a falling particle touches it about one spacing lower).
 
-Each build is cached in ``STEM-runs/`` (not committed), so an interrupted study resumes. Writes
-``STEM.json`` (every run) and ``STEM.md``. Run: ``DEMPOLY_THREADS=1 python -m benchmarks.heap_pour
+Each build is cached in ``OUT-runs/`` (not committed), so an interrupted study resumes. Writes
+``OUT.json`` (every run) and ``OUT.md``. Run: ``DEMPOLY_THREADS=1 python -m benchmarks.heap_pour
 --out benchmarks/results/heap-pour-base50-xeon-2core --base 50 --seeds 4 --heaps h2`` (the clearances
 8, 40 and 100 spacings: 0.42, 0.88 and 1.38 m/s at impact).
 """
@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m benchmarks.heap_pour", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--out", type=Path, required=True, help="stem of STEM.json and STEM.md")
+    parser.add_argument("--out", type=Path, required=True, help="stem OUT of OUT.json and OUT.md")
     parser.add_argument("--base", type=int, default=30)
     parser.add_argument("--seeds", type=int, default=4, help="streams 0 … N−1 of SeedSequence(0)")
     parser.add_argument("--clearances", type=float, nargs="+", default=[8.0, 40.0, 100.0])

@@ -5,8 +5,8 @@
 h2 and h3 poured at ``--base`` (stream 0 of SeedSequence(0)), built ``--repeats`` times with each skin,
 the two skins taking turns so that a change in the machine's load falls on both. Reports the median
 wall and CPU time of each, their ratio, the neighbour-list rebuilds and whether the final states are
-bit-identical (they must be: the contacts do not depend on the skin). Writes ``STEM.json`` and
-``STEM.md``. Run: ``DEMPOLY_THREADS=1 python -m benchmarks.heap_skin --out
+bit-identical (they must be: the contacts do not depend on the skin). Writes ``OUT.json`` and
+``OUT.md``. Run: ``DEMPOLY_THREADS=1 python -m benchmarks.heap_skin --out
 benchmarks/results/heap-skin-xeon-2core``.
 """
 
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m benchmarks.heap_skin", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("--out", type=Path, required=True, help="stem of STEM.json and STEM.md")
+    parser.add_argument("--out", type=Path, required=True, help="stem OUT of OUT.json and OUT.md")
     parser.add_argument("--base", type=int, default=30)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--heaps", nargs="+", default=["h2", "h3"], choices=["h2", "h3"])

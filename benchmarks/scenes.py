@@ -27,7 +27,7 @@ def twelve_gon(angle: float = _ANGLE) -> np.ndarray:
 
 
 def h1_positions(bottom: int = 100, spacing: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (N, 2) in m and bottom-row flags (N,) of the h1 lattice (paper §3, DESIGN.md §7).
+    """Centres (N, 2) in m and bottom-row flags (N,) of the h1 lattice (paper §3, docs/design.md §7).
 
     Row k = 0, 1, … holds ``bottom − 3k`` particles, centred on x = 0, at height k·(√3/2)·d above the
     bottom row: rows 100, 97, …, 1 give the 30° slope and 1717 particles. ``spacing`` d defaults to two

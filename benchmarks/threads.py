@@ -5,7 +5,7 @@ The h1 lattice at several bottom rows (a few dozen to 1717 bodies), ``--steps`` 
 the machine's load falls on both. With ``--busy`` a busy-loop process runs beside the measurement (a
 competing load on one core, as another build or a second helper would be). Reports, per size, the
 candidate pairs (the work the parallel narrow phase shares out), the median wall time per step of each
-thread count and their ratio. Writes ``STEM.json`` and ``STEM.md``; the crossover it finds is the one
+thread count and their ratio. Writes ``OUT.json`` and ``OUT.md``; the crossover it finds is the one
 `dempoly.engines.compiled.PARALLEL_MIN_CANDIDATES` records.
 """
 
@@ -65,7 +65,7 @@ def compare(base: int, steps: int, repeats: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.threads", description=__doc__)
-    parser.add_argument("--out", type=Path, required=True, help="results stem (writes STEM.json, STEM.md)")
+    parser.add_argument("--out", type=Path, required=True, help="results stem OUT (writes OUT.json, OUT.md)")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="bottom rows of h1")
     parser.add_argument("--steps", type=int, default=200, help="steps per timed call")
     parser.add_argument("--repeats", type=int, default=7)

@@ -256,7 +256,7 @@ WHY = {
     "force_point": "as the area: 1e-12 of the polygons' size, at least 4 X ε (X the largest coordinate)",
     "normal": "perpendicular to the exact chord; 1e-12, at least 4 X ε/|chord| (a crossing point rounded to "
     "X ε turns a short chord by that much)",
-    "force": "the area's tolerance plus the few roundings of the contact law (DESIGN.md §4)",
+    "force": "the area's tolerance plus the few roundings of the contact law (docs/design.md §4)",
     "collision": "the contact ODE, solved by DOP853, Radau and LSODA at rtol 1e-12 and 1e-13, agrees to "
     "better than 1e-10 relative (the generator checks it); a careful ODE solve with the exit as an event "
     "reaches 1e-10, the bound leaves a factor 10",

@@ -1,11 +1,11 @@
-"""The paper's contact law as small pure functions (Matuttis & Luding §2.1–2.2, DESIGN.md §4).
+"""The paper's contact law as small pure functions (Matuttis & Luding §2.1–2.2, docs/design.md §4).
 
 Every function takes scalars *or* numpy arrays of any common shape (vector quantities are passed
 as separate x and y components), so one code serves the reference engine (one pair at a time),
 the numpy engine (all pairs at once) and the compiled engine (numba compiles these same functions).
 Only basic arithmetic, ``np.sqrt``, ``np.minimum`` and ``np.maximum`` appear, for that reason.
 
-Conventions (DESIGN.md §4): the normal ``n`` points from body i into body j, the tangent is
+Conventions (docs/design.md §4): the normal ``n`` points from body i into body j, the tangent is
 ``t = (-n_y, n_x)``, and every force returned is the force *on j*; i receives its negative.
 """
 
@@ -122,7 +122,7 @@ def characteristic_length(r_i, r_j, reduced: bool):
 
 
 def wall_characteristic_length(r_i):
-    """Characteristic length l = 4|r_i| (m) of a contact with a wall (DESIGN.md §4).
+    """Characteristic length l = 4|r_i| (m) of a contact with a wall (docs/design.md §4).
 
     The paper's form with a mirror-image partner, and the limit of the reduced form for an
     infinitely large partner: the wall's own size never enters.
@@ -189,7 +189,7 @@ def pair_force(
     m_red, xi, dt,
     Y, gamma_n, mu, k_t, reduced, tensile, wall, friction,
 ):  # fmt: skip
-    """Force and torques of one contact, or of arrays of contacts (paper §2.1–2.2, DESIGN.md §4).
+    """Force and torques of one contact, or of arrays of contacts (paper §2.1–2.2, docs/design.md §4).
 
     Parameters
     ----------

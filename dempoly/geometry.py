@@ -1,6 +1,6 @@
 """Convex polygons: construction, checks, area, centroid and second moment of area.
 
-Vertices are ``(n, 2)`` float arrays in metres, counter-clockwise (DESIGN.md §2). A body's
+Vertices are ``(n, 2)`` float arrays in metres, counter-clockwise (docs/design.md §2). A body's
 polygon is stored in its body frame, whose origin is the polygon's centroid; world vertices are
 ``R(angle) @ body_vertex + position``.
 """
@@ -78,7 +78,7 @@ def polygon_centroid(vertices: ArrayLike) -> NDArray[np.float64]:
 def polygon_second_moment(vertices: ArrayLike) -> float:
     """Polar second moment of area ∫ r² dA (m⁴) about the polygon's centroid.
 
-    Multiply by density and thickness for the moment of inertia (DESIGN.md §1).
+    Multiply by density and thickness for the moment of inertia (docs/design.md §1).
     """
     v = np.asarray(vertices, dtype=float)
     u = v - polygon_centroid(v)

@@ -1,4 +1,4 @@
-"""Time integrators: the paper's Gear predictor–corrector and velocity Verlet (DESIGN.md §5).
+"""Time integrators: the paper's Gear predictor–corrector and velocity Verlet (docs/design.md §5).
 
 An integrator advances generalized coordinates ``q`` (N, 3) = (x, y, angle) and their rates
 ``qdot`` given only an acceleration function ``accel(q, qdot) -> qddot``; it never sees the

@@ -1,4 +1,4 @@
-"""Versioned files for simulation states and heap results (DESIGN.md §8: ``io.py``).
+"""Versioned files for simulation states and heap results (docs/design.md §8: ``io.py``).
 
 A dempoly ``.npz`` file is a zip of plain ``.npy`` arrays (never pickles) with one more member,
 ``header``: a JSON object holding at least

@@ -1,4 +1,4 @@
-"""Broad phase: candidate pairs from bounding circles, with a Verlet skin (DESIGN.md §8).
+"""Broad phase: candidate pairs from bounding circles, with a Verlet skin (docs/design.md §8).
 
 A pair (i, j) is a candidate while |x_i − x_j| < R_i + R_j + skin, R being the bounding radius
 about the centroid (rotation never changes it). The list is rebuilt only when some body has moved

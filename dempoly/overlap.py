@@ -2,7 +2,7 @@
 
 For two overlapping convex polygons P (body i) and Q (body j) the paper takes the overlap polygon
 O = P ∩ Q, its area A (the elastic force is proportional to it), its centroid S_ij (the force point) and
-the normal to the line joining the points where the outlines cross. DESIGN.md §3 fixes the normal for
+the normal to the line joining the points where the outlines cross. docs/design.md §3 fixes the normal for
 every configuration: the chord c is the sum of the pieces of P's counter-clockwise outline that lie inside
 Q (X_b − X_a for two crossings) and n = (c_y, −c_x)/|c|, pointing from P into Q. When c vanishes (one
 polygon contains the other) n points from the centroid of P to that of Q; when that is undefined too
@@ -51,7 +51,7 @@ _BLOCK = 4096
 
 @dataclass(frozen=True, eq=False)
 class Overlap:
-    """Overlap of two convex polygons P and Q (DESIGN.md §3; Matuttis & Luding §2, Fig. 1).
+    """Overlap of two convex polygons P and Q (docs/design.md §3; Matuttis & Luding §2, Fig. 1).
 
     Attributes
     ----------
@@ -172,7 +172,7 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
     Returns
     -------
     Overlap or None
-        None when the polygons are disjoint or only touch (area 0 is no contact, DESIGN.md §3).
+        None when the polygons are disjoint or only touch (area 0 is no contact, docs/design.md §3).
 
     Raises
     ------
@@ -192,7 +192,7 @@ def overlap(P: ArrayLike, Q: ArrayLike) -> Overlap | None:
        (`pair_overlap.chain_sums`), so the contour is closed however shallow the crossing.
     2. Green's theorem gives A = ½ ∮ x × dx and A·S = ⅓ ∮ x (x × dx): a straight piece p→q adds ½ p×q
        to A and (p+q)(p×q)/6 to A·S, so the pieces need not be joined into a polygon first.
-    3. The chord c (DESIGN.md §3) is the sum of the pieces of P's edges; n = (c_y, −c_x)/|c| points out
+    3. The chord c (docs/design.md §3) is the sum of the pieces of P's edges; n = (c_y, −c_x)/|c| points out
        of P, into Q. For two crossings c = X_b − X_a, the paper's line through the intersection points.
     4. |c| <= ``CHORD_RTOL`` · perimeter(P) (one polygon contains the other): n is the direction from P's
        centroid to Q's; if that is shorter than ``CONCENTRIC_RTOL`` · size(P), n = [nan, nan].
@@ -729,7 +729,7 @@ def overlap_batch(P: ArrayLike, nP: ArrayLike, Q: ArrayLike, nQ: ArrayLike) -> O
     piece p→q adds ½ p×q to A and (p+q)(p×q)/6 to A·S, so no polygon needs clipping: P's pieces come
     from a Cyrus–Beck clip of each edge against Q's half-planes, done for all edges and pairs at once on
     (m, n, K) arrays, and Q's chains join their ends (`_chain_sums`). The chord sums the pieces of P's
-    edges (DESIGN.md §3), with the fallbacks of :func:`overlap`. Pairs whose bounding boxes do not
+    edges (docs/design.md §3), with the fallbacks of :func:`overlap`. Pairs whose bounding boxes do not
     overlap are skipped. Coordinates are relative to P's first vertex, as in :func:`overlap`, whose
     results these are to the last bit.
     """

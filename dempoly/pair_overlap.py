@@ -1,4 +1,4 @@
-"""The overlap of one pair of convex polygons, written once (Matuttis & Luding §2, Fig. 1; DESIGN.md §3).
+"""The overlap of one pair of convex polygons, written once (Matuttis & Luding §2, Fig. 1; docs/design.md §3).
 
 This module is the single source of the per-pair geometry: the reference engine and the public
 `dempoly.overlap.overlap` run it as ordinary Python, and the compiled engine compiles these same
@@ -15,7 +15,7 @@ that precision depends on the polygons' size and not on their place:
 2. *Cyrus–Beck clipping*: each facing edge of P is clipped against Q's half-planes (`clip_edge`), which
    also says on which of Q's lines each piece starts and ends. When a vertex of Q lies in P's box, Q's
    facing half-planes suffice (`facing_edges` gives the argument); else all are used.
-3. *One contour, each crossing once* (DESIGN.md §8): a piece's end on Q's line l is the crossing
+3. *One contour, each crossing once* (docs/design.md §8): a piece's end on Q's line l is the crossing
    a + t e of P's edge with that line, computed once (`piece_sums`); an end at P's vertex is the vertex
    itself. Between one piece's end on Q's edge L and the next piece's start on Q's edge L', O's outline
    follows Q's outline: E → c_{L+1} → … → c_{L'} → N (`chain_sums`). Q's side of the contour is thus
@@ -392,7 +392,7 @@ def polygon_centroid(V, b, n):
 
 
 def contained_normal(P, i, nP, Q, j, nQ, w, cx, cy, length):
-    """The normal of an overlap whose chord is short (DESIGN.md §3), as ``(n_x, n_y)``.
+    """The normal of an overlap whose chord is short (docs/design.md §3), as ``(n_x, n_y)``.
 
     The chord's own direction unless |c| <= CHORD_RTOL·perimeter(P); then one polygon contains the other
     and n points from P's centroid to Q's, or is NaN when they are closer than CONCENTRIC_RTOL·size(P).

@@ -1,4 +1,4 @@
-"""Scenes: the bodies, walls, gravity and contact parameters of a simulation (DESIGN.md §1–2)."""
+"""Scenes: the bodies, walls, gravity and contact parameters of a simulation (docs/design.md §1–2)."""
 
 from __future__ import annotations
 
@@ -119,7 +119,7 @@ class Scene:
     params : ContactParams
         The contact law's parameters (default: the paper's, μ = 0).
     thickness : float
-        Out-of-plane thickness in m: a body's mass is ρ·A·thickness (DESIGN.md §1).
+        Out-of-plane thickness in m: a body's mass is ρ·A·thickness (docs/design.md §1).
     """
 
     def __init__(
@@ -229,7 +229,7 @@ class Scene:
         """Add a convex wall, in world coordinates (m) at t = 0; returns the wall index w.
 
         A wall is not a body (no state entry); in contact tables it appears as j = −1 − w. Its
-        contacts use l = 4|r_i| (DESIGN.md §4), so its size never matters.
+        contacts use l = 4|r_i| (docs/design.md §4), so its size never matters.
 
         Parameters
         ----------
@@ -332,7 +332,7 @@ def collision_time(scene: Scene) -> float:
     """Undamped duration (s) of the stiffest, lightest flat contact the scene can have.
 
     A flat face of length s pressed by δ gives A ≈ s δ, so F = (Y s / l) δ is linear with
-    k = Y s / l, and t_c = π sqrt(m_red / k) (ANALYTIC.md). The bound takes the longest edge, the
+    k = Y s / l, and t_c = π sqrt(m_red / k) (docs/design.md §9). The bound takes the longest edge, the
     smallest characteristic length (two bodies of the smallest inradius) and the smallest reduced
     mass in the scene. Many-sided polygons behave round: their contact's chord, and so its
     stiffness, grows with depth, so s is at least the chord of the bounding circle at a depth of

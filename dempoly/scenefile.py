@@ -9,7 +9,7 @@ are SI, angles in degrees where the key says ``_deg``; `examples/` has complete 
     [scene]
     gravity = [0.0, -9.81]           # m/s²
     tilt_deg = 0.0                   # gravity turned counter-clockwise: the floor becomes an incline
-    thickness = 1.0                  # m (DESIGN.md §1)
+    thickness = 1.0                  # m (docs/design.md §1)
 
     [contact]                        # dempoly.ContactParams: Y, gamma_n, mu, k_t, length, tensile
     mu = 0.5

@@ -1,4 +1,4 @@
-"""The simulation: one step as a short sequence of named stages (DESIGN.md §8).
+"""The simulation: one step as a short sequence of named stages (docs/design.md §8).
 
 A step of the Gear integrator is *predict → broad phase → narrow phase → contact law → correct*;
 the integrator owns predict and correct and calls `Simulation._accelerations` once, which runs the
@@ -409,7 +409,7 @@ class Simulation:
             k = undefined[0]
             raise SimulationBlowUp(
                 f"step {step}: {_pair_name(c, k)} overlap concentrically, so the "
-                "contact normal is undefined (DESIGN.md §3); the overlap is too deep to mean anything. "
+                "contact normal is undefined (docs/design.md §3); the overlap is too deep to mean anything. "
                 "Reduce dt or the impact speed, or increase Y.",
                 step=step,
                 bodies=(int(c.i[k]), int(c.partner[k])),

@@ -1,4 +1,4 @@
-"""Body constants, the dynamic state and the contact history (DESIGN.md §8).
+"""Body constants, the dynamic state and the contact history (docs/design.md §8).
 
 Constants (vertices, masses, flags) are kept apart from the small hot state that changes every
 step (``q = (x, y, angle)`` and ``qdot`` per body), as in Box2D v3. The tangential springs are a

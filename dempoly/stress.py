@@ -1,11 +1,11 @@
-"""Micro-mechanical stress of a static packing (paper §3, its refs. 6 and 15; DESIGN.md §6).
+"""Micro-mechanical stress of a static packing (paper §3, its refs. 6 and 15; docs/design.md §6).
 
 Per particle p, from the contact forces f_c acting on p at the force points S_c,
 
     σ_p = 1/(A_p·t) · Σ_c r_c ⊗ f_c,        r_c = S_c − C_p,
 
 with A_p the polygon's area and t the scene's out-of-plane thickness: dempoly's forces act on the
-whole thickness (DESIGN.md §1), so σ is in Pa, and under gravity, where the forces grow with t, it
+whole thickness (docs/design.md §1), so σ is in Pa, and under gravity, where the forces grow with t, it
 does not depend on t. σ_αβ = Σ r_α f_β / (A t) is the continuum-mechanics form: tension is
 positive and a squeezed particle has σ_zz < 0. What dempoly *reports* is the granular form
 S = −σ, compression positive, with z the vertical (y in code).
@@ -193,7 +193,7 @@ def bin_centres(half_width: float, bin_width: float) -> NDArray:
 
 @dataclass
 class BaseProfile:
-    """Stress along the base of a heap, in bins along x (DESIGN.md §6).
+    """Stress along the base of a heap, in bins along x (docs/design.md §6).
 
     Attributes
     ----------

@@ -114,7 +114,7 @@ class VTKWriter:
         m = sim.model
         world = m.body_world_vertices(sim.state.q)
         polygons = [world[b, : m.counts[b]] for b in range(m.n_bodies)]
-        granular = -particle_stress(sim)  # compression positive (DESIGN.md §1)
+        granular = -particle_stress(sim)  # compression positive (docs/design.md §1)
         stress = np.zeros((m.n_bodies, 3, 3))
         stress[:, :2, :2] = granular
         v = sim.state.velocity

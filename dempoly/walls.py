@@ -1,6 +1,6 @@
 """Kinematic walls: walls that move with a prescribed velocity and rotation about a point.
 
-A wall is a fixed body: no force moves it, it has infinite mass (DESIGN.md §2). A *kinematic* wall
+A wall is a fixed body: no force moves it, it has infinite mass (docs/design.md §2). A *kinematic* wall
 moves all the same, rigidly and as prescribed — the rotating drum, a hopper's sliding gate, a
 conveyor. Its motion is given by three numbers and a point:
 

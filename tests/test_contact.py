@@ -1,4 +1,4 @@
-"""The contact law against hand calculations (paper §2.1–2.2, DESIGN.md §4)."""
+"""The contact law against hand calculations (paper §2.1–2.2, docs/design.md §4)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Heap builders (DESIGN.md §7): lattice geometry, shape measures, purity in (parameters, seed), executors."""
+"""Heap builders (docs/design.md §7): lattice geometry, shape measures, purity in (params, seed), runners."""
 
 import math
 import pickle

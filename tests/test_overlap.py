@@ -1,4 +1,4 @@
-"""Overlap geometry (DESIGN.md §3; Matuttis & Luding §2, Fig. 1).
+"""Overlap geometry (docs/design.md §3; Matuttis & Luding §2, Fig. 1).
 
 The reference `overlap` against hand-computed cases and shapely; `overlap_batch` against the reference.
 """

@@ -279,7 +279,7 @@ def test_unstable_dt_is_caught_not_silent():
 
 
 def test_collision_time_matches_flat_contact_estimate():
-    # two 1 mm 12-gons face on: k = Y s / l with l = 4 × apothem, m_red = m/2; DESIGN.md says ~1e-4 s
+    # two 1 mm 12-gons face on: k = Y s / l with l = 4 × apothem, m_red = m/2; docs/design.md says ~1e-4 s
     scene = Scene()
     scene.add_body(regular_polygon(12, 0.5e-3), (0, 0))
     scene.add_body(regular_polygon(12, 0.5e-3), (2e-3, 0))

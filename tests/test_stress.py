@@ -1,4 +1,4 @@
-"""Stress (DESIGN.md §6): signs, lever arms, averaging, principal axes, floor forces against hand values."""
+"""Stress (docs/design.md §6): signs, lever arms, averaging, principal axes, floor forces by hand."""
 
 import math
 
@@ -31,7 +31,7 @@ def squeezed_row(n=3, gap=2e-3):
     """n squares side by side, each pressed DELTA deep into a floor and a ceiling wall, no gravity.
 
     Every square then carries the same two contacts: area A·DELTA at the middle of its top and bottom
-    faces, lever arm |r| = (A − DELTA)/2, wall length l = 4|r| (DESIGN.md §4), F = Y·A·DELTA/l.
+    faces, lever arm |r| = (A − DELTA)/2, wall length l = 4|r| (docs/design.md §4), F = Y·A·DELTA/l.
     """
     scene = Scene(gravity=(0.0, 0.0), params=ContactParams(Y=Y, gamma_n=0.0))
     width = n * gap + 2e-3

@@ -2,7 +2,7 @@
 
 Nothing here imports dempoly: the overlap area A(δ) and the lever arm |r|(δ) of each geometry are
 written out from elementary geometry, the force law F_n = Y·A/l + γ_n·sqrt(Y·m)·δ' is written out
-from the paper (DESIGN.md §4), and the collision is integrated with scipy's ``solve_ivp`` at a tight
+from the paper (docs/design.md §4), and the collision is integrated with scipy's ``solve_ivp`` at a tight
 tolerance. The validation cases compare dempoly's simulations against these numbers.
 
 Conventions: δ ≥ 0 is the overlap depth along the line of approach, δ' its rate (positive while the
@@ -61,7 +61,7 @@ class ContactGeometry:
     def area_over_length(self, delta: float) -> float:
         """A(δ)/l(δ) in m, with l = 4|r_i| for a wall and 2(|r_i| + |r_j|), |r_j| = |r_i|, for a pair.
 
-        Both conventions give 4|r_i| here (DESIGN.md §4), but they are written out separately so
+        Both conventions give 4|r_i| here (docs/design.md §4), but they are written out separately so
         that the formula reads as in the paper.
         """
         area, r = self.overlap(delta)
@@ -90,7 +90,7 @@ def flat_faces(side: float, wall: bool) -> ContactGeometry:
 def square_corner(side: float) -> ContactGeometry:
     """A square at 45° pressing a corner of interior angle 90° into a wall.
 
-    The overlap is an isosceles right triangle of height δ and base 2δ: A = δ² (ANALYTIC.md,
+    The overlap is an isosceles right triangle of height δ and base 2δ: A = δ² (docs/design.md §9,
     A = δ² tan(α/2) with α = 90°). Its centroid is 2δ/3 from the corner, which is side/√2 from the
     centre of mass: |r| = side/√2 − 2δ/3, l = 4|r|. For δ → 0: F_e → Y δ² / (2√2 side).
     """
@@ -207,7 +207,7 @@ def collide(
 ) -> CollisionTheory:
     """Integrate m δ'' = −F_n(δ, δ') from δ = 0, δ' = v until the overlap closes (paper §2.1).
 
-    F_n = Y·A(δ)/l(δ) + γ_n·sqrt(Y·m)·δ' (DESIGN.md §4, α = 0); with ``tensile=False`` F_n is clamped
+    F_n = Y·A(δ)/l(δ) + γ_n·sqrt(Y·m)·δ' (docs/design.md §4, α = 0); with ``tensile=False`` F_n is clamped
     at 0, after which the bodies move apart freely while still overlapping.
 
     Parameters
@@ -280,7 +280,10 @@ def collide(
 
 
 def power_law_contact_time(p: float, k: float, mass: float, v: float) -> float:
-    """Undamped contact time (s) of F = k δ^p (ANALYTIC.md): 2(δ_max/v)·√π·Γ(1+1/(p+1))/Γ(1/2+1/(p+1))."""
+    """Undamped contact time (s) of F = k δ^p (docs/design.md §9).
+
+    t_c = 2(δ_max/v)·√π·Γ(1+1/(p+1))/Γ(1/2+1/(p+1)).
+    """
     delta_max = ((p + 1.0) * mass * v * v / (2.0 * k)) ** (1.0 / (p + 1.0))
     q = 1.0 / (p + 1.0)
     return 2.0 * delta_max / v * math.sqrt(math.pi) * gamma_function(1.0 + q) / gamma_function(0.5 + q)
@@ -289,7 +292,7 @@ def power_law_contact_time(p: float, k: float, mass: float, v: float) -> float:
 def damped_linear_oscillator(k: float, mass: float, c: float) -> tuple[float, float]:
     """Contact time t_c = π/ω_d (s) and restitution e = exp(−η π/ω_d) of m δ'' + c δ' + k δ = 0.
 
-    ω₀ = sqrt(k/m), η = c/(2m), ω_d = sqrt(ω₀² − η²) (ANALYTIC.md; no tensile clamp).
+    ω₀ = sqrt(k/m), η = c/(2m), ω_d = sqrt(ω₀² − η²) (docs/design.md §9; no tensile clamp).
     """
     omega0 = math.sqrt(k / mass)
     eta = c / (2.0 * mass)

@@ -1,7 +1,7 @@
 """Theory for the integrator cases: closed forms, collision ODEs and linear stability bounds.
 
 Nothing here imports dempoly. The collision laws are written out from the paper's model
-(Matuttis & Luding §2.1, DESIGN.md §4) for one body against a wall with its rotation locked,
+(Matuttis & Luding §2.1, docs/design.md §4) for one body against a wall with its rotation locked,
 so the contact is one-dimensional: δ ≥ 0 is the depth, δ' its rate (positive while approaching),
 m the body's mass (the reduced mass against a wall) and m·δ'' = −F_n with
 
@@ -11,12 +11,12 @@ clamped at F_n ≥ 0 when the model is not tensile. The geometry gives A(δ) and
 
 - flat: a square of side s, face down: A = s·δ, the overlap centroid lies δ/2 below the wall
   face and the centre s/2 − δ above it, so |r| = s/2 − δ/2 and l = 2(s − δ);
-- corner: the same square at 45°, corner down: A = δ² (ANALYTIC.md, α = 90°), the triangle's
+- corner: the same square at 45°, corner down: A = δ² (docs/design.md §9, α = 90°), the triangle's
   centroid lies δ/3 below the face and the centre R − δ above it (R = s/√2), so |r| = R − 2δ/3.
 
 The linear stability bounds come from the amplification matrices of the two schemes on
 y'' = −ω² y − 2η y', written out from the published algorithms (Allen & Tildesley app. E for
-Gear, DESIGN.md §5 for the corrector coefficients; velocity Verlet with the force evaluated at
+Gear, docs/design.md §5 for the corrector coefficients; velocity Verlet with the force evaluated at
 the Euler-predicted velocity, as dempoly does).
 """
 
@@ -44,7 +44,7 @@ __all__ = [
 def damped_oscillator(t: float, omega0: float, eta: float, q0: float = 1.0, v0: float = 0.0):
     """Closed-form solution of q'' = −ω₀² q − 2η q' (underdamped, η < ω₀).
 
-    Returns ``(q, q')`` at time ``t`` (ANALYTIC.md, damped linear contact).
+    Returns ``(q, q')`` at time ``t`` (docs/design.md §9, damped linear contact).
     """
     wd = math.sqrt(omega0 * omega0 - eta * eta)
     decay = math.exp(-eta * t)
@@ -127,7 +127,7 @@ def wall_collision(
     Y, gamma_n : float
         Young modulus (N/m) and dimensionless damping (paper §2.1).
     tensile : bool
-        False clamps F_n ≥ 0 (DESIGN.md §4).
+        False clamps F_n ≥ 0 (docs/design.md §4).
     horizon : float or None
         Integrate at most this long (s); default 40 side/speed, far beyond either contact here.
     rtol : float

@@ -54,7 +54,7 @@ def flat_restitution(n: int, gamma_n: float) -> float:
     A face of length a pressed by δ: F_e = Y a δ / l with l = 4h (wall: 4|r|; two equal bodies:
     2(h + h)), so k = Y a / (4h), and F_v = γ_n sqrt(Y m_red) u_n. With m_red = m (wall) or m/2
     (two bodies) the damping ratio is the same, η/ω0 = γ_n sqrt(h/a), and e = exp(−π η/ω_d)
-    (ANALYTIC.md, damped linear contact). Square 0.80, hexagon 0.75, 12-gon 0.65 at γ_n = 0.1.
+    (docs/design.md §9, damped linear contact). Square 0.80, hexagon 0.75, 12-gon 0.65 at γ_n = 0.1.
     """
     h, a = inradius(n), 2.0 * inradius(n) * math.tan(math.pi / n)
     zeta = gamma_n * math.sqrt(h / a)

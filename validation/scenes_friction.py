@@ -6,7 +6,7 @@ contact normal stays exactly vertical and the body moves along x, so nothing nee
 Downhill is +x; a body that tips turns clockwise (its angle decreases).
 
 Every polygon here is regular, has area `AREA` (1 mm², a 1 mm square) and rests on a face: the
-paper's particle size (§3) and density, 1 m thick (DESIGN.md §1), so every body weighs 5 mg.
+paper's particle size (§3) and density, 1 m thick (docs/design.md §1), so every body weighs 5 mg.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def rest_depth(n: int, weight: float, Y: float, area: float = AREA) -> float:
     """Static overlap δ (m) of an n-gon lying on a face on a wall and pressed by ``weight`` (N).
 
     The overlap is an a×δ strip whose centroid lies h − δ/2 below the body's centre, so with the
-    wall's characteristic length l = 4|r| (DESIGN.md §4) F_e = Y a δ / (4 (h − δ/2)); setting
+    wall's characteristic length l = 4|r| (docs/design.md §4) F_e = Y a δ / (4 (h − δ/2)); setting
     F_e = weight gives δ = 4 W h / (Y a + 2 W).
     """
     a, h = face_length(n, area), inradius(n, area)
@@ -127,7 +127,7 @@ def incline_simulation(scene: Scene, preload: float | None = None, engine: str =
     spring starts at ξ = 0 and, having no damping, overshoots to twice the static load before it
     settles (see friction.stick); ``preload`` = m g sin θ starts it where a rigid body's friction
     would be, with ξ > 0 pushing the body uphill (−x): on the floor the tangent is t = (1, 0) and
-    the body gets −ξ t (DESIGN.md §4). The reference engine is the fastest for one body.
+    the body gets −ξ t (docs/design.md §4). The reference engine is the fastest for one body.
     """
     from dempoly import suggest_dt
     from dempoly.state import ContactHistory
@@ -143,7 +143,7 @@ def face_equilibrium(n: int, theta: float, Y: float, area: float = AREA) -> tupl
 
     Written out from the model's law with shapely's polygon clipping, not with dempoly: the
     overlap O = body ∩ {y <= 0} gives F_n = Y·area(O)/(4|r|), r = centroid(O) − C (wall contact,
-    DESIGN.md §4); the normal is vertical, so the spring carries m g sin θ and the equilibrium
+    docs/design.md §4); the normal is vertical, so the spring carries m g sin θ and the equilibrium
     needs F_n = m g cos θ and zero torque about C, r × (−m g sin θ, m g cos θ) = 0. Found by
     continuation in θ from the upright rest state in steps of 0.1°; returns the centre's height
     y (m) and the angle φ (rad, negative = leaning downhill), or None past the fold where the
@@ -278,7 +278,7 @@ def run_traced(
     return trace
 
 
-# -- rigid-body theory (ANALYTIC.md, "Incline") ------------------------------------------------------
+# -- rigid-body theory (docs/design.md §9, "Incline") ------------------------------------------------------
 
 
 def slide_acceleration(mu: float, theta: float, g: float = G) -> float:

@@ -338,11 +338,11 @@ class ExactOverlap:
     centroid : ndarray, shape (2,)
         Centroid of O (m), rounded once.
     chord : ndarray, shape (2,)
-        The chord of DESIGN.md §3: the sum of the edges of O that lie on P's outline (m), rounded once.
+        The chord of docs/design.md §3: the sum of the edges of O that lie on P's outline (m), rounded once.
     reverse_chord : ndarray, shape (2,)
         The chord of the pair taken as (Q, P): the edges of O on Q's outline. It is −chord unless O has
         edges on both outlines (collinear, same direction) that do not cancel: then the normals of the
-        two orders are not opposite, by the rule of DESIGN.md §3.
+        two orders are not opposite, by the rule of docs/design.md §3.
     perimeter : float
         Perimeter of O (m).
     inverse_sines : list of float
@@ -356,7 +356,7 @@ class ExactOverlap:
     near_edges, near_reverse_edges : list of ndarray, shape (2,)
         The edges of O (m) that lie on Q's outline only (P's only, for the reverse) but within
         ``coincident`` of the line of a same-way edge of P (of Q): edges that a perturbation of that size
-        makes shared, so that DESIGN.md §3 counts them in the chord (reverse chord) too. Empty when
+        makes shared, so that docs/design.md §3 counts them in the chord (reverse chord) too. Empty when
         ``coincident`` is 0.
     """
 

@@ -1,7 +1,7 @@
 """Validation case `clipping` (issue 3, case 3): properties of the overlap geometry, under hypothesis.
 
 The overlap O = P ∩ Q of two convex polygons gives the model its force (A), force point (S, the
-centroid of O) and normal (Matuttis & Luding §2, Fig. 1; DESIGN.md §3). Pairs are drawn by
+centroid of O) and normal (Matuttis & Luding §2, Fig. 1; docs/design.md §3). Pairs are drawn by
 `strategies_polygons.polygon_pairs`, near-degenerate ones included, and every example is checked
 against an exact oracle (rational arithmetic on the float vertices, `exact_overlap`) and shapely (GEOS).
 
@@ -16,7 +16,7 @@ With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
   one closed contour of O: the pieces of P's edges inside Q (Cyrus–Beck) and, between them, the chains
   of Q's outline that join them. Each crossing X of an edge of P and an edge of Q is computed once, in
   P's clip, and the chain of Q's outline starts or ends at that very point, so the contour has no gap
-  however shallow the crossing (DESIGN.md §8). X lies within ~ε·s of both lines but, along them, only
+  however shallow the crossing (docs/design.md §8). X lies within ~ε·s of both lines but, along them, only
   within ~2ε·s/sin θ (the clip parameter is a ratio of cross products); sliding a vertex along the two
   lines it joins, which open at the angle θ, changes the enclosed area by ~ε·s² only, and the sums
   (p×(q − p) per piece) add ε·|p|·|q − p|. Hence the area and force point bounds are the inherent ones:
@@ -27,12 +27,12 @@ With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
   The details record the largest error/bound ratio observed, so that the margin is visible.
 - *Edges collinear to within rounding*: a vertex closer to a line than dempoly's snap distance
   (SNAP_ULPS) is on it, so that both orders treat such edges alike. Whether a piece of O's outline lies
-  on P's outline is then decided below rounding, and the DESIGN.md §3 chord changes by that whole
+  on P's outline is then decided below rounding, and the docs/design.md §3 chord changes by that whole
   piece: the chord is discontinuous there, and no floating-point clipper can be held to the exact
-  one. The normal is accepted if it is the DESIGN.md §3 normal of the exact chord or of the exact chord
+  one. The normal is accepted if it is the docs/design.md §3 normal of the exact chord or of the exact chord
   with some of the edges of O that lie within max(COINCIDENT·ε·s, 2·snap) of a same-way edge of the
   other polygon counted as shared (`_shared_chords`): the chords of inputs moved by at most that
-  distance, where DESIGN.md §3 counts a shared edge on both outlines; the invariance check accepts the
+  distance, where docs/design.md §3 counts a shared edge on both outlines; the invariance check accepts the
   same chords for the moved pair (with the moved frame's snap distance). As for exactly shared edges,
   the normals of the two orders are then not required to be opposite. Area and force point are held to the
   inherent bound there as everywhere.
@@ -159,7 +159,7 @@ def _expected_normal(ex, tol: OverlapTolerance, P: np.ndarray, size: float, vert
     """The normal the exact geometry implies for the order (P, ·), its tolerance, or None where rounding
     may decide.
 
-    DESIGN.md §3: n ⟂ chord when |c| is above CHORD_RTOL·perimeter(P), else the direction between the
+    docs/design.md §3: n ⟂ chord when |c| is above CHORD_RTOL·perimeter(P), else the direction between the
     centroids, NaN when they coincide. Near either threshold the choice is the rounding's: None.
     """
     chord = ex.chord if chord is None else chord
@@ -255,7 +255,7 @@ def test_clipping_single_pairs(report, mode):
         bounds = props["bounds"]
         bounds.examples += 1
         if ex is None or ex.area == 0.0:
-            # Touching or apart, exactly: no contact, whichever the order (DESIGN.md §3), or one whose
+            # Touching or apart, exactly: no contact, whichever the order (docs/design.md §3), or one whose
             # area is at the rounding level of edges known to ε·s (a face touching a face at an angle).
             # An exact area below the smallest float (subnormal coordinates) counts as none.
             bounds.notes["exactly no overlap" if ex is None else "exact area below the smallest float"] += 1
@@ -328,13 +328,13 @@ def test_clipping_single_pairs(report, mode):
                 sym_ratio, 0.0 if np.isnan(o.normal).all() and np.isnan(back.normal).all() else 2.0
             )
         elif not np.array_equal(ex.reverse_chord, -ex.chord):
-            # Edges on both outlines that do not cancel: DESIGN.md §3 gives the two orders normals that
+            # Edges on both outlines that do not cancel: docs/design.md §3 gives the two orders normals that
             # are not opposite (checked one by one in clipping.normal).
-            sym.notes["normals not opposite by DESIGN.md §3 (uncancelled shared edges)"] += 1
+            sym.notes["normals not opposite by docs/design.md §3 (uncancelled shared edges)"] += 1
         elif ex.near_edges or ex.near_reverse_edges:
             # The same for edges collinear to within rounding, which may count as shared (module
             # docstring): the normals of the two orders need not be opposite.
-            sym.notes["normals not opposite by DESIGN.md §3 (edges shared to within rounding)"] += 1
+            sym.notes["normals not opposite by docs/design.md §3 (edges shared to within rounding)"] += 1
         else:
             sym_ratio = max(sym_ratio, _angle_between(o.normal, -back.normal) / (n_tol + reverse_tol))
         sym.check(sym_ratio, example, _failure_class(coincident))
@@ -345,7 +345,7 @@ def test_clipping_single_pairs(report, mode):
             (o.area - largest) / own_area if o.area > 0 else math.inf, example, _failure_class(coincident)
         )
 
-        # Normal: the exact chord's normal, or the fallbacks of DESIGN.md §3. Where edges are collinear
+        # Normal: the exact chord's normal, or the fallbacks of docs/design.md §3. Where edges are collinear
         # to within rounding, the chord with those edges shared is as valid a reference (module docstring).
         nor = props["normal"]
         nor.examples += 1
@@ -438,7 +438,7 @@ def test_clipping_single_pairs(report, mode):
         "symmetry": "overlap(P, Q) against overlap(Q, P): area, force point, opposite normal",
         "bounds": "0 < A <= min(area P, area Q); exact touching or separation gives no contact",
         "invariance": "the pair shifted by 1e-3..1e3 sizes and turned about a nearby point",
-        "normal": "the normal against the exact chord's normal (DESIGN.md §3) or the fallbacks",
+        "normal": "the normal against the exact chord's normal (docs/design.md §3) or the fallbacks",
         "points": "the points where P's outline enters or leaves Q lie on both outlines",
     }
     why = {
@@ -457,11 +457,13 @@ def test_clipping_single_pairs(report, mode):
         "shapely": "A = area(P ∩ Q), S = centroid(P ∩ Q): the exact values, which shapely (GEOS) computes "
         "with its own, independent algorithm",
         "symmetry": "P ∩ Q = Q ∩ P; the chord of (Q, P) is minus that of (P, Q) unless edges on both "
-        "outlines do not cancel (DESIGN.md §3), so the normals are opposite",
-        "bounds": "P ∩ Q lies in both: 0 < A <= min(area P, area Q); touching is no contact (DESIGN.md §3)",
+        "outlines do not cancel (docs/design.md §3), so the normals are opposite",
+        "bounds": (
+            "P ∩ Q lies in both: 0 < A <= min(area P, area Q); touching is no contact (docs/design.md §3)"
+        ),
         "invariance": "the overlap of moved polygons is the moved overlap: A unchanged, S and n moved",
         "normal": "n = (c_y, −c_x)/|c| for the chord c of the exact overlap; the centroid direction when "
-        "c = 0; NaN when the centroids coincide (DESIGN.md §3)",
+        "c = 0; NaN when the centroids coincide (docs/design.md §3)",
         "points": "a crossing point lies on an edge of P and on an edge of Q",
     }
     geos = props.pop("geos")
@@ -562,7 +564,7 @@ def test_clipping_self_overlap(report, mode):
         "clipping.self",
         setup="overlap(P, P) for hypothesis-drawn convex polygons, near-degenerate ones included",
         theory="O = P: area and centroid of P (exact rational values), vertices of P, no crossing "
-        "points, normal undefined (NaN, concentric: DESIGN.md §3)",
+        "points, normal undefined (NaN, concentric: docs/design.md §3)",
     ) as case:
         case.record(
             measured=prop.worst,

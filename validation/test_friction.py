@@ -59,10 +59,10 @@ def test_stick(report, mode):
             f"tilted, at t = 0); reference engine, dt = suggest_dt; {duration / T0:.3g} T0"
         ),
         theory=(
-            "A block sticks iff tan θ <= μ (ANALYTIC.md). In the model the undamped spring overshoots to ξ "
-            "= 2 m g sin θ = 0.80 W > μ m g cos θ = 0.46 W, so the contact slips once, by the spring's own "
-            "elastic travel (~W/(k_t Y) = 5e-8 m), and then holds: the displacement stays far below the "
-            "body size"
+            "A block sticks iff tan θ <= μ (docs/design.md §9). In the model the undamped spring overshoots "
+            "to ξ = 2 m g sin θ = 0.80 W > μ m g cos θ = 0.46 W, so the contact slips once, by the "
+            "spring's own elastic travel (~W/(k_t Y) = 5e-8 m), and then holds: the displacement stays far "
+            "below the body size"
         ),
     ) as case:
         sim = incline_simulation(incline_scene(4, mu, theta, PAPER_Y))
@@ -118,7 +118,7 @@ def test_slide(report, mode):
             + f"; {duration / T0:.1f} T0 each; the downhill velocity is fitted by a line for t > "
             f"{duration / T0 / 4:.2f} T0"
         ),
-        theory="a = g (sin θ − μ cos θ) (ANALYTIC.md, incline); the first value is 3° above atan μ",
+        theory="a = g (sin θ − μ cos θ) (docs/design.md §9, incline); the first value is 3° above atan μ",
     ) as case:
         rows, fig_data = [], []
         for mu, theta in runs:
@@ -192,11 +192,11 @@ def test_tip(report, mode, n):
             "above run took to turn by π/n, and at least 1.5 T0"
         ),
         theory=(
-            f"a rigid n-gon held by friction tips iff θ > π/n = {math.degrees(edge):.1f}° (ANALYTIC.md). The "
-            "overlap model's vertex is soft: its static equilibrium on the face (model law written out with "
-            f"shapely, `face_fold`) ends at θ_c = {math.degrees(fold):.2f}° for this Y, below π/n by an "
-            "angle ∝ Y^(-1/3). Expected: above turns past π/n, below stays on its face, rocking about its "
-            "equilibrium lean (face_equilibrium)"
+            f"a rigid n-gon held by friction tips iff θ > π/n = {math.degrees(edge):.1f}° "
+            "(docs/design.md §9). The overlap model's vertex is soft: its static equilibrium on the face "
+            f"(model law written out with shapely, `face_fold`) ends at θ_c = {math.degrees(fold):.2f}° "
+            "for this Y, below π/n by an angle ∝ Y^(-1/3). Expected: above turns past π/n, below stays on "
+            "its face, rocking about its equilibrium lean (face_equilibrium)"
         ),
     ) as case:
         runs = {}
@@ -505,7 +505,7 @@ def test_tangential_spring(report, mode):
         theory=(
             "the model has no tangential damping and the spring stays below its cap, so the continuous "
             "oscillation does not decay. The spring is advanced once per step with the predicted "
-            "end-of-step velocity (DESIGN.md §5): the rectangle rule makes ξ = k_t Y (u + v dt/2), a "
+            "end-of-step velocity (docs/design.md §5): the rectangle rule makes ξ = k_t Y (u + v dt/2), a "
             "numerical dashpot c = k_t Y dt/2 at the force point. Locked: λ = c/(2m) = k_t Y dt/(4m) (ζ = ω "
             "dt/4); free: λ_i = φ_iᵀ C φ_i / (2 φ_iᵀ M φ_i) with C = c [[1, h'], [h', h'²]] and the modes "
             "φ_i of K, M"

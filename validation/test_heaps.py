@@ -1,6 +1,6 @@
 """Validation cases ``heaps.*``: the paper's result (§3) — three heaps and the stresses at their base.
 
-Setup (DESIGN.md §7, `dempoly.heaps`): 12-gons of 1 mm, ρ = 5000 kg/m³, Y = 1e7 N/m, γ_n = 0.1,
+Setup (docs/design.md §7, `dempoly.heaps`): 12-gons of 1 mm, ρ = 5000 kg/m³, Y = 1e7 N/m, γ_n = 0.1,
 k_t = 0.1, g = 9.81 m/s², Gear6 at dt = suggest_dt (`heap_dt`). h1 on the hexagonal lattice (fixed row of
 ``base``), μ ∈ {0, 0.3, 0.6}; h2 poured onto a rough floor, h3 onto a smooth one (μ = 0.6), several
 seeds each. Quick mode: h1 at base 16, h2 and h3 at base 10 with 2 seeds (the symmetry of the seed
@@ -9,7 +9,7 @@ compiled engine). All heaps are built once, in a process pool of 2.
 
 What theory says, and what the paper reports:
 - statics: the floor carries the weight of a heap at rest (Σ vertical floor forces = Σ m g), and a
-  heap symmetric about x = 0 has S_zz even and S_xz odd (ANALYTIC.md, statics of a heap);
+  heap symmetric about x = 0 has S_zz even and S_xz odd (docs/design.md §9, statics of a heap);
 - the paper (§3.1, §3.2): h1 shows no central minimum of S_zz and "did not change noticeably with
   the friction coefficient"; h2 and h3 have smaller angles of repose than h1's 30°; h3 "was not
   triangular"; averaging over several particles (and, here, seeds) makes the stress symmetric.

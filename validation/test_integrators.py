@@ -1,7 +1,7 @@
 """Validation cases ``integrator.*`` and ``work_precision.*``: order, cost, drift and stability.
 
 The paper integrates with a "predictor corrector scheme of fifth order" (Matuttis & Luding, §2;
-Gear's six-value method, DESIGN.md §5). These cases measure what that order buys against velocity
+Gear's six-value method, docs/design.md §5). These cases measure what that order buys against velocity
 Verlet, on problems of rising roughness:
 
 1. a harmonic oscillator, undamped and damped (closed form): smooth, every method shows its order;
@@ -20,7 +20,7 @@ With the paper's damping F_v = γ_n·sqrt(Y·m)·δ' the force jumps by γ_n·sq
 ξ ← ξ − k_t·Y·u_t·dt is itself a first-order quadrature.
 
 Dimensions: squares of side 1 mm and 12-gons of 1 mm diameter, ρ = 5000 kg/m³, Y = 1e7 N/m,
-impact speed 0.1 m/s, no gravity for the single collisions (DESIGN.md §1 units).
+impact speed 0.1 m/s, no gravity for the single collisions (docs/design.md §1 units).
 """
 
 from __future__ import annotations

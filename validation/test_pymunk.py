@@ -104,7 +104,7 @@ def test_incline_grid(report, mode, shape):
             f"by > π/n, else slide if moved > {SLIDE_BOUND} s, else stick"
         ),
         theory=(
-            "rigid body released at rest (ANALYTIC.md, incline): stick iff tan θ <= μ and θ <= π/n; a "
+            "rigid body released at rest (docs/design.md §9, incline): stick iff tan θ <= μ and θ <= π/n; a "
             "sliding n-gon tips too iff μ > tan(π/n) (friction torque μ N h against the face's reach h "
             "tan(π/n)). dempoly: the same diagram with π/n replaced by the model's tipping angle θ_c = "
             f"{math.degrees(fold):.2f}° (π/n = {180 / n:.0f}°; friction.tip); its sliding-tip boundary moves "
@@ -230,7 +230,7 @@ def test_slide_acceleration(report, mode):
     with report.case(
         "pymunk.slide_acceleration",
         setup="every grid cell that both codes label slide: downhill velocity fitted by a line for t > T/4",
-        theory="a = g (sin θ − μ cos θ) in both codes (ANALYTIC.md)",
+        theory="a = g (sin θ − μ cos θ) in both codes (docs/design.md §9)",
     ) as case:
         errors_d = [r["dempoly_a_over_g"] / r["a_theory_over_g"] - 1 for r in SLIDE_RESULTS]
         errors_p = [r["pymunk_a_over_g"] / r["a_theory_over_g"] - 1 for r in SLIDE_RESULTS]

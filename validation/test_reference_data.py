@@ -209,8 +209,8 @@ def test_reference_data_forces_dempoly(report, mode):
         "reference_data.forces",
         setup="each two-body state of forces.json set up as a Scene; forces evaluated before any step "
         f"(Simulation.contacts and the engine's torques) with the engines {ENGINES}",
-        theory="the stored closed-form values (contact law of DESIGN.md §4 on the exact overlap), within "
-        "their tolerances",
+        theory="the stored closed-form values (contact law of docs/design.md §4 on the exact overlap), "
+        "within their tolerances",
     ) as case:
         rows, worst, ok = [], 0.0, True
         for c in data["cases"]:

@@ -1,7 +1,7 @@
 """Coefficient of restitution of the paper's damped contact (cases ``restitution``, ``restitution.velocity``).
 
 F_n = Y·A/l + γ_n·sqrt(Y·m)·δ' (paper §2.1, α = 0). A flat face makes the elastic part linear
-(k = Y/2), so the contact is the damped linear oscillator of ANALYTIC.md: e = exp(−η·π/ω_d) with
+(k = Y/2), so the contact is the damped linear oscillator of docs/design.md §9: e = exp(−η·π/ω_d) with
 η = c/(2m), c = γ_n·sqrt(Y·m), ω_d = sqrt(k/m − η²). With the tensile clamp (``tensile=False``) the
 force vanishes before δ does, the closed form no longer holds, and e and the contact duration come
 from an ODE of the same law (`analytic_contacts.collide`). For rounded and corner contacts the elastic

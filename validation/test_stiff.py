@@ -10,7 +10,7 @@ Theory
 A square of side h (or a rectangle) pressed face on into a wall, or into an equal square, by δ has
 an overlap A = s·δ (s: the face length) whose centroid lies δ/2 inside the face, so |r| = D/2 − δ/2
 (D: the body's extent along the normal) and l = 4|r| = 2(D − δ) for the wall (and the same
-2(|r_i| + |r_j|) for two equal squares; DESIGN.md §4). With the paper's damping, the depth obeys
+2(|r_i| + |r_j|) for two equal squares; docs/design.md §4). With the paper's damping, the depth obeys
 
     m·δ'' = −Y·s·δ / (2(D − δ)) − γ_n·sqrt(Y·m)·δ',   δ(0) = 0, δ'(0) = v,
 
@@ -867,7 +867,7 @@ def _norm(state: np.ndarray) -> np.ndarray:
 
 
 def gear6_radius(omega_dt: float, eta_dt: float, c0: float = 3.0 / 16.0) -> float:
-    """Spectral radius of Gear's six-value step on y'' = −ω² y − 2η y' (DESIGN.md §5).
+    """Spectral radius of Gear's six-value step on y'' = −ω² y − 2η y' (docs/design.md §5).
 
     Scaled derivatives r_k = dt^k/k!·y^(k); predict r^p = Pascal·r; Δ = a dt²/2 − r^p_2 with
     a dt²/2 = −(ω dt)²/2·r^p_0 − η dt·r^p_1; correct r = r^p + c·Δ.

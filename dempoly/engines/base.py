@@ -1,6 +1,6 @@
 """The engine interface, its typed tables, and the registry of engines by name.
 
-A force evaluation has two named stages (DESIGN.md §8), each a method of an engine:
+A force evaluation has two named stages (docs/design.md §8), each a method of an engine:
 
 1. `Engine.narrow_phase`: candidate pairs → `ContactGeometry` (which pairs overlap, their overlap area,
    force point and normal; paper §2, Fig. 1);

@@ -1,4 +1,4 @@
-"""The three heaps of the paper's §3 (DESIGN.md §7): h1 on a lattice, h2 and h3 poured from a point source.
+"""The three heaps of the paper's §3 (docs/design.md §7): h1 on a lattice, h2 and h3 poured from a source.
 
 - `h1`: 12-gons on a hexagonal lattice, the lowermost row of ``base`` particles fixed, each row three
   particles shorter than the one below (a 30° slope; 1717 particles for base 100), relaxed under gravity.

@@ -3,11 +3,11 @@
 Writes three JSON files next to this module (``python validation/reference_data/generate.py``):
 
 - ``overlaps.json``: canonical convex polygon pairs with the overlap area (m²), force point (m) and
-  normal of DESIGN.md §3, from exact rational arithmetic on the float vertices
+  normal of docs/design.md §3, from exact rational arithmetic on the float vertices
   (`strategies_polygons.exact_overlap`), each number rounded once;
 - ``forces.json``: two bodies (or a body and a wall) in given states, with the force on j (N), the
   normal force F_n and tangential force ξ (N), and the torques on i and j (N m): the contact law of
-  DESIGN.md §4 (Matuttis & Luding §2.1–2.2) written out here in closed form, on the exact overlap;
+  docs/design.md §4 (Matuttis & Luding §2.1–2.2) written out here in closed form, on the exact overlap;
 - ``collisions.json``: the contact duration t_c (s) and restitution e of head-on impacts on walls, on a
   fixed body and between two bodies at given speeds, from the model's one-dimensional contact ODE from
   δ = 0 with the damping on from the first instant (scipy DOP853 at rtol 1e-13, checked against Radau and
@@ -44,7 +44,9 @@ HERE = Path(__file__).resolve().parent
 FILES = ("overlaps", "forces", "collisions")
 
 EXACT = "exact rational arithmetic on the float vertices (validation/strategies_polygons.py), rounded once"
-CLOSED_FORM = "closed-form contact law of DESIGN.md §4 evaluated on the exact overlap, in double precision"
+CLOSED_FORM = (
+    "closed-form contact law of docs/design.md §4 evaluated on the exact overlap, in double precision"
+)
 ODE = (
     "contact ODE of the model's law (docs/design.md §4) from δ = 0 with the damping on from the first "
     "instant, scipy solve_ivp DOP853 at rtol 1e-13, the exit (δ = 0) as an event"
@@ -766,7 +768,7 @@ def generate(stems: tuple[str, ...] = FILES, sweep: bool = True) -> dict[str, di
     header = {
         "produced_by": "validation/reference_data/generate.py",
         "dempoly_version": dempoly.__version__,
-        "conventions": "SI units; DESIGN.md §1–4 (thickness 1 m, n from i into j, forces on j)",
+        "conventions": "SI units; docs/design.md §1–4 (thickness 1 m, n from i into j, forces on j)",
     }
     makers = {
         "overlaps": lambda: {
