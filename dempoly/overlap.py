@@ -146,7 +146,10 @@ def _as_polygon(vertices: ArrayLike, name: str) -> NDArray[np.float64]:
         )
     real = np.hypot(edges[:, 0], edges[:, 1]) > 0
     heading = np.arctan2(edges[real, 1], edges[real, 0])
-    if np.sum(np.mod(np.diff(np.append(heading, heading[:1])), 2.0 * np.pi)) > 3.0 * np.pi:
+    # each turn wrapped into [−π, π): a collinear vertex whose rounding turns it by −ε is a turn of −ε,
+    # not of 2π − ε; a convex outline then turns by 2π in all, a pentagram by 4π
+    turns = np.mod(np.diff(np.append(heading, heading[:1])) + np.pi, 2.0 * np.pi) - np.pi
+    if np.sum(turns) > 3.0 * np.pi:
         raise InvalidPolygonError(f"{name}: the outline winds around more than once (self-intersecting)")
     return v
 

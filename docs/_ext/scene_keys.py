@@ -183,10 +183,12 @@ def _recording(found: dict):
             self._note(name, "number", default, required, rule)
             return super().number(name, default, required=required, positive=positive, minimum=minimum)
 
-        def integer(self, name, default=None, *, required=False, minimum=None):
-            rule = f">= {minimum}" if minimum is not None else ""
+        def integer(self, name, default=None, *, required=False, minimum=None, maximum=None):
+            rule = " and ".join(
+                r for r in (f">= {minimum}" if minimum is not None else "", f"<= {maximum}" if maximum else "") if r
+            )
             self._note(name, "whole number", default, required, rule)
-            return super().integer(name, default, required=required, minimum=minimum)
+            return super().integer(name, default, required=required, minimum=minimum, maximum=maximum)
 
         def choice(self, name, choices, default=None, *, required=False):
             self._note(name, "choice", default, required, " \\| ".join(f"`{c}`" for c in choices))
