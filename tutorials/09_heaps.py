@@ -186,8 +186,9 @@ assert len(failing) == 4
 # (0.110 of the peak at μ = 0.3, against < 0.1), h3 has a significant dip under the apex, h2's principal
 # axes turn away from h1's by 25.8° on average (criterion < 20°), and — the headline — the random heaps
 # are *steeper* than h1, not flatter. The φ verdict is a lesson of its own: φ is an axis, defined modulo
-# 180°, and an earlier page that averaged it over the seeds as a plain number read 18.9° and "holds". The pictures are on the
-# [capstone page](../../paper.md): Fig. 2 shows the heaps, Fig. 3 the stresses with the seeds' spread.
+# 180°, and an earlier page that averaged it over the seeds as a plain number read 18.9° and "holds".
+# The pictures are on the [capstone page](../../paper.md): Fig. 2 shows the heaps, Fig. 3 the stresses
+# with the seeds' spread.
 #
 # ## Why the slopes differ: the pour and the size
 #

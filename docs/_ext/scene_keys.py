@@ -184,9 +184,8 @@ def _recording(found: dict):
             return super().number(name, default, required=required, positive=positive, minimum=minimum)
 
         def integer(self, name, default=None, *, required=False, minimum=None, maximum=None):
-            rule = " and ".join(
-                r for r in (f">= {minimum}" if minimum is not None else "", f"<= {maximum}" if maximum else "") if r
-            )
+            bounds = (f">= {minimum}" if minimum is not None else "", f"<= {maximum}" if maximum else "")
+            rule = " and ".join(r for r in bounds if r)
             self._note(name, "whole number", default, required, rule)
             return super().integer(name, default, required=required, minimum=minimum, maximum=maximum)
 
