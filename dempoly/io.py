@@ -23,6 +23,7 @@ be compared with an uninterrupted run's byte for byte.
 
 from __future__ import annotations
 
+import hashlib
 import io as _io
 import json
 import math
@@ -185,6 +186,17 @@ def atomic_save_npz(
     full = {**header, "format": kind, "schema_version": SCHEMA_VERSION, "dempoly_version": __version__}
     data = npz_bytes({"header": np.array(_header_json(full)), **members}, compress=compress)
     return atomic_write_bytes(path, data)
+
+
+# Keys a record's digest leaves out: the digest itself and what `write_json` adds to every file.
+DIGEST_EXCLUDED = ("digest", "format", "schema_version", "dempoly_version")
+
+
+def content_digest(record: Mapping) -> str:
+    """SHA-256 of a JSON record's content as canonical JSON, without the keys of `DIGEST_EXCLUDED`: a
+    checkpoint stores it beside its content, so that an edit of its index file is found on resume."""
+    body = {k: v for k, v in record.items() if k not in DIGEST_EXCLUDED}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode("utf-8")).hexdigest()
 
 
 def write_json(path: str | Path, data: Mapping, kind: str | None = None) -> Path:

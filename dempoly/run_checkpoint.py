@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from dempoly.errors import InvalidParameterError, StateFileError
-from dempoly.io import read_json, write_json
+from dempoly.io import content_digest, read_json, write_json
 from dempoly.outdir import sha256
 
 __all__ = ["RunCheckpoint", "scene_identity", "CHECKPOINT_EVERY_S"]
@@ -34,14 +34,6 @@ FORMAT = "dempoly-run-checkpoint"
 def scene_identity(raw: dict) -> str:
     """SHA-256 of a scene file's content after overrides (what a checkpoint or result is of)."""
     return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode("utf-8")).hexdigest()
-
-
-# Keys of checkpoint.json outside its digest: the digest itself and what dempoly.io.write_json adds.
-_ADDED = ("digest", "format", "schema_version", "dempoly_version")
-
-
-def _digest(body: dict) -> str:
-    return hashlib.sha256(json.dumps(body, sort_keys=True).encode("utf-8")).hexdigest()
 
 
 class RunCheckpoint:
@@ -90,7 +82,7 @@ class RunCheckpoint:
             "frames_sha256": sha256(frames),
             "extra": extra,
         }
-        write_json(self.index, {**body, "digest": _digest(body)}, kind=FORMAT)
+        write_json(self.index, {**body, "digest": content_digest(body)}, kind=FORMAT)
         for path in old:
             if path not in (state, frames):
                 path.unlink(missing_ok=True)
@@ -105,12 +97,7 @@ class RunCheckpoint:
                              kind=FORMAT)  # fmt: skip
         except StateFileError as e:
             return e.problem
-        body = {
-            k: v
-            for k, v in data.items()
-            if k not in ("digest", "format", "schema_version", "dempoly_version")
-        }
-        if data["digest"] != _digest(body):
+        if data["digest"] != content_digest(data):
             return "checkpoint.json was changed after it was written (its digest does not match)"
         for key in ("state", "frames"):
             name = data[key]

@@ -13,15 +13,13 @@ build resumed from a checkpoint goes on exactly as the uninterrupted one would: 
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import json
 import time
 from pathlib import Path
 
 from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
 from dempoly.heaps.output import jsonable, write_json
 from dempoly.heaps.params import HeapParams
-from dempoly.io import read_json
+from dempoly.io import content_digest, read_json
 from dempoly.outdir import sha256
 from dempoly.simulation import Simulation
 
@@ -30,15 +28,6 @@ __all__ = ["Checkpoint", "CHECKPOINT_EVERY_S"]
 # What `Checkpoint.load` needs from checkpoint.json.
 INDEX_KEYS = ("params", "phase", "state", "progress")
 CHECKPOINT_EVERY_S = 300.0  # s of wall time between checkpoints: a lost interval costs five minutes
-
-
-# Keys of checkpoint.json outside its digest: the digest itself and what dempoly.io.write_json adds.
-_ADDED = ("digest", "format", "schema_version", "dempoly_version")
-
-
-def _digest(body: dict) -> str:
-    """SHA-256 of the checkpoint's content as canonical JSON: an edit of checkpoint.json is found."""
-    return hashlib.sha256(json.dumps(body, sort_keys=True).encode("utf-8")).hexdigest()
 
 
 class Checkpoint:
@@ -81,7 +70,7 @@ class Checkpoint:
         old = self._state_file()
         body = {"params": self.params.to_dict(), "phase": phase, "state": state.name, "step": sim.state.step,
                 "progress": jsonable(progress), "state_sha256": sha256(state)}  # fmt: skip
-        write_json(self.index, {**body, "digest": _digest(body)})
+        write_json(self.index, {**body, "digest": content_digest(body)})
         if old is not None and old != state:
             old.unlink(missing_ok=True)
         self._last = time.monotonic()
@@ -105,12 +94,7 @@ class Checkpoint:
             data = read_json(self.index, required=(*INDEX_KEYS, "digest", "state_sha256"))
         except StateFileError as e:
             return e.problem
-        body = {
-            k: v
-            for k, v in data.items()
-            if k not in ("digest", "format", "schema_version", "dempoly_version")
-        }
-        if data["digest"] != _digest(body):
+        if data["digest"] != content_digest(data):
             return f"{self.index.name} was changed after it was written (its digest does not match)"
         state = self._state_file()
         if state is None or not state.is_file():
