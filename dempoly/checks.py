@@ -431,15 +431,15 @@ def load_factor() -> float:
 def run_cost(bodies: int, walls: int, steps: int = 0, frames: int = 0) -> RunCost:
     """Estimate the memory and time of a ``dempoly run`` of ``bodies`` bodies and ``walls`` walls.
 
+    The time is ``steps`` × (`SECONDS_PER_STEP` + N·``seconds_per_body_step(N)``) with N = bodies + walls,
+    plus N·`SECONDS_PER_BODY_BUILD` to build; memory N·`BYTES_PER_BODY` plus the frames. Measured on the
+    project's machine: for planning, within a factor of two or three.
+
     Parameters
     ----------
     bodies, walls : how many (a wall costs about what a body costs to build and to search).
     steps : time steps (0: only the build is estimated).
     frames : frames recorded over the run.
-
-    The time is ``steps`` × (`SECONDS_PER_STEP` + N·`seconds_per_body_step`(N)) with N = bodies + walls,
-    plus N·`SECONDS_PER_BODY_BUILD` to build; memory N·`BYTES_PER_BODY` plus the frames. Measured on the
-    project's machine: for planning, within a factor of two or three.
     """
     n = int(bodies) + int(walls)
     build = n * SECONDS_PER_BODY_BUILD

@@ -171,7 +171,7 @@ def atomic_save_npz(
     header : JSON-serializable; ``format`` (= ``kind``), ``schema_version`` and ``dempoly_version``
         are added.
     kind : the ``format`` recorded in the header, checked by `read_npz`.
-    compress : deflate the members (frames of a film compress well; states hardly).
+    compress : deflate the members (a film's frames compress well; states hardly).
 
     Returns the path written.
     """

@@ -242,7 +242,7 @@ class SceneSpec:
     name, source : the scene's name and the file it came from.
     duration : s; ``dt`` in s (resolved from ``"suggest"``); ``integrator``, ``engine``, ``seed``.
     pours : bodies to add during the run.
-    output : dict of the [output] settings (frames, vtk, film, film_field, figures, dir).
+    output : dict of the [output] settings (the frame count, vtk, film, film_field, figures, dir).
     measures : {name: parameters} from [measures].
     raw : the parsed file after overrides (written into summary.json).
     body_tables, wall_tables : for each body and wall of ``scene``, the file's table it comes from

@@ -55,7 +55,7 @@ class Heap:
     params : HeapParams, every input of the build.
     floor_level : height of the floor's surface in m (h1: the top face of the fixed row).
     relaxation : the criterion, whether it was reached, and the kinetic energies at the end.
-    construction : what the building phase did (particles placed or dropped, steps, time).
+    construction : what the building phase did (particles placed or dropped, the steps taken, its time).
     wall_time_s : wall-clock time of the whole build in s.
     """
 
