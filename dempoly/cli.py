@@ -45,6 +45,9 @@ EXIT_UNRELAXED = 3
 # The smallest heap the builders make (`HeapParams.base`); the engines a command may name.
 HEAP_MIN_BASE = 4
 ENGINE_CHOICES = ["reference", "numpy", "compiled"]
+# The grain sets of `dempoly.heaps.grains.GRAIN_SETS`, named here so that `--help` imports no heap code
+# (tests/test_cli.py checks that the two agree).
+GRAIN_CHOICES = ["12-gon", "12-gon-disperse", "irregular"]
 
 # Defaults of `dempoly heap`: each finishes in about a minute on one core of a small machine with the
 # compiled engine (h2 and h3 pour and then avalanche for a while, so they get a smaller base).
@@ -503,7 +506,7 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument(
         "--grains",
         default="12-gon",
-        choices=["12-gon", "12-gon-disperse", "irregular"],
+        choices=GRAIN_CHOICES,
         help="grain set (default 12-gon; 12-gon-disperse: radii uniform in [0.8, 1.0]·R; irregular: 5–8 "
         "corners on an ellipse, semi-axes in [0.8, 1.0]·R, after Matuttis & Chen); h1 takes 12-gon",
     )
@@ -569,7 +572,7 @@ def main(argv: list[str] | None = None) -> int:
     paper.add_argument(
         "--grains",
         default="12-gon",
-        choices=["12-gon", "12-gon-disperse", "irregular"],
+        choices=GRAIN_CHOICES,
         help="grain set of h2 and h3 (default 12-gon, the paper's; h1 is always of 12-gons)",
     )
     paper.add_argument(

@@ -488,12 +488,13 @@ def _trajectory_scenes() -> list[dict]:
     ]
 
 
-def trajectory_scene(inputs: dict):
-    """The `Scene` of a trajectory case's input."""
+def trajectory_scene(inputs: dict, gravity=None):
+    """The `Scene` of a trajectory case's input (or of a collision case's, with ``gravity`` (0, 0))."""
     from dempoly.contact import ContactParams
     from dempoly.scene import Scene
 
-    scene = Scene(inputs["gravity"], ContactParams(**inputs["params"]), inputs["thickness_m"])
+    gravity = inputs["gravity"] if gravity is None else gravity
+    scene = Scene(gravity, ContactParams(**inputs["params"]), inputs["thickness_m"])
     for b in inputs["bodies"]:
         scene.add_body(
             b["vertices_about_centroid"], b["position"], b["angle"], b["velocity"], b["omega"],
@@ -770,19 +771,8 @@ def _stack_case() -> dict:
 
 
 def impact_scene(inputs: dict):
-    """The `Scene` of a collision case's input (no gravity)."""
-    from dempoly.contact import ContactParams
-    from dempoly.scene import Scene
-
-    scene = Scene((0.0, 0.0), ContactParams(**inputs["params"]), inputs["thickness_m"])
-    for b in inputs["bodies"]:
-        scene.add_body(
-            b["vertices_about_centroid"], b["position"], b["angle"], b["velocity"], b["omega"],
-            b["density_kg_m3"], fixed=b["fixed"],
-        )  # fmt: skip
-    for w in inputs["walls"]:
-        scene.add_wall(w)
-    return scene
+    """The `Scene` of a collision case's input: a trajectory's bodies and walls without gravity."""
+    return trajectory_scene(inputs, gravity=(0.0, 0.0))
 
 
 def _impact_depth(inputs: dict, q: np.ndarray, qdot: np.ndarray, start: np.ndarray) -> tuple[float, float]:

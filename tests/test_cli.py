@@ -134,3 +134,10 @@ def test_the_pour_estimate_counts_the_drops_of_the_pour_loop():
     assert cost.steps == pytest.approx(drops * p.pour_interval() / dt + relax / dt, abs=2)
     slower = checks.heap_cost(["h2"], 100, dt, relax, pour_interval=2 * p.pour_interval())
     assert slower.seconds > cost.seconds and slower.steps > cost.steps
+
+
+def test_the_grain_choices_are_the_grain_sets():
+    from dempoly.cli import GRAIN_CHOICES
+    from dempoly.heaps.grains import GRAIN_SETS
+
+    assert tuple(GRAIN_CHOICES) == GRAIN_SETS
