@@ -1,4 +1,5 @@
-"""Figures of the heaps like the paper's: Fig. 2 (the heaps drawn) and Fig. 3 (stress along the base).
+"""Figures of the heaps like the paper's: Fig. 2 (the heaps drawn) and Fig. 3 (stress along the base);
+and the time-step study's error against cost (`figure_time_step`).
 
 Plotting sits outside the engine: these functions read heaps and profiles and never change them.
 Lengths are drawn in mm, stresses in Pa with compression positive, z vertical.
@@ -6,6 +7,7 @@ Lengths are drawn in mm, stresses in Pa with compression positive, z vertical.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -20,8 +22,10 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 from dempoly.heaps import SPACING, Heap  # noqa: E402
+from dempoly.heaps.time_step import ENSEMBLE_FACTOR, H1_THRESHOLD, pour_line  # noqa: E402
 from dempoly.stress import BaseProfile, axis_mean, particle_stress, principal_angle  # noqa: E402
 
 __all__ = [
@@ -34,6 +38,7 @@ __all__ = [
     "figure_stress",
     "figure2",
     "figure3",
+    "figure_time_step",
     "save",
 ]
 
@@ -283,6 +288,113 @@ def figure3(profiles: Mapping[str, Sequence[BaseProfile]]):
         plot_profiles(axes, kind, group, _COLOURS.get(kind))
         first = first or group[0]
     _label_stress_axes(axes, _band_text(first))
+    fig.tight_layout()
+    return fig
+
+
+def _two_and_five(value: float, _position) -> str:
+    """Minor tick labels of a log axis at 2 and 5 times a power of ten only (the others crowd)."""
+    mantissa = value / 10 ** math.floor(math.log10(value) + 1e-9)
+    return f"{value:g}" if round(mantissa) in (2, 5) and abs(mantissa - round(mantissa)) < 1e-6 else ""
+
+
+def figure_time_step(results: dict):
+    """The heap time-step study: base-stress error against wall time per build, log-log, one panel per
+    heap, with the criteria (`dempoly.heaps.time_step`; ``results`` as its `analyse` returns them, with
+    ``results["chosen"]["k"]``). Errors in Pa, wall times in s; a matplotlib Figure."""
+    panels = [name for name in ("h1", "h2", "h3") if results.get(name)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 6.0), squeeze=False)
+    for ax, name in zip(axes[0], panels, strict=True):
+        data = results[name]
+        failed = [r for r in data["rows"] if r["failed"]]
+        if name == "h1":
+            rows = [r for r in data["rows"] if r["k"] != data["finest_k"] and not r["failed"]]
+            peak = data["peak_S_zz_Pa"]
+            for key, label, marker in (
+                ("max_abs_dS_zz_Pa", "max |ΔS_zz|", "o"),
+                ("max_abs_dS_xz_Pa", "max |ΔS_xz|", "s"),
+            ):
+                x = [r["wall_time_s"] for r in rows]
+                y = [max(r[key], 1e-12 * peak) for r in rows]
+                ax.plot(x, y, marker=marker, label=label)
+                for r, xi, yi in zip(rows, x, y, strict=True):
+                    ax.annotate(
+                        f"t_c/{r['k']}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=8
+                    )
+            equal = results.get("h1_equal_time")
+            if equal:
+                rows_eq = [r for r in equal["rows"] if r["k"] != equal["finest_k"] and not r["failed"]]
+                x = [r["wall_time_s"] for r in rows_eq]
+                y = [max(r["max_abs_dS_zz_Pa"], 1e-12 * peak) for r in rows_eq]
+                ax.plot(x, y, marker="^", ls="-.", label="max |ΔS_zz|, every dt relaxed to the cap")
+                for r, xi, yi in zip(rows_eq, x, y, strict=True):
+                    ax.annotate(
+                        f"t_c/{r['k']}", (xi, yi), textcoords="offset points", xytext=(4, -10), fontsize=8
+                    )
+            ax.axhline(H1_THRESHOLD * peak, color="k", ls="--", label="1 % of peak S_zz")
+            ax.set_title(f"h1, base {data['base']}, μ = {data['mu']} ({data['n_particles']} particles)")
+            ax.set_ylabel(f"max over base bins of |S(dt) − S(t_c/{data['finest_k']})| (Pa)")
+            finest = next(r for r in data["rows"] if r["k"] == data["finest_k"])
+            ax.axvline(finest["wall_time_s"], color="0.6", ls=":", label=f"cost of t_c/{data['finest_k']}")
+        else:
+            rows = [r for r in data["rows"] if r["k"] != data["finest_k"] and r["error_S_zz_Pa"] is not None]
+            for key, label, marker in (
+                ("error_S_zz_Pa", "rms ΔS_zz (seed rms)", "o"),
+                ("error_S_xz_Pa", "rms ΔS_xz (seed rms)", "s"),
+            ):
+                x = [r["mean_wall_time_s"] for r in rows]
+                y = [r[key] for r in rows]
+                ax.plot(x, y, marker=marker, label=label)
+                for r, xi, yi in zip(rows, x, y, strict=True):
+                    ax.annotate(
+                        f"t_c/{r['k']}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=8
+                    )
+            x = [r["mean_wall_time_s"] for r in rows]
+            y = [r["mean_shift_S_zz_Pa"] for r in rows]
+            ax.plot(x, y, marker="^", ls="-.", label="rms shift of the seed mean S_zz")
+            counts = [n for r in data["rows"] for n in r["n_particles"] if n is not None]
+            ax.axhline(data["spread_S_zz_Pa"], color="C3", ls=":", label="seed spread of S_zz")
+            sampling = ENSEMBLE_FACTOR * math.sqrt(2.0 / len(data["seeds"])) * data["spread_S_zz_Pa"]
+            ax.axhline(
+                sampling,
+                color="C2",
+                ls=":",
+                label=f"{ENSEMBLE_FACTOR:g} × its sampling rms (mean shift limit)",
+            )
+            ax.axhline(data["threshold_Pa"], color="k", ls="--", label="spread / 3")
+            ax.set_title(
+                f"{name}, base {data['base']}, μ = {data['mu']}, {len(data['seeds'])} seeds "
+                f"({min(counts)}–{max(counts)} particles)" + pour_line(data, "\n"),
+                fontsize=10,
+            )
+            ax.set_ylabel(f"rms over base bins of the difference to t_c/{data['finest_k']} (Pa)")
+            finest = next(r for r in data["rows"] if r["k"] == data["finest_k"])
+            ax.axvline(
+                finest["mean_wall_time_s"], color="0.6", ls=":", label=f"cost of t_c/{data['finest_k']}"
+            )
+        for r in failed:
+            what = "blew up" if name == "h1" else f"{len(r['failed'])}/{len(r['seeds'])} seeds blew up"
+            ax.plot([], [], " ", label=f"t_c/{r['k']}: {what} (not plotted)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        lo, hi = ax.get_xlim()
+        if hi < 3.0 * lo:
+            # widen to a factor of 3, so that two ticks at least are labelled
+            centre = math.sqrt(lo * hi)
+            ax.set_xlim(centre / math.sqrt(3.0), centre * math.sqrt(3.0))
+        ax.set_xlabel("wall time per heap build (s); one numba thread, shared machine")
+        # plain numbers: a panel may span less than a decade, where 10^x labels crowd
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(FuncFormatter(_two_and_five))
+        ax.grid(True, which="both", alpha=0.3)
+        # below the axes: inside, it hides points wherever the errors fall
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+    # one panel is too narrow for the title on one line
+    fig.suptitle(
+        "Heap time step: base-stress error against cost (compression positive)"
+        + ("; " if len(panels) > 1 else "\n")
+        + f"chosen dt = t_c/{results['chosen']['k']}"
+    )
     fig.tight_layout()
     return fig
 

@@ -1,7 +1,8 @@
 """Validation case ``work_precision.heap``: the heap time step, from base-stress error against cost.
 
-Setup (issue 9, item 3; the study is `benchmarks.heap_dt`): h1 (μ = 0) and h2 (μ = 0.6, several seeds)
-built with Gear6 at dt = t_c/k for a few k, t_c = `dempoly.scene.collision_time` of two heap particles.
+Setup (issue 9, item 3; the study is `benchmarks.heap_dt`, its computation `dempoly.heaps.time_step`):
+h1 (μ = 0) and h2 (μ = 0.6, several seeds) built with Gear6 at dt = t_c/k for a few k, t_c =
+`dempoly.scene.collision_time` of two heap particles.
 Each heap's base profile (S_zz, S_xz in bins of two particles, `Heap.profile`) is compared with the
 same heap (same seed) at the finest step.
 
@@ -28,15 +29,15 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from benchmarks.heap_dt import (  # noqa: E402
+from dempoly.heap_plots import figure_time_step  # noqa: E402
+from dempoly.heaps.time_step import (  # noqa: E402
     H1_THRESHOLD,
     collision_time,
     default_k,
     h1_errors,
     h1_results,
-    make_figure,
     poured_results,
-    run_jobs,
+    run_builds,
 )
 
 COMMITTED = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "heap-dt-xeon-2core.json"
@@ -107,7 +108,7 @@ def test_work_precision_heap(report, mode):
             for s in range(settings["seeds"])
             for k in h2_k
         ]
-        records = run_jobs(jobs, cache=None, workers=2, log=lambda line: None)
+        records = run_builds(jobs, cache=None, workers=2, log=lambda line: None)
         h1_records = [r for r in records if r["kind"] == "h1" and "relax_energy" not in r]
         h1_equal = [r for r in records if r["kind"] == "h1" and "relax_energy" in r]
         h1 = h1_errors(h1_records)
@@ -173,7 +174,7 @@ def test_work_precision_heap(report, mode):
             "h2": h2,
             "chosen": {"k": k_default},
         }
-        fig = make_figure(results)
+        fig = figure_time_step(results)
         fig.suptitle(
             f"{mode} mode: base-stress error against cost; dempoly's default dt = t_c/{k_default} "
             "(compression positive)"
