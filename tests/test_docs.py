@@ -16,7 +16,6 @@ import dempoly
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 TUTORIALS = sorted((ROOT / "tutorials").glob("[01][0-9]_*.py"))
-sys.path.insert(0, str(ROOT / "validation"))
 sys.path.insert(0, str(DOCS / "_ext"))
 sys.path.insert(0, str(ROOT / "tutorials" / "solutions"))
 
@@ -109,7 +108,7 @@ def test_committed_markdown_tables_are_well_formed(path):
 
 def test_the_validation_report_writes_well_formed_tables(tmp_path):
     """Values that broke the old report: a bar in a cell, long floats, long containers, formulas."""
-    from dempoly_report import Report
+    from dempoly.testing.report import Report
 
     report = Report(tmp_path, "quick")
     with report.case("odd.values", setup="F = k*delta^beta, a_n*b_n", theory="|x| < eps*s") as case:

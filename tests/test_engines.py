@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from dempoly_test_scenes import agitated_scene
-from test_overlap import pad, random_pairs, rect
 
 from dempoly import ContactParams, InvalidParameterError, Simulation, regular_polygon, suggest_dt
 from dempoly.engines import ENGINES, UNAVAILABLE, fastest_engine
 from dempoly.overlap import overlap, overlap_batch
+from dempoly.testing.polygons import pad, random_pairs, rect
+from dempoly.testing.scenes import agitated_scene
 
 
 def _mixed_pairs():
@@ -171,6 +171,8 @@ def test_compiled_cache_is_keyed_on_the_contact_law(tmp_path, monkeypatch):
 
     import dempoly.engines.compiled as compiled
 
+    # private: numba keeps its cache locators in a private list, and the kernel whose cache key is
+    # under test is the compiled module's private _law
     ours = [c for c in caching.CacheImpl._locator_classes if c.__name__.startswith("Dempoly")]
     assert ours, "the dependency-aware cache locators are not installed"
     locator = next(
@@ -255,8 +257,7 @@ def test_a_process_pool_after_a_parallel_run_works(tmp_path):
     OpenMP)."""
     code = (
         "from dempoly.heaps import process_pool\n"
-        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
-        "from dempoly_test_scenes import agitated_scene\n"
+        "from dempoly.testing.scenes import agitated_scene\n"
         "from dempoly import Simulation, suggest_dt\n"
         "def job(threads):\n"
         "    s = agitated_scene(n=10)\n"

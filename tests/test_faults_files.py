@@ -294,7 +294,7 @@ def heap_folder(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def frames_file(tmp_path_factory) -> Path:
-    from test_walls import moving_wall_scene
+    from dempoly.testing.scenes import moving_wall_scene
 
     sim = Simulation(moving_wall_scene(), 2e-6, engine="numpy")
     recorder = FrameRecorder()
@@ -397,7 +397,7 @@ def test_a_damaged_heap_checkpoint_is_dropped_with_a_message(heap_folder, tmp_pa
 
 
 def test_a_damaged_run_checkpoint_is_found(tmp_path):
-    from test_walls import moving_wall_scene
+    from dempoly.testing.scenes import moving_wall_scene
 
     s = Simulation(moving_wall_scene(), 2e-6, engine="numpy")
     recorder = FrameRecorder()
@@ -529,7 +529,7 @@ def small_disk(tmp_path):
 
 
 def test_a_full_disk_is_a_named_error_and_leaves_no_partial_file(small_disk, frames_file, capsys):
-    from test_walls import moving_wall_scene
+    from dempoly.testing.scenes import moving_wall_scene
 
     with (small_disk / "filler").open("wb", buffering=0) as filler:  # the disk made full
         with pytest.raises(OSError, match="No space left"):

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from test_walls import moving_wall_scene
 
 from dempoly import InvalidParameterError, Simulation
 from dempoly.film import FrameRecorder, load_frames, render_film
+from dempoly.testing.scenes import moving_wall_scene
 
 iio = pytest.importorskip("imageio.v3")
 

@@ -6,25 +6,12 @@ The reference `overlap` against hand-computed cases and shapely; `overlap_batch`
 import numpy as np
 import pytest
 import shapely
-from scipy.spatial import ConvexHull
 
 from dempoly.errors import InvalidPolygonError
 from dempoly.geometry import polygon_area, polygon_centroid, regular_polygon
 from dempoly.overlap import CHORD_RTOL, Overlap, OverlapBatch, overlap, overlap_batch
-
-
-def rect(x0, y0, x1, y1):
-    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
-
-
-def pad(polygons, fill=None):
-    """(K, n_max, 2) padded as overlap_batch documents (last vertex repeated), or with ``fill`` values."""
-    counts = np.array([len(p) for p in polygons])
-    out = np.empty((len(polygons), counts.max(), 2))
-    for k, p in enumerate(polygons):
-        out[k, : len(p)] = p
-        out[k, len(p) :] = p[-1] if fill is None else fill
-    return out, counts
+from dempoly.testing.exact import exact_overlap
+from dempoly.testing.polygons import pad, random_pairs, rect
 
 
 def batch(pairs, fill=None):
@@ -35,28 +22,6 @@ def batch(pairs, fill=None):
 
 def size(poly):
     return float(np.max(np.ptp(poly, axis=0)))
-
-
-def random_polygon(rng, center, scale):
-    """A random regular n-gon, or the convex hull of random points (counter-clockwise), about ``center``."""
-    if rng.random() < 0.5:
-        n = int(rng.integers(3, 13))
-        return regular_polygon(n, scale * rng.uniform(0.3, 1.0), rng.uniform(0.0, 2 * np.pi)) + center
-    points = rng.normal(size=(int(rng.integers(5, 25)), 2)) * scale * rng.uniform(0.3, 1.0, 2)
-    hull = ConvexHull(points)
-    return points[hull.vertices] + center
-
-
-def random_pairs(seed, count, reach=2.0, scale=1e-3, world=(0.37, -0.21)):
-    """Pairs of random convex polygons ~``scale`` m across, centres up to ``reach`` sizes apart."""
-    rng = np.random.default_rng(seed)
-    pairs = []
-    for _ in range(count):
-        c = np.asarray(world) + rng.uniform(-0.01, 0.01, 2)
-        phi = rng.uniform(0, 2 * np.pi)
-        offset = rng.uniform(0.0, reach * scale) * np.array([np.cos(phi), np.sin(phi)])
-        pairs.append((random_polygon(rng, c, scale), random_polygon(rng, c + offset, scale)))
-    return pairs
 
 
 def is_sliver(result, P, Q, fraction=1e-3):
@@ -126,8 +91,6 @@ def test_shallow_crossing_of_side_by_side_squares(theta):
     # by theta about its top-left corner: its top and bottom edges cross P's at the angle theta. Each
     # crossing computed once from one polygon's clip keeps the error at the inherent eps*s*L_O however
     # small theta (a crossing computed twice put the area off by half: 7.5e-13 for 5.0e-13 m^2).
-    from validation.strategies_polygons import exact_overlap
-
     P = regular_polygon(4, 0.5e-3, np.pi / 4)
     a = float(np.ptp(P[:, 0]))
     Q = P + [a * (1.0 - 1e-6), 0.0]

@@ -4,7 +4,6 @@ import warnings
 
 import numpy as np
 import pytest
-from dempoly_test_scenes import agitated_scene
 
 from dempoly import (
     ContactParams,
@@ -20,6 +19,7 @@ from dempoly import (
 )
 from dempoly.engines import ENGINES
 from dempoly.engines.base import Contacts
+from dempoly.testing.scenes import agitated_scene
 
 SIZE = 1e-3  # particle diameter in the test scenes (m)
 
@@ -96,6 +96,7 @@ def _locked_scene():
 def test_locked_rotation_and_fixed_shortcut_bit_identical(engine):
     a, b = _shortcut_pair(_locked_scene, 300, engine)
     _same_state(a, b)
+    # private: the list of rotating bodies is the shortcut under test (locked and fixed ones left out)
     assert a._rot.size == 5 and b._rot.size == 12
     assert np.array_equal(
         a.state.angle[::2],
@@ -118,6 +119,7 @@ def test_no_rotation_at_all_skips_torques():
 def test_zero_gravity_shortcut_bit_identical():
     a, b = _shortcut_pair(lambda: agitated_scene(n=10, gravity=(0.0, 0.0)), 200)
     _same_state(a, b)
+    # private: the flag that skips adding gravity is the shortcut under test
     assert not a._has_gravity
 
 
@@ -193,6 +195,7 @@ def test_add_body_checks_dt_only_when_the_bound_can_change(monkeypatch):
     t_c = collision_time(scene)
     sim = Simulation(scene, suggest_dt(scene), dt_check="raise")
     checks = []
+    # private: whether the dt check runs at all is under test (its verdict is the same either way)
     check = Simulation._check_dt
     monkeypatch.setattr(Simulation, "_check_dt", lambda self: checks.append(1) or check(self))
     sim.add_body(regular_polygon(12, 0.5e-3, 0.3), (0.0, 8e-3))  # the scene's 12-gon, turned: no change

@@ -5,10 +5,10 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from test_walls import moving_wall_scene
 
 from dempoly import Simulation
 from dempoly.stress import particle_stress
+from dempoly.testing.scenes import moving_wall_scene
 from dempoly.vtk import VTKWriter
 
 vtk = pytest.importorskip("vtk")

@@ -5,25 +5,11 @@ import math
 
 import numpy as np
 import pytest
-from dempoly_test_scenes import agitated_scene
 
 from dempoly import ContactParams, InvalidParameterError, Scene, Simulation, regular_polygon, suggest_dt
 from dempoly.engines import ENGINES
+from dempoly.testing.scenes import agitated_scene, moving_wall_scene
 from dempoly.walls import wall_pose
-
-
-def moving_wall_scene(n=24, mu=0.4):
-    """The agitated box with its floor sliding sideways and a paddle turning about a point inside the box."""
-    scene = agitated_scene(n=n, mu=mu)
-    floor = scene.walls[0]
-    scene.walls = scene.walls[1:]
-    scene.add_wall(floor, velocity=(0.05, 0.0))
-    # a thin paddle just above the top row, turning clockwise about its left end so that its tip
-    # (0.45 m/s) dips into the bodies within a few hundred steps
-    scene.add_wall(
-        [(-3e-3, 3.2e-3), (0.0, 3.2e-3), (0.0, 3.5e-3), (-3e-3, 3.5e-3)], omega=-150.0, pivot=(-3e-3, 3.35e-3)
-    )
-    return scene
 
 
 def test_a_wall_at_rest_is_static_and_a_moving_one_is_recorded():

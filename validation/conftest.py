@@ -19,16 +19,11 @@ that records ``passed=False`` fails its test through the assertion. Either way i
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
-# validation/ is a package (its test modules share names with tests/, e.g. test_heaps.py); its helper
-# modules (dempoly_report, analytic_*, strategies_*, ...) are imported by their plain names.
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from dempoly_report import Report  # noqa: E402
+from dempoly.testing.report import Report
 
 
 def pytest_addoption(parser):

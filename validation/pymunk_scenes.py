@@ -23,9 +23,10 @@ import math
 import numpy as np
 import pymunk
 from numpy.typing import NDArray
-from scenes_friction import AREA, RHO, TURNING, G, Trace, flat_polygon, inradius, size, time_unit
 
 from dempoly import ContactParams, Scene
+
+from .scenes_friction import AREA, RHO, TURNING, G, Trace, flat_polygon, inradius, size, time_unit
 
 __all__ = [
     "LENGTH_SCALE",

@@ -2,7 +2,7 @@
 
 The overlap O = P ∩ Q of two convex polygons gives the model its force (A), force point (S, the
 centroid of O) and normal (Matuttis & Luding §2, Fig. 1; docs/design.md §3). Pairs are drawn by
-`strategies_polygons.polygon_pairs`, near-degenerate ones included, and every example is checked
+`dempoly.testing.strategies.polygon_pairs`, near-degenerate ones included, and every example is checked
 against an exact oracle (rational arithmetic on the float vertices, `exact_overlap`) and shapely (GEOS).
 
 Tolerances
@@ -12,7 +12,7 @@ With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
 - *Inherent* (what any backward-stable algorithm attains, and shapely does, see the case details):
   vertices known to ε·s move A by ε·s·L_O and S by ε·s²·L_O/A, the latter large for a sliver of
   width w (ε·s²/w). So |ΔA| <= max(1e-9·A, C·ε·s·L_O) and |ΔS| <= max(1e-9·s, C·ε·s²·L_O/A).
-- *dempoly's own rounding* (`strategies_polygons.OverlapTolerance`): dempoly sums Green's theorem over
+- *dempoly's own rounding* (`dempoly.testing.exact.OverlapTolerance`): dempoly sums Green's theorem over
   one closed contour of O: the pieces of P's edges inside Q (Cyrus–Beck) and, between them, the chains
   of Q's outline that join them. Each crossing X of an edge of P and an edge of Q is computed once, in
   P's clip, and the chain of Q's outline starts or ends at that very point, so the contour has no gap
@@ -39,7 +39,7 @@ With s the pair's size, L_O the perimeter of O, A its area and ε = 2.2e-16:
 
 Accuracy (`clipping.shapely`) is judged by the inherent bound: where dempoly misses it, the example is
 a failure, classified as *edges coincident to within rounding* (within COINCIDENT·ε·s of each other
-over some length, `strategies_polygons.coincident_length`) or *unexplained*.
+over some length, `dempoly.testing.exact.coincident_length`) or *unexplained*.
 
 Where GEOS itself misses the inherent bound against the exact result (it can lose such an overlap
 entirely), the exact result is the reference; how often is recorded. Touching (A = 0 exactly) must
@@ -57,19 +57,18 @@ import numpy as np
 import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from strategies_polygons import (
-    EPS,
-    OverlapTolerance,
-    coincident_length,
-    convex_polygons,
-    exact_area_centroid,
-    exact_overlap,
-    polygon_pairs,
-    size_of,
-)
 
 from dempoly.overlap import CHORD_RTOL, CONCENTRIC_RTOL, overlap, overlap_batch
 from dempoly.pair_overlap import SNAP_ULPS
+from dempoly.testing.exact import (
+    EPS,
+    OverlapTolerance,
+    coincident_length,
+    exact_area_centroid,
+    exact_overlap,
+    size_of,
+)
+from dempoly.testing.strategies import convex_polygons, polygon_pairs
 
 C = 8.0
 RELATIVE = 1e-9

@@ -27,8 +27,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from analytic_collisions import DENSITY, RADIUS, SIDE, Y, simulate_collision  # noqa: E402
-from analytic_contacts import (  # noqa: E402
+
+from dempoly import ContactParams  # noqa: E402
+
+from .analytic_collisions import DENSITY, RADIUS, SIDE, Y, simulate_collision  # noqa: E402
+from .analytic_contacts import (  # noqa: E402
     collide,
     flat_faces,
     polygon_vertex_down,
@@ -37,8 +40,6 @@ from analytic_contacts import (  # noqa: E402
     square_corner,
     square_mass,
 )
-
-from dempoly import ContactParams  # noqa: E402
 
 SPEEDS = {"quick": np.geomspace(1e-3, 1e-1, 5), "full": np.geomspace(1e-3, 1e-1, 13)}
 # Gear6 resolves these undamped collisions to ~1e-6 in t_c at 50 steps per contact (measured; the

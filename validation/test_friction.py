@@ -17,7 +17,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from scenes_friction import (
+from scipy.linalg import eigh
+from scipy.optimize import least_squares
+
+from .scenes_friction import (
     AREA,
     RHO,
     G,
@@ -33,8 +36,6 @@ from scenes_friction import (
     time_unit,
     tip_time,
 )
-from scipy.linalg import eigh
-from scipy.optimize import least_squares
 
 PAPER_Y = 1e7
 WEIGHT = RHO * AREA * 1.0 * G  # N, every body (1 m thick)

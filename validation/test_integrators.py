@@ -35,15 +35,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from analytic_integrators import (  # noqa: E402
-    corner_overlap,
-    damped_oscillator,
-    flat_overlap,
-    gear6_amplification,
-    stability_limit,
-    verlet_amplification,
-    wall_collision,
-)
 from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from dempoly import (  # noqa: E402
@@ -52,10 +43,20 @@ from dempoly import (  # noqa: E402
     Simulation,
     SimulationBlowUp,
     collision_time,
-    regular_polygon,
 )
 from dempoly.integrators import Gear6, Verlet  # noqa: E402
 from dempoly.scene import DT_SAFE_FRACTION, DT_SUGGEST_FRACTION  # noqa: E402
+from dempoly.testing.scenes import agitated_scene  # noqa: E402
+
+from .analytic_integrators import (  # noqa: E402
+    corner_overlap,
+    damped_oscillator,
+    flat_overlap,
+    gear6_amplification,
+    stability_limit,
+    verlet_amplification,
+    wall_collision,
+)
 
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
 LABELS = {"gear6": "Gear6, c0 = 3/16", "gear6-3/20": "Gear6, c0 = 3/20", "verlet": "velocity Verlet"}
@@ -529,31 +530,13 @@ MANY = {
     "quick": {"t_end": 2.0, "n": (10, 20, 40), "reference": 16 * 40, "integrators": ("gear6", "verlet")},
     "full": {"t_end": 4.0, "n": (10, 20, 40, 80, 160), "reference": 16 * 160, "integrators": INTEGRATORS},
 }
-RADIUS_12 = 0.5e-3
+RADIUS_12 = 0.5e-3  # the circumradius of agitated_scene's 12-gons (m)
 
 
-def _twenty_body_scene(mu: float = 0.5, gamma_n: float = GAMMA_PAPER, seed: int = 1) -> Scene:
-    """Twenty 12-gons of 1 mm diameter on a jittered grid in a box, random velocities and spins.
-
-    The recipe of tests/dempoly_test_scenes.agitated_scene(n=20): contacts open and close within a
-    few collision times.
-    """
-    rng = np.random.default_rng(seed)
-    scene = Scene(gravity=(0.0, -9.81), params=ContactParams(mu=mu, gamma_n=gamma_n))
-    scene.add_wall([(-6e-3, -1e-3), (6e-3, -1e-3), (6e-3, 0.0), (-6e-3, 0.0)])
-    scene.add_wall([(-6e-3, 0.0), (-5e-3, 0.0), (-5e-3, 20e-3), (-6e-3, 20e-3)])
-    scene.add_wall([(5e-3, 0.0), (6e-3, 0.0), (6e-3, 20e-3), (5e-3, 20e-3)])
-    per_row = 9
-    for k in range(20):
-        row, col = divmod(k, per_row)
-        x = (col - (per_row - 1) / 2) * 1.04e-3 + rng.uniform(-0.01e-3, 0.01e-3)
-        scene.add_body(
-            regular_polygon(12, RADIUS_12, rng.uniform(0, np.pi / 6)),
-            (x, 0.51e-3 + row * 1.04e-3),
-            velocity=rng.normal(0.0, 0.3, 2),
-            omega=rng.normal(0.0, 100.0),
-        )
-    return scene
+def _twenty_body_scene() -> Scene:
+    """Twenty 12-gons of 1 mm thrown about in a box (`dempoly.testing.scenes.agitated_scene`), with the
+    paper's damping: contacts open and close within a few collision times."""
+    return agitated_scene(n=20, mu=0.5, seed=1, gamma_n=GAMMA_PAPER)
 
 
 @functools.cache

@@ -17,9 +17,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import pymunk_scenes as ps
 import pytest
-from pymunk_scenes import (
+
+from dempoly import Simulation, suggest_dt
+
+from . import pymunk_scenes as ps
+from .pymunk_scenes import (
     column_layout,
     dempoly_stack,
     pile_extent,
@@ -29,7 +32,7 @@ from pymunk_scenes import (
     pyramid_layout,
     run_pymunk,
 )
-from scenes_friction import (
+from .scenes_friction import (
     AREA,
     RHO,
     TURNING,
@@ -45,8 +48,6 @@ from scenes_friction import (
     slide_acceleration,
     time_unit,
 )
-
-from dempoly import Simulation, suggest_dt
 
 S = size()
 T0 = time_unit()

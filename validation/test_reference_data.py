@@ -16,9 +16,10 @@ import json
 import math
 
 import numpy as np
-from reference_data.generate import FILES, HERE, generate
 
 from dempoly import ContactParams, Scene, Simulation, overlap, overlap_batch
+
+from .reference_data.generate import FILES, HERE, generate
 
 ENGINES = ("reference", "numpy")
 

@@ -4,7 +4,7 @@ import json
 
 
 def test_report_records_cases(report, tmp_path):
-    from dempoly_report import Report
+    from dempoly.testing.report import Report
 
     r = Report(tmp_path, "quick")
     with r.case("selfcheck.pass", setup="s", theory="t") as case:

@@ -26,8 +26,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from analytic_collisions import DENSITY, JUMP_ERROR, RADIUS, SIDE, Y, damped_dt, simulate_collision  # noqa: E402
-from analytic_contacts import (  # noqa: E402
+
+from dempoly import ContactParams  # noqa: E402
+
+from .analytic_collisions import DENSITY, JUMP_ERROR, RADIUS, SIDE, Y, damped_dt, simulate_collision  # noqa: E402
+from .analytic_contacts import (  # noqa: E402
     collide,
     damped_linear_oscillator,
     flat_faces,
@@ -36,8 +39,6 @@ from analytic_contacts import (  # noqa: E402
     square_corner,
     square_mass,
 )
-
-from dempoly import ContactParams  # noqa: E402
 
 TOLERANCE = 0.005
 # At most this much of the tolerance goes to the jump error of the integrator (a bound: the measured

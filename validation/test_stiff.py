@@ -948,6 +948,7 @@ def test_stiff_dt(report, mode):
                     or (outcome == "blow-up" and f"step {blown}" in message and "dt" in message)
                 )
             ok &= good
+            # private: the energy guard's reference scale, which sets the threshold this case reports
             threshold = sim.energy_growth * (sim._energy_reference[1] if sim._energy_reference else math.nan)
             rows.append(
                 {

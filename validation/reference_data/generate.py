@@ -4,7 +4,7 @@ Writes three JSON files next to this module (``python validation/reference_data/
 
 - ``overlaps.json``: canonical convex polygon pairs with the overlap area (m²), force point (m) and
   normal of docs/design.md §3, from exact rational arithmetic on the float vertices
-  (`strategies_polygons.exact_overlap`), each number rounded once;
+  (`dempoly.testing.exact.exact_overlap`), each number rounded once;
 - ``forces.json``: two bodies (or a body and a wall) in given states, with the force on j (N), the
   normal force F_n and tangential force ξ (N), and the torques on i and j (N m): the contact law of
   docs/design.md §4 (Matuttis & Luding §2.1–2.2) written out here in closed form, on the exact overlap;
@@ -33,17 +33,14 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-if __package__ in (None, ""):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # validation/, run as a script
-
-from strategies_polygons import exact_area_centroid, exact_overlap  # noqa: E402
+from dempoly.testing.exact import exact_area_centroid, exact_overlap
 
 __all__ = ["HERE", "FILES", "overlap_cases", "force_cases", "collision_cases", "generate", "write"]
 
 HERE = Path(__file__).resolve().parent
 FILES = ("overlaps", "forces", "collisions")
 
-EXACT = "exact rational arithmetic on the float vertices (validation/strategies_polygons.py), rounded once"
+EXACT = "exact rational arithmetic on the float vertices (dempoly/testing/exact.py), rounded once"
 CLOSED_FORM = (
     "closed-form contact law of docs/design.md §4 evaluated on the exact overlap, in double precision"
 )

@@ -1,4 +1,5 @@
-"""The validation report: cases with setup, theory, measurement, tolerance and verdict (see conftest.py)."""
+"""The validation report: cases with setup, theory, measurement, tolerance and verdict (validation/conftest.py
+shows a case; `python -m pytest validation` writes the report)."""
 
 from __future__ import annotations
 
