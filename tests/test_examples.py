@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from dempoly.cli import main
+from dempoly.testing.vtu import read_vtu
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-vtk = pytest.importorskip("vtk")
 iio = pytest.importorskip("imageio.v3")
 
 
@@ -27,13 +27,13 @@ def _run(tmp_path, name, *sets, frames=8):
 
 
 def _check_outputs(out, summary, film):
-    # the .pvd series names one .vtu per frame, and VTK's reader opens the last one with every body
+    # the .pvd series names one .vtu per frame, and the last one reads back (`dempoly.testing.vtu`, from
+    # the VTK format's specification, not meshio) with every body once
     rows = ET.parse(out / "vtk" / "particles.pvd").getroot().find("Collection").findall("DataSet")
     assert len(rows) == len(summary["series"]["time"])
-    reader = vtk.vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(out / "vtk" / rows[-1].get("file")))
-    reader.Update()
-    assert reader.GetOutput().GetNumberOfCells() == summary["n_bodies"]
+    last = read_vtu(out / "vtk" / rows[-1].get("file"))
+    assert len(last.cells) == summary["n_bodies"]
+    assert sorted(last.cell_data["body"]) == list(range(summary["n_bodies"]))
     images = np.stack(list(iio.imiter(out / film)))
     assert images.shape[0] == len(rows) and images[-1].std() > 10
     assert (out / "final.png").stat().st_size > 10_000 and (out / "measures.png").stat().st_size > 10_000

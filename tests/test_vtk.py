@@ -1,7 +1,7 @@
-"""VTK output (dempoly.vtk), read back with VTK's own XML reader (the library ParaView is built on), not with
-meshio, which wrote the files."""
-
-import xml.etree.ElementTree as ET
+"""VTK output (dempoly.vtk), read back with `dempoly.testing.vtu`, a reader written from the VTK XML
+file-format specification (xml.etree, base64, zlib and numpy), not with meshio, which wrote the files;
+and, where VTK's own Python package is installed (the ``test-vtk`` extra), with VTK's XML reader (the
+library ParaView is built on), which must see the same."""
 
 import numpy as np
 import pytest
@@ -9,28 +9,17 @@ import pytest
 from dempoly import Simulation
 from dempoly.stress import particle_stress
 from dempoly.testing.scenes import moving_wall_scene
+from dempoly.testing.vtu import VTK_LINE, VTK_POLYGON, read_pvd, read_vtu
 from dempoly.vtk import VTKWriter
-
-vtk = pytest.importorskip("vtk")
-from vtk.util.numpy_support import vtk_to_numpy  # noqa: E402
 
 
 def _read(path):
-    reader = vtk.vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    grid = reader.GetOutput()
-    cells = grid.GetCellData()
-    data = {cells.GetArrayName(k): vtk_to_numpy(cells.GetArray(k)) for k in range(cells.GetNumberOfArrays())}
-    points = vtk_to_numpy(grid.GetPoints().GetData()) if grid.GetNumberOfPoints() else np.zeros((0, 3))
-    polygons = []
-    for c in range(grid.GetNumberOfCells()):
-        ids = grid.GetCell(c).GetPointIds()
-        polygons.append(points[[ids.GetId(k) for k in range(ids.GetNumberOfIds())], :2])
-    return data, polygons
+    """The cell data, the cells' points and the cell types of a .vtu file (`read_vtu`)."""
+    f = read_vtu(path)
+    return f.cell_data, f.cells, f.types
 
 
-def test_frames_read_back_with_vtk_and_match_the_simulation(tmp_path):
+def test_frames_read_back_and_match_the_simulation(tmp_path):
     sim = Simulation(moving_wall_scene(), 2e-6, engine="numpy")
     writer = VTKWriter(tmp_path / "vtk")
     sim.add_observer(writer, every=100)
@@ -38,11 +27,13 @@ def test_frames_read_back_with_vtk_and_match_the_simulation(tmp_path):
 
     # the .pvd series: two frames per kind, at the simulated times, naming files that exist
     for kind in ("particles", "contacts", "walls"):
-        rows = ET.parse(tmp_path / "vtk" / f"{kind}.pvd").getroot().find("Collection").findall("DataSet")
-        assert [float(r.get("timestep")) for r in rows] == pytest.approx([100 * 2e-6, 200 * 2e-6], rel=1e-12)
-        assert all((tmp_path / "vtk" / r.get("file")).is_file() for r in rows)
+        rows = read_pvd(tmp_path / "vtk" / f"{kind}.pvd")
+        assert [t for t, _ in rows] == pytest.approx([100 * 2e-6, 200 * 2e-6], rel=1e-12)
+        assert [f.name for _, f in rows] == [f"{kind}_00000.vtu", f"{kind}_00001.vtu"]
+        assert all(f.is_file() for _, f in rows)
 
-    data, polygons = _read(tmp_path / "vtk" / "particles_00001.vtu")
+    data, polygons, types = _read(tmp_path / "vtk" / "particles_00001.vtu")
+    assert set(types) == {VTK_POLYGON}
     order = np.argsort(data["body"])
     m = sim.model
     world = m.body_world_vertices(sim.state.q)
@@ -56,20 +47,22 @@ def test_frames_read_back_with_vtk_and_match_the_simulation(tmp_path):
     assert np.array_equal(data["pressure"][order], 0.5 * (stress[:, 0, 0] + stress[:, 1, 1]))
     assert np.any(data["pressure"] > 0)
 
-    cdata, lines = _read(tmp_path / "vtk" / "contacts_00001.vtu")
+    cdata, lines, types = _read(tmp_path / "vtk" / "contacts_00001.vtu")
+    assert set(types) == {VTK_LINE}
     c = sim.contacts()
     assert len(lines) == len(c) > 5
     for key in ("i", "j", "wall", "fn", "ft", "area"):
         assert np.array_equal(cdata[key], getattr(c, key)), key
     assert np.array_equal(cdata["point"][:, :2], c.point)
 
-    wdata, walls = _read(tmp_path / "vtk" / "walls_00001.vtu")
+    wdata, walls, types = _read(tmp_path / "vtk" / "walls_00001.vtu")
+    assert set(types) == {VTK_POLYGON}
     now = sim.wall_vertices()
     for cell, w in enumerate(wdata["wall"]):
         assert np.array_equal(walls[cell], now[w])
     assert list(wdata["moving"][np.argsort(wdata["wall"])]) == [0, 0, 1, 1]
     # the paddle has turned: frame 0's walls differ from frame 1's
-    _, walls0 = _read(tmp_path / "vtk" / "walls_00000.vtu")
+    _, walls0, _ = _read(tmp_path / "vtk" / "walls_00000.vtu")
     assert not np.array_equal(walls0[-1], walls[-1]) or not np.array_equal(walls0[-2], walls[-2])
 
 
@@ -80,28 +73,59 @@ def test_a_saved_state_becomes_a_vtk_frame_from_the_cli(tmp_path, capsys):
     sim.save(tmp_path / "state.npz")
     assert main(["vtk", str(tmp_path / "state.npz")]) == 0
     # a folder of its own beside the state (a run's vtk/ series is never replaced)
-    data, polygons = _read(tmp_path / "state-vtk" / "particles_00000.vtu")
+    data, polygons, _ = _read(tmp_path / "state-vtk" / "particles_00000.vtu")
     assert len(polygons) == len(sim.scene.bodies)
     assert np.array_equal(data["velocity"][np.argsort(data["body"]), :2], sim.state.velocity)
-    _, walls = _read(tmp_path / "state-vtk" / "walls_00000.vtu")
+    _, walls, _ = _read(tmp_path / "state-vtk" / "walls_00000.vtu")
     assert np.array_equal(walls[-1], sim.wall_vertices()[-1])  # the paddle where it had turned to
     assert main(["vtk", str(tmp_path / "missing.npz")]) == 2
     assert "no such state file" in capsys.readouterr().err
 
 
 def test_heap_writes_a_paraview_series(tmp_path):
-    """`dempoly heap ... --vtk EVERY`: the build's frames as a .pvd series that VTK's reader opens."""
-    import vtk as vtklib
-
+    """`dempoly heap ... --vtk EVERY`: the build's frames as a .pvd series of files that exist and read."""
     from dempoly.cli import main
 
     out = tmp_path / "h1"
     assert main(["heap", "h1", "--base", "4", "--vtk", "500", "--out", str(out)]) == 0
-    pvd = out / "vtk" / "particles.pvd"
-    frames = [line for line in pvd.read_text().splitlines() if "<DataSet" in line]
-    assert len(frames) >= 2
-    reader = vtklib.vtkXMLUnstructuredGridReader()
-    first = sorted((out / "vtk").glob("particles*.vtu"))[-1]
-    reader.SetFileName(str(first))
-    reader.Update()
-    assert reader.GetOutput().GetNumberOfCells() == 5  # rows of 4 and 1: every particle, fixed ones too
+    rows = read_pvd(out / "vtk" / "particles.pvd")
+    assert len(rows) >= 2
+    times = [t for t, _ in rows]
+    assert times == sorted(times)
+    data, polygons, types = _read(rows[-1][1])
+    assert len(polygons) == 5  # rows of 4 and 1: every particle, fixed ones too
+    assert set(types) == {VTK_POLYGON} and all(len(p) == 12 for p in polygons)
+    assert sorted(data["body"]) == list(range(5)) and data["fixed"].sum() == 4
+
+
+def test_vtk_reads_what_the_specification_reader_reads(tmp_path):
+    """VTK's own XML reader (ParaView's library; the ``test-vtk`` extra) sees the cells and the cell data
+    that `read_vtu` sees, to the last bit: the tests' reader reads the files as VTK does."""
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    sim = Simulation(moving_wall_scene(), 2e-6, engine="numpy")
+    sim.add_observer(VTKWriter(tmp_path / "vtk"), every=100)
+    sim.run(steps=100)
+    for kind in ("particles", "contacts", "walls"):
+        path = tmp_path / "vtk" / f"{kind}_00000.vtu"
+        reader = vtk.vtkXMLUnstructuredGridReader()
+        reader.SetFileName(str(path))
+        reader.Update()
+        grid = reader.GetOutput()
+        cells = grid.GetCellData()
+        theirs = {
+            cells.GetArrayName(k): vtk_to_numpy(cells.GetArray(k)) for k in range(cells.GetNumberOfArrays())
+        }
+        points = vtk_to_numpy(grid.GetPoints().GetData())
+        shapes = []
+        for c in range(grid.GetNumberOfCells()):
+            ids = grid.GetCell(c).GetPointIds()
+            shapes.append(points[[ids.GetId(k) for k in range(ids.GetNumberOfIds())], :2])
+        data, polygons, types = _read(path)
+        assert sorted(theirs) == sorted(data), kind
+        for name, values in data.items():
+            assert np.array_equal(theirs[name], values), (kind, name)
+        assert len(shapes) == len(polygons)
+        assert all(np.array_equal(a, b) for a, b in zip(shapes, polygons, strict=True)), kind
+        assert [grid.GetCellType(c) for c in range(grid.GetNumberOfCells())] == list(types), kind
