@@ -116,13 +116,22 @@ def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], com
                  for label, get in MEASURES}  # fmt: skip
         rows.append({"group": json.loads(key), "heaps": len(done), "of": len(members), "failed": len(failed),
                      "blew_up": sum("SimulationBlowUp" in (o.error or "") for o in failed),
+                     "unrelaxed": sum(not o.summary.get("relaxation_criterion_reached", True) for o in done),
                      "dt_s": done[0].summary["dt_s"] if done else None, "measures": stats,
+                     "values": {label: [get(o.summary["measures"]) for o in done if "measures" in o.summary]
+                                for label, get in MEASURES},
                      "wall_time_s": [o.summary["wall_time_s"] for o in done]})  # fmt: skip
-    result = {"dempoly_version": __version__, "study": name, "command": command, "groups": rows}
+    bases = sorted({o.params.base for o in outcomes})
+    design = {"impact": IMPACT, "history": HISTORY}.get(name, {})
+    result = {"dempoly_version": __version__, "study": name, "command": command, "design": design,
+              "bases_run": bases, "groups": rows,
+              "complete": all(r["heaps"] + r["failed"] == r["of"] for r in rows)}  # fmt: skip
     if name == "history":
         result["criterion"] = _history_verdict(rows)
     write_json(out / f"{name}.json", result)
-    head = ["kind", "grains", "protocol", "impact (m/s)", "heaps", "blew up", *[m for m, _ in MEASURES]]
+    _group_figure(out / f"{name}.png", name, rows, outcomes)
+    head = ["kind", "grains", "protocol", "impact (m/s)", "heaps", "blew up", "unrelaxed",
+            *[m for m, _ in MEASURES]]  # fmt: skip
     lines = [f"# {title}", "", f"dempoly {__version__}. Run: `{command}`. Each measure: seed mean ± "
              "standard error (n); `dempoly.heaps.measures`.", "", "| " + " | ".join(head) + " |",
              "|" + "---|" * len(head)]  # fmt: skip
@@ -136,13 +145,106 @@ def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], com
             speed,
             f"{r['heaps']} of {r['of']}",
             str(r["blew_up"]),
+            str(r["unrelaxed"]),
         ]
         cells += [_stat(r["measures"][m]) for m, _ in MEASURES]
         lines.append("| " + " | ".join(cells) + " |")
     if name == "history":
         lines += ["", f"**Criterion** (fixed before the runs): {result['criterion']['text']}"]
+    if design and bases != [design["base"]]:
+        lines += ["", f"**Scale.** The design's base is {design['base']}; this run used base "
+                  f"{', '.join(map(str, bases))}, chosen to fit the time of the session that ran it. The "
+                  "same command without `--base` (and with `--resume`) runs the design."]  # fmt: skip
+    build_s = sum(sum(r["wall_time_s"]) for r in rows)
+    lines += ["", f"![the study's measures by group]({name}.png)", "",
+              f"{sum(r['heaps'] for r in rows)} heaps, {build_s / 60:.1f} min of build time (the heaps' wall "
+              "times added up, on the project's shared 2-core machine); each heap's wall time is in "
+              f"`{name}.json`, its summary and profiles in `heaps/<label>/`. *unrelaxed*: heaps that "
+              "ended at the relaxation time cap before the kinetic-energy criterion."]  # fmt: skip
     atomic_write_text(out / f"{name}.md", "\n".join(lines) + "\n")
     return result
+
+
+def _group_name(g: dict) -> str:
+    speed = "" if g["impact_speed_m_s"] is None else f" {g['impact_speed_m_s']:.2f} m/s"
+    return f"{g['kind']} {g['grains']} {g['protocol']}{speed}"
+
+
+def _group_figure(path: Path, name: str, rows: list[dict], outcomes: list[JobOutcome]) -> None:
+    """``<name>.png``: for study c the seed-mean S_zz of each group (band ± 2 s.e.) and each heap's D and
+    a_c; for study b slope, D and ordered fraction against the impact speed, one line per kind and grains.
+    """
+    from dempoly import heap_plots
+
+    plt = heap_plots.plt
+    if name == "impact":
+        labels = ("slope (°)", "D", "ordered fraction", "a_c")
+        fig, axes = plt.subplots(1, len(labels), figsize=(16, 4.2), dpi=120)
+        lines: dict[tuple, list] = {}
+        for r in rows:
+            g = r["group"]
+            lines.setdefault((g["kind"], g["grains"]), []).append(r)
+        for k, ((kind, grains), members) in enumerate(sorted(lines.items())):
+            members = sorted(members, key=lambda r: r["group"]["impact_speed_m_s"] or 0.0)
+            v = [r["group"]["impact_speed_m_s"] for r in members]
+            for ax, label in zip(axes, labels, strict=True):
+                m = [r["measures"][label]["mean"] for r in members]
+                e = [
+                    2 * r["measures"][label]["sem"] if r["measures"][label]["n"] > 1 else 0.0 for r in members
+                ]
+                ax.errorbar(v, m, yerr=e, fmt="-o" if kind == "h2" else "--s", ms=4, capsize=3, color=f"C{k}",
+                            label=f"{kind} {grains}")  # fmt: skip
+        for ax, label in zip(axes, labels, strict=True):
+            ax.set_xlabel("impact speed (m/s)")
+            ax.set_ylabel(label)
+            ax.set_title(f"{label}: seed mean ± 2 s.e.", fontsize=9)
+        axes[0].legend(fontsize=7)
+    else:
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=120)
+        for k, r in enumerate(rows):
+            colour = f"C{k}"
+            members = [
+                o for o in outcomes if o.ok and json.dumps(o.params.protocol_key) == json.dumps(r["group"])
+            ]
+            profiles = [load_record(o.folder).profile() for o in members]
+            if profiles:
+                try:
+                    averaged = heap_plots.average_profiles(profiles)
+                except ValueError:  # heaps of one group with different bins: no mean profile to draw
+                    averaged = None
+                if averaged is not None:
+                    x, mean, sem = averaged["x"] * 1e3, averaged["S_zz"]["mean"], averaged["S_zz"]["sem"]
+                    axes[0].plot(
+                        x,
+                        mean,
+                        "-o",
+                        ms=3,
+                        color=colour,
+                        label=f"{_group_name(r['group'])} ({len(profiles)})",
+                    )
+                    axes[0].fill_between(x, mean - 2 * sem, mean + 2 * sem, color=colour, alpha=0.2, lw=0)
+            for ax, label in zip(axes[1:], ("D", "a_c"), strict=True):
+                values = r["values"][label]
+                ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values, ".",
+                        color=colour, alpha=0.6)  # fmt: skip
+                s = r["measures"][label]
+                if s["n"] > 1:
+                    lo, hi = s["ci95"]
+                    ax.errorbar([k + 0.3], [s["mean"]], yerr=[[s["mean"] - lo], [hi - s["mean"]]], fmt="s",
+                                color=colour, capsize=4)  # fmt: skip
+        axes[0].set_xlabel("x (mm)")
+        axes[0].set_ylabel("S_zz (Pa, compression > 0)")
+        axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
+        axes[0].legend(fontsize=7)
+        titles = ("dip D (of the peak)", "contact-normal anisotropy a_c")
+        for ax, label in zip(axes[1:], titles, strict=True):
+            ax.set_xticks(
+                range(len(rows)), [_group_name(r["group"]).replace(" ", "\n", 2) for r in rows], fontsize=7
+            )
+            ax.set_ylabel(label)
+            ax.set_title(f"{label}:\neach heap (dots), mean with 95 % interval (squares)", fontsize=9)
+    fig.tight_layout()
+    heap_plots.save(fig, path)
 
 
 def _speed(v) -> str:
