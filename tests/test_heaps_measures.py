@@ -95,3 +95,30 @@ def test_study_a_verdict_and_the_folded_seed_mean_dip():
     # seeds that all have the same profile: every resample is that profile, the interval collapses
     same = studies.bootstrap_dip(np.tile(volcano, (5, 1)), resamples=50)
     assert same["D"] == pytest.approx(0.3) and same["ci95"] == pytest.approx([0.3, 0.3])
+
+
+def test_study_c_criterion_needs_both_a_dip_difference_and_more_anisotropy():
+    from dempoly.heaps import studies
+
+    # the private rule is the thing under test: study c's page states its verdict through it
+    def row(protocol, d_mean, d_sem, a_c, n=16):
+        stat = {"mean": d_mean, "sem": d_sem, "n": n}
+        return {
+            "group": {"protocol": protocol},
+            "measures": {"D": stat, "a_c": {"mean": a_c, "sem": 0.0, "n": n}},
+        }
+
+    k = studies.CRITERIA["history"]["dip_difference_in_se"]
+    se = 0.03 * 2**0.5  # combined standard error of two groups with s.e. 0.03 each
+    above = studies._history_verdict(
+        [row("point", 0.1 + 1.01 * k * se, 0.03, 0.3), row("rain", 0.1, 0.03, 0.2)]
+    )
+    assert above["holds"] and above["combined_se"] == pytest.approx(se)
+    below = studies._history_verdict(
+        [row("point", 0.1 + 0.99 * k * se, 0.03, 0.3), row("rain", 0.1, 0.03, 0.2)]
+    )
+    assert not below["holds"]
+    isotropic = studies._history_verdict([row("point", 0.5, 0.01, 0.2), row("rain", 0.1, 0.01, 0.3)])
+    assert not isotropic["holds"]  # a dip difference without more anisotropy for the point source
+    one_each = studies._history_verdict([row("point", 0.5, 0.01, 0.3, n=1), row("rain", 0.1, 0.01, 0.2, n=1)])
+    assert one_each["holds"] is None
