@@ -78,6 +78,13 @@ def _copy_in() -> None:
     if paper.exists():
         shutil.rmtree(paper)
     shutil.copytree(ROOT / "validation" / "paper", paper, ignore=shutil.ignore_patterns("heaps", "*.json"))
+    # the studies of what builds a dip (issue 19), their pages and figures
+    studies = GENERATED / "studies"
+    if studies.exists():
+        shutil.rmtree(studies)
+    shutil.copytree(
+        ROOT / "validation" / "studies", studies, ignore=shutil.ignore_patterns("heaps", "*.json")
+    )
     _notebooks()
     # the gallery and the scene-file reference, written from the example scenes and the parser
     sys.path.insert(0, str(DOCS / "_ext"))
