@@ -122,3 +122,16 @@ def test_study_c_criterion_needs_both_a_dip_difference_and_more_anisotropy():
     assert not isotropic["holds"]  # a dip difference without more anisotropy for the point source
     one_each = studies._history_verdict([row("point", 0.5, 0.01, 0.3, n=1), row("rain", 0.1, 0.01, 0.2, n=1)])
     assert one_each["holds"] is None
+
+
+def test_the_protocol_map_rule_picks_most_statements_then_the_lower_speed_then_the_first_grains():
+    from dempoly.heaps import studies
+
+    def row(grains, speed, count, h2=2, h3=2):
+        return {"grains": grains, "impact_speed_m_s": speed, "count": count, "h2": h2, "h3": h3}
+
+    g1, g2, g3 = studies.IMPACT["grains"]
+    rows = [row(g1, 0.42, 4), row(g2, 0.88, 5), row(g3, 0.42, 5), row(g1, 1.38, 6, h3=1)]
+    assert studies.choose_protocol(rows) == row(g3, 0.42, 5)  # 6 of 7 has one h3 heap: not eligible
+    assert studies.choose_protocol([row(g3, 0.88, 5), row(g2, 0.88, 5)]) == row(g2, 0.88, 5)
+    assert studies.choose_protocol([row(g1, 0.42, 7, h2=1)]) is None

@@ -27,10 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from dempoly._version import __version__
+from dempoly.errors import InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, run_jobs
 from dempoly.heaps.measures import dip, seed_statistics
 from dempoly.heaps.output import write_json
-from dempoly.heaps.paper import recorded_outcomes
+from dempoly.heaps.paper import H1_FRICTION, recorded_outcomes, statements
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load_record
 from dempoly.io import atomic_write_text
@@ -63,6 +64,15 @@ IMPACT = {"base": 50, "seeds": 8, "seed": 23, "speeds": (0.42, 0.88, 1.38), "kin
 HISTORY = {"base": 50, "seeds": 16, "seed": 29, "mu": 0.6}
 CRITERIA["history"] = {"dip_difference_in_se": 2.0}  # D(point) − D(rain) > 2 combined s.e.: a dip
 
+# Item 7: the protocol map (which of the paper's seven statements hold for each grain set and impact
+# speed of study b, judged by `dempoly.heaps.paper.statements` with its criteria against h1 built at the
+# same base) and the rule that picks the protocol to confirm at base 100 with new seeds, written down
+# before any confirmation run.
+MAP_RULE = (
+    "the (grains, impact speed) group of study b with the most statements holding; ties go to the lower "
+    "impact speed, then to the grain set listed first in IMPACT['grains']; only groups with at least two "
+    "heaps each of h2 and h3 take part"
+)
 STUDIES_DIR = Path("validation/studies")
 BUILD_COMMAND = "nice -n 10 python -m dempoly.heaps.studies disorder --workers 1 --resume"
 
@@ -163,6 +173,81 @@ def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], com
               "ended at the relaxation time cap before the kinetic-energy criterion."]  # fmt: skip
     atomic_write_text(out / f"{name}.md", "\n".join(lines) + "\n")
     return result
+
+
+def h1_reference_jobs(base: int) -> list[HeapParams]:
+    """h1 at the paper's three μ at ``base``, relaxed as `dempoly.heaps.paper.jobs` relaxes them: the
+    reference the protocol map judges study b's heaps against."""
+    return [HeapParams(kind="h1", base=base, mu=mu, relaxer="fire" if mu == 0 else "dynamic")
+            for mu in H1_FRICTION]  # fmt: skip
+
+
+def choose_protocol(rows: list[dict]) -> dict | None:
+    """The row `MAP_RULE` picks from the protocol map's rows (each with ``grains``, ``impact_speed_m_s``
+    in m/s, ``h2`` and ``h3`` heap counts and ``count``, the statements holding), or None."""
+    order = {g: k for k, g in enumerate(IMPACT["grains"])}
+    eligible = [r for r in rows if r["h2"] >= 2 and r["h3"] >= 2]
+    last = len(order)
+    return min(eligible, key=lambda r: (-r["count"], r["impact_speed_m_s"], order.get(r["grains"], last)),
+               default=None)  # fmt: skip
+
+
+def protocol_map(out: Path, outcomes: list[JobOutcome], h1_outcomes: list[JobOutcome], command: str) -> dict:
+    """``protocol_map.md`` and ``protocol_map.json`` in ``out``: for each (grains, impact speed) group of
+    study b, the paper's seven statements (`dempoly.heaps.paper.statements`) judged on its h2 and h3
+    heaps against h1 at the same base, and the group `MAP_RULE` picks."""
+    h1 = {o.params.mu: load_record(o.folder) for o in h1_outcomes if o.ok}
+    if 0.0 not in h1:
+        raise InvalidParameterError(f"the protocol map needs h1 at μ = 0 at the study's base in {out}")
+    groups: dict[tuple, dict[str, list]] = {}
+    for o in outcomes:
+        if o.ok and o.params.kind in ("h2", "h3"):
+            key = (o.params.grains, o.params.protocol_key["impact_speed_m_s"])
+            groups.setdefault(key, {"h2": [], "h3": []})[o.params.kind].append(load_record(o.folder))
+    rows = []
+    for (grains, speed), heaps in groups.items():
+        found = statements(h1, heaps["h2"], heaps["h3"])
+        rows.append({"grains": grains, "impact_speed_m_s": speed, "h2": len(heaps["h2"]),
+                     "h3": len(heaps["h3"]), "holds": [s["holds"] for s in found],
+                     "count": sum(s["holds"] is True for s in found),
+                     "measured": [s["measured"] for s in found]})  # fmt: skip
+    order = {g: k for k, g in enumerate(IMPACT["grains"])}
+    rows.sort(key=lambda r: (order.get(r["grains"], len(order)), r["impact_speed_m_s"]))
+    chosen = choose_protocol(rows)
+    base = sorted({o.params.base for o in outcomes})
+    picked = None if chosen is None else {k: chosen[k] for k in ("grains", "impact_speed_m_s")}
+    data = {"dempoly_version": __version__, "command": command, "bases": base, "rule": MAP_RULE,
+            "criteria": "dempoly.heaps.paper.CRITERIA", "rows": rows, "chosen": picked}  # fmt: skip
+    write_json(out / "protocol_map.json", data)
+    short = ["h1 slope 30°", "h1 μ-independent", "h2, h3 flatter", "S_zz similar", "no dip", "φ similar",
+             "h3 not triangular"]  # fmt: skip
+    mark = {True: "yes", False: "**no**", None: "—"}
+    bases = ", ".join(map(str, base))
+    lines = [
+        f"# Protocol map: the paper's statements by grain set and impact speed (base {bases})",
+        "",
+        f"dempoly {__version__}. Run: `{command}`. Each group's h2 and h3 heaps of study b (`impact.md`), "
+        "judged by `dempoly.heaps.paper.statements` with the paper page's criteria "
+        "(`dempoly.heaps.paper.CRITERIA`, fixed before the paper's runs) against h1 at the same base "
+        "and the paper's three μ. The first two statements are h1's alone and the same in every row.",
+        "",
+        "| grains | impact (m/s) | h2 | h3 | " + " | ".join(short) + " | statements holding |",
+        "|" + "---|" * (len(short) + 5),
+    ]
+    for r in rows:
+        cells = [r["grains"], _speed(r["impact_speed_m_s"]), str(r["h2"]), str(r["h3"])]
+        cells += [mark[h] for h in r["holds"]] + [f"{r['count']} of {len(r['holds'])}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    if chosen is None:
+        pick = "nothing yet: no group has two heaps each of h2 and h3"
+    else:
+        pick = (f"**{chosen['grains']} at {chosen['impact_speed_m_s']:.2f} m/s** ({chosen['count']} of "
+                f"{len(chosen['holds'])} statements)")  # fmt: skip
+    lines += ["", "**The rule** (written in `dempoly.heaps.studies.MAP_RULE` before any confirmation run): "
+              f"{MAP_RULE}. It picks {pick}. The confirmation — that protocol rebuilt at base 100 with at "
+              "least 8 new seeds (streams the map did not use) — is a separate run and page."]  # fmt: skip
+    atomic_write_text(out / "protocol_map.md", "\n".join(lines) + "\n")
+    return data
 
 
 def _group_name(g: dict) -> str:
@@ -465,7 +550,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m dempoly.heaps.studies", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("study", choices=["disorder", "impact", "history"])
+    parser.add_argument(
+        "study",
+        choices=["disorder", "impact", "history", "map"],
+        help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
+        "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol)",
+    )
     parser.add_argument("--out", default=None, help="folder (default validation/studies/<study>)")
     parser.add_argument("--seeds", type=int, default=None, help="default: the study's design")
     parser.add_argument("--base", type=int, default=None, help="default: the study's design")
@@ -475,9 +565,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--page-only", action="store_true")
     args = parser.parse_args(argv)
-    out = Path(args.out or STUDIES_DIR / args.study)
-    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY}[args.study]
+    out = Path(args.out or STUDIES_DIR / ("impact" if args.study == "map" else args.study))
+    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY, "map": IMPACT}[args.study]
     seeds, base = args.seeds or design["seeds"], args.base or design["base"]
+    if args.study == "map":
+        h1_jobs = h1_reference_jobs(base)
+        if args.page_only:
+            h1_outcomes = recorded_outcomes(h1_jobs, out / "h1-reference")
+        else:
+            h1_outcomes = run_jobs(
+                h1_jobs, out / "h1-reference", workers=args.workers, figures=False, resume=args.resume
+            )
+        outcomes = recorded_outcomes(impact_jobs(seeds, base), out / "heaps")
+        protocol_map(out, outcomes, h1_outcomes, shlex.join(["python", "-m", "dempoly.heaps.studies",
+                     *(argv if argv is not None else sys.argv[1:])]))  # fmt: skip
+        print(f"page: {(out / 'protocol_map.md').resolve()}")
+        return 0
     if args.study == "disorder":
         jobs = disorder_jobs(seeds, base)
     else:
