@@ -135,6 +135,7 @@ exclude_patterns = [
     "_generated/benchmarks_summary.md",  # included by benchmarks.md
     "_generated/cli.md",  # included by cli.md
     "_ext",
+    "_inventories",  # the intersphinx inventories and their provenance
 ]
 
 # -- API reference ---------------------------------------------------------------------------------------
@@ -155,23 +156,30 @@ autodoc_type_aliases = {"ArrayLike": "numpy.typing.ArrayLike", "NDArray": "numpy
 autodoc_preserve_defaults = True
 
 # -- intersphinx -----------------------------------------------------------------------------------------
-# The build runs offline, and none of numpy, scipy, shapely or matplotlib ships its objects.inv in the
-# wheel. An inventory is used when it is present in docs/_inventories/NAME.inv (a copy of the project's
-# objects.inv), or fetched from the project's site when DEMPOLY_DOCS_ONLINE=1; otherwise the names
-# stay plain code, and a missing inventory is no warning (so no -W failure).
-_INTERSPHINX = {
-    "python": "https://docs.python.org/3",
-    "numpy": "https://numpy.org/doc/stable",
-    "scipy": "https://docs.scipy.org/doc/scipy",
-    "shapely": "https://shapely.readthedocs.io/en/stable",
-    "matplotlib": "https://matplotlib.org/stable",
+# The build runs offline and none of numpy, scipy, shapely or matplotlib ships its objects.inv in the
+# wheel, so the inventories are committed in docs/_inventories/ (docs/_inventories/README.md says where
+# each copy comes from: the projects' own published builds, not made here). Each links to the version
+# its inventory was built for. A project without an inventory there (matplotlib, shapely: no copy of
+# their published objects.inv could be had offline) keeps its names as plain code, and a missing
+# inventory is no warning (so no -W failure); DEMPOLY_DOCS_ONLINE=1 fetches every project's current
+# inventory from its site instead.
+_INTERSPHINX = {  # name: (site of the committed inventory's version, site of the current version)
+    "python": ("https://docs.python.org/3.11", "https://docs.python.org/3"),
+    "numpy": ("https://numpy.org/doc/2.4", "https://numpy.org/doc/stable"),
+    "scipy": ("https://docs.scipy.org/doc/scipy-1.10.1", "https://docs.scipy.org/doc/scipy"),
+    "shapely": (None, "https://shapely.readthedocs.io/en/stable"),
+    "matplotlib": (None, "https://matplotlib.org/stable"),
 }
+INVENTORIES = DOCS / "_inventories"
 _ONLINE = os.environ.get("DEMPOLY_DOCS_ONLINE") == "1"
-intersphinx_mapping = {
-    name: (url, str(DOCS / "_inventories" / f"{name}.inv") if not _ONLINE else None)
-    for name, url in _INTERSPHINX.items()
-    if _ONLINE or (DOCS / "_inventories" / f"{name}.inv").exists()
-}
+if _ONLINE:
+    intersphinx_mapping = {name: (current, None) for name, (_, current) in _INTERSPHINX.items()}
+else:
+    intersphinx_mapping = {
+        name: (pinned, str(INVENTORIES / f"{name}.inv"))
+        for name, (pinned, _) in _INTERSPHINX.items()
+        if pinned is not None and (INVENTORIES / f"{name}.inv").exists()
+    }
 
 
 def _plain_bars(app, what, name, obj, options, lines) -> None:
@@ -239,6 +247,9 @@ def _name_or_code(name, rawtext, text, lineno, inliner, options=None, content=No
 
 
 def setup(app) -> None:
+    import api_tables  # docs/_ext (on the path since _copy_in)
+
+    api_tables.install()  # summaries not cut at "Fig."; dempoly.overlap the module, not the function
     app.add_role("name-or-code", _name_or_code)
     app.connect("autodoc-process-docstring", _plain_bars)
     app.connect("missing-reference", _public_name)

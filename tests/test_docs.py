@@ -162,3 +162,87 @@ def test_the_scene_reference_lists_every_key_with_a_unit(tmp_path):
             entries = value if isinstance(value, list) else [value] if isinstance(value, dict) else []
             for entry in entries:
                 assert set(entry) <= listed, (example.name, table, set(entry) - listed)
+
+
+def documented_objects() -> list[tuple[str, object]]:
+    """Every public module and the classes, functions, methods and properties each defines: what the
+    API pages' autosummary tables list."""
+    import inspect
+
+    found = []
+    for name in public_modules():
+        module = importlib.import_module(name)
+        found.append((name, module))
+        for attr, obj in vars(module).items():
+            if attr.startswith("_") or getattr(obj, "__module__", None) != name:
+                continue
+            if inspect.isclass(obj) or inspect.isfunction(obj):
+                found.append((f"{name}.{attr}", obj))
+            if inspect.isclass(obj):
+                for member, value in vars(obj).items():
+                    documented = inspect.isfunction(value) or isinstance(value, property)
+                    if documented and not member.startswith("_"):
+                        found.append((f"{name}.{attr}.{member}", value))
+    return found
+
+
+def test_api_summaries_are_not_cut_at_an_abbreviation():
+    """autosummary's one-line summary is the docstring's first sentence; without docs/_ext/api_tables.py
+    the sentence splitter ends it at "Fig." ("... (Matuttis & Luding §2, Fig.")."""
+    import inspect
+
+    import api_tables
+    from docutils.frontend import get_default_settings
+    from docutils.parsers.rst import Parser
+    from sphinx.ext import autosummary
+
+    api_tables.install()
+    settings = get_default_settings(Parser)
+    cut = []
+    for name, obj in documented_objects():
+        doc = inspect.getdoc(obj) or ""
+        summary = autosummary.extract_summary(doc.splitlines(), settings)
+        first = " ".join(doc.split("\n\n")[0].split())
+        if summary.endswith(api_tables.ABBREVIATIONS) and len(summary) < len(first):
+            cut.append((name, summary))
+    assert len(documented_objects()) > 300  # the walk found the package
+    assert not cut, f"summaries cut at an abbreviation: {cut}"
+
+
+def test_every_api_page_name_resolves_to_its_module():
+    """``dempoly.overlap`` and ``dempoly.heaps.build`` are modules and functions; autosummary must
+    document the modules (their members, their [source] anchors), as docs/_ext/api_tables.py makes it."""
+    import api_tables
+    from sphinx.ext import autosummary
+
+    api_tables.install()
+    listed = re.findall(r"^   (dempoly[\w.]*)$", (DOCS / "api.md").read_text(), flags=re.M)
+    assert "dempoly.overlap" in listed and "dempoly.heaps.build" in listed
+    for name in listed:
+        _, obj, _, _ = autosummary.import_by_name(name)
+        assert getattr(obj, "__name__", None) == name and hasattr(obj, "__file__"), (name, obj)
+
+
+def test_the_report_keeps_formulas_as_math():
+    """A case writes a formula as $...$ (the report's page renders it with MathJax): the writer leaves it
+    as it is, and escapes emphasis characters only outside it."""
+    from dempoly_report import inline
+
+    text = inline(r"bound $C \varepsilon \kappa_A$, $|x|_*$ and a_b*c")
+    assert r"$C \varepsilon \kappa_A$" in text and "$|x|_*$" in text
+    assert "a\\_b\\*c" in text
+
+
+def test_validation_texts_write_products_as_math():
+    """No ASCII product (``eps*s``) left in the validation cases' texts: the report showed them as plain
+    text with escaped stars; formulas are $...$ math."""
+    import ast
+
+    found = []
+    for path in sorted((ROOT / "validation").glob("test_*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                prose = re.sub(r"\$[^$]*\$", "", node.value)
+                if re.search(r"[A-Za-z0-9)]\*[A-Za-z0-9(]", prose) and " " in prose:
+                    found.append((path.name, node.lineno, node.value[:80]))
+    assert not found, found
