@@ -250,8 +250,10 @@ def fmt(value, tolerance=None, limit: int = 8) -> str:
 
 
 def _escape(text: str, chars: str) -> str:
-    """Backslash-escape ``chars`` outside code spans (inside one a backslash would show)."""
-    parts = re.split(r"(`[^`]*`)", text)
+    """Backslash-escape ``chars`` outside code spans and math (inside either a backslash would show or
+    break the formula). A case writes a formula as ``$...$`` (LaTeX, as MyST renders it): its ``*``,
+    ``_`` and ``|`` stay as they are."""
+    parts = re.split(r"(`[^`]*`|\$[^$\s][^$]*\$)", text)
     for k in range(0, len(parts), 2):
         for char in "\\" + chars:
             parts[k] = parts[k].replace(char, "\\" + char)

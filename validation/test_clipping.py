@@ -442,16 +442,20 @@ def test_clipping_single_pairs(report, mode):
         "points": "the points where P's outline enters or leaves Q lie on both outlines",
     }
     why = {
-        "shapely": "inherent bound: vertices known to eps*s move A by eps*s*L_O and S by eps*s^2*L_O/A "
-        "(a sliver's centroid is ill-conditioned); C = 8; see the module docstring",
-        "symmetry": "twice dempoly's rounding bound C*eps*kappa_A, kappa_A = s*L_O (module docstring); "
-        "normals: chord bound / |c|",
-        "bounds": "dempoly's rounding bound C*eps*kappa_A above min(area)",
-        "invariance": "both runs' rounding bounds plus the input rounding delta = 4 eps |x| propagated",
-        "normal": "chord bound C*eps*s*(n_O + sum 1/sin theta) / |c|; fallback: C*eps*s*n / centroid gap "
-        "(shoelace centroids of n-gons)",
-        "points": "distance to each outline <= C*eps*s: the clip parameter's error moves a point along the "
-        "line, not off it; where edges are coincident to within rounding, <= the shared distance (2 snap)",
+        # formulas as $...$ (LaTeX): the report renders them as math
+        "shapely": r"inherent bound: vertices known to $\varepsilon s$ move $A$ by $\varepsilon s L_O$ "
+        r"and $S$ by $\varepsilon s^2 L_O / A$ (a sliver's centroid is ill-conditioned); $C = 8$; see "
+        "the module docstring",
+        "symmetry": r"twice dempoly's rounding bound $C \varepsilon \kappa_A$, $\kappa_A = s L_O$ (module "
+        r"docstring); normals: chord bound $/\,|c|$",
+        "bounds": r"dempoly's rounding bound $C \varepsilon \kappa_A$ above $\min(\mathrm{area})$",
+        "invariance": r"both runs' rounding bounds plus the input rounding $\delta = 4 \varepsilon |x|$ "
+        "propagated",
+        "normal": r"chord bound $C \varepsilon s \, (n_O + \sum 1/\sin\theta) / |c|$; fallback: "
+        r"$C \varepsilon s n$ / centroid gap (shoelace centroids of $n$-gons)",
+        "points": r"distance to each outline $\le C \varepsilon s$: the clip parameter's error moves a point "
+        r"along the line, not off it; where edges are coincident to within rounding, $\le$ the shared "
+        "distance (2 snap)",
     }
     theory = {
         "shapely": "A = area(P ∩ Q), S = centroid(P ∩ Q): the exact values, which shapely (GEOS) computes "
@@ -572,8 +576,9 @@ def test_clipping_self_overlap(report, mode):
             tolerance=1.0,
             passed=prop.passed,
             details={
-                "why": "inherent bound C*eps*s*L_P (area) and C*eps*s^2*L_P/A (centroid), C = 8; vertices "
-                "within the 1e-12*size merge distance of overlap()",
+                "why": r"inherent bound $C \varepsilon s L_P$ (area) and $C \varepsilon s^2 L_P / A$ "
+                r"(centroid), $C = 8$; vertices within the $10^{-12} \times$ size merge distance of "
+                "overlap()",
                 "vertex_counts": {str(k): v for k, v in sorted(kinds.items())},
                 **prop.summary(),
             },
@@ -713,8 +718,9 @@ def test_clipping_coincident_edges(report, mode):
         setup="(a) two 1 mm squares stacked with flush sides, pressed together by 1 µm, the pair turned by "
         "phi in (0, pi/2); (b) a square and its copy turned by theta = 1e-2..1e-16 rad about a point of "
         "an edge. Overlap area against the exact rational result; shapely for comparison.",
-        theory="the overlap area is well conditioned in both (vertices known to eps*s move it by "
-        "eps*s*L_O): the inherent bound max(1e-9 A, C eps s L_O) holds for any backward-stable clipper",
+        theory=r"the overlap area is well conditioned in both (vertices known to $\varepsilon s$ move it "
+        r"by $\varepsilon s L_O$): the inherent bound $\max(10^{-9} A, \, C \varepsilon s L_O)$ holds for "
+        "any backward-stable clipper",
     ) as case:
         worst = max(r["dempoly_relative_error"] / r["inherent_bound_relative"] for r in table)
         fig = _coincident_figure(table)
@@ -724,8 +730,9 @@ def test_clipping_coincident_edges(report, mode):
             tolerance=1.0,
             passed=failures == 0,
             details={
-                "why": "inherent bound, as in clipping.shapely; dempoly's own rounding bound C*eps*kappa_A "
-                "(kappa_A = s*L_O: each crossing computed once) is listed per row for (b)",
+                "why": r"inherent bound, as in clipping.shapely; dempoly's own rounding bound "
+                r"$C \varepsilon \kappa_A$ ($\kappa_A = s L_O$: each crossing computed once) is listed per "
+                "row for (b)",
                 "failures": failures,
                 "failures_by_sweep": dict(Counter(r["sweep"] for r in table if r["failed"])),
                 "worst_relative_error_by_sweep": {

@@ -130,10 +130,11 @@ def _why(laws: list[dict]) -> str:
     worst_count = max(law["max_rel_err_counting_steps"] for law in laws)
     ode = ", ".join(f"{law['exponent_ode']:+.4f}" for law in laws)
     return (
-        f"±{EXPONENT_TOLERANCE} on the exponent and {DURATION_TOLERANCE:.1%} on each t_c are the issue's. "
-        f"The model's own law has exponent {ode} over the window (ODE), inside the ±{EXPONENT_TOLERANCE}; "
-        f"halving dt changes t_c by at most {worst_dt:.1e} (discretization far below the tolerance); "
-        f"counting whole steps instead of interpolating the gap would err by up to {worst_count:.1e}."
+        f"$\\pm {EXPONENT_TOLERANCE}$ on the exponent and {DURATION_TOLERANCE:.1%} on each $t_c$ are the "
+        f"issue's. The model's own law has exponent {ode} over the window (ODE), inside the "
+        f"$\\pm {EXPONENT_TOLERANCE}$; halving $\\Delta t$ changes $t_c$ by at most {worst_dt:.1e} "
+        f"(discretization far below the tolerance); counting whole steps instead of interpolating the gap "
+        f"would err by up to {worst_count:.1e}."
     )
 
 

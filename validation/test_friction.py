@@ -78,9 +78,9 @@ def test_stick(report, mode):
             passed=bool(np.max(np.abs(dx)) < bound and creep < bound),
             details={
                 "why": (
-                    "bound 1e-3 s = 1 µm: 20× the spring's elastic travel W/(k_t Y), and "
+                    "bound $10^{-3} s$ = 1 µm: 20× the spring's elastic travel $W/(k_t Y)$, and "
                     f"1/{sliding / bound:.0f} of what the same body would slide in the same time 3° above "
-                    "atan μ"
+                    "$\\arctan \\mu$"
                 ),
                 "max_displacement_m": float(np.max(np.abs(dx))),
                 "range_in_second_half_m": creep,
@@ -231,10 +231,11 @@ def test_tip(report, mode, n):
             passed=bool(stays and tips),
             details={
                 "why": (
-                    "a rigid body reaches its balance point after turning π/n − θ about its vertex; the "
-                    "bound on the below run's turn is half of that. Released without its lean, a body that "
-                    "stays rocks about the equilibrium lean (the expected value), slowly near θ_c; one that "
-                    "tips turns past π/n, and the below run lasts as long as the above one needed to"
+                    "a rigid body reaches its balance point after turning $\\pi/n - \\theta$ about its "
+                    "vertex; the bound on the below run's turn is half of that. Released without its lean, "
+                    "a body that stays rocks about the equilibrium lean (the expected value), slowly near "
+                    "$\\theta_c$; one that tips turns past $\\pi/n$, and the below run lasts as long as the "
+                    "above one needed to"
                 ),
                 "runs": {k: {kk: vv for kk, vv in v.items() if kk != "trace"} for k, v in runs.items()},
                 "pi_over_n_deg": math.degrees(edge),
@@ -335,7 +336,8 @@ def test_tipping_angle_stiffness(report, mode):
             details={
                 "why": (
                     "the scaling is asymptotic (the triangle's length and the lean change l and the lever "
-                    "arm at the next order) and θ_c is resolved to 0.02°: 10 % on the ratio per decade"
+                    "arm at the next order) and $\\theta_c$ is resolved to 0.02°: 10 % on the ratio per "
+                    "decade"
                 ),
                 "Y": Ys,
                 "shortfall_deg": table,
@@ -468,8 +470,9 @@ def test_tangential_spring(report, mode):
                 "why": (
                     "the frequency error is the time step's: locked it is "
                     f"{fits['locked']['omega'] / w_locked - 1:.2e} at suggest_dt and "
-                    f"{fits['locked_dt/2']['omega'] / w_locked - 1:.2e} at dt/2, second order in ω dt; the "
-                    f"fast free mode has ω dt = {w_free[1] * traces['free']['dt']:.3f}, twice the locked "
+                    f"{fits['locked_dt/2']['omega'] / w_locked - 1:.2e} at $\\Delta t/2$, second order in "
+                    f"$\\omega \\Delta t$; the fast free mode has "
+                    f"$\\omega \\Delta t = {w_free[1] * traces['free']['dt']:.3f}$, twice the locked "
                     "one, so about 4× its error: 1e-3 leaves a factor ~4 above that. A fit residual above 1 "
                     "% of the signal would mean a missing mode"
                 ),
@@ -538,8 +541,8 @@ def test_tangential_spring(report, mode):
             details={
                 "why": (
                     "the dashpot picture is the first-order term of the spring's discretisation; the next "
-                    "term is smaller by ω dt, which is the tolerance on each relative error (order: locked, "
-                    "locked at dt/2, free slow mode, free fast mode)"
+                    "term is smaller by $\\omega \\Delta t$, which is the tolerance on each relative error "
+                    "(order: locked, locked at $\\Delta t/2$, free slow mode, free fast mode)"
                 ),
                 "relative_errors": errors,
                 "damping_ratio_zeta_locked": fits["locked"]["decay_per_s"] / w_locked,

@@ -146,9 +146,9 @@ def test_h1_symmetry_and_no_central_minimum(report, mode, heaps):
             passed=all(v <= tolerance for v in asymmetry.values())
             and all(v <= tolerance for v in dips.values()),
             details={
-                "why": "the h1 fluctuation: largest difference of S_zz or S_xz between the μ = 0 heap and "
-                "its copy started up to 1 nm off the lattice, relative to the peak S_zz (at least 1e-6: "
-                "rounding)",
+                "why": r"the h1 fluctuation: largest difference of $S_{zz}$ or $S_{xz}$ between the "
+                r"$\mu = 0$ heap and its copy started up to 1 nm off the lattice, relative to the peak "
+                r"$S_{zz}$ (at least $10^{-6}$: rounding)",
                 "peak_S_zz_Pa": peak,
                 "jittered_copy_differs_S_zz_Pa": d_zz,
                 "jittered_copy_differs_S_xz_Pa": d_xz,
@@ -322,8 +322,9 @@ def test_random_heaps_symmetric_after_averaging(report, mode, heaps):
             tolerance=2.0,
             passed=all(r <= 2.0 for r in ratios),
             details={
-                "why": "rms over the mirror pairs of |S(x) ∓ S(−x)| of the seed mean, divided by its "
-                "expected size sqrt(2/n)·σ (σ: seed-to-seed standard deviation pooled over the bins), "
+                "why": r"rms over the mirror pairs of $|S(x) \mp S(-x)|$ of the seed mean, divided by its "
+                r"expected size $\sqrt{2/n}\,\sigma$ ($\sigma$: seed-to-seed standard deviation pooled over "
+                "the bins), "
                 "must stay below 2: symmetric to within twice the scatter; the degree reached is the rms "
                 "over the peak",
                 "seeds": SETTINGS[mode]["seeds"],

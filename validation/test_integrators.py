@@ -208,8 +208,8 @@ def test_integrator_oscillator(report, mode, damping):
             passed=all(abs(measured[k] - expected[k]) <= tolerance for k in expected),
             details={
                 "why": "order from the finest pair of step counts; 0.25 allows the pre-asymptotic "
-                "drift of c0 = 3/20 (local orders 5.7 → 5.2 as dt halves) while still telling 5 from "
-                "4 (zero start, undamped) and 2 from 1 (Verlet with half-step velocity).",
+                r"drift of $c_0 = 3/20$ (local orders 5.7 → 5.2 as $\Delta t$ halves) while still telling 5 "
+                "from 4 (zero start, undamped) and 2 from 1 (Verlet with half-step velocity).",
                 "local_orders": orders,
                 "errors": {k: d["error"] for k, d in data.items()},
                 "steps": OSC_STEPS[mode],
@@ -458,8 +458,9 @@ def test_integrator_collision(report, mode, problem):
             tolerance=tolerance,
             passed=all(abs(fit[k] - expected[k]) <= tolerance for k in expected),
             details={
-                "why": f"least-squares order over τ/dt ≥ {COLLISION_FIT_MIN}; 0.3 separates the integer "
-                "orders the theory allows while leaving room for the phase-averaged error constant, "
+                "why": f"least-squares order over $\\tau / \\Delta t \\ge {COLLISION_FIT_MIN}$; 0.3 "
+                "separates the integer orders the theory allows while leaving room for the phase-averaged "
+                "error constant, "
                 f"which is sampled at only {COLLISION_PHASES[mode]} phases (local orders below).",
                 "local_orders": {k: _local_orders(c["n"], c["error"]) for k, c in curves.items()},
                 "errors": {k: c["error"] for k, c in curves.items()},
@@ -775,7 +776,7 @@ def test_integrator_energy_drift(report, mode):
             passed=complete and worst < 0.01 * loss,
             details={
                 "why": "1% of the physical dissipation per collision: below it the integrator's energy "
-                f"error cannot be told from the model's. Checked: the largest |E/E0 − 1| over {n} "
+                f"error cannot be told from the model's. Checked: the largest $|E/E_0 - 1|$ over {n} "
                 "collisions and the fitted drift per collision times the number of collisions.",
                 "summary": summary,
                 "paper_damping_energy_loss_per_collision": loss,
@@ -948,7 +949,8 @@ def test_integrator_stability(report, mode):
             passed=all(c["measured"] >= c["linear_on_grid"] for c in compared.values()) and safe_ok,
             details={
                 "why": "the linear bound is the classical stability limit of each scheme; the flat contact "
-                "is linear up to l(δ) = 2(s − δ) with δ/s ≈ 3e-3. DT_SAFE_FRACTION = 1/15 is what "
+                r"is linear up to $l(\delta) = 2(s - \delta)$ with $\delta/s \approx 3 \times 10^{-3}$. "
+                "DT_SAFE_FRACTION = 1/15 is what "
                 "dempoly lets through without a warning, so it must be stable and accurate.",
                 "compared_with_linear_limit": compared,
                 "linear_limit_dt_over_t_c": linear,

@@ -179,10 +179,10 @@ def test_restitution(report, mode):
             details={
                 "why": (
                     f"{TOLERANCE:.1%} is the issue's. The damping force jumps at the opening (and closing) "
-                    f"inside a step, an error ≤ {JUMP_ERROR}·(c/m)·dt in e (measured constant "
-                    f"{scan['max_rel_err_over_c_dt_over_m']:.2f} over {len(PHASES)} opening phases at "
-                    f"γ_n = {scan['gamma_n']}); dt keeps it ≤ {JUMP_BUDGET:.2%}. The closed form ignores "
-                    "l(δ): the ODE of the model's law differs from it by "
+                    f"inside a step, an error $\\le {JUMP_ERROR} \\, (c/m) \\, \\Delta t$ in $e$ (measured "
+                    f"constant {scan['max_rel_err_over_c_dt_over_m']:.2f} over {len(PHASES)} opening phases "
+                    f"at $\\gamma_n = {scan['gamma_n']}$); $\\Delta t$ keeps it ≤ {JUMP_BUDGET:.2%}. The "
+                    "closed form ignores $l(\\delta)$: the ODE of the model's law differs from it by "
                     f"{max(abs(r['e_ode'] / r['e_closed_form'] - 1) for r in tensile):.1e} at most here."
                 ),
                 "tensile_wall": _columns(tensile, keys),
@@ -277,9 +277,9 @@ def test_restitution_velocity(report, mode):
             passed=worst <= TOLERANCE,
             details={
                 "why": (
-                    f"{TOLERANCE:.1%} as in `restitution`; dt keeps the jump error ≤ {JUMP_BUDGET:.1%}. "
-                    "The velocity trend is reported: the weak-damping exponent of 1 − e is only the "
-                    "small-γ_n limit."
+                    f"{TOLERANCE:.1%} as in `restitution`; $\\Delta t$ keeps the jump error ≤ "
+                    f"{JUMP_BUDGET:.1%}. The velocity trend is reported: the weak-damping exponent of "
+                    "$1 - e$ is only the small-$\\gamma_n$ limit."
                 ),
                 **{
                     k: {

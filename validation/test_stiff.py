@@ -346,7 +346,8 @@ def test_stiff_young(report, mode):
             passed=ok,
             details={
                 "why": "e_tolerance: one step's damping impulse at each end of the contact, "
-                "2 γ_n sqrt(Y/m) dt (module docstring); the convergence shows the first order in dt",
+                r"$2 \gamma_n \sqrt{Y/m} \, \Delta t$ (module docstring); the convergence shows the first "
+                r"order in $\Delta t$",
                 "table": rows,
                 "convergence": convergence,
             },
@@ -460,8 +461,9 @@ def test_stiff_impact(report, mode):
             tolerance=tolerance,
             passed=ok and abs(measured / predicted - 1.0) <= tolerance,
             details={
-                "why": "the overlap is checked at the steps only: (ω dt/2)²/2 of δ_max (flat peak), plus "
-                "one step's damping impulse at the opening, γ_n sqrt(Y/m) dt",
+                "why": r"the overlap is checked at the steps only: $(\omega \Delta t / 2)^2 / 2$ of "
+                r"$\delta_{max}$ (flat peak), plus one step's damping impulse at the opening, "
+                r"$\gamma_n \sqrt{Y/m} \, \Delta t$",
                 "limit_relative_error": measured / predicted - 1.0,
                 "table": rows,
                 "bisection": bisection,
@@ -564,7 +566,8 @@ def test_stiff_mass_ratio(report, mode):
             passed=ok,
             details={
                 "why": "e: one damping impulse per end (e_tolerance with the reduced mass); momentum: the "
-                "Gear corrector is linear in the accelerations and m1 a1 = −m2 a2, so only rounding remains",
+                r"Gear corrector is linear in the accelerations and $m_1 a_1 = -m_2 a_2$, so only rounding "
+                "remains",
                 "table": rows,
             },
         )
@@ -736,9 +739,9 @@ def test_stiff_ngon256(report, mode):
             tolerance={r["speed"]: r["e_tolerance"] for r in rows},
             passed=ok,
             details={
-                "why": "e_tolerance with the reduced mass (module docstring); large here because dt is "
-                "large: collision_time assumes a flat face as long as the longest edge (12 µm), while the "
-                "rounded contact spans many edges and is stiffer, so t_c/dt is well below 50 "
+                "why": r"e_tolerance with the reduced mass (module docstring); large here because $\Delta t$ "
+                "is large: collision_time assumes a flat face as long as the longest edge (12 µm), while the "
+                r"rounded contact spans many edges and is stiffer, so $t_c / \Delta t$ is well below 50 "
                 "(steps_per_contact)",
                 "table": rows,
             },
@@ -842,7 +845,8 @@ def test_stiff_scale(report, mode):
             passed=ok,
             details={
                 "why": "powers of two: exact; otherwise 10 × the largest change of the normalized state "
-                "caused by perturbing every input by 2ε relative (3 draws), the effect of rounding the "
+                r"caused by perturbing every input by $2\varepsilon$ relative (3 draws), the effect of "
+                "rounding the "
                 "scaled inputs",
                 "sensitivity_to_2eps": sensitivity,
                 "table": rows,
