@@ -446,19 +446,26 @@ def make_figure(results: dict):
                         f"t_c/{r['k']}", (xi, yi), textcoords="offset points", xytext=(4, -10), fontsize=8
                     )
             ax.axhline(H1_THRESHOLD * peak, color="k", ls="--", label="1 % of peak S_zz")
+            ax.plot([], [], " ", label="one build per dt: no spread to show")
             ax.set_title(f"h1, base {data['base']}, μ = {data['mu']} ({data['n_particles']} particles)")
             ax.set_ylabel(f"max over base bins of |S(dt) − S(t_c/{data['finest_k']})| (Pa)")
             finest = next(r for r in data["rows"] if r["k"] == data["finest_k"])
             ax.axvline(finest["wall_time_s"], color="0.6", ls=":", label=f"cost of t_c/{data['finest_k']}")
         else:
             rows = [r for r in data["rows"] if r["k"] != data["finest_k"] and r["error_S_zz_Pa"] is not None]
-            for key, label, marker in (
-                ("error_S_zz_Pa", "rms ΔS_zz (seed rms)", "o"),
-                ("error_S_xz_Pa", "rms ΔS_xz (seed rms)", "s"),
+            for key, per_seed, label, marker in (
+                ("error_S_zz_Pa", "rms_dS_zz_per_seed_Pa", "rms ΔS_zz (seed rms; bars: seed range)", "o"),
+                ("error_S_xz_Pa", "rms_dS_xz_per_seed_Pa", "rms ΔS_xz (seed rms; bars: seed range)", "s"),
             ):
                 x = [r["mean_wall_time_s"] for r in rows]
                 y = [r[key] for r in rows]
-                ax.plot(x, y, marker=marker, label=label)
+                # the spread over seeds: the range (min to max) of the seeds' own errors, and of their
+                # wall times (4 to 8 seeds: a quartile range would interpolate between two of them)
+                yerr = [[v - min(r[per_seed]) for v, r in zip(y, rows, strict=True)],
+                        [max(r[per_seed]) - v for v, r in zip(y, rows, strict=True)]]  # fmt: skip
+                xerr = [[v - min(r["wall_time_s"]) for v, r in zip(x, rows, strict=True)],
+                        [max(r["wall_time_s"]) - v for v, r in zip(x, rows, strict=True)]]  # fmt: skip
+                ax.errorbar(x, y, yerr=yerr, xerr=xerr, marker=marker, capsize=3, label=label)
                 for r, xi, yi in zip(rows, x, y, strict=True):
                     ax.annotate(
                         f"t_c/{r['k']}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=8

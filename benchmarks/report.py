@@ -254,25 +254,39 @@ def write_figures(results: dict, stem: Path) -> list[Path]:
         written.append(_save(fig, stem, "h1"))
     if "scaling" in results:
         rows = results["scaling"]["rows"]
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.8))
         for scene, engine in sorted({(r["scene"], r["engine"]) for r in rows}):
             sel = sorted(
                 (r for r in rows if r["scene"] == scene and r["engine"] == engine), key=lambda r: r["bodies"]
             )
             style = "-" if scene == "packing at rest" else "--"
             n = [r["bodies"] for r in sel]
-            axes[0].loglog(n, [r["ms_per_step"] for r in sel], style, marker="o", label=f"{engine}, {scene}")
-            axes[1].semilogx(
-                n, [r["us_per_body_step"] for r in sel], style, marker="o", label=f"{engine}, {scene}"
-            )
-        axes[0].set_xlabel("bodies N")
+            label = f"{engine}, {scene}"
+            # the point is the median of the repeats, the bar their range (min to max): with 3 to 5
+            # repeats a quartile range would be an interpolation between two of them
+            low, high = _repeat_range(sel)
+            for ax, key, unit in ((axes[0], "ms_per_step", 1e3), (axes[1], "us_per_body_step", 1e6)):
+                per = [unit / (r["bodies"] if key == "us_per_body_step" else 1) for r in sel]
+                mid = [r[key] for r in sel]
+                bar = [
+                    [m - lo * u for m, lo, u in zip(mid, low, per, strict=True)],
+                    [hi * u - m for m, hi, u in zip(mid, high, per, strict=True)],
+                ]
+                ax.errorbar(n, mid, yerr=bar, fmt=style, marker="o", capsize=3, label=label)
+        repeats = sorted({len(r["timing"]["repeats_s"]) for r in rows if "repeats_s" in r.get("timing", {})})
+        for ax in axes:
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("bodies N")
         axes[0].set_ylabel("ms per step")
-        axes[1].set_xlabel("bodies N")
         axes[1].set_ylabel("µs per body-step")
-        axes[1].set_yscale("log")
-        axes[0].legend(fontsize=7)
-        fig.suptitle("Step time against N (12-gons of 1 mm)")
-        fig.tight_layout()
+        counts = "/".join(str(k) for k in repeats) or "no"
+        fig.suptitle(
+            "Step time against N (12-gons of 1 mm): median of " + counts + " repeats, bars their range"
+        )
+        # one legend below both panels: inside, it hid points
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=9)
+        fig.tight_layout(rect=(0, 0.14, 1, 1))
         written.append(_save(fig, stem, "scaling"))
     if "profile" in results:
         p = results["profile"]
@@ -292,6 +306,17 @@ def write_figures(results: dict, stem: Path) -> list[Path]:
         fig.tight_layout()
         written.append(_save(fig, stem, "profile"))
     return written
+
+
+def _repeat_range(rows: list[dict]) -> tuple[list[float], list[float]]:
+    """The smallest and largest repeat of each row's step time (s); the median alone where a row has
+    no repeats recorded (a bar of zero length, not an invented one)."""
+    low, high = [], []
+    for r in rows:
+        repeats = r.get("timing", {}).get("repeats_s") or [r["ms_per_step"] / 1e3]
+        low.append(min(repeats))
+        high.append(max(repeats))
+    return low, high
 
 
 def _save(fig, stem: Path, name: str) -> Path:

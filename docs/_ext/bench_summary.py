@@ -127,9 +127,13 @@ def markdown(out: Path) -> str:
             *engines(),
             "",
             "```{image} _generated/benchmarks/xeon-2core-scaling.png",
-            ":alt: time per step against the number of bodies for each engine, with the repeats' spread",
+            ":alt: time per step against the number of bodies (100 and 1000) for each engine and scene, "
+            "medians with bars from the fastest to the slowest repeat",
             ":width: 100%",
             "```",
+            "",
+            "Each point is the median of the repeats, its bar their range (fastest to slowest); the bars "
+            "are long where the shared machine was busy during one repeat.",
             "",
             "```{image} _generated/benchmarks/xeon-2core-h1.png",
             ":alt: the paper-scale h1 lattice: time per step of the dempoly engines against pymunk",
@@ -151,9 +155,14 @@ def markdown(out: Path) -> str:
             *time_step(),
             "",
             "```{image} _generated/benchmarks/heap-dt-xeon-2core.png",
-            ":alt: the stress error against the cost for each time step, h1, h2 and h3, with the seed spread",
+            ":alt: the base-stress error against the wall time of a heap build for each time step, h1, h2 "
+            "and h3; for h2 and h3 bars span the seeds' range of error and of wall time",
             ":width: 100%",
             "```",
+            "",
+            "For h2 and h3 each point is the rms over seeds, its bars the range over the seeds of the error "
+            "(vertical) and of the build's wall time (horizontal, wide because the builds shared the "
+            "machine); h1 is one build per time step.",
             "",
             f"Full records: {_record('heap-dt-xeon-2core', 'the default pour')}, "
             f"{_record('heap-dt-clear40-xeon-2core', '0.88 m/s impact')}, "
