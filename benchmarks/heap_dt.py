@@ -699,7 +699,8 @@ def markdown(results: dict) -> str:
         for k, f in failures.items():
             lines.append(f"- t_c/{k}: " + "; ".join(f"seed {s} failed: {v['message']}" for s, v in f.items()))
         lines.append("")
-    lines += [f"![error against cost]({results['figure']})", ""]
+    alt = "the base-stress error against the wall time of a heap build for each time step, h1, h2 and h3"
+    lines += [f"![{alt}, with the seeds' range]({results['figure']})", ""]
     return "\n".join(lines)
 
 

@@ -246,3 +246,109 @@ def test_validation_texts_write_products_as_math():
                 if re.search(r"[A-Za-z0-9)]\*[A-Za-z0-9(]", prose) and " " in prose:
                     found.append((path.name, node.lineno, node.value[:80]))
     assert not found, found
+
+
+def is_file_name_alt(alt: str) -> bool:
+    """An alt text that says nothing: empty, a hash (MyST-NB names an output image by its SHA-256), a
+    path or a file name."""
+    alt = alt.strip()
+    return (
+        not alt
+        or re.search(r"[0-9a-f]{16,}", alt) is not None
+        or re.search(r"\.(png|jpe?g|gif|svg|mp4|webm)$", alt, flags=re.I) is not None
+        or re.fullmatch(r"[\w./-]+", alt) is not None
+        and ("/" in alt or "_" in alt)
+    )
+
+
+def test_the_alt_text_checker():
+    assert is_file_name_alt(
+        "../../_images/3f2a9c0d1e4b5a6978c0d1e2f3a4b5c6d7e8f9a0b1c2d3e4f5a6b7c8d9e0f1a2b.png"
+    )
+    assert is_file_name_alt("3f2a9c0d1e4b5a6978c0d1e2f3a4b5c6")
+    assert is_file_name_alt("fig2.png") and is_file_name_alt("") and is_file_name_alt("_images/x")
+    assert not is_file_name_alt("the energy against time for three time steps")
+
+
+def alt_texts(text: str) -> list[str]:
+    """The alt texts of the Markdown images and of the image and figure directives in ``text``."""
+    found = re.findall(r"!\[([^\]]*)\]\(", text)
+    for block in re.findall(r"```\{(?:image|figure)\}[^\n]*\n((?::\w+:[^\n]*\n)*)", text):
+        alts = re.findall(r"^:alt:(.*)$", block, flags=re.M)
+        found += alts or [""]  # a directive without :alt: has none
+    return found
+
+
+SOURCES = [
+    *sorted(DOCS.glob("*.md")),
+    *sorted((ROOT / "validation" / "paper").glob("*.md")),
+    *sorted((ROOT / "benchmarks" / "results").glob("*.md")),
+    *TUTORIALS,
+]
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: p.name)
+def test_images_in_the_sources_have_alt_texts(path):
+    bad = [alt for alt in alt_texts(path.read_text()) if is_file_name_alt(alt)]
+    assert not bad, f"{path.name}: images whose alt text is a file name, a hash or empty: {bad}"
+
+
+def test_generated_pages_give_their_images_alt_texts(tmp_path):
+    import gallery
+    from dempoly_report import Report
+
+    texts = {"gallery": gallery.markdown()}
+    report = Report(tmp_path, "quick")
+    with report.case("odd.figure", setup="a falling square, dt = t_c/20") as case:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        case.figure(plt.figure(), "energy_drift")
+        case.record(measured=1.0, expected=1.0, tolerance=0.1, passed=True)
+    texts["report"] = (tmp_path / "report.md").read_text()
+    assert "energy drift, case odd.figure: a falling square" in texts["report"]
+    for name, text in texts.items():
+        assert alt_texts(text), name
+        bad = [alt for alt in alt_texts(text) if is_file_name_alt(alt)]
+        assert not bad, f"{name}: {bad}"
+
+
+# a code cell that draws: its figure is the cell's output image, which needs an alt text in the cell's
+# metadata (`# %% mystnb={"image": {"alt": "..."}}`); MyST-NB otherwise writes the image's hash name
+DRAWS = re.compile(r"plt\.(subplots|subplot)\(|\bfigure\w*\(|\bdraw\(|\bplot_\w+\(")
+
+
+@pytest.mark.parametrize("path", TUTORIALS, ids=lambda p: p.stem)
+def test_every_tutorial_figure_has_an_alt_text(path):
+    import jupytext
+
+    notebook = jupytext.read(path)
+    missing = []
+    for k, cell in enumerate(notebook.cells):
+        if cell.cell_type != "code" or "remove-cell" in cell.metadata.get("tags", []):
+            continue
+        if DRAWS.search(cell.source):
+            alt = cell.metadata.get("mystnb", {}).get("image", {}).get("alt", "")
+            if is_file_name_alt(alt):
+                missing.append((k, cell.source.strip().splitlines()[0][:60]))
+    assert not missing, f"cells that draw without an alt text: {missing}"
+
+
+BUILT = DOCS / "_build" / "html"
+
+
+@pytest.mark.skipif(
+    not BUILT.exists(), reason="the site is not built (python -m sphinx ... docs docs/_build/html)"
+)
+def test_the_built_site_has_no_file_name_alt_texts():
+    bad = []
+    for page in sorted(BUILT.rglob("*.html")):
+        for tag in re.findall(r"<img\b[^>]*>", page.read_text(errors="replace")):
+            if "_static/" in tag:
+                continue  # the theme's logo and icons
+            alt = re.search(r'\balt="([^"]*)"', tag)
+            if alt is None or is_file_name_alt(alt.group(1)):
+                bad.append((str(page.relative_to(BUILT)), tag[:160]))
+    assert not bad, bad

@@ -106,7 +106,7 @@ area_green = polygon_area(ov.polygon)
 assert abs(area_green - ov.area) < 1e-12 * ov.area
 assert np.allclose(polygon_centroid(ov.polygon), ov.centroid, atol=1e-15)
 
-# %%
+# %% mystnb={"image": {"alt": "12-gons P_i, P_j, their overlap O shaded, force point, crossings, normal n"}}
 fig, ax = plt.subplots(figsize=(6, 5), dpi=110)
 for poly, name in ((P_i, "$P_i$"), (P_j, "$P_j$")):
     closed = np.vstack([poly, poly[:1]]) * 1e3

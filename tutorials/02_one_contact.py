@@ -169,7 +169,7 @@ assert ft_fast == -params.mu * fn_fast  # on the cap exactly, opposing u_t > 0
 # relative speed than they came in with. We record $F_n$ and the approach speed during the contact;
 # while approaching ($u_n<0$) damping adds to the elastic force, while separating it subtracts.
 
-# %%
+# %% mystnb={"image": {"alt": "F_n and u_n against time in a damped collision; F_n dips below 0 at the end"}}
 scene2 = Scene(gravity=(0.0, 0.0), params=ContactParams(Y=1e7, gamma_n=0.1, mu=0.0))
 gap, face = 1e-6, radius * np.cos(np.pi / 12)  # turned by π/12 a face points along x
 scene2.add_body(body, (-face - gap, 0.0), angle=np.pi / 12, velocity=(0.05, 0.0), rotation=False)

@@ -146,7 +146,7 @@ def simulate(kind, v, gamma_n=0.0, t_estimate=None):
 # %% [markdown]
 # ## Collision times against impact speed
 
-# %%
+# %% mystnb={"image": {"alt": "log-log collision time against impact speed: slopes 0, −1/5, −1/3"}}
 measured = {}
 for kind in SHAPES:
     rows = []
@@ -245,7 +245,8 @@ for gamma_n in (0.05, 0.1, 0.3):
 # ```{glue} solution-2
 # ```
 #
-# ```{glue} solution-2-figure
+# ```{glue:figure} solution-2-figure
+# :alt: restitution e against the damping γ_n: the linear formula's curve with the simulated points on it
 # ```
 # ::::
 #

@@ -215,7 +215,7 @@ print(f"as a fraction of a collision time t_c = π/ω: Gear dt < {gear_limit / n
 # inside a step, which lowers the observed order of *both* methods.
 
 
-# %%
+# %% mystnb={"image": {"alt": "errors of Gear6 and Verlet against steps and against force evaluations"}}
 def rebound_error(integrator, per_contact):
     side, v = 1e-3, 0.5
     scene = Scene(gravity=(0.0, 0.0), params=ContactParams(Y=1e7, gamma_n=0.0))
@@ -297,7 +297,8 @@ fig.savefig(OUT / "04_integrators.png", bbox_inches="tight")
 # ```{glue} solution-2
 # ```
 #
-# ```{glue} solution-2-figure
+# ```{glue:figure} solution-2-figure
+# :alt: the energy error of Gear6 and Verlet against time, 100 periods of an undamped oscillator
 # ```
 # ::::
 #

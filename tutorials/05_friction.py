@@ -127,7 +127,7 @@ assert np.allclose(np.abs(ft2[moving]), mu * np.maximum(fn2[moving], 0), rtol=1e
 # *leans* by a few degrees before it tips, and it tips a little before 30° (the wedge's centroid is a third
 # of its length inside the corner; the softer Y, the longer the wedge). So we test clearly on either side.
 
-# %%
+# %% mystnb={"image": {"alt": "friction when sticking, velocity when sliding, a hexagon leaning or tipping"}}
 hexagon = regular_polygon(6, 0.6e-3)  # vertices at 0°, 60°, …: a face at the bottom
 TIP_DURATION = 0.03 if SMOKE else 0.06  # s
 turned = {}

@@ -168,7 +168,7 @@ pymunk_runs = {mu: pymunk_pyramid(mu) for mu in (0.0, 0.5)}
 # The drop of the top body in units of $d$: without friction the pyramid collapses in both, with it it
 # stands in both (the overlaps of dempoly's soft bodies are ~1e-4 d; pymunk's slop 0.005 d).
 
-# %%
+# %% mystnb={"image": {"alt": "drop of the pyramid's top body in dempoly and pymunk; the pyramids after"}}
 top0 = lattice(ROWS)[-1][1]
 drops = {}
 for mu in (0.0, 0.5):

@@ -176,7 +176,7 @@ assert books["kinetic"][-1] < 1e-2 * released  # nearly at rest
 # the bodies still rock a little (kinetic energy up to 1 % of what was released): 2 %
 assert abs((f_floor[:, 1].sum() + f_sides[:, 1].sum()) / weight - 1) < 0.02
 
-# %%
+# %% mystnb={"image": {"alt": "energy books of the settling packing over time; its force network"}}
 fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), dpi=110)
 ax = axes[0]
 t_ms = books["t"] * 1e3

@@ -96,7 +96,7 @@ assert np.all(np.abs(S[:, 0, 0]) < 1e-3 * S_zz_theory) and np.all(np.abs(S[:, 0,
 # contribute $(C_i - C_j)\otimes\mathbf f$ ($\mathbf f$ the force on $j$), wall contacts
 # $(S - C_i)\otimes(-\mathbf f)$.
 
-# %%
+# %% mystnb={"image": {"alt": "column stresses beside the statics line; 12-gons coloured by pressure"}}
 rng = np.random.default_rng(5)
 n_bodies = 12 if SMOKE else 40
 box = Scene(gravity=(0.0, -G), params=ContactParams(Y=1e6, gamma_n=0.3, mu=0.5))

@@ -71,7 +71,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 # %% [markdown]
 # ## Build and relax h1
 
-# %%
+# %% mystnb={"image": {"alt": "the relaxed heap h1 coloured by pressure, with its force network"}}
 heap = h1(base=BASE, mu=0.0, gamma_n=0.1)
 s = heap.summary()
 print(
@@ -94,7 +94,7 @@ fig.savefig(OUT / "09_h1.png")
 # %% [markdown]
 # ## The stress along the base
 
-# %%
+# %% mystnb={"image": {"alt": "S_zz, S_xz, S_xx along the base of h1 and the principal-axis angle φ"}}
 profile = heap.profile()
 x = profile.x
 S_zz, S_xz, phi = profile.S_zz, profile.S_xz, profile.phi_deg
@@ -124,7 +124,7 @@ fig.savefig(OUT / "09_h1_stress.png")
 # few dozen particles, a few rows high: its slope is a property of those few rows, not of a heap. Pouring
 # takes a while, so the test suite's smoke size skips this cell.
 
-# %%
+# %% mystnb={"image": {"alt": "the heaps h1, h2 and h3 coloured by pressure, with their force networks"}}
 poured = {}
 if not SMOKE:
     for build in (h2, h3):

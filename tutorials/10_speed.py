@@ -118,7 +118,7 @@ for engine in ("numpy", "compiled"):
 # %% [markdown]
 # ## Scaling with N (compiled engine, one thread)
 
-# %%
+# %% mystnb={"image": {"alt": "time per stage of one step per engine; compiled time per step against N"}}
 sizes = [25, 100, 400] if SMOKE else [25, 100, 400, 1600]
 per_step = []
 for n in sizes:

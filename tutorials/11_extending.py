@@ -192,7 +192,7 @@ assert np.all(drift < 1e-12)  # forces come in equal and opposite pairs: roundin
 assert energy[-1] < energy[0]
 assert sim.state.qdot[-2, 0] > 0.5 * 0.2  # the far end of the row flies off with most of the momentum
 
-# %%
+# %% mystnb={"image": {"alt": "depth of a square under the new law; Newton's cradle energy and momentum"}}
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), dpi=110)
 times_c, depth = collide(2 * 0.2 * np.sqrt(K_SPRING * MASS))[2]
 axes[0].plot(times_c * 1e6, depth * 1e6)

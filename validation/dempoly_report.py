@@ -203,7 +203,7 @@ class Report:
             lines += [f"{key}: {fmt(value, EXACT, 24)}" for key, value in d.items()]
             lines += ["```", "", "</details>"]
         for fig in c["figures"]:
-            lines += ["", f"![{c['name']}: {Path(fig).stem.replace('_', ' ')}]({fig})"]
+            lines += ["", f"![{_alt(c, fig)}]({fig})"]
         return lines
 
 
@@ -269,6 +269,17 @@ def cell(text: str) -> str:
 def inline(text: str) -> str:
     """Text safe in running Markdown (not a table): emphasis characters escaped outside code spans."""
     return _escape(text, "*_")
+
+
+def _alt(case: dict, figure: str, limit: int = 160) -> str:
+    """A figure's alt text: what it shows (its file's words), the case and what the case sets up, cut at
+    a word near ``limit`` characters; plain text (no Markdown, math or brackets)."""
+    setup = str(case["details"].get("setup") or "")
+    text = f"{Path(figure).stem.replace('_', ' ')}, case {case['name']}" + (f": {setup}" if setup else "")
+    text = " ".join(re.sub(r"[\[\]*_`$\\]", " ", text).split())
+    if len(text) > limit:
+        text = text[:limit].rsplit(" ", 1)[0] + " …"
+    return text
 
 
 def _anchor(prefix: str) -> str:

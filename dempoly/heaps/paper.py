@@ -27,6 +27,15 @@ from dempoly.stress import axis_difference
 __all__ = ["jobs", "statements", "write", "recorded_outcomes", "H1_FRICTION", "CRITERIA"]
 
 H1_FRICTION = (0.0, 0.3, 0.6)  # the paper's three friction coefficients (§3.1)
+# the figures' alt texts on the page (what a reader who cannot see them is told)
+FIG2_ALT = (
+    "Fig. 2: the heaps h1, h2 and h3 drawn one above the other, coloured by pressure, with their force "
+    "networks"
+)
+FIG3_ALT = (
+    "Fig. 3: S_zz and S_xz along the base for each heap kind, seeds averaged (left), and the angle φ of "
+    "the major principal axis (right)"
+)
 
 # Each "barely", "similar" or "not dramatically" of the paper made a number, before measuring.
 CRITERIA = {
@@ -317,7 +326,7 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
         "", "Fig. 2 is kept from the run that built the heaps: drawing it needs their state files, which "
         "are not kept here; the statements and Fig. 3 are computed from each heap's summary.json and "
         "profiles.json."]  # fmt: skip
-    lines += ["", "![Fig. 2](fig2.png)", *fig2_note, "", "![Fig. 3](fig3.png)", "", "## Runs", "",
+    lines += ["", f"![{FIG2_ALT}](fig2.png)", *fig2_note, "", f"![{FIG3_ALT}](fig3.png)", "", "## Runs", "",
               "| heap | particles | slope | steps | relaxation | wall time |",
               "|---|---|---|---|---|---|"]  # fmt: skip
     lines += [f"| {r['label']} | {r['n_particles']} | {_num(r['angle_deg'], '.2f')}° | {r['steps']} | "
