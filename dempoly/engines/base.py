@@ -51,9 +51,12 @@ class ContactGeometry:
     wall : (K,) int64
         The wall's index, or −1 for a body pair. Body pairs come first, then wall contacts, each in
         the order of the candidates.
-    area : (K,) overlap area A in m².
-    point : (K, 2) force point S_ij (centroid of the overlap) in m.
-    normal : (K, 2) unit normal from i into j (NaN where undefined: concentric polygons).
+    area : (K,) float64
+        Overlap area A in m².
+    point : (K, 2) float64
+        Force point S_ij (centroid of the overlap) in m.
+    normal : (K, 2) float64
+        Unit normal from i into j (NaN where undefined: concentric polygons).
     """
 
     i: NDArray[np.int64]
