@@ -228,6 +228,20 @@ def _public_name(app, env, node, contnode):
     return None
 
 
+def _typing_alias(app, env, node, contnode):
+    """A type annotation that names an alias (``numpy.typing.ArrayLike``, ``NDArray``) is looked up as a
+    class, but numpy's inventory lists the aliases as data: look again as any Python object."""
+    from sphinx.ext import intersphinx
+
+    if node.get("refdomain") != "py" or node.get("reftype") != "class":
+        return None
+    if not node.get("reftarget", "").startswith("numpy.typing."):
+        return None
+    retry = node.deepcopy()
+    retry["reftype"] = "obj"
+    return intersphinx.missing_reference(app, env, retry, contnode)
+
+
 def _name_or_code(name, rawtext, text, lineno, inliner, options=None, content=None):
     """The docstrings' default role: a Python name that can only mean one object (dotted, or a
     CamelCase class name) becomes a `py:obj` cross-reference, any other word (`velocity`, `dt`, a
@@ -253,6 +267,7 @@ def setup(app) -> None:
     app.add_role("name-or-code", _name_or_code)
     app.connect("autodoc-process-docstring", _plain_bars)
     app.connect("missing-reference", _public_name)
+    app.connect("missing-reference", _typing_alias)
 
 
 # -- HTML -----------------------------------------------------------------------------------------------

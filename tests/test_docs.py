@@ -352,3 +352,36 @@ def test_the_built_site_has_no_file_name_alt_texts():
             if alt is None or is_file_name_alt(alt.group(1)):
                 bad.append((str(page.relative_to(BUILT)), tag[:160]))
     assert not bad, bad
+
+
+@pytest.mark.skipif(not BUILT.exists(), reason="the site is not built (docs/_build/html)")
+def test_the_built_sites_source_links_land_on_their_definitions():
+    """Every [source] link of the API pages goes to an anchor of the highlighted module that starts the
+    object's ``def`` or ``class``; every [docs] link back resolves (11 did not, issue 22)."""
+    import html
+
+    pages: dict[Path, str] = {}
+
+    def text(path: Path) -> str:
+        if path not in pages:
+            pages[path] = path.read_text(errors="replace") if path.exists() else ""
+        return pages[path]
+
+    bad = []
+    for page in sorted((BUILT / "_generated" / "api").glob("*.html")):
+        for target, anchor in re.findall(r'href="([^"#]*_modules/[^"#]+\.html)#([^"]+)"', text(page)):
+            source = text((page.parent / target).resolve())
+            found = re.search(rf'id="{re.escape(anchor)}"[^>]*>', source)
+            after = (
+                html.unescape(re.sub(r"<[^>]+>", "", source[found.end() : found.end() + 4000]))
+                if found
+                else ""
+            )
+            name = anchor.split(".")[-1]
+            if not re.search(rf"\b(def|class)\s+{re.escape(name)}\b", after[:1500]):
+                bad.append((page.name, anchor))
+    for module_page in sorted((BUILT / "_modules").rglob("*.html")):
+        for target, anchor in re.findall(r'href="([^"#:]+\.html)#([^"]+)"', text(module_page)):
+            if f'id="{anchor}"' not in text((module_page.parent / target).resolve()):
+                bad.append((module_page.name, target, anchor))
+    assert not bad, bad
