@@ -417,8 +417,10 @@ def make_figure(results: dict):
     from matplotlib.ticker import FuncFormatter
 
     panels = [name for name in ("h1", "h2", "h3") if results.get(name)]
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 6.0), squeeze=False)
-    for ax, name in zip(axes[0], panels, strict=True):
+    # one panel above the other: side by side, a page shrank the three to a third and their legends
+    # to 6-px type
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8.0, 7.0 * len(panels)), squeeze=False)
+    for ax, name in zip(axes[:, 0], panels, strict=True):
         data = results[name]
         failed = [r for r in data["rows"] if r["failed"]]
         if name == "h1":
@@ -509,14 +511,12 @@ def make_figure(results: dict):
         ax.xaxis.set_minor_formatter(FuncFormatter(_two_and_five))
         ax.grid(True, which="both", alpha=0.3)
         # below the axes: inside, it hides points wherever the errors fall
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
-    # one panel is too narrow for the title on one line
+        ax.legend(fontsize=9, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     fig.suptitle(
-        "Heap time step: base-stress error against cost (compression positive)"
-        + ("; " if len(panels) > 1 else "\n")
-        + f"chosen dt = t_c/{results['chosen']['k']}"
+        "Heap time step: base-stress error against cost (compression positive)\n"
+        f"chosen dt = t_c/{results['chosen']['k']}"
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.75 / fig.get_figheight()))  # room for the two-line title
     return fig
 
 
