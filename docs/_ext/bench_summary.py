@@ -132,8 +132,9 @@ def markdown(out: Path) -> str:
             ":width: 100%",
             "```",
             "",
-            "Each point is the median of the repeats, its bar their range (fastest to slowest); the bars "
-            "are long where the shared machine was busy during one repeat.",
+            "Each point is the median of the repeats, its bar their range (fastest to slowest): a long "
+            "bar means the repeats disagreed, on a machine shared with other work. Two sizes only on this "
+            "machine (the quick run); the other VM's record below lists five, 100 to 10000 bodies.",
             "",
             "```{image} _generated/benchmarks/xeon-2core-h1.png",
             ":alt: the paper-scale h1 lattice: time per step of the dempoly engines against pymunk",
