@@ -83,7 +83,8 @@ def test_every_exercise_has_a_mark_a_hint_and_its_solution(name):
         assert hasattr(module, f"exercise_{k}"), (name, k)
         assert f":pyobject: exercise_{k}\n" in text and f"{{glue}} solution-{k}\n" in text, (name, k)
         if hasattr(module, f"figure_{k}"):
-            assert f"{{glue}} solution-{k}-figure\n" in text, (name, k)
+            # a figure, with an alt text (the image is otherwise named by its hash)
+            assert f"{{glue:figure}} solution-{k}-figure\n# :alt: " in text, (name, k)
     assert text.count(":::{dropdown} Hint") == len(headings), name
     solutions_cells = [h for h, _ in cells(name) if '"solutions"' in h]
     assert len(solutions_cells) == 1 and "remove-cell" in solutions_cells[0], name
