@@ -303,8 +303,10 @@ def figure_time_step(results: dict):
     heap, with the criteria (`dempoly.heaps.time_step`; ``results`` as its `analyse` returns them, with
     ``results["chosen"]["k"]``). Errors in Pa, wall times in s; a matplotlib Figure."""
     panels = [name for name in ("h1", "h2", "h3") if results.get(name)]
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 6.0), squeeze=False)
-    for ax, name in zip(axes[0], panels, strict=True):
+    # one panel above the other: side by side, a page shrank the three to a third and their legends
+    # to 6-px type
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8.0, 7.0 * len(panels)), squeeze=False)
+    for ax, name in zip(axes[:, 0], panels, strict=True):
         data = results[name]
         failed = [r for r in data["rows"] if r["failed"]]
         if name == "h1":
@@ -332,19 +334,26 @@ def figure_time_step(results: dict):
                         f"t_c/{r['k']}", (xi, yi), textcoords="offset points", xytext=(4, -10), fontsize=8
                     )
             ax.axhline(H1_THRESHOLD * peak, color="k", ls="--", label="1 % of peak S_zz")
+            ax.plot([], [], " ", label="one build per dt: no spread to show")
             ax.set_title(f"h1, base {data['base']}, μ = {data['mu']} ({data['n_particles']} particles)")
             ax.set_ylabel(f"max over base bins of |S(dt) − S(t_c/{data['finest_k']})| (Pa)")
             finest = next(r for r in data["rows"] if r["k"] == data["finest_k"])
             ax.axvline(finest["wall_time_s"], color="0.6", ls=":", label=f"cost of t_c/{data['finest_k']}")
         else:
             rows = [r for r in data["rows"] if r["k"] != data["finest_k"] and r["error_S_zz_Pa"] is not None]
-            for key, label, marker in (
-                ("error_S_zz_Pa", "rms ΔS_zz (seed rms)", "o"),
-                ("error_S_xz_Pa", "rms ΔS_xz (seed rms)", "s"),
+            for key, per_seed, label, marker in (
+                ("error_S_zz_Pa", "rms_dS_zz_per_seed_Pa", "rms ΔS_zz (seed rms; bars: seed range)", "o"),
+                ("error_S_xz_Pa", "rms_dS_xz_per_seed_Pa", "rms ΔS_xz (seed rms; bars: seed range)", "s"),
             ):
                 x = [r["mean_wall_time_s"] for r in rows]
                 y = [r[key] for r in rows]
-                ax.plot(x, y, marker=marker, label=label)
+                # the spread over seeds: the range (min to max) of the seeds' own errors, and of their
+                # wall times (4 to 8 seeds: a quartile range would interpolate between two of them)
+                yerr = [[v - min(r[per_seed]) for v, r in zip(y, rows, strict=True)],
+                        [max(r[per_seed]) - v for v, r in zip(y, rows, strict=True)]]  # fmt: skip
+                xerr = [[v - min(r["wall_time_s"]) for v, r in zip(x, rows, strict=True)],
+                        [max(r["wall_time_s"]) - v for v, r in zip(x, rows, strict=True)]]  # fmt: skip
+                ax.errorbar(x, y, yerr=yerr, xerr=xerr, marker=marker, capsize=3, label=label)
                 for r, xi, yi in zip(rows, x, y, strict=True):
                     ax.annotate(
                         f"t_c/{r['k']}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=8
@@ -388,14 +397,12 @@ def figure_time_step(results: dict):
         ax.xaxis.set_minor_formatter(FuncFormatter(_two_and_five))
         ax.grid(True, which="both", alpha=0.3)
         # below the axes: inside, it hides points wherever the errors fall
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
-    # one panel is too narrow for the title on one line
+        ax.legend(fontsize=9, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     fig.suptitle(
-        "Heap time step: base-stress error against cost (compression positive)"
-        + ("; " if len(panels) > 1 else "\n")
-        + f"chosen dt = t_c/{results['chosen']['k']}"
+        "Heap time step: base-stress error against cost (compression positive)\n"
+        f"chosen dt = t_c/{results['chosen']['k']}"
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.75 / fig.get_figheight()))  # room for the two-line title
     return fig
 
 
