@@ -65,6 +65,7 @@ import warnings
 from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -178,6 +179,104 @@ class Stop(IntEnum):
 
 # Columns of the contact-law slots: force on j (x, y), torques on i and j, F_n, ξ.
 _LAW_COLUMNS = 6
+
+# Slots of `KernelContext.info`, the kernel's counters (int64): why it stopped (`Stop`), the force
+# evaluations, the measures taken, the contacts of the last evaluation, the springs after the last step.
+_STOP, _EVALUATIONS, _SAMPLES, _CONTACTS, _SPRINGS = range(5)
+
+
+class KernelContext(NamedTuple):
+    """Everything `_run` reads and writes: one typed step context (cf. Box2D v3's ``b2StepContext``).
+
+    Built in one place, `CompiledEngine.kernel_context`, from the simulation's `StepContext`, the model
+    and the engine's work arrays; numba compiles `_run` for this tuple's field types, so each field keeps
+    one type (a float stays a float, an array its dtype, rank and layout). A new input of the kernel is a
+    new field here and one line in `CompiledEngine.kernel_context`. Units: SI (m, s, kg; coordinates
+    (x, y, angle) per body); N bodies, W walls, K candidate pairs.
+    """
+
+    # the integrator
+    gear: bool  # Gear6 (True) or velocity Verlet
+    corrector: np.ndarray  # (6,) Gear's corrector coefficients
+    dt: float  # s
+    first_step: int  # steps done before the run
+    # the state, advanced in place
+    q: np.ndarray  # (N, 3)
+    qdot: np.ndarray  # (N, 3)
+    extra: np.ndarray  # (4, N, 3) Gear's r_2…r_5, or Verlet's last acceleration in extra[0]
+    # the bodies
+    move: np.ndarray  # (N, 3) bool: the degrees of freedom that move
+    body: np.ndarray  # (N, n, 2) body-frame vertices, padded
+    counts: np.ndarray  # (N,) vertex counts
+    radius: np.ndarray  # (N,) bounding radii
+    mass: np.ndarray  # (N,) kg (inf when fixed)
+    inv_mass: np.ndarray  # (N,) 1/kg, 0 for fixed bodies
+    inv_inertia: np.ndarray  # (N,) 1/(kg m²), 0 where the angle does not move
+    gravity: np.ndarray  # (N, 2) m/s², 0 for fixed bodies
+    has_gravity: bool
+    rotation: bool
+    body_area: np.ndarray  # (N,) m²
+    # the walls (placed at each step's time when some move)
+    walls: np.ndarray  # (W, m, 2) world vertices
+    wall_counts: np.ndarray  # (W,)
+    moving_walls: bool
+    wall_moves: np.ndarray  # (W,) bool
+    wall_frame: np.ndarray  # (W, m, 2) vertices about the pivot at t = 0
+    wall_pivot: np.ndarray  # (W, 2)
+    wall_velocity: np.ndarray  # (W, 2) m/s
+    wall_omega: np.ndarray  # (W,) rad/s
+    wall_q: np.ndarray  # (W, 3) pivots and angles now
+    wall_qdot: np.ndarray  # (W, 3) their rates
+    wall_reference: np.ndarray  # (W, m, 2) the walls at the neighbour list's last build
+    # the neighbour list
+    ci: np.ndarray  # (K_b,) candidate body pairs (i, j)
+    cj: np.ndarray
+    wi: np.ndarray  # (K_w,) candidate body–wall pairs (body, wall)
+    ww: np.ndarray
+    reference: np.ndarray  # (N, 3) positions at the last build
+    half_skin2: float  # (skin/2)² in m²
+    check_list: bool  # False: every pair is a candidate (no skin test)
+    # the contact law (`dempoly.contact.ContactParams`) and the springs, sorted by contact key
+    Y: float
+    gamma_n: float
+    mu: float
+    k_t: float
+    reduced: bool
+    tensile: bool
+    friction: bool
+    keys: np.ndarray  # int64 contact keys; the first info[_SPRINGS] are open
+    springs: np.ndarray  # their ξ in m
+    # the guards
+    max_overlap: float  # fraction of the smaller polygon's area
+    quarter_radius2: float  # (smallest radius / 4)² in m²
+    energy_check: bool
+    e0: float  # J, the energy reference
+    allowed: float  # J, the allowed growth
+    # the measures of a relaxation (`Sampling`; sample_every = 0: none)
+    sample_every: int
+    sample_mass: np.ndarray  # (N,) kg
+    sample_inertia: np.ndarray  # (N,) kg m²
+    sample_members: np.ndarray  # (N,) bool
+    samples: np.ndarray  # (S, 2) J
+    # work arrays
+    world: np.ndarray  # (N, n, 2) world vertices
+    hit: np.ndarray  # (K,) bool
+    slots: np.ndarray  # (K, 7) the narrow phase's results
+    ii: np.ndarray  # (K,) the contacts of the last evaluation: i, j (−1 − w for wall w), ...
+    jj: np.ndarray
+    area: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    law: np.ndarray  # (K, 6) the contact law's results
+    force: np.ndarray  # (N, 2)
+    torque: np.ndarray  # (N,)
+    accel: np.ndarray  # (N, 3)
+    predicted: np.ndarray  # (6, N, 3)
+    qp: np.ndarray  # (N, 3) predicted coordinates
+    vp: np.ndarray  # (N, 3) predicted rates
+    # scheduling and counters
+    threads: int
+    info: np.ndarray  # (5,) int64, the slots _STOP … _SPRINGS
 
 
 def _install_cache_locator() -> None:
@@ -393,172 +492,167 @@ def _kinetic_energies(mass, inertia, qdot, members):
 
 
 @jit
-def _run(
-    steps, gear, corrector, dt, q, qdot, extra, move,
-    body, counts, radius, mass, inv_mass, inv_inertia, gravity, has_gravity, rotation, body_area,
-    walls, wall_counts, moving_walls, wall_moves, wall_frame, wall_pivot, wall_velocity, wall_omega,
-    wall_q, wall_qdot, wall_reference,
-    ci, cj, wi, ww, reference, half_skin2, check_list,
-    keys, springs, n_springs,
-    Y, gamma_n, mu, k_t, reduced, tensile, friction,
-    max_overlap, quarter_radius2, first_step, energy_check, e0, allowed,
-    world, hit, slots, ii, jj, area, point, normal, law, force, torque, accel,
-    predicted, qp, vp, threads, n_contacts, info, sample_every, sample_mass, sample_inertia, sample_members,
-    samples,
-):  # fmt: skip
-    """Advance ``steps`` steps of Gear6 (``gear``) or Verlet in place; returns the number of steps done.
+def _run(steps, x):
+    """Advance ``steps`` steps of Gear6 (``x.gear``) or Verlet in place; returns the number of steps done.
 
-    The operations are those of `dempoly.integrators` on the packed coordinates (only the degrees of
-    freedom with ``move`` change) and of `Simulation._accelerations`, `Simulation._check_contacts` and
-    `Simulation._check_state`, in the same order. ``info[0]`` says why it stopped: DONE, REBUILD (the
-    predicted positions ``qp`` left the neighbour list's skin: the step is not taken), UNDEFINED_NORMAL
-    or DEEP_OVERLAP (the step is not taken), NON_FINITE, TOO_FAST, ENERGY (the step is taken, the state
-    fails a check). ``n_contacts[0]`` and the contact arrays describe the last force evaluation; the
-    springs (``keys``, ``springs``, ``n_springs[0]``) are those after the last step; ``info[1]`` counts
-    the force evaluations.
+    ``x`` is the `KernelContext` of the run (its fields are described there). The operations are those
+    of `dempoly.integrators` on the packed coordinates (only the degrees of freedom with ``x.move``
+    change) and of the simulation's force evaluation and guards (`dempoly.simulation`), in the same
+    order. ``x.info[_STOP]`` says why it stopped: DONE, REBUILD (the predicted positions ``x.qp`` left
+    the neighbour list's skin: the step is not taken), UNDEFINED_NORMAL or DEEP_OVERLAP (the step is not
+    taken), NON_FINITE, TOO_FAST, ENERGY (the step is taken, the state fails a check).
+    ``x.info[_CONTACTS]`` and the contact arrays describe the last force evaluation; the springs
+    (``x.keys``, ``x.springs``, ``x.info[_SPRINGS]`` of them) are those after the last step;
+    ``x.info[_EVALUATIONS]`` counts the force evaluations, ``x.info[_SAMPLES]`` the measures taken.
 
-    With ``moving_walls`` the kinematic walls are placed at each step's time (`dempoly.walls.wall_pose`,
-    into ``walls``, ``wall_q``, ``wall_qdot``) before the list check, which then also asks whether a
-    moving wall's vertex left the skin since ``wall_reference`` (the walls at the last build).
+    With ``x.moving_walls`` the kinematic walls are placed at each step's time (`dempoly.walls.wall_pose`,
+    into ``x.walls``, ``x.wall_q``, ``x.wall_qdot``) before the list check, which then also asks whether
+    a moving wall's vertex left the skin since ``x.wall_reference`` (the walls at the last build).
     """
-    nb = q.shape[0]
-    w1, code1, out1, pieces1 = pair_overlap.work_arrays(max(world.shape[1], walls.shape[1]))
+    nb = x.q.shape[0]
+    w1, code1, out1, pieces1 = pair_overlap.work_arrays(max(x.world.shape[1], x.walls.shape[1]))
     for s in range(steps):
         # 1. predict (Gear) or drift (Verlet)
         for b in range(nb):
             for d in range(3):
-                if not move[b, d]:
-                    qp[b, d], vp[b, d] = q[b, d], qdot[b, d]
-                elif gear:
+                if not x.move[b, d]:
+                    x.qp[b, d], x.vp[b, d] = x.q[b, d], x.qdot[b, d]
+                elif x.gear:
                     p0, p1, p2, p3, p4, p5 = integrators.predict(
-                        q[b, d],
-                        qdot[b, d] * dt,
-                        extra[0, b, d],
-                        extra[1, b, d],
-                        extra[2, b, d],
-                        extra[3, b, d],
+                        x.q[b, d],
+                        x.qdot[b, d] * x.dt,
+                        x.extra[0, b, d],
+                        x.extra[1, b, d],
+                        x.extra[2, b, d],
+                        x.extra[3, b, d],
                     )
-                    predicted[0, b, d], predicted[1, b, d], predicted[2, b, d] = p0, p1, p2
-                    predicted[3, b, d], predicted[4, b, d], predicted[5, b, d] = p3, p4, p5
-                    qp[b, d], vp[b, d] = p0, p1 / dt
+                    x.predicted[0, b, d], x.predicted[1, b, d], x.predicted[2, b, d] = p0, p1, p2
+                    x.predicted[3, b, d], x.predicted[4, b, d], x.predicted[5, b, d] = p3, p4, p5
+                    x.qp[b, d], x.vp[b, d] = p0, p1 / x.dt
                 else:
-                    qp[b, d], predicted[0, b, d], vp[b, d] = integrators.verlet_drift(
-                        q[b, d], qdot[b, d], extra[0, b, d], dt
+                    x.qp[b, d], x.predicted[0, b, d], x.vp[b, d] = integrators.verlet_drift(
+                        x.q[b, d], x.qdot[b, d], x.extra[0, b, d], x.dt
                     )
         # 2. broad phase: is the neighbour list still valid at the predicted positions (and walls)?
-        if moving_walls:
-            t = (first_step + s + 1) * dt
+        if x.moving_walls:
+            t = (x.first_step + s + 1) * x.dt
             kinematic_walls.wall_pose(
-                wall_moves, wall_frame, wall_counts, wall_pivot, wall_velocity, wall_omega, t,
-                walls, wall_q, wall_qdot,
+                x.wall_moves, x.wall_frame, x.wall_counts, x.wall_pivot, x.wall_velocity, x.wall_omega, t,
+                x.walls, x.wall_q, x.wall_qdot,
             )  # fmt: skip
-        if check_list:
+        if x.check_list:
             moved = 0.0
             for b in range(nb):
                 moved = max(
                     moved,
-                    neighbors.squared_displacement(qp[b, 0], qp[b, 1], reference[b, 0], reference[b, 1]),
+                    neighbors.squared_displacement(
+                        x.qp[b, 0], x.qp[b, 1], x.reference[b, 0], x.reference[b, 1]
+                    ),
                 )
-            if moving_walls:
-                for v in range(wall_moves.size):
-                    if wall_moves[v]:
-                        for k in range(walls.shape[1]):
+            if x.moving_walls:
+                for v in range(x.wall_moves.size):
+                    if x.wall_moves[v]:
+                        for k in range(x.walls.shape[1]):
                             moved = max(
                                 moved,
                                 neighbors.squared_displacement(
-                                    walls[v, k, 0],
-                                    walls[v, k, 1],
-                                    wall_reference[v, k, 0],
-                                    wall_reference[v, k, 1],
+                                    x.walls[v, k, 0],
+                                    x.walls[v, k, 1],
+                                    x.wall_reference[v, k, 0],
+                                    x.wall_reference[v, k, 1],
                                 ),
                             )
-            if not moved <= half_skin2:
-                info[0] = Stop.REBUILD
+            if not moved <= x.half_skin2:
+                x.info[_STOP] = Stop.REBUILD
                 return s
         # 3. narrow phase and 4. checks of the contacts
-        _world_vertices(body, counts, qp, world)
-        if threads > 1:
-            _narrow(world, counts, qp, radius, ci, cj, walls, wall_counts, wi, ww, threads, hit, slots)
+        _world_vertices(x.body, x.counts, x.qp, x.world)
+        if x.threads > 1:
+            _narrow(
+                x.world, x.counts, x.qp, x.radius, x.ci, x.cj, x.walls, x.wall_counts, x.wi, x.ww, x.threads,
+                x.hit, x.slots,
+            )  # fmt: skip
         else:  # no parallel region at all: no threading layer to start or to wait for
             _narrow_range(
-                world, counts, qp, radius, ci, cj, walls, wall_counts, wi, ww, 0, hit.size, w1, code1, out1,
-                pieces1, hit, slots,
+                x.world, x.counts, x.qp, x.radius, x.ci, x.cj, x.walls, x.wall_counts, x.wi, x.ww, 0,
+                x.hit.size, w1, code1, out1, pieces1, x.hit, x.slots,
             )  # fmt: skip
-        n = _compact(ci, cj, wi, ww, hit, slots, ii, jj, area, point, normal)
-        n_contacts[0] = n
-        info[1] += 1  # a force evaluation (the steps stopped before it, for a rebuild, have none)
+        n = _compact(x.ci, x.cj, x.wi, x.ww, x.hit, x.slots, x.ii, x.jj, x.area, x.point, x.normal)
+        x.info[_CONTACTS] = n
+        x.info[_EVALUATIONS] += 1  # a force evaluation (a step stopped for a rebuild has none)
         for c in range(n):
-            if not (np.isfinite(normal[c, 0]) and np.isfinite(normal[c, 1])):
-                info[0] = Stop.UNDEFINED_NORMAL
+            if not (np.isfinite(x.normal[c, 0]) and np.isfinite(x.normal[c, 1])):
+                x.info[_STOP] = Stop.UNDEFINED_NORMAL
                 return s
         for c in range(n):
-            j = jj[c]
-            smaller = min(body_area[ii[c]], body_area[j]) if j >= 0 else body_area[ii[c]]
-            if guards.too_deep(area[c], smaller, max_overlap):
-                info[0] = Stop.DEEP_OVERLAP
+            j = x.jj[c]
+            smaller = min(x.body_area[x.ii[c]], x.body_area[j]) if j >= 0 else x.body_area[x.ii[c]]
+            if guards.too_deep(x.area[c], smaller, x.max_overlap):
+                x.info[_STOP] = Stop.DEEP_OVERLAP
                 return s
         # 5. contact law and accumulation
         _law(
-            n, ii, jj, area, point, normal, qp, vp, mass, wall_q, wall_qdot, keys[: n_springs[0]],
-            springs[: n_springs[0]], dt,
-            Y, gamma_n, mu, k_t, reduced, tensile, friction, law,
+            n, x.ii, x.jj, x.area, x.point, x.normal, x.qp, x.vp, x.mass, x.wall_q, x.wall_qdot,
+            x.keys[: x.info[_SPRINGS]], x.springs[: x.info[_SPRINGS]], x.dt,
+            x.Y, x.gamma_n, x.mu, x.k_t, x.reduced, x.tensile, x.friction, x.law,
         )  # fmt: skip
-        _accumulate(n, ii, jj, law, rotation, force, torque)
+        _accumulate(n, x.ii, x.jj, x.law, x.rotation, x.force, x.torque)
         # 6. accelerations and 7. correct
         for b in range(nb):
-            accel[b, 0], accel[b, 1], accel[b, 2] = state.accelerations(
-                force[b, 0], force[b, 1], torque[b], inv_mass[b], inv_inertia[b],
-                gravity[b, 0], gravity[b, 1], has_gravity, rotation,
+            x.accel[b, 0], x.accel[b, 1], x.accel[b, 2] = state.accelerations(
+                x.force[b, 0], x.force[b, 1], x.torque[b], x.inv_mass[b], x.inv_inertia[b],
+                x.gravity[b, 0], x.gravity[b, 1], x.has_gravity, x.rotation,
             )  # fmt: skip
             for d in range(3):
-                if not move[b, d]:
+                if not x.move[b, d]:
                     continue
-                if gear:
-                    q[b, d], qdot[b, d], extra[0, b, d], extra[1, b, d], extra[2, b, d], extra[3, b, d] = (
+                if x.gear:
+                    r, p = x.extra, x.predicted
+                    x.q[b, d], x.qdot[b, d], r[0, b, d], r[1, b, d], r[2, b, d], r[3, b, d] = (
                         integrators.gear_correct(
-                            predicted[0, b, d], predicted[1, b, d], predicted[2, b, d], predicted[3, b, d],
-                            predicted[4, b, d], predicted[5, b, d], accel[b, d], dt, corrector,
+                            p[0, b, d], p[1, b, d], p[2, b, d], p[3, b, d], p[4, b, d], p[5, b, d],
+                            x.accel[b, d], x.dt, x.corrector,
                         )
                     )  # fmt: skip
                 else:
-                    q[b, d] = qp[b, d]
-                    qdot[b, d] = integrators.verlet_kick(predicted[0, b, d], accel[b, d], dt)
-                    extra[0, b, d] = accel[b, d]
-        n_springs[0] = _sorted_history(n, ii, jj, law, keys, springs) if friction else 0
+                    x.q[b, d] = x.qp[b, d]
+                    x.qdot[b, d] = integrators.verlet_kick(x.predicted[0, b, d], x.accel[b, d], x.dt)
+                    x.extra[0, b, d] = x.accel[b, d]
+        x.info[_SPRINGS] = _sorted_history(n, x.ii, x.jj, x.law, x.keys, x.springs) if x.friction else 0
         # 8. checks of the new state
-        step = first_step + s + 1
+        step = x.first_step + s + 1
         fastest, top = 0, -1.0
         for b in range(nb):
             for d in range(3):
-                if not (np.isfinite(q[b, d]) and np.isfinite(qdot[b, d])):
-                    info[0] = Stop.NON_FINITE
+                if not (np.isfinite(x.q[b, d]) and np.isfinite(x.qdot[b, d])):
+                    x.info[_STOP] = Stop.NON_FINITE
                     return s + 1
-            speed2 = qdot[b, 0] * qdot[b, 0] + qdot[b, 1] * qdot[b, 1]
+            speed2 = x.qdot[b, 0] * x.qdot[b, 0] + x.qdot[b, 1] * x.qdot[b, 1]
             if speed2 > top:
                 fastest, top = b, speed2
-        if guards.too_fast(qdot[fastest, 0], qdot[fastest, 1], dt, quarter_radius2):
-            info[0] = Stop.TOO_FAST
+        if guards.too_fast(x.qdot[fastest, 0], x.qdot[fastest, 1], x.dt, x.quarter_radius2):
+            x.info[_STOP] = Stop.TOO_FAST
             return s + 1
-        if energy_check and step % 16 == 0:
+        if x.energy_check and step % 16 == 0:
             e = 0.0
             for b in range(nb):
-                if inv_mass[b] > 0.0:
-                    e += state.translational_energy(mass[b], qdot[b, 0], qdot[b, 1])
-                    e -= mass[b] * (q[b, 0] * gravity[b, 0] + q[b, 1] * gravity[b, 1])
-                if inv_inertia[b] > 0.0:
-                    e += state.rotational_energy(1.0 / inv_inertia[b], qdot[b, 2])
+                if x.inv_mass[b] > 0.0:
+                    e += state.translational_energy(x.mass[b], x.qdot[b, 0], x.qdot[b, 1])
+                    e -= x.mass[b] * (x.q[b, 0] * x.gravity[b, 0] + x.q[b, 1] * x.gravity[b, 1])
+                if x.inv_inertia[b] > 0.0:
+                    e += state.rotational_energy(1.0 / x.inv_inertia[b], x.qdot[b, 2])
             # the bound is checked again in Python, with numpy's sums, before anything is raised
-            if e - e0 > 0.999999 * allowed:
-                info[0] = Stop.ENERGY
+            if e - x.e0 > 0.999999 * x.allowed:
+                x.info[_STOP] = Stop.ENERGY
                 return s + 1
         # 9. the measures of a relaxation (`dempoly.heaps.relaxation`), every ``sample_every`` steps
-        if sample_every > 0 and step % sample_every == 0:
-            k = info[2]
-            samples[k, 0], samples[k, 1] = state.mean_kinetic_energies(
-                sample_mass, sample_inertia, qdot, sample_members
+        if x.sample_every > 0 and step % x.sample_every == 0:
+            k = x.info[_SAMPLES]
+            x.samples[k, 0], x.samples[k, 1] = state.mean_kinetic_energies(
+                x.sample_mass, x.sample_inertia, x.qdot, x.sample_members
             )
-            info[2] = k + 1
-    info[0] = Stop.DONE
+            x.info[_SAMPLES] = k + 1
+    x.info[_STOP] = Stop.DONE
     return steps
 
 
@@ -799,65 +893,74 @@ class CompiledEngine(Engine):
             np.ascontiguousarray(qdot, dtype=float), np.ascontiguousarray(members, dtype=np.bool_),
         )  # fmt: skip
 
+    def kernel_context(self, run: StepContext, threads: int) -> KernelContext:
+        """The `KernelContext` of a compiled run of ``run`` (the springs copied into the engine's arrays)."""
+        m, p, c = self.model, self.model.params, run.candidates
+        h = run.history
+        b = self._buffers_for(c, len(h))
+        k = c.i.size + c.wall_i.size
+        b.keys[: len(h)] = contact_keys(h.i, h.j)
+        b.springs[: len(h)] = h.xi
+        info = np.zeros(5, dtype=np.int64)
+        info[_SPRINGS] = len(h)
+        sampling = run.sampling if run.sampling is not None else _NO_SAMPLING
+        return KernelContext(
+            gear=bool(run.gear), corrector=run.corrector, dt=float(run.dt), first_step=int(run.first_step),
+            q=run.q, qdot=run.qdot, extra=run.extra,
+            move=run.move, body=self._body, counts=self._counts, radius=self._radius, mass=self._mass,
+            inv_mass=run.inv_mass, inv_inertia=run.inv_inertia, gravity=run.gravity,
+            has_gravity=bool(run.has_gravity), rotation=bool(run.rotation), body_area=run.body_area,
+            walls=self.wall_world, wall_counts=self._wall_counts, moving_walls=bool(run.moving_walls),
+            wall_moves=m.wall_moves, wall_frame=m.wall_frame, wall_pivot=m.wall_pivot,
+            wall_velocity=m.wall_velocity, wall_omega=m.wall_omega, wall_q=self.wall_q,
+            wall_qdot=self.wall_qdot, wall_reference=run.wall_reference,
+            ci=c.i, cj=c.j, wi=c.wall_i, ww=c.wall, reference=run.reference,
+            half_skin2=float(run.half_skin2), check_list=bool(run.check_list),
+            Y=float(p.Y), gamma_n=float(p.gamma_n), mu=float(p.mu), k_t=float(p.k_t), reduced=bool(p.reduced),
+            tensile=bool(p.tensile), friction=bool(run.friction), keys=b.keys, springs=b.springs,
+            max_overlap=float(run.max_overlap), quarter_radius2=float(run.quarter_radius2),
+            energy_check=bool(run.energy_check), e0=float(run.e0), allowed=float(run.allowed),
+            sample_every=int(sampling.every), sample_mass=sampling.mass, sample_inertia=sampling.inertia,
+            sample_members=sampling.members, samples=sampling.samples,
+            world=b.world, hit=b.hit[:k], slots=b.slots[:k], ii=b.ii, jj=b.jj, area=b.area, point=b.point,
+            normal=b.normal, law=b.law, force=b.force, torque=b.torque,
+            accel=run.accel, predicted=run.predicted, qp=run.qp, vp=run.vp,
+            threads=int(threads), info=info,
+        )  # fmt: skip
+
     def run_steps(self, steps: int, run: StepContext) -> StepOutcome:
         """Advance ``run`` (the state and settings of a `Simulation`; its arrays in place) by up to
         ``steps`` steps in one compiled call; returns what happened (`StepOutcome`)."""
-        m = self.model
-        p = m.params
         c = run.candidates
-        b = self._buffers_for(c, len(run.history))
-        k = c.i.size + c.wall_i.size
         # a probe of the other thread count runs fewer steps; the caller asks again for the rest
-        threads, steps = self.policy.plan(k, steps)
-        h = run.history
-        n_springs = np.array([len(h)], dtype=np.int64)
-        b.keys[: len(h)] = contact_keys(h.i, h.j)
-        b.springs[: len(h)] = h.xi
-        n_contacts = np.zeros(1, dtype=np.int64)
-        info = np.zeros(3, dtype=np.int64)
-        sampling = run.sampling
-        samples = sampling.samples if sampling is not None else _NO_SAMPLES
+        threads, steps = self.policy.plan(c.i.size + c.wall_i.size, steps)
+        x = self.kernel_context(run, threads)
         start = time.perf_counter()
         with _PARALLEL if threads > 1 else contextlib.nullcontext():
             if threads > 1:
                 _before_parallel()
                 numba.set_num_threads(threads)
-            done = _run(
-                steps, run.gear, run.corrector, run.dt, run.q, run.qdot, run.extra, run.move,
-                self._body, self._counts, self._radius, self._mass, run.inv_mass, run.inv_inertia,
-                run.gravity, run.has_gravity, run.rotation, run.body_area, self.wall_world, self._wall_counts,
-                run.moving_walls, m.wall_moves, m.wall_frame, m.wall_pivot, m.wall_velocity, m.wall_omega,
-                self.wall_q, self.wall_qdot, run.wall_reference,
-                c.i, c.j, c.wall_i, c.wall, run.reference, run.half_skin2, run.check_list,
-                b.keys, b.springs, n_springs,
-                float(p.Y), float(p.gamma_n), float(p.mu), float(p.k_t), bool(p.reduced), bool(p.tensile),
-                run.friction, run.max_overlap, run.quarter_radius2, run.first_step, run.energy_check, run.e0,
-                run.allowed, b.world, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal, b.law,
-                b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, threads, n_contacts, info,
-                *(sampling.arguments() if sampling is not None else _NO_SAMPLING), samples,
-            )  # fmt: skip
+            done = _run(steps, x)
         self.policy.record(threads, time.perf_counter() - start, done)
-        n, m = int(n_contacts[0]), int(n_springs[0])
+        info = x.info
+        n, m = int(info[_CONTACTS]), int(info[_SPRINGS])
         contacts = history = None
-        if n_contacts[0] or done:
+        if n or done:
             g = ContactGeometry.from_encoded(
-                b.ii[:n].copy(), b.jj[:n].copy(), b.area[:n].copy(), b.point[:n].copy(), b.normal[:n].copy()
+                x.ii[:n].copy(), x.jj[:n].copy(), x.area[:n].copy(), x.point[:n].copy(), x.normal[:n].copy()
             )
-            contacts = Contacts.of(g, b.law[:n, 4].copy(), b.law[:n, 5].copy())
+            contacts = Contacts.of(g, x.law[:n, 4].copy(), x.law[:n, 5].copy())
         if done:
-            keys = b.keys[:m]
-            history = ContactHistory(keys >> 32, _partner(keys), b.springs[:m].copy())
-        return StepOutcome(int(done), Stop(int(info[0])), int(info[1]), contacts, history, int(info[2]))
+            keys = x.keys[:m]
+            history = ContactHistory(keys >> 32, _partner(keys), x.springs[:m].copy())
+        stop = Stop(int(info[_STOP]))
+        return StepOutcome(int(done), stop, int(info[_EVALUATIONS]), contacts, history, int(info[_SAMPLES]))
 
 
 def _partner(keys: np.ndarray) -> np.ndarray:
     """The partner j of `contact_keys` (j = −1 − w for walls), from the low 32 bits."""
     low = keys & ((1 << 32) - 1)
     return np.where(low >= 1 << 31, low - (1 << 32), low)
-
-
-_NO_SAMPLES = np.zeros((0, 2))
-_NO_SAMPLING = (0, np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.bool_))
 
 
 @dataclass(frozen=True)
@@ -872,8 +975,9 @@ class Sampling:
     members: np.ndarray  # (N,) bool
     samples: np.ndarray  # (K, 2)
 
-    def arguments(self) -> tuple:
-        return self.every, self.mass, self.inertia, self.members
+
+# no measures: arrays of the types `KernelContext` holds (numba compiles `_run` once for both cases)
+_NO_SAMPLING = Sampling(0, np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.bool_), np.zeros((0, 2)))
 
 
 @dataclass(frozen=True)
