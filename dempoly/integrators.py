@@ -76,8 +76,22 @@ class Gear6:
         self.corrector = np.array([c0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 / 60.0])
         self.pascal = np.array([[comb(l, k) for l in range(6)] for k in range(6)], dtype=float)
 
-    def init(self, q: NDArray, qdot: NDArray, accel: AccelFn, dt: float) -> dict[str, NDArray]:
+    def init(
+        self,
+        q: NDArray,
+        qdot: NDArray,
+        accel: AccelFn,
+        dt: float,
+        history: dict[str, NDArray] | None = None,
+        new: NDArray | None = None,
+    ) -> dict[str, NDArray]:
         """Start the scaled derivatives r_2…r_5 at the state ``(q, qdot)``.
+
+        With ``history`` (an ``extra`` of this integrator) and ``new`` (bool, the shape of ``q``), only
+        the entries ``new`` are started (bodies just added): the others keep their history, and move along
+        their own predictor polynomial while the new ones are sampled; only the new entries of
+        ``accel``'s result are read, so it may leave the others out (`Simulation.add_body` evaluates the
+        new bodies' contacts only).
 
         r_2 = a dt²/2 from one evaluation. With ``start="collocation"`` (default) the third to
         fifth derivatives come from the force function: the start trajectory is the Taylor
@@ -95,6 +109,8 @@ class Gear6:
         a0 = accel(q, qdot)
         higher = np.zeros((4,) + q.shape)
         higher[0] = a0 * (0.5 * dt * dt)
+        if history is not None:
+            higher = np.where(new, higher, history["gear_r2_r5"])
         if self.start == "zero":
             return {"gear_r2_r5": higher}
         # a(k dt) = Σ_m c_m k^m with c_m = a⁽ᵐ⁾ dt^m / m!, hence r_{m+2} = c_m dt² / ((m+1)(m+2))
@@ -112,8 +128,15 @@ class Gear6:
                 qdot_k = np.tensordot(np.arange(1, 6) * powers[:5], r[1:], axes=1) / dt
                 samples.append(accel(q_k, qdot_k))
             c = np.tensordot(_START_INVERSE[1:4], np.stack(samples), axes=1)
-            higher[1:] = c * scale
+            if history is None:
+                higher[1:] = c * scale
+            else:
+                higher[1:] = np.where(new, c * scale, higher[1:])
         return {"gear_r2_r5": higher}
+
+    def last_accelerations(self, extra: dict[str, NDArray], dt: float) -> NDArray:
+        """The accelerations of the last step's correction, 2 r_2 / dt², from ``extra`` (m/s², rad/s²)."""
+        return extra["gear_r2_r5"][0] * (2.0 / (dt * dt))
 
     def step(
         self, q: NDArray, qdot: NDArray, extra: dict[str, NDArray], accel: AccelFn, dt: float, has_aux=False
@@ -194,9 +217,24 @@ class Verlet:
     name = "verlet"
     order = 2
 
-    def init(self, q: NDArray, qdot: NDArray, accel: AccelFn, dt: float) -> dict[str, NDArray]:
+    def init(
+        self,
+        q: NDArray,
+        qdot: NDArray,
+        accel: AccelFn,
+        dt: float,
+        history: dict[str, NDArray] | None = None,
+        new: NDArray | None = None,
+    ) -> dict[str, NDArray]:
         """Store the acceleration at the initial state."""
-        return {"verlet_accel": accel(q, qdot)}
+        a0 = accel(q, qdot)
+        if history is not None:  # only the entries ``new`` start (see `Gear6.init`)
+            a0 = np.where(new, a0, history["verlet_accel"])
+        return {"verlet_accel": a0}
+
+    def last_accelerations(self, extra: dict[str, NDArray], dt: float) -> NDArray:
+        """The accelerations of the last step (m/s², rad/s²), kept in ``extra``."""
+        return np.asarray(extra["verlet_accel"])
 
     def step(
         self, q: NDArray, qdot: NDArray, extra: dict[str, NDArray], accel: AccelFn, dt: float, has_aux=False

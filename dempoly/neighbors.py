@@ -35,6 +35,12 @@ class Candidates:
     wall_i: NDArray[np.int64]
     wall: NDArray[np.int64]
 
+    def involving(self, bodies: NDArray) -> Candidates:
+        """The candidates with a body of ``bodies`` ((N,) bool) in them, in the same order."""
+        pairs = bodies[self.i] | bodies[self.j]
+        walls = bodies[self.wall_i]
+        return Candidates(self.i[pairs], self.j[pairs], self.wall_i[walls], self.wall[walls])
+
 
 def point_polygon_distance(points: NDArray, polygon: NDArray) -> NDArray:
     """Distance (m) from each point (P, 2) to a convex CCW polygon (n, 2); 0 inside."""
@@ -108,6 +114,28 @@ class NeighbourList:
         self.builds = 0
         self._reference: NDArray | None = None
         self._candidates: Candidates | None = None
+
+    def add_body(self, radius: float, fixed: bool, skin: float | None = None) -> None:
+        """Take one more body (bounding ``radius`` in m), in place; the list is rebuilt at the next call.
+
+        ``skin``: as in the constructor (None: 10 % of the new mean bounding radius, as a list made for
+        all the bodies would have it). The skin changes which pairs are candidates, never a result.
+        """
+        self.radius = np.append(self.radius, float(radius))
+        self.fixed = np.append(self.fixed, bool(fixed))
+        self.skin = 0.1 * float(np.mean(self.radius)) if skin is None else float(skin)
+        self._candidates = None
+        self.invalidate()
+
+    @property
+    def built(self) -> Candidates | None:
+        """The candidates of the last build (None: none yet, or a rebuild is due after `add_body`)."""
+        return self._candidates
+
+    @property
+    def reference(self) -> NDArray | None:
+        """The positions (N, 2) in m at the last build (None: none yet)."""
+        return self._reference
 
     def invalidate(self) -> None:
         """Force a rebuild at the next call (after bodies were added or moved by hand)."""

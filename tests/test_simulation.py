@@ -96,7 +96,7 @@ def _locked_scene():
 def test_locked_rotation_and_fixed_shortcut_bit_identical(engine):
     a, b = _shortcut_pair(_locked_scene, 300, engine)
     _same_state(a, b)
-    assert a._rot.size == 5 and b._rot.size == 12
+    assert a.dynamics.rot.size == 5 and b.dynamics.rot.size == 12
     assert np.array_equal(
         a.state.angle[::2],
         _locked_scene().bodies and np.array([r.angle for r in _locked_scene().bodies])[::2],
@@ -118,7 +118,7 @@ def test_no_rotation_at_all_skips_torques():
 def test_zero_gravity_shortcut_bit_identical():
     a, b = _shortcut_pair(lambda: agitated_scene(n=10, gravity=(0.0, 0.0)), 200)
     _same_state(a, b)
-    assert not a._has_gravity
+    assert not a.dynamics.has_gravity
 
 
 def test_two_bodies_skip_neighbour_search():
@@ -270,8 +270,8 @@ def test_too_large_dt_warns_or_raises():
 
 
 def test_unstable_dt_is_caught_not_silent():
-    sim = _head_on(0.5, dt=None)
-    sim.dt = collision_time(sim.scene) * 0.7  # far above the stable limit of Gear6
+    scene = _head_on(0.5, dt=None).scene
+    sim = _head_on(0.5, dt=collision_time(scene) * 0.7)  # far above the stable limit of Gear6
     with pytest.raises(SimulationBlowUp) as info:
         sim.run(steps=20000)
     assert info.value.cause in ("energy", "overlap", "non-finite")

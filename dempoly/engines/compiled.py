@@ -745,7 +745,6 @@ def ensure_compiled(announce: bool = True) -> float:
     global COMPILE_TIME
     if COMPILE_TIME is not None:
         return COMPILE_TIME
-    COMPILE_TIME = 0.0  # the warm-up scene below builds a CompiledEngine too
     note = f"once, about {_COLD_COMPILE_SECONDS} s on 2 cores; later runs load it from numba's disk cache"
     cold = announce and not _cached()
     heartbeat = Heartbeat("compiling the compiled engine", note) if cold else contextlib.nullcontext()
@@ -756,22 +755,48 @@ def ensure_compiled(announce: bool = True) -> float:
 
 
 def warm_up() -> float:
-    """Compile (or load from the disk cache) every kernel on a two-body scene; returns the time taken in s."""
+    """Compile (or load from the disk cache) every kernel on a two-body scene; returns the time taken in s.
+
+    No `Simulation` is built (this module imports nothing of it): the kernels run through an engine
+    made without its compile step (`CompiledEngine.uncompiled`; this is that step), on a `StepContext`
+    made here with the array types and layouts the simulation's marshalling gives
+    (`dempoly.engines.compiled_path`), so that numba's cache holds what the first real run asks for.
+    """
     from dempoly.geometry import regular_polygon
+    from dempoly.neighbors import NeighbourList
     from dempoly.scene import Scene
-    from dempoly.simulation import Simulation
 
     start = time.perf_counter()
     scene = Scene(params=contact.ContactParams(mu=0.3))
     scene.add_wall([(-2e-3, -1e-3), (2e-3, -1e-3), (2e-3, 0.0), (-2e-3, 0.0)])
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 0.49e-3))
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 1.45e-3))
-    for integrator in ("gear6", "verlet"):
-        sim = Simulation(scene, 1e-6, integrator, engine="compiled")
-        sim.run(steps=2)
-        sim.run_measuring(2, 1, np.ones(2, dtype=bool))
-        m = sim.model
-        _kinetic_energies(m.mass, m.inertia, sim.state.qdot, np.ones(2, dtype=bool))
+    model = scene.model()
+    engine = CompiledEngine.uncompiled(model)
+    n, dt = model.n_bodies, 1e-6
+    q = np.array([[*r.position, r.angle] for r in scene.bodies])
+    qdot = np.zeros((n, 3))
+    lists = NeighbourList(model.radius, model.fixed, list(scene.walls), None, "brute")
+    candidates = lists.candidates(q[:, 0:2])
+    springs = engine.evaluate(q, qdot, candidates, ContactHistory(), dt, friction=True, rotation=True).history
+    members = np.ones(n, dtype=np.bool_)
+    for gear in (True, False):
+        for sampling in (None, Sampling(1, model.mass, model.inertia, members, np.zeros((2, 2)))):
+            run = StepContext(
+                gear=gear, corrector=np.array([3 / 16, 251 / 360, 1.0, 11 / 18, 1 / 6, 1 / 60]), dt=dt,
+                q=q.copy(), qdot=qdot.copy(), extra=np.zeros((4, n, 3)), history=springs, first_step=0,
+                move=np.ones((n, 3), dtype=np.bool_), inv_mass=model.inv_mass, inv_inertia=model.inv_inertia,
+                gravity=np.repeat(model.gravity[None, :], n, axis=0), has_gravity=True, rotation=True,
+                friction=True, body_area=np.ascontiguousarray(model.area), candidates=candidates,
+                reference=np.ascontiguousarray(lists.reference, dtype=float),
+                half_skin2=(0.5 * lists.skin) ** 2,
+                check_list=True, moving_walls=False, wall_reference=np.zeros((0, 3, 2)), max_overlap=0.1,
+                quarter_radius2=(0.25 * float(np.min(model.radius))) ** 2, energy_check=True, e0=0.0,
+                allowed=1.0, accel=np.empty((n, 3)), predicted=np.empty((6, n, 3)), qp=np.empty((n, 3)),
+                vp=np.empty((n, 3)), sampling=sampling,
+            )  # fmt: skip
+            engine.run_steps(2, run)
+    engine.kinetic_energies(model.mass, model.inertia, qdot, members)
     return time.perf_counter() - start
 
 
@@ -815,10 +840,20 @@ class CompiledEngine(Engine):
     name = "compiled"
 
     def __init__(self, model, threads: int | None = None) -> None:
+        ensure_compiled()
+        self._setup(model, threads)
+
+    @classmethod
+    def uncompiled(cls, model, threads: int | None = 1) -> CompiledEngine:
+        """The engine without the compile step of its constructor: what `warm_up`, that step, runs."""
+        engine = cls.__new__(cls)
+        engine._setup(model, threads)
+        return engine
+
+    def _setup(self, model, threads: int | None) -> None:
         super().__init__(model)
         self.policy = ThreadPolicy(threads)
         self.threads = set_threads(self.policy.most)  # the most it uses (`dempoly.engines.threads`)
-        ensure_compiled()
         self._body = np.ascontiguousarray(model.vertices, dtype=float)
         self._wall_counts = np.asarray(model.wall_counts, dtype=np.int64)
         self._counts = np.asarray(model.counts, dtype=np.int64)

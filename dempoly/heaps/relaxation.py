@@ -95,7 +95,7 @@ class FIRE:
     def apply(self, sim: Simulation, movable: NDArray) -> None:
         """Turn the velocities of ``movable`` towards the forces, or stop them (P ≤ 0)."""
         m = sim.model
-        accel = _accelerations(sim)
+        accel = sim.last_accelerations()
         turn = movable & m.rotation
         root_m = np.sqrt(np.where(movable, m.mass, 0.0))[:, None]
         root_i = np.sqrt(np.where(turn, m.inertia, 0.0))
@@ -105,7 +105,7 @@ class FIRE:
         power = float(u @ g)
         s = self.state
         if power <= 0.0:
-            sim.state.qdot = np.where(movable[:, None], 0.0, v)
+            sim.set_velocities(np.where(movable[:, None], 0.0, v), dissipative=True)
             s.update(alpha=self.ALPHA_START, positive=0, resets=s["resets"] + 1)
             return
         norm_g = float(np.sqrt(g @ g))
@@ -116,18 +116,10 @@ class FIRE:
             with np.errstate(divide="ignore", invalid="ignore"):
                 new[:, 0:2] = np.where(movable[:, None], mixed[: 2 * n].reshape(n, 2) / root_m, v[:, 0:2])
                 new[:, 2] = np.where(turn, mixed[2 * n :] / np.where(turn, root_i, 1.0), v[:, 2])
-            sim.state.qdot = new
+            sim.set_velocities(new, dissipative=True)  # |√M v| kept: the kinetic energy does not grow
         s["positive"] += 1
         if s["positive"] > self.N_MIN:
             s["alpha"] *= self.F_ALPHA
-
-
-def _accelerations(sim: Simulation) -> NDArray:
-    """(N, 3) accelerations of the last step, from the integrator's history (m/s², rad/s²)."""
-    extra = sim.state.extra
-    if "gear_r2_r5" in extra:
-        return extra["gear_r2_r5"][0] * (2.0 / (sim.dt * sim.dt))
-    return np.asarray(extra["verlet_accel"])
 
 
 def relax(
