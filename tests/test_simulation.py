@@ -357,3 +357,73 @@ def test_suggest_dt_accounts_for_rounded_contacts():
     r_in = r * np.cos(np.pi / 256)
     chord = 2 * r * np.sqrt(2 * 0.01 - 0.01**2)
     assert collision_time(scene) == pytest.approx(np.pi * np.sqrt(m / (1e7 * chord / (4 * r_in))), rel=1e-12)
+
+
+def _pile_with_adds(engine, threads=None, touching=True):
+    """A 20-body pile run 100 steps, then a body added clear above it and (``touching``) one added touching
+    its top body, run 100 steps more."""
+    sim = Simulation(agitated_scene(n=20, mu=0.3), 2e-6, engine=engine, threads=threads)
+    sim.run(steps=100)
+    sim.add_body(regular_polygon(12, 0.5e-3), (0.0, 30e-3))
+    if touching:
+        top = int(np.argmax(sim.state.position[:, 1]))
+        sim.add_body(regular_polygon(12, 0.5e-3), sim.state.position[top] + [0.0, 0.97 * 1e-3])
+    sim.run(steps=100)
+    return sim
+
+
+@pytest.mark.parametrize("engine", sorted(ENGINES))
+def test_an_added_body_leaves_the_other_bodies_gear_history_untouched(engine):
+    """A body added clear of the others (as a pour drops it) feels gravity alone: the others' trajectories
+    and Gear histories r_2…r_5 are those of the run without it to the last bit, so its start did not
+    restart theirs (and the in-place model and neighbour list give the same forces)."""
+    with_add = _pile_with_adds(engine, touching=False)
+    without = Simulation(agitated_scene(n=20, mu=0.3), 2e-6, engine=engine)
+    without.run(steps=200)
+    assert np.array_equal(with_add.state.q[:20], without.state.q)
+    assert np.array_equal(with_add.state.qdot[:20], without.state.qdot)
+    assert np.array_equal(with_add.state.extra["gear_r2_r5"][:, :20], without.state.extra["gear_r2_r5"])
+    assert with_add.model.n_bodies == 21 and with_add.neighbour_list.radius.size == 21
+
+
+def test_the_start_of_an_added_body_changes_no_other_body(monkeypatch):
+    """At the step after an add only the new body's rows of the history are written: the others' are the
+    bits they had, and the start evaluates the new body's candidate pairs alone."""
+    sim = Simulation(agitated_scene(n=20, mu=0.3), 2e-6, engine="numpy")
+    sim.run(steps=100)
+    before = sim.state.extra["gear_r2_r5"].copy()
+    top = int(np.argmax(sim.state.position[:, 1]))
+    sim.add_body(regular_polygon(12, 0.5e-3), sim.state.position[top] + [0.0, 0.97 * 1e-3])
+    seen = []
+    narrow = sim.engine.narrow_phase
+    monkeypatch.setattr(sim.engine, "narrow_phase", lambda q, c: seen.append(c) or narrow(q, c))
+    sim._start_integrator()
+    assert np.array_equal(sim.state.extra["gear_r2_r5"][:, :20], before)
+    assert np.any(sim.state.extra["gear_r2_r5"][1:, 20] != 0.0)  # the new body touches: r_3…r_5 started
+    assert len(seen) == 13 and all(np.all((c.i == 20) | (c.j == 20)) and np.all(c.wall_i == 20) for c in seen)
+
+
+def test_engines_and_threads_bit_identical_after_adds():
+    """Bodies added during a run, one clear of the others and one touching: every engine and thread count
+    ends on the same bits."""
+    runs = [_pile_with_adds(e) for e in sorted(ENGINES)]
+    if "compiled" in ENGINES:
+        runs += [_pile_with_adds("compiled", threads=t) for t in (1, 2)]
+    for other in runs[1:]:
+        assert np.abs(other.state.q - runs[0].state.q).max() == 0.0
+        assert np.abs(other.state.qdot - runs[0].state.qdot).max() == 0.0
+        assert np.array_equal(other.state.extra["gear_r2_r5"], runs[0].state.extra["gear_r2_r5"])
+
+
+def test_set_velocities_checks_what_it_is_given():
+    sim = Simulation(agitated_scene(n=6), 2e-6)
+    sim.run(steps=10)
+    reference = sim.energy_reference
+    sim.set_velocities(0.5 * sim.state.qdot, dissipative=True)  # slower: the energy reference is kept
+    assert sim.energy_reference == reference
+    with pytest.raises(InvalidParameterError, match="would grow"):
+        sim.set_velocities(2.0 * sim.state.qdot, dissipative=True)
+    with pytest.raises(InvalidParameterError, match="finite"):
+        sim.set_velocities(np.zeros((5, 3)))
+    sim.set_velocities(2.0 * sim.state.qdot)
+    assert sim.energy_reference is None  # taken anew before the next step
