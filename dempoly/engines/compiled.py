@@ -50,6 +50,13 @@ on the sources of this module and of the modules compiled into it, so editing th
 the kernels. Before a cold compile a line on stderr says so (`ensure_compiled`); `dempoly warm-up`
 compiles ahead of time.
 
+Global effects, all of them: importing this module adds dempoly's cache locators in front of numba's
+(`_install_cache_locator`: they answer for this file only and fall back to numba's own for every other);
+the first parallel kernel sets ``GOMP_SPINCOUNT`` if the user has not (`_before_parallel`); `set_threads`
+sets numba's thread count. Nothing else: no warning filter is installed (numba's pedantic warning is
+silenced only while the kernels compile, `ensure_compiled`), no other environment variable is touched,
+and `warm_up` builds no `Simulation` (the engine's constructor compiles; `warm_up` is that step).
+
 Importing this module raises ImportError when numba is missing; `dempoly.engines` then lists the engine
 as unavailable with the reason, and the other engines work as before.
 """

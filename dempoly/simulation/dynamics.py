@@ -174,6 +174,10 @@ class Dynamics:
 
         return accel
 
+    def count(self, evaluations: int) -> None:
+        """Count force evaluations made elsewhere (the compiled engine's run of steps)."""
+        self.evaluations += int(evaluations)
+
     def evaluate(self, state: State):
         """A force evaluation at ``state`` that changes nothing (the springs are not advanced)."""
         self.evaluations += 1

@@ -336,7 +336,7 @@ class Simulation:
 
     def _take(self, run, outcome) -> None:
         """Take the state of a compiled run (`StepContext` ``run``, advanced as `StepOutcome` says)."""
-        self.dynamics.evaluations += outcome.evaluations
+        self.dynamics.count(outcome.evaluations)
         if self._measures is not None:
             self._measures[1] += outcome.samples
         if outcome.contacts is not None:
