@@ -132,7 +132,7 @@ def _step_timing(scene: Scene, engine: str, repeats: int, warm: int = 3, budget:
         "us_per_body_step": 1e6 * t["median_s"] / len(scene.bodies),
         "cpu_us_per_body_step": 1e6 * t["cpu_median_s"] / len(scene.bodies),
         "contacts": int(len(c)),
-        "candidate_pairs": int(len(sim.neighbour_list._candidates.i)),
+        "candidate_pairs": int(len(sim.neighbour_list.built.i)),
         "threads": sim.engine.threads,
         "list_rebuilds_per_step": (sim.neighbour_list.builds - builds0) / max(sim.state.step - step0, 1),
     }
@@ -258,7 +258,7 @@ def h1_section(repeats: int, steps: dict[str, int]) -> dict:
         "fixed": int(sum(r.fixed for r in scene.bodies)),
         "dt_s": dt,
         "contacts": int(contacts),
-        "candidate_pairs": int(first.neighbour_list._candidates.i.size),
+        "candidate_pairs": int(first.neighbour_list.built.i.size),
         "methods": rows,
         "bit_identical_where_steps_agree": same,
     }

@@ -52,7 +52,7 @@ def compare(base: int, steps: int, repeats: int) -> dict:
     return {
         "base": base,
         "bodies": len(scene.bodies),
-        "candidate_pairs": int(sims[1].neighbour_list._candidates.i.size),
+        "candidate_pairs": int(sims[1].neighbour_list.built.i.size),
         "one_thread_ms_per_step": 1e3 * one,
         f"{cores}_threads_ms_per_step": 1e3 * many,
         "one_over_many": one / many,
