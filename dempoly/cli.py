@@ -35,7 +35,7 @@ from pathlib import Path
 
 from dempoly import checks, outdir
 from dempoly._version import __version__
-from dempoly.errors import DempolyError
+from dempoly.errors import DempolyError, OutputFolderError
 
 __all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
 
@@ -183,14 +183,24 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
         checkpoint.discard_if_damaged(report=lambda line: print(line, flush=True))
         if checkpoint.exists():
             print(f"resuming from the checkpoint in {checkpoint.folder}", flush=True)
-    elif (out / "vtk").is_dir():  # a new build: an earlier build's series does not stay beside it (its
-        # results stay until the new ones replace them, `heaps.save`: a Ctrl-C keeps them)
+    continued = args.resume and checkpoint.exists() and args.vtk and (out / "vtk").is_dir()
+    if (out / "vtk").is_dir() and not continued:  # a new build: an earlier build's series does not
+        # stay beside it (its results stay until the new ones replace them, `heaps.save`: Ctrl-C keeps them)
         shutil.rmtree(out / "vtk")
     observers = []
     if args.vtk:
+        from dempoly.errors import StateFileError
         from dempoly.vtk import VTKWriter
 
-        observers.append((VTKWriter(out / "vtk"), args.vtk))  # a series as it runs: not staged
+        try:  # resumed: the series goes on from the checkpoint's time (its numbering continues)
+            writer = VTKWriter(out / "vtk", resume=bool(continued))
+        except StateFileError as e:
+            print(
+                f"{out / 'vtk'}: {e.problem} ({Path(e.path).name}): the VTK series starts again", flush=True
+            )
+            shutil.rmtree(out / "vtk")
+            writer = VTKWriter(out / "vtk")
+        observers.append((writer, args.vtk))  # a series as it runs: not staged
     try:
         heap = heaps.build(
             params, progress=None, checkpoint=checkpoint, resume=args.resume, observers=observers
@@ -310,11 +320,40 @@ def _heap_all(args: argparse.Namespace) -> int:
         return _heap_all_locked(args, jobs, out)
 
 
+def _top_identity(args: argparse.Namespace, jobs: list) -> dict:
+    """What the top-level files of ``heap all`` or ``paper`` are of: the command's size and its heaps."""
+    return {"base": jobs[0].base, "seeds": args.seeds, "heaps": sorted(p.label for p in jobs)}
+
+
+def _check_top(args: argparse.Namespace, out: Path, command: str, identity: dict, files: tuple) -> None:
+    """Before any work: with ``--resume``, the top-level files of ``out`` (the figures and summary beside
+    the heaps' folders) are verified against its manifest; a finished result of other heaps is refused,
+    never replaced; a damaged one is said and written again at the end."""
+    if not args.resume:
+        return
+    verdict = outdir.verify(out, command, identity, result_files=files)
+    if verdict.status == "other":
+        raise OutputFolderError(
+            f"{out}: {verdict.reason}. --resume continues the same command with the same heaps and never "
+            "replaces a finished result: give another --out, or run without --resume to build it anew"
+        )
+    if verdict.status == "damaged":
+        print(f"{out}: {verdict.reason}: its figures and summary are written again", flush=True)
+
+
+def _record_top(out: Path, command: str, identity: dict, files: list[Path]) -> None:
+    """The top-level files written: listed in ``out``'s manifest (`dempoly.outdir.write_manifest`)."""
+    outdir.write_manifest(out, files, command, identity)
+
+
 def _heap_all_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
     from dempoly import heap_plots, heaps
 
     start = time.perf_counter()
+    identity = _top_identity(args, jobs)
+    _check_top(args, out, "heap all", identity, ("fig2.png", "fig3.png", "summary.json", "profiles.json"))
     outcomes = _run_ensemble(args, jobs, out)
+    (out / outdir.MANIFEST_NAME).unlink(missing_ok=True)  # a folder stopped while writing has none
     group: dict[str, list] = {"h1": [], "h2": [], "h3": []}
     for o in outcomes:
         group[o.params.kind].append(heaps.load(o.folder))
@@ -330,6 +369,12 @@ def _heap_all_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
             "workers": args.workers,
             "heaps": {kind: [o.summary for o in outcomes if o.params.kind == kind] for kind in group},
         },
+    )
+    _record_top(
+        out,
+        "heap all",
+        identity,
+        [out / n for n in ("fig2.png", "fig3.png", "profiles.json", "summary.json")],
     )
     print(f"Fig. 2: {(out / 'fig2.png').resolve()}")
     print(f"Fig. 3: {(out / 'fig3.png').resolve()}")
@@ -355,12 +400,16 @@ def _paper_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
     from dempoly.heaps import paper
 
     start = time.perf_counter()
+    identity = _top_identity(args, jobs)
+    _check_top(args, out, "paper", identity, ("paper.md", "paper.json"))
     if args.page_only:  # from each heap's summary.json and profiles.json: no state file needed
         outcomes = paper.recorded_outcomes(jobs, out)
         print(f"{sum(o.ok for o in outcomes)} of {len(jobs)} heaps found in {out.resolve()}", flush=True)
     else:
         outcomes = _run_ensemble(args, jobs, out)
+    (out / outdir.MANIFEST_NAME).unlink(missing_ok=True)  # a folder stopped while writing has none
     written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
+    _record_top(out, "paper", identity, [p for p in written.values() if p.is_file()])
     for name, path in written.items():
         print(f"{name}: {path.resolve()}")
     return _relaxed_status(args, [o.summary for o in outcomes])

@@ -11,7 +11,8 @@ Two steps, so that a long run is recorded cheaply and rendered once, or again wi
    ``pressure`` Pa compression positive, ``omega`` rad/s, or ``none``) on a colour scale fixed for the
    whole film, the force network as lines of width ∝ F_n, the walls, the time on each frame — and
    writes an mp4 (H.264, via imageio-ffmpeg, whose wheel ships its own ffmpeg binary) or a GIF
-   (Pillow), chosen by the file's suffix. A tqdm progress bar shows the rendering.
+   (Pillow), chosen by the file's suffix. A tqdm progress bar shows the rendering
+   (off a terminal, a line at a steady interval).
 
 ``dempoly animate FRAMES.npz -o film.mp4`` is the command-line form; ``dempoly run`` records and
 renders a film when its scene file asks for one. Install with ``pip install 'dempoly[film]'``.
@@ -20,7 +21,6 @@ renders a film when its scene file asks for one. Install with ``pip install 'dem
 from __future__ import annotations
 
 import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -232,7 +232,8 @@ def render_film(
     forces : bool
         Draw the force network (lines from centre to centre, or to the force point at a wall; width ∝ F_n).
     progress : bool or None
-        A tqdm bar while rendering; None: on a terminal.
+        A tqdm bar while rendering; None: on a terminal, else a line at a steady interval
+        (`dempoly.progress`); False: nothing.
     """
     path = Path(path)
     if path.suffix not in SUFFIXES:
@@ -265,7 +266,8 @@ def _render(frames, path: Path, partial: Path, field, fps, forces, title, progre
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection, PolyCollection
-    from tqdm import tqdm
+
+    from dempoly.progress import Reporter
 
     writer = _writer(partial, fps)
     mm = 1e3
@@ -311,9 +313,14 @@ def _render(frames, path: Path, partial: Path, field, fps, forces, title, progre
         proxy = Line2D([], [], color="firebrick", linewidth=2.5)
         ax.legend([proxy], [f"contact force network, width ∝ F_n ({fn_max:.2g} N widest)"], loc="upper right",
                   fontsize="small")  # fmt: skip
-    show = sys.stderr.isatty() if progress is None else progress
+    # a bar on a terminal, a line at a steady interval off one (a log, CI: `dempoly.progress`)
+    bar = (
+        None
+        if progress is False
+        else Reporter(len(frames), f"film {path.name}", terminal=progress, unit="frame")
+    )
     try:
-        for k in tqdm(range(len(frames)), desc=f"film {path.name}", unit="frame", disable=not show):
+        for k in range(len(frames)):
             bodies.set_verts([p * mm for p in polygons[k]])
             fixed = frames.fixed[: len(polygons[k])]
             if values is not None:
@@ -333,12 +340,16 @@ def _render(frames, path: Path, partial: Path, field, fps, forces, title, progre
             ax.set_title(f"{head}t = {frames.times[k] * 1e3:9.3f} ms", family="monospace")
             fig.canvas.draw()
             writer.append_data(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+            if bar is not None:
+                bar.update(1)
         writer.close()
         os.chmod(partial, file_mode())
         os.replace(partial, path)
     finally:
         writer.close()
         plt.close(fig)
+        if bar is not None:
+            bar.close()
     return path
 
 

@@ -53,6 +53,7 @@ __all__ = [
     "read_npz",
     "check_members",
     "read_json",
+    "check_schema_version",
     "finite_number",
 ]
 
@@ -232,6 +233,27 @@ def _check_version(path: Path, header: Mapping, kind: str | None, version: int) 
             f"it was written with schema version {found!r} by dempoly {wrote}; this dempoly ({__version__}) "
             f"reads schema version {version}. Read it with dempoly {wrote}, or re-create it with this one.",
         )
+
+
+def check_schema_version(
+    path: str | Path, record: Mapping, version: int = SCHEMA_VERSION, unversioned: int | None = None
+) -> None:
+    """Refuse a record (a JSON result file, a header) whose ``schema_version`` is not ``version``.
+
+    Parameters
+    ----------
+    unversioned : the version a record without ``schema_version`` has (files written before their
+        kind was versioned, whose layout the first version kept); None: such a record is refused.
+
+    Raises
+    ------
+    StateFileError
+        Naming the file, the version found and the dempoly that wrote it, and what to do: read it with
+        that dempoly, or re-create it with this one.
+    """
+    if unversioned is not None and "schema_version" not in record:
+        record = {**record, "schema_version": unversioned}
+    _check_version(Path(path), record, None, version)
 
 
 def _open_bytes(path: Path) -> bytes:

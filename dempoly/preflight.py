@@ -11,6 +11,9 @@ the file's key to change, rather than after the compile, the allocation or hours
 - a time step given in the file (``run.dt``) against the damped stability limit of the stiffest contact
   (`dempoly.scene.stable_dt`) and the collision time: refused above ``DT_UNSTABLE_FRACTION`` t_c or the
   limit, a warning above ``DT_SAFE_FRACTION`` t_c or half the limit (the rules of `Simulation`);
+  ``run.dt_check`` changes them as `Simulation`'s ``dt_check`` does: ``"raise"`` refuses above the safe
+  step, ``"ignore"`` runs anyway with a warning (``--set run.dt_check=ignore``; ``--yes`` confirms only
+  a long run's cost, never an unstable step);
 - the run's cost (`dempoly.checks.run_cost`): steps, time on this machine and memory, refused above
   `dempoly.checks.REFUSE_SECONDS` unless confirmed (``--yes``).
 
@@ -204,13 +207,28 @@ def _check_dt(spec, scene, fail) -> None:
         f"ratio {damping_ratio(scene):.3g}, {spec.integrator}'s stability limit {limit:.3g} s); use "
         f'run.dt = "suggest" ({suggested:.3g} s) or --set run.dt={suggested:.3g}'
     )
+    check = spec.dt_check
+    if check == "ignore":  # the file asked for it: said once, not refused
+        if spec.dt > safe:
+            warnings.warn(
+                f"{spec.source}: run.dt = {spec.dt:.3g} s is above the "
+                + (f"stability limit {unstable:.3g} s" if spec.dt > unstable else f"safe {safe:.3g} s")
+                + ' (run.dt_check = "ignore": run anyway, the result may be nonsense)',
+                TimeStepWarning,
+                stacklevel=3,
+            )
+        return
     if spec.dt > unstable:
         fail(
             "run.dt",
             said.format(f"{unstable:.3g} s, where a resting contact is unstable")
-            + ": the run would compute nonsense",
+            + ": the run would compute nonsense. --yes does not run it (it confirms only a long run's "
+            'cost); to run it anyway, set run.dt_check = "ignore" in the file or pass '
+            "--set run.dt_check=ignore",
         )
     if spec.dt > safe:
+        if check == "raise":
+            fail("run.dt", said.format(f"the safe {safe:.3g} s") + ' (run.dt_check = "raise")')
         warnings.warn(
             f"{spec.source}: " + said.format(f"the safe {safe:.3g} s"), TimeStepWarning, stacklevel=3
         )

@@ -58,14 +58,22 @@ class Reporter:
     total : steps expected (the estimate left is taken from it; more may come).
     label : what is running (``"h2 base 50"``, ``"dempoly compiled"``).
     dt : time step in s: the lines give the simulated time (steps × dt from the start) when known.
-    terminal : draw a bar (default: whether stderr is a terminal).
+    terminal : draw a bar (default: whether stderr is a terminal); False: lines even on a terminal (the
+        workers of an ensemble, whose bars would draw over each other).
     stream : where lines go (default: stderr).
+    unit : what is counted (``"step"``, ``"frame"``).
     """
 
     def __init__(
-        self, total: int, label: str, dt: float | None = None, terminal: bool | None = None, stream=None
+        self,
+        total: int,
+        label: str,
+        dt: float | None = None,
+        terminal: bool | None = None,
+        stream=None,
+        unit: str = "step",
     ) -> None:
-        self.total, self.label, self.dt = int(total), label, dt
+        self.total, self.label, self.dt, self.unit = int(total), label, dt, unit
         self.stream = sys.stderr if stream is None else stream
         self.done = 0
         self.info: dict = {}
@@ -73,7 +81,7 @@ class Reporter:
         if sys.stderr.isatty() if terminal is None else terminal:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.total, unit="step", desc=label, dynamic_ncols=True, leave=False)
+            self.bar = tqdm(total=self.total, unit=unit, desc=label, dynamic_ncols=True, leave=False)
             return
         self.every = interval()
         self.start = self.last = time.perf_counter()
@@ -95,11 +103,11 @@ class Reporter:
     def line(self, elapsed: float) -> str:
         """The progress line after ``elapsed`` seconds of wall time."""
         share = f" of {self.total:,} ({100 * self.done / self.total:.0f} %)" if self.total else ""
-        parts = [f"dempoly: {self.label}: step {self.done:,}{share}"]
+        parts = [f"dempoly: {self.label}: {self.unit} {self.done:,}{share}"]
         if self.dt is not None:
             parts.append(f"t = {self.done * self.dt:.4g} s simulated")
         rate = self.done / elapsed if elapsed > 0 else 0.0
-        parts.append(f"{rate:,.0f} steps/s")
+        parts.append(f"{rate:,.0f} {self.unit}s/s" if rate >= 10 else f"{rate:.2g} {self.unit}s/s")
         if rate > 0 and self.total > self.done:
             parts.append(f"about {_duration((self.total - self.done) / rate)} left")
         parts += [f"{k} {v}" for k, v in self.info.items()]

@@ -19,6 +19,8 @@ are SI, angles in degrees where the key says ``_deg``; `examples/` has complete 
     dt = "suggest"                   # s, or "suggest": dempoly.suggest_dt (dt_fraction × the stiffest
                                      # collision time, within the damped stability limit)
     dt_fraction = 0.02
+    dt_check = "warn"                # a given dt: warn above the safe step, refuse above the stability
+                                     # limit; "raise": refuse above the safe step; "ignore": run anyway
     integrator = "gear6"             # gear6 | gear6-3/20 | verlet
     engine = "auto"                  # auto | reference | numpy | compiled
     seed = 1                         # random packings and pours
@@ -95,6 +97,7 @@ __all__ = [
 SCENE_FILE_VERSION = 1
 INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
 ENGINES = ("auto", "reference", "numpy", "compiled")
+DT_CHECKS = ("warn", "raise", "ignore")  # run.dt_check: `Simulation`'s dt_check
 WALL_SHAPES = ("polygon", "box", "ring")
 PLACEMENTS = ("single", "lattice", "random", "pour")
 FILM_FIELDS = ("speed", "pressure", "omega", "none")
@@ -248,6 +251,8 @@ class SceneSpec:
     body_tables, wall_tables : for each body and wall of ``scene``, the file's table it comes from
         (``bodies[0]``, ``walls[2]``): what a message names.
     dt_given : whether the file gave ``run.dt`` as a number (else it is `suggest_dt`'s).
+    dt_check : ``run.dt_check``: what the pre-flight does with a given dt above the safe step or the
+        stability limit (``"warn"``, ``"raise"`` or ``"ignore"``, as `Simulation`'s ``dt_check``).
     cost : the run's estimate, set by `dempoly.preflight.check` (None until it ran).
     """
 
@@ -266,6 +271,7 @@ class SceneSpec:
     body_tables: list[str] = field(default_factory=list)
     wall_tables: list[str] = field(default_factory=list)
     dt_given: bool = False
+    dt_check: str = "warn"
     cost: checks.RunCost | None = None
 
 
@@ -404,6 +410,7 @@ def _build(data: dict, file: str, stem: str, raw: dict, yes: bool = False, annou
     dt_fraction = rn.number("dt_fraction", 0.02, positive=True)
     if dt_value != "suggest":
         dt_value = rn.number("dt", positive=True)
+    dt_check = rn.choice("dt_check", DT_CHECKS, "warn")
     integrator = rn.choice("integrator", INTEGRATORS, "gear6")
     engine = rn.choice("engine", ENGINES, "auto")
     seed = rn.integer("seed", 1, minimum=0, maximum=2**63 - 1)
@@ -498,7 +505,7 @@ def _build(data: dict, file: str, stem: str, raw: dict, yes: bool = False, annou
             )
     output["skin"] = skin
     return SceneSpec(scene, name, file, duration, float(dt_value), integrator, engine, seed, pours, output,
-                     measures, raw, body_tables, wall_tables, dt_given)  # fmt: skip
+                     measures, raw, body_tables, wall_tables, dt_given, dt_check)  # fmt: skip
 
 
 def timing_scene(scene: Scene, pours: list[Pour]) -> Scene:

@@ -16,6 +16,13 @@ animations (File → Open ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``):
 - ``walls_NNNNN.vtu``: one polygon per wall where it is at that time (kinematic walls move), with
   ``wall``, ``moving`` (0/1), ``velocity`` (of its pivot, m/s) and ``omega`` (rad/s).
 
+Every file is versioned: each ``.vtu`` carries the field data ``dempoly_vtu_version`` (`VTU_VERSION`;
+ParaView shows it under Field Data) and each ``.pvd`` the comment ``<!-- dempoly vtk-series v1 -->``;
+`read_frame` and `read_series` read them back, refusing a file without the tag or of another version
+with `StateFileError`. ``VTKWriter(out, resume=True)`` continues the series already in ``out`` (a
+resumed build): its numbering goes on from the frames written before the simulation's present time,
+those written after it (by the run that was stopped) are replaced.
+
 Each ``.pvd`` is rewritten after every frame (write to a temporary file, then rename,
 `dempoly.io.atomic_write_text`), so a run that stops early leaves a series that opens. A write that
 fails (a full disk) raises `StateFileError` naming the file. The files are written by meshio, a
@@ -27,6 +34,8 @@ which. Install with ``pip install 'dempoly[vtk]'``.
 
 from __future__ import annotations
 
+import os
+import re
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -35,11 +44,22 @@ from numpy.typing import NDArray
 
 from dempoly.errors import MissingDependencyError, StateFileError
 from dempoly.io import atomic_write_text
+from dempoly.outdir import file_mode
 from dempoly.stress import particle_stress
 
-__all__ = ["VTKWriter", "require_meshio"]
+__all__ = ["VTKWriter", "require_meshio", "read_frame", "read_series", "VTU_VERSION", "SERIES_VERSION"]
 
 KINDS = ("particles", "contacts", "walls")
+# The layouts of the files: raise one when its arrays or their meaning change (the readers refuse others).
+VTU_VERSION = 1
+SERIES_VERSION = 1
+_VTU_TAG = (
+    '<FieldData>\n<DataArray type="Int32" Name="dempoly_vtu_version" NumberOfTuples="1" format="ascii">\n'
+    f"{VTU_VERSION}\n</DataArray>\n</FieldData>\n"
+)
+_VTU_VERSION_RE = re.compile(r'Name="dempoly_vtu_version"[^>]*>\s*([^<\s]*)\s*<')
+_SERIES_RE = re.compile(r"<!-- dempoly vtk-series v(\S*) -->")
+_FRAME_RE = re.compile(r'<DataSet timestep="([^"]*)"[^>]*file="([^"]*)"')
 
 
 def require_meshio():
@@ -81,20 +101,53 @@ class VTKWriter:
     ----------
     out : str or Path
         Folder for the ``.vtu`` frames and the three ``.pvd`` series (created if needed).
+    resume : bool
+        Continue the series in ``out`` (`read_series`): at the first call, the frames at or after the
+        simulation's time are dropped (the stopped run wrote them; this one writes them again) and the
+        numbering goes on from the rest. False: a new series from frame 0.
 
     Attributes
     ----------
     frames : list of (time in s, frame number)
         The frames written so far.
+
+    Raises
+    ------
+    StateFileError
+        With ``resume``, a ``.pvd`` of ``out`` that cannot be read back (`read_series`).
     """
 
-    def __init__(self, out: str | Path) -> None:
+    def __init__(self, out: str | Path, resume: bool = False) -> None:
         self.meshio = require_meshio()
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
         self.frames: list[tuple[float, int]] = []
+        self._trim = resume
+        if resume:
+            self.frames = self._existing()
+
+    def _existing(self) -> list[tuple[float, int]]:
+        """The frames of the series in ``out`` that all three kinds have, in order, with their files."""
+        series = []
+        for kind in KINDS:
+            pvd = self.out / f"{kind}.pvd"
+            series.append(read_series(pvd) if pvd.exists() else [])
+        frames = []
+        for k, rows in enumerate(zip(*series, strict=False)):
+            names = [f"{kind}_{k:05d}.vtu" for kind in KINDS]
+            if [name for _, name in rows] != names or not all((self.out / n).is_file() for n in names):
+                break  # a frame the stopped run did not finish: written again
+            frames.append((rows[0][0], k))
+        return frames
 
     def __call__(self, sim) -> None:
+        if self._trim:  # resumed: what the stopped run wrote from this time on is written again
+            self._trim = False
+            self.frames = [(t, k) for t, k in self.frames if t < float(sim.time)]
+            for path in self.out.glob("*_[0-9]*.vtu"):
+                number = path.stem.rpartition("_")[2]
+                if number.isdigit() and int(number) >= len(self.frames):
+                    path.unlink()
         k = len(self.frames)
         self._particles(sim, self.out / f"particles_{k:05d}.vtu")
         self._contacts(sim, self.out / f"contacts_{k:05d}.vtu")
@@ -105,10 +158,20 @@ class VTKWriter:
 
     def _write(self, path: Path, points, cells, cell_data) -> None:
         mesh = self.meshio.Mesh(points, cells, cell_data=cell_data)
+        partial = path.with_name(f".{path.name}.part")
         try:
-            self.meshio.write(path, mesh, file_format="vtu", binary=True, compression="zlib")
+            self.meshio.write(partial, mesh, file_format="vtu", binary=True, compression="zlib")
+            # meshio writes no field data into a .vtu: the version goes in as the grid's FieldData
+            text = partial.read_text(encoding="ascii").replace(
+                "<UnstructuredGrid>\n", "<UnstructuredGrid>\n" + _VTU_TAG, 1
+            )
+            partial.write_text(text, encoding="ascii")
+            os.chmod(partial, file_mode())
+            os.replace(partial, path)
         except OSError as e:  # a full disk, a folder removed under the run
             raise StateFileError(path, f"{e.strerror or e}", "write") from e
+        finally:
+            partial.unlink(missing_ok=True)
 
     def _particles(self, sim, path: Path) -> None:
         m = sim.model
@@ -169,8 +232,75 @@ class VTKWriter:
         )
         text = (
             '<?xml version="1.0"?>\n'
+            f"<!-- dempoly vtk-series v{SERIES_VERSION} -->\n"
             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
             f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n"
         )
         # written atomically: a reader never sees half a collection
         atomic_write_text(self.out / f"{kind}.pvd", text)
+
+
+def read_series(path: str | Path) -> list[tuple[float, str]]:
+    """The frames of a ``.pvd`` series written by `VTKWriter`: (time in s, file name) in order.
+
+    Raises
+    ------
+    StateFileError
+        No such file, not a dempoly series (no version comment), another version, or a frame whose time
+        is not a finite number or that goes back in time.
+    """
+    import math
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise StateFileError(path, f"it cannot be read ({getattr(e, 'strerror', None) or e})") from e
+    found = _SERIES_RE.search(text)
+    if found is None:
+        raise StateFileError(path, "it has no '<!-- dempoly vtk-series vN -->' line: it was not written by "
+                                   "dempoly, or by one before VTK series were versioned")  # fmt: skip
+    if found.group(1) != str(SERIES_VERSION):
+        raise StateFileError(path, f"it is a VTK series of version {found.group(1)!r}; this dempoly reads "
+                                   f"version {SERIES_VERSION}: write it again with this dempoly")  # fmt: skip
+    if "</VTKFile>" not in text:
+        raise StateFileError(path, "it ends before </VTKFile> (truncated)")
+    frames = []
+    for t, name in _FRAME_RE.findall(text):
+        try:
+            time = float(t)
+        except ValueError:
+            time = math.nan
+        if not math.isfinite(time) or (frames and time < frames[-1][0]):
+            raise StateFileError(path, f"frame {name}: its time {t!r} is not a finite time after the last")
+        frames.append((time, name))
+    return frames
+
+
+def read_frame(path: str | Path):
+    """A ``.vtu`` frame written by `VTKWriter`, as a meshio Mesh, after checking its version.
+
+    Raises
+    ------
+    StateFileError
+        No such file, not a dempoly frame (no ``dempoly_vtu_version``), another version, or a file that
+        meshio cannot read (truncated, corrupted).
+    """
+    meshio = require_meshio()
+    path = Path(path)
+    try:
+        with path.open("rb") as f:
+            head = f.read(4096).decode("ascii", errors="replace")
+    except OSError as e:
+        raise StateFileError(path, f"it cannot be read ({e.strerror or e})") from e
+    found = _VTU_VERSION_RE.search(head)
+    if found is None:
+        raise StateFileError(path, "it has no dempoly_vtu_version field: it was not written by dempoly, or "
+                                   "by one before VTK files were versioned")  # fmt: skip
+    if found.group(1) != str(VTU_VERSION):
+        said = f"it is a dempoly VTK frame of version {found.group(1)!r}; this dempoly reads version "
+        raise StateFileError(path, f"{said}{VTU_VERSION}: write it again with this dempoly")
+    try:
+        return meshio.read(path, file_format="vtu")
+    except Exception as e:  # meshio raises ReadError, ValueError, ParseError, zlib.error, …
+        raise StateFileError(path, f"it cannot be read as a VTK file ({type(e).__name__}: {e})") from e

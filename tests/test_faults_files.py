@@ -23,7 +23,6 @@ import pytest
 
 from dempoly import Simulation, outdir
 from dempoly.cli import main
-from dempoly.engines import UNAVAILABLE
 from dempoly.errors import OutputLockedError, StateFileError
 from dempoly.film import FrameRecorder, load_frames
 from dempoly.heaps import Checkpoint, HeapParams, load
@@ -31,7 +30,9 @@ from dempoly.heaps.ensemble import examine
 from dempoly.run_checkpoint import RunCheckpoint
 
 OUTCOMES: collections.Counter = collections.Counter()
-HEAP_ENGINE = "reference" if "compiled" in UNAVAILABLE else "compiled"  # the fastest at 1000 steps
+# The numpy engine: no compile (a cold numba compile in this process took 4.6 min on a loaded machine,
+# most of this suite's time); a heap of ~10 bodies and 1000 steps is about a second on it.
+HEAP_ENGINE = "numpy"
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "DEMPOLY_THREADS": "1", "PYTHONPATH": str(ROOT)}
 

@@ -74,7 +74,7 @@ source = {source}
 interval = 1e-3
 """
 # Words of dempoly's Python API that a command-line user cannot act on (issue 20).
-PYTHON_ADVICE = ("suggest_dt(scene)", "dempoly.suggest_dt", "max_overlap_fraction", "dt_check=")
+PYTHON_ADVICE = ("suggest_dt(scene)", "dempoly.suggest_dt", "max_overlap_fraction", "dt_check='")
 
 
 @dataclass
@@ -118,6 +118,16 @@ def _cases(tmp: Path) -> list[Case]:
              ("nothing moves", "fixed = false")),
         Case("dt five times the stability limit", check(lattice, "--set", "run.dt=8e-5"), "error",
              ("run.dt", '"suggest"', "--set run.dt=")),
+        Case("dt above the limit, with --yes", check(lattice, "--set", "run.dt=8e-5", "--yes"), "error",
+             ("run.dt", "--yes does not run it", "--set run.dt_check=ignore", 'run.dt_check = "ignore"')),
+        Case("dt above the limit, run.dt_check = ignore", check(lattice, "--set", "run.dt=8e-5", "--set",
+                                                               "run.dt_check=ignore"), "ok",
+             ("dempoly: warning:", "stability limit", 'run.dt_check = "ignore"', "passed the pre-flight")),
+        Case("dt above the safe step, run.dt_check = raise", check(lattice, "--set", "run.dt=1.2e-5",
+                                                                  "--set", "run.dt_check=raise"), "error",
+             ("run.dt", 'run.dt_check = "raise"')),
+        Case("run.dt_check misspelt", check(lattice, "--set", "run.dt_check=never"), "error",
+             ("run.dt_check", "ignore")),
         Case("dt five times the suggested", check(lattice, "--set", "run.dt=1.2e-5"), "ok",
              ("dempoly: warning:", "run.dt", '"suggest"')),
         Case("dt = suggest at gamma_n = 3", check(lattice, "--set", "contact.gamma_n=3.0"), "ok",

@@ -62,7 +62,7 @@ from dempoly.heaps.params import (
 )
 from dempoly.heaps.pouring import h2, h3
 from dempoly.heaps.relaxation import FIRE, continue_relaxation, kinetic_energies, relax, window_steps
-from dempoly.heaps.result import Heap, load, save
+from dempoly.heaps.result import Heap, load, read_profiles_csv, save
 from dempoly.heaps.shape import (
     angle_of_repose,
     base_width,
@@ -80,6 +80,7 @@ __all__ = [
     "SIDES", "SPACING", "angle_of_repose", "base_width", "bottom_layer", "build", "build_many", "carried",
     "check_output_dir", "continue_relaxation", "dask_available", "default_engine", "ensemble_params",
     "h1", "h1_positions", "h2", "h3", "heap_cluster", "heap_dt", "heap_members", "kinetic_energies",
-    "load", "members", "particle", "process_pool", "relax", "run_job", "run_jobs", "save", "staged",
+    "load", "read_profiles_csv",
+    "members", "particle", "process_pool", "relax", "run_job", "run_jobs", "save", "staged",
     "surface_profile", "triangle_misfit", "window_steps",
 ]  # fmt: skip

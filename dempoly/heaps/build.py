@@ -37,7 +37,7 @@ class Build:
     def __init__(
         self,
         params: HeapParams,
-        progress: bool | None = False,
+        progress: bool | str | None = False,
         threads: int | None = None,
         checkpoint: Checkpoint | None = None,
         resume: bool = False,
@@ -99,7 +99,10 @@ class Build:
         return sim
 
     def progress(self, total: int, dt: float | None = None) -> Progress:
-        return Progress(self.show_progress, total, f"{self.params.kind} base {self.params.base}", dt)
+        # an ensemble's worker ("lines") names its heap in full: several print into one log
+        p = self.params
+        label = p.label if self.show_progress == "lines" else f"{p.kind} base {p.base}"
+        return Progress(self.show_progress, total, label, dt)
 
     def checkpoint_due(self, sim: Simulation, phase: str, progress: dict) -> None:
         """Save a checkpoint if one is due (nothing without a checkpoint)."""

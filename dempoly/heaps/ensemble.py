@@ -155,13 +155,15 @@ def run_job(
 ) -> dict:
     """Build one heap with checkpoints in ``folder/.checkpoint`` and write it to ``folder``; its summary.
 
-    What a worker runs (a module-level function, so that process pools and dask can send it).
+    What a worker runs (a module-level function, so that process pools and dask can send it). Its
+    progress is a line on its stderr at a steady interval (`dempoly.progress`), naming the heap: on
+    one machine the workers share the command's stderr, so a log shows every heap moving.
     """
     folder = Path(folder)
     checkpoint = Checkpoint(folder / ".checkpoint", params, every_s=checkpoint_every)
     if resume:
         checkpoint.discard_if_damaged(report=_print_line)
-    heap = build(params, progress=False, threads=threads, checkpoint=checkpoint, resume=resume)
+    heap = build(params, progress="lines", threads=threads, checkpoint=checkpoint, resume=resume)
     save(heap, folder, figures=figures)
     checkpoint.remove()
     return heap.summary()

@@ -54,8 +54,9 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
         Every input of the build (``kind`` is set to "h1"). Fields may also be given as keywords,
         ``h1(base=30, mu=0.3)``, alone or as changes to ``params``.
     options : the `HeapParams` fields, and what does not change the result: ``progress`` (a tqdm
-        bar; None: on a terminal only), ``threads`` (the compiled engine's), ``checkpoint`` (a
-        `dempoly.heaps.Checkpoint`) and ``resume`` (continue from that checkpoint).
+        bar; None: on a terminal, else a line at a steady interval; ``"lines"``: lines always),
+        ``threads`` (the compiled engine's), ``checkpoint`` (a `dempoly.heaps.Checkpoint`) and
+        ``resume`` (continue from that checkpoint).
     """
     build = Build.start("h1", params, options)
     p = build.params

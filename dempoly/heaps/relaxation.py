@@ -59,13 +59,16 @@ def kinetic_energies(sim: Simulation, movable: NDArray) -> tuple[float, float]:
 class Progress:
     """Progress over simulated steps (`dempoly.progress.Reporter`) unless ``enabled`` is False.
 
-    None: a tqdm bar on a terminal, a line at a steady interval off one; True: a bar always.
+    None: a tqdm bar on a terminal, a line at a steady interval off one; True: a bar always;
+    ``"lines"``: lines at a steady interval, also on a terminal (an ensemble's workers: their bars would
+    draw over each other).
     """
 
-    def __init__(self, enabled: bool | None, total: int, desc: str, dt: float | None = None) -> None:
+    def __init__(self, enabled: bool | str | None, total: int, desc: str, dt: float | None = None) -> None:
         from dempoly.progress import Reporter
 
-        self.bar = None if enabled is False else Reporter(total, desc, dt=dt, terminal=enabled or None)
+        terminal = False if enabled == "lines" else (enabled or None)
+        self.bar = None if enabled is False else Reporter(total, desc, dt=dt, terminal=terminal)
 
     def update(self, steps: int, **info) -> None:
         if self.bar is not None:

@@ -1,7 +1,8 @@
 """The result of a heap build, `Heap`, and its folder on disk (`save`, `load`).
 
 A heap folder holds ``summary.json`` (every figure of the heap and its `HeapParams`), ``profiles.json``
-and ``profiles.csv`` (the stress along the base), ``state.npz`` (the final `Simulation`) and the
+and ``profiles.csv`` (the stress along the base; its first line ``# dempoly heap-profiles v1`` is its
+version, `read_profiles_csv`), ``state.npz`` (the final `Simulation`) and the
 figures ``heap.png`` and ``stress.png``. `save` stages the files and moves them into place one by one
 (`dempoly.heaps.output.staged`): an interrupted save leaves the folder as it was.
 """
@@ -28,11 +29,11 @@ from dempoly.heaps.shape import (
     surface_profile,
     triangle_misfit,
 )
-from dempoly.io import read_json
+from dempoly.io import check_schema_version, read_json
 from dempoly.simulation import Simulation
 from dempoly.stress import BaseProfile, base_profile, floor_forces
 
-__all__ = ["Heap", "HeapRecord", "save", "load", "load_record", "compile_time"]
+__all__ = ["Heap", "HeapRecord", "save", "load", "load_record", "read_profiles_csv", "compile_time"]
 
 
 def compile_time() -> float:
@@ -252,14 +253,10 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
             },  # fmt: skip
         )
         with (stage / names["profiles_csv"]).open("w", newline="") as f:
+            f.write(f"{PROFILES_CSV_HEADER}{PROFILES_CSV_VERSION}\n")  # what `read_profiles_csv` checks
             writer = csv.writer(f)
             # units as name suffixes, like phi_deg: x_m, S_zz_Pa, …, floor_fz_N (n_particles is a count)
-            writer.writerow(
-                [
-                    k if profile.UNITS[k] in ("deg", "1") else f"{k}_{profile.UNITS[k]}"
-                    for k in profile.COLUMNS
-                ]
-            )
+            writer.writerow(profiles_csv_columns())
             writer.writerows(profile.rows())
         heap.sim.save(stage / names["state"])
         if figures:
@@ -270,7 +267,63 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
     return {k: out / v for k, v in names.items()}
 
 
-# What `load` needs from summary.json.
+# The first line of profiles.csv: the file's kind and the version of its layout (`read_profiles_csv`);
+# spreadsheets and pandas skip it as a comment (``pandas.read_csv(path, comment="#")``).
+PROFILES_CSV_HEADER = "# dempoly heap-profiles v"
+PROFILES_CSV_VERSION = 1
+
+
+def profiles_csv_columns() -> list[str]:
+    """The columns of profiles.csv: `BaseProfile.COLUMNS` with their units as suffixes (``S_zz_Pa``)."""
+    return [
+        k if BaseProfile.UNITS[k] in ("deg", "1") else f"{k}_{BaseProfile.UNITS[k]}"
+        for k in BaseProfile.COLUMNS
+    ]
+
+
+def read_profiles_csv(path: str | Path) -> dict[str, NDArray]:
+    """The columns of a heap's ``profiles.csv`` (`save`), by name (``x_m``, ``S_zz_Pa``, …), as floats.
+
+    Raises
+    ------
+    StateFileError
+        The file is missing, has no version line (not written by dempoly, or by one before profiles.csv
+        was versioned) or another version, other columns, or a row that is not numbers.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise StateFileError(path, "no such file" if not path.exists() else "it is a folder, not a file")
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise StateFileError(path, f"it cannot be read as text: {e}") from e
+    first = lines[0] if lines else ""
+    if not first.startswith(PROFILES_CSV_HEADER):
+        raise StateFileError(
+            path,
+            f"its first line is not '{PROFILES_CSV_HEADER}N': it was not written by dempoly, or by one "
+            "before profiles.csv was versioned; write it again with dempoly heap",
+        )
+    found = first[len(PROFILES_CSV_HEADER) :].strip()
+    if found != str(PROFILES_CSV_VERSION):
+        raise StateFileError(
+            path,
+            f"it is profiles.csv version {found!r}; this dempoly ({__version__}) reads version "
+            f"{PROFILES_CSV_VERSION}. Read it with the dempoly that wrote it, or write it again with this",
+        )
+    rows = list(csv.reader(lines[1:]))
+    columns = profiles_csv_columns()
+    if not rows or rows[0] != columns:
+        raise StateFileError(path, f"its columns are {rows[0] if rows else 'missing'}, not {columns}")
+    try:
+        values = np.array([[float(v) for v in r] for r in rows[1:]], dtype=float).reshape(-1, len(columns))
+    except ValueError as e:
+        raise StateFileError(path, f"a row is not {len(columns)} numbers ({e})") from e
+    return {name: values[:, k].copy() for k, name in enumerate(columns)}
+
+
+# What `load` needs from summary.json. Its ``schema_version`` must be `dempoly.io.SCHEMA_VERSION`; a
+# summary without one was written before heap results were versioned, in the layout of version 1.
 SUMMARY_KEYS = ("kind", "parameters", "floor_level_m", "relaxation", "construction", "wall_time_s")
 
 
@@ -280,7 +333,9 @@ def load(out: str | Path, engine: str | None = None) -> Heap:
     Raises
     ------
     StateFileError
-        The folder is missing, or a file in it cannot be read back (`dempoly.io`; the message names it).
+        The folder is missing, a file in it cannot be read back (`dempoly.io`; the message names it),
+        or its ``summary.json`` has another ``schema_version`` than this dempoly reads (the message
+        says which dempoly wrote it and what to do).
     """
     out = Path(out)
     if not out.is_dir():
@@ -288,6 +343,7 @@ def load(out: str | Path, engine: str | None = None) -> Heap:
             out, "no such folder (a heap result is a folder with summary.json and state.npz)"
         )
     summary = read_json(out / "summary.json", required=SUMMARY_KEYS)
+    check_schema_version(out / "summary.json", summary, unversioned=1)  # another layout is refused
     try:
         params = HeapParams.from_dict(summary["parameters"])
     except (DempolyError, TypeError, ValueError) as e:
@@ -343,5 +399,7 @@ def load_record(out: str | Path) -> HeapRecord:
     """
     out = Path(out)
     summary = read_json(out / "summary.json", required=SUMMARY_KEYS + ("shape",))
+    check_schema_version(out / "summary.json", summary, unversioned=1)
     profiles = read_json(out / "profiles.json", required=("x", "S_zz", "bin_width_m", "band_m"))
+    check_schema_version(out / "profiles.json", profiles, unversioned=1)
     return HeapRecord(folder=out, summary=summary, profiles=profiles)

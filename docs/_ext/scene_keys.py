@@ -39,6 +39,7 @@ UNITS = {
     ("run", "duration"): "s",
     ("run", "dt"): "s",
     ("run", "dt_fraction"): "",
+    ("run", "dt_check"): "—",
     ("run", "integrator"): "—",
     ("run", "engine"): "—",
     ("run", "seed"): "—",
