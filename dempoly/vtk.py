@@ -300,7 +300,7 @@ def read_frame(path: str | Path):
     if found.group(1) != str(VTU_VERSION):
         said = f"it is a dempoly VTK frame of version {found.group(1)!r}; this dempoly reads version "
         raise StateFileError(path, f"{said}{VTU_VERSION}: write it again with this dempoly")
-    try:
-        return meshio.read(path, file_format="vtu")
+    try:  # meshio's own reader: meshio.read prints its error and calls sys.exit
+        return meshio.vtu.read(str(path))
     except Exception as e:  # meshio raises ReadError, ValueError, ParseError, zlib.error, …
         raise StateFileError(path, f"it cannot be read as a VTK file ({type(e).__name__}: {e})") from e

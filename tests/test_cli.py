@@ -53,7 +53,7 @@ def test_profiles_csv_and_json_agree(heap_out):
     data = json.loads((heap_out / "profiles.json").read_text())
     assert data["units"]["S_zz"] == "Pa" and data["units"]["x"] == "m" and data["units"]["phi_deg"] == "deg"
     with (heap_out / "profiles.csv").open() as f:
-        assert f.readline() == "# dempoly heap-profiles v1\n"  # its version, then the columns
+        assert f.readline().startswith("# dempoly heap-profiles v1 (")  # version and rows, then columns
         rows = list(csv.DictReader(f))
     assert len(rows) == len(data["x"])
     for name in ("x_m", "S_zz_Pa", "S_xz_Pa", "S_xx_Pa", "phi_deg"):

@@ -1,8 +1,8 @@
 """The result of a heap build, `Heap`, and its folder on disk (`save`, `load`).
 
 A heap folder holds ``summary.json`` (every figure of the heap and its `HeapParams`), ``profiles.json``
-and ``profiles.csv`` (the stress along the base; its first line ``# dempoly heap-profiles v1`` is its
-version, `read_profiles_csv`), ``state.npz`` (the final `Simulation`) and the
+and ``profiles.csv`` (the stress along the base; its first line, ``# dempoly heap-profiles v1 (N rows)``,
+is its version and length, `read_profiles_csv`), ``state.npz`` (the final `Simulation`) and the
 figures ``heap.png`` and ``stress.png``. `save` stages the files and moves them into place one by one
 (`dempoly.heaps.output.staged`): an interrupted save leaves the folder as it was.
 """
@@ -253,7 +253,9 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
             },  # fmt: skip
         )
         with (stage / names["profiles_csv"]).open("w", newline="") as f:
-            f.write(f"{PROFILES_CSV_HEADER}{PROFILES_CSV_VERSION}\n")  # what `read_profiles_csv` checks
+            # the version and the row count: what `read_profiles_csv` checks (a file cut at a line's end
+            # would else read as a shorter profile)
+            f.write(f"{PROFILES_CSV_HEADER}{PROFILES_CSV_VERSION} ({len(profile.rows())} rows)\n")
             writer = csv.writer(f)
             # units as name suffixes, like phi_deg: x_m, S_zz_Pa, …, floor_fz_N (n_particles is a count)
             writer.writerow(profiles_csv_columns())
@@ -294,7 +296,8 @@ def read_profiles_csv(path: str | Path) -> dict[str, NDArray]:
     if not path.is_file():
         raise StateFileError(path, "no such file" if not path.exists() else "it is a folder, not a file")
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        text = path.read_text(encoding="utf-8")
+        lines = text.splitlines()
     except (OSError, UnicodeDecodeError) as e:
         raise StateFileError(path, f"it cannot be read as text: {e}") from e
     first = lines[0] if lines else ""
@@ -304,7 +307,7 @@ def read_profiles_csv(path: str | Path) -> dict[str, NDArray]:
             f"its first line is not '{PROFILES_CSV_HEADER}N': it was not written by dempoly, or by one "
             "before profiles.csv was versioned; write it again with dempoly heap",
         )
-    found = first[len(PROFILES_CSV_HEADER) :].strip()
+    found, _, count = first[len(PROFILES_CSV_HEADER) :].strip().partition(" ")
     if found != str(PROFILES_CSV_VERSION):
         raise StateFileError(
             path,
@@ -315,6 +318,10 @@ def read_profiles_csv(path: str | Path) -> dict[str, NDArray]:
     columns = profiles_csv_columns()
     if not rows or rows[0] != columns:
         raise StateFileError(path, f"its columns are {rows[0] if rows else 'missing'}, not {columns}")
+    said = count.removeprefix("(").removesuffix(" rows)")
+    if not said.isdigit() or int(said) != len(rows) - 1 or not text.endswith("\n"):
+        raise StateFileError(path, f"it has {len(rows) - 1} rows, its first line says {count or 'nothing'} "
+                                   "(truncated, or edited)")  # fmt: skip
     try:
         values = np.array([[float(v) for v in r] for r in rows[1:]], dtype=float).reshape(-1, len(columns))
     except ValueError as e:
