@@ -15,6 +15,7 @@ run above `REFUSE_SECONDS` is refused unless the user confirms it (``--yes``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import re
@@ -39,6 +40,7 @@ __all__ = [
     "seconds_per_body_step",
     "RunCost",
     "run_cost",
+    "calibrated",
     "check_run_cost",
     "SECONDS_PER_STEP",
     "REFUSE_SECONDS",
@@ -406,16 +408,55 @@ class RunCost:
     memory_bytes: float
     build_seconds: float
     seconds: float
+    seconds_low: float | None = None
+    seconds_high: float | None = None
+    basis: str = ""
 
     def describe(self) -> str:
-        """One line: bodies, walls, steps, memory and time."""
+        """One line: bodies, walls, steps, memory and time, with the range of the time and what it rests
+        on (a timed probe of the run's steps here, `calibrated`, or the constants of an idle machine)."""
         steps = f", {count(self.steps)} steps" if self.steps else ""
-        busy = load_factor()
-        now = f" ({_duration(self.seconds * busy)} at its present load)" if busy > 1.5 else ""
-        return (
+        head = (
             f"estimate: {count(self.bodies)} bodies and {count(self.walls)} walls{steps}: about "
-            f"{_bytes(self.memory_bytes)} of memory and {_duration(self.seconds)} on this machine{now}"
+            f"{_bytes(self.memory_bytes)} of memory and {_duration(self.seconds)} on this machine"
         )
+        if self.seconds_low is not None and self.seconds_high is not None:
+            low, high = _duration(self.seconds_low), _duration(self.seconds_high)
+            spread = (
+                f"; {low} with the bodies of the start, {high} with those of the end"
+                if self.seconds_high > 1.05 * self.seconds_low
+                else ""
+            )
+            return f"{head} ({self.basis}{spread}; a load that changes changes it)"
+        busy = load_factor()
+        now = f", {_duration(self.seconds * busy)} at its present load" if busy > 1.5 else ""
+        basis = self.basis or "not measured"
+        return (f"{head} ({basis}: from the constants of an idle 2-core machine and the compiled engine; "
+                f"another engine is slower{now})")  # fmt: skip
+
+
+def calibrated(cost: RunCost, seconds_per_step: float, bodies_measured: int, basis: str) -> RunCost:
+    """``cost`` with its time from a measured step: ``seconds_per_step`` (s, wall, at the present load)
+    at ``bodies_measured`` bodies (the scene at t = 0).
+
+    The run's steps cost from ``seconds_per_step`` (all bodies as at t = 0) to ``seconds_per_step`` ×
+    the model's ratio of a step at ``cost.bodies`` to one at ``bodies_measured`` (`SECONDS_PER_STEP` +
+    N·`seconds_per_body_step`; more than 1 when bodies are poured during the run): those are
+    ``seconds_low`` and ``seconds_high``, and ``seconds`` is their mean (the bodies poured at a steady
+    rate); the build's estimate is added to each. ``basis`` says how the step was measured.
+    """
+    n0 = max(int(bodies_measured), 1) + cost.walls
+    n1 = max(int(cost.bodies), 1) + cost.walls
+    ratio = max(
+        1.0,
+        (SECONDS_PER_STEP + n1 * seconds_per_body_step(n1))
+        / (SECONDS_PER_STEP + n0 * seconds_per_body_step(n0)),
+    )
+    low = cost.build_seconds + cost.steps * seconds_per_step
+    high = cost.build_seconds + cost.steps * seconds_per_step * ratio
+    return dataclasses.replace(
+        cost, seconds=0.5 * (low + high), seconds_low=low, seconds_high=high, basis=basis
+    )
 
 
 def load_factor() -> float:
@@ -432,8 +473,10 @@ def run_cost(bodies: int, walls: int, steps: int = 0, frames: int = 0) -> RunCos
     """Estimate the memory and time of a ``dempoly run`` of ``bodies`` bodies and ``walls`` walls.
 
     The time is ``steps`` × (`SECONDS_PER_STEP` + N·``seconds_per_body_step(N)``) with N = bodies + walls,
-    plus N·`SECONDS_PER_BODY_BUILD` to build; memory N·`BYTES_PER_BODY` plus the frames. Measured on the
-    project's machine: for planning, within a factor of two or three.
+    plus N·`SECONDS_PER_BODY_BUILD` to build; memory N·`BYTES_PER_BODY` plus the frames. The constants
+    stand for the project's 2-core machine, idle, and the compiled engine: on a loaded machine or
+    another engine a run takes many times longer (20× was seen), which is why `dempoly.preflight`
+    times a few steps of the run itself and replaces the time by that measurement (`calibrated`).
 
     Parameters
     ----------

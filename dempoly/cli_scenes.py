@@ -63,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
         f"{spec.duration:g} s ({run_steps(spec)} steps), {spec.integrator}",
         flush=True,
     )
-    cost = check(spec, yes=args.yes)
+    cost = check(spec, yes=args.yes, compile=not args.check)  # a --check compiles nothing
     print(f"dempoly run: {cost.describe()}", flush=True)
     if args.check:
         print("dempoly run: the scene file is valid and passed the pre-flight (--check: nothing was run)")

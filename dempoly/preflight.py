@@ -15,7 +15,12 @@ the file's key to change, rather than after the compile, the allocation or hours
   step, ``"ignore"`` runs anyway with a warning (``--set run.dt_check=ignore``; ``--yes`` confirms only
   a long run's cost, never an unstable step);
 - the run's cost (`dempoly.checks.run_cost`): steps, time on this machine and memory, refused above
-  `dempoly.checks.REFUSE_SECONDS` unless confirmed (``--yes``).
+  `dempoly.checks.REFUSE_SECONDS` unless confirmed (``--yes``). The time is measured (`probe`): a copy
+  of the scene runs a few steps on the run's engine for `PROBE_SECONDS` of wall time, and the estimate
+  is that step's time × the steps, as a range when bodies are poured later (`dempoly.checks.calibrated`);
+  the constants of `dempoly.checks` alone, an idle machine's with the compiled engine, were 20× low on
+  a loaded machine. Scenes too large to build twice quickly, and a ``--check`` whose compiled engine is
+  not compiled yet, keep the constants' estimate, and the line says so.
 
 "Nothing moves" and the size of the scene before it is built are checked by
 `dempoly.scenefile.load_scene_file` itself.
@@ -23,14 +28,19 @@ the file's key to change, rather than after the compile, the allocation or hours
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
+import os
+import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dempoly import checks
-from dempoly.errors import InitialOverlapWarning, InvalidParameterError, TimeStepWarning
+from dempoly.errors import DempolyError, InitialOverlapWarning, InvalidParameterError, TimeStepWarning
 from dempoly.neighbors import point_polygons_distance
 from dempoly.overlap import overlap_batch
 from dempoly.scene import (
@@ -44,7 +54,82 @@ from dempoly.scene import (
 from dempoly.simulation import INITIAL_OVERLAP_WARNING
 from dempoly.state import pad_polygons
 
-__all__ = ["check", "OVERLAP_LIMIT", "INITIAL_OVERLAP_WARNING"]
+__all__ = ["check", "probe", "Probe", "OVERLAP_LIMIT", "INITIAL_OVERLAP_WARNING", "PROBE_SECONDS"]
+
+# The probe of a run's cost: steps timed for about this wall time (s), at most PROBE_STEPS, after
+# PROBE_WARM_UP untimed steps (the first steps build the neighbour list and the engine's buffers).
+PROBE_SECONDS = 0.3
+PROBE_STEPS = 2000
+PROBE_WARM_UP = 3
+PROBE_CHUNK = 5
+# Scenes whose build is estimated above this (s) are not probed: the probe builds the scene once more.
+PROBE_MAX_BUILD_SECONDS = 5.0
+_clock = time.perf_counter  # what the probe times with (a test gives it a clock of its own)
+
+
+@dataclass(frozen=True)
+class Probe:
+    """A few steps of a run timed on this machine (`probe`): the wall time of a step (s) at the scene's
+    bodies at t = 0, over ``steps`` steps of ``engine``; or why nothing was measured (``reason``)."""
+
+    seconds_per_step: float | None
+    steps: int
+    bodies: int
+    engine: str
+    reason: str = ""
+
+    def basis(self) -> str:
+        """What the estimate rests on, for its line."""
+        return (
+            f"measured: {self.seconds_per_step * 1e3:.3g} ms a step over {self.steps} steps of the "
+            f"{self.engine} engine here at the present load (1-min load average "
+            f"{checks.load_factor() * (os.cpu_count() or 1):.1f} on {os.cpu_count()} cores)"
+        )
+
+
+def probe(spec, compile: bool = True, budget: float = PROBE_SECONDS, clock=None) -> Probe:
+    """Time a few steps of ``spec``'s scene, on a copy, with its engine, integrator and time step.
+
+    Parameters
+    ----------
+    compile : compile the compiled engine first if it is not (the run needs it anyway); False (a
+        ``--check``): a compiled engine not compiled yet is not probed.
+    budget : wall time (s) to time steps for (at most `PROBE_STEPS`).
+    clock : a function returning seconds (default: `time.perf_counter`).
+    """
+    from dempoly.engines import fastest_engine
+    from dempoly.simulation import Simulation
+
+    clock = clock or _clock
+    engine = fastest_engine() if spec.engine == "auto" else spec.engine
+    bodies = len(spec.scene.bodies)
+    build = checks.run_cost(bodies, len(spec.scene.walls)).build_seconds
+    if build > PROBE_MAX_BUILD_SECONDS:
+        return Probe(None, 0, bodies, engine, f"not measured: the scene takes ~{build:.0f} s to build")
+    if engine == "compiled":
+        from dempoly.engines import compiled
+
+        if compiled.COMPILE_TIME is None and not compile and not compiled._cached():
+            return Probe(None, 0, bodies, engine, "not measured: the compiled engine is not compiled yet "
+                                                  "(dempoly warm-up compiles it)")  # fmt: skip
+        compiled.ensure_compiled()
+    try:
+        with warnings.catch_warnings():  # said by the checks above already
+            warnings.simplefilter("ignore")
+            sim = Simulation(copy.deepcopy(spec.scene), spec.dt, spec.integrator, engine=engine,
+                             skin=spec.output.get("skin"), dt_check="ignore")  # fmt: skip
+            sim.run(steps=PROBE_WARM_UP, progress=False)
+            start, done = clock(), 0
+            while done < PROBE_STEPS:
+                sim.run(steps=PROBE_CHUNK, progress=False)
+                done += PROBE_CHUNK
+                elapsed = clock() - start
+                if elapsed >= budget:
+                    break
+    except DempolyError as error:  # the run itself will say it, at its own step
+        return Probe(None, 0, bodies, engine, f"not measured: the probe's steps failed ({error})")
+    return Probe(elapsed / done, done, bodies, engine)
+
 
 # The overlap (fraction of the smaller polygon) at which `Simulation` stops: its max_overlap_fraction
 # default, which scene files keep (above INITIAL_OVERLAP_WARNING it warns before the first step).
@@ -53,7 +138,7 @@ OVERLAP_LIMIT = 0.1
 _BLOCK_ENTRIES = 2_000_000
 
 
-def check(spec, yes: bool = False, announce=None) -> checks.RunCost:
+def check(spec, yes: bool = False, announce=None, compile: bool = True) -> checks.RunCost:
     """Evaluate a checked scene file once; raise on what would fail, warn on what looks wrong.
 
     Parameters
@@ -62,6 +147,7 @@ def check(spec, yes: bool = False, announce=None) -> checks.RunCost:
         From `dempoly.scenefile.load_scene_file`.
     yes : run a scene estimated above `dempoly.checks.REFUSE_SECONDS` (``--yes``).
     announce : called with the estimate of a long run (default: nothing).
+    compile : whether the time probe may compile the compiled engine (`probe`; False for ``--check``).
 
     Returns
     -------
@@ -86,6 +172,15 @@ def check(spec, yes: bool = False, announce=None) -> checks.RunCost:
     steps = max(1, math.ceil(spec.duration / spec.dt - 1e-9))
     bodies = len(spec.scene.bodies) + sum(p.count for p in spec.pours)
     cost = checks.run_cost(bodies, len(spec.scene.walls), steps, spec.output["frames"] + 1)
+    try:  # what cannot fit in memory or be counted is refused before the probe builds anything
+        checks.check_run_cost(cost, True)
+    except InvalidParameterError as error:
+        raise SceneFileError(f"{spec.source}: {error}") from None
+    measured = probe(spec, compile=compile)
+    if measured.seconds_per_step is not None:
+        cost = checks.calibrated(cost, measured.seconds_per_step, measured.bodies, measured.basis())
+    else:
+        cost = dataclasses.replace(cost, basis=measured.reason)
     try:
         checks.check_run_cost(
             cost, yes, announce=announce,

@@ -338,3 +338,66 @@ def test_yes_confirms_a_long_run_but_not_one_that_cannot_fit_or_be_counted():
     endless = checks.run_cost(1, 0, steps=2 * checks.MAX_STEPS)
     with pytest.raises(InvalidParameterError, match="cannot be run"):
         checks.check_run_cost(endless, yes=True, memory=1e12)
+
+
+# -- the estimate of a run's time: measured here, not from an idle machine's constants ---------------
+def test_a_measured_step_calibrates_the_estimate_as_a_range():
+    """`checks.calibrated`: the steps × the measured step, from the bodies at the start to those at the
+    end (the model's ratio of a step at N_end to one at N_start, computed here from the constants)."""
+    from dempoly import checks
+
+    still = checks.calibrated(checks.run_cost(10, 1, steps=1000), 2e-3, 10, "measured: a test")
+    assert still.seconds_low == pytest.approx(still.build_seconds + 1000 * 2e-3, rel=1e-12)
+    assert still.seconds == still.seconds_low == still.seconds_high  # no body poured: no spread
+    assert "measured: a test" in still.describe() and "with those of the end" not in still.describe()
+    poured = checks.calibrated(checks.run_cost(100, 1, steps=1000), 2e-3, 10, "measured: a test")
+
+    def step(n):  # SECONDS_PER_STEP + N·seconds_per_body_step(N), N = bodies + walls
+        (n0, t0), (n1, t1) = checks.SECONDS_PER_BODY_STEP
+        x = min(max((math.log(n) - math.log(n0)) / (math.log(n1) - math.log(n0)), 0.0), 1.0)
+        return checks.SECONDS_PER_STEP + n * t0 * (t1 / t0) ** x
+
+    ratio = step(101) / step(11)
+    assert ratio > 1
+    assert poured.seconds_high - poured.build_seconds == pytest.approx(1000 * 2e-3 * ratio, rel=1e-12)
+    assert poured.seconds == pytest.approx(0.5 * (poured.seconds_low + poured.seconds_high), rel=1e-12)
+    assert "with the bodies of the start" in poured.describe()
+
+
+class _Clock:
+    """A clock that advances ``tick`` s at every reading: the probe's time without timing anything."""
+
+    def __init__(self, tick: float) -> None:
+        self.now, self.tick = 0.0, tick
+
+    def __call__(self) -> float:
+        self.now += self.tick
+        return self.now
+
+
+def test_the_probe_times_the_runs_own_steps(tmp_path):
+    from dempoly import preflight
+    from dempoly.scenefile import load_scene_file
+
+    spec = load_scene_file(_file(tmp_path, "lattice", BASE + LATTICE))
+    measured = preflight.probe(spec, clock=_Clock(1.0), budget=0.5)
+    # one reading before and one after the first chunk: 1 s over PROBE_CHUNK steps
+    assert measured.steps == preflight.PROBE_CHUNK and measured.engine == "numpy"
+    assert measured.seconds_per_step == 1.0 / preflight.PROBE_CHUNK
+    assert measured.bodies == 9 and "measured" in measured.basis()
+
+
+def test_a_run_measured_too_long_is_refused_unless_confirmed(tmp_path, capsys, monkeypatch):
+    """A scene the idle machine's constants put at seconds, but whose steps are measured at 200 s each
+    here (a stand-in clock), is refused as too long without --yes: the refusal uses the measurement."""
+    from dempoly import checks, preflight
+
+    path = _file(tmp_path, "lattice", BASE + LATTICE)
+    monkeypatch.setattr(preflight, "_clock", _Clock(1000.0))  # 1000 s per reading: 200 s a step
+    assert main(["run", path, "--check"]) == 2
+    err = capsys.readouterr().err
+    assert "too long" in err and "measured: 2e+05 ms a step" in err and "--yes" in err, err
+    assert main(["run", path, "--check", "--yes"]) == 0
+    assert "measured" in capsys.readouterr().out
+    spec_cost = checks.run_cost(9, 1, steps=426)  # what the constants alone say: well below the limit
+    assert spec_cost.seconds < checks.REFUSE_SECONDS
