@@ -121,6 +121,9 @@ class VTKWriter:
         self.meshio = require_meshio()
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
+        # the temporary files of a writer killed in mid-file (kill -9): a frame's, a series' .pvd
+        for partial in [*self.out.glob(".*.vtu.part"), *self.out.glob(".*.pvd.*.tmp")]:
+            partial.unlink(missing_ok=True)
         self.frames: list[tuple[float, int]] = []
         self._trim = resume
         if resume:

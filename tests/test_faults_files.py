@@ -8,6 +8,8 @@ acceptance fails the case. The counts of cases and outcomes are printed at the e
 from __future__ import annotations
 
 import collections
+import contextlib
+import io
 import json
 import os
 import random
@@ -37,7 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "DEMPOLY_THREADS": "1", "PYTHONPATH": str(ROOT)}
 
 # A floor, four hexagons on it and four pentagons poured from above (the pour draws random numbers: a
-# resume must restore the generator too). ~2000 steps on the reference engine: 2-4 s on a loaded core.
+# resume must restore the generator too). dt = t_c/20 (the heaps' step): ~850 steps on the reference
+# engine, about a second on an idle core (most of this suite's time is such runs: keep them short).
 SCENE = """
 version = 1
 name = "fault pour"
@@ -47,6 +50,7 @@ mu = 0.5
 [run]
 duration = 0.006
 dt = "suggest"
+dt_fraction = 0.05
 engine = "reference"
 seed = 3
 [[walls]]
@@ -94,11 +98,6 @@ def _count(kind: str, outcome: str) -> None:
     OUTCOMES[f"{kind}: {outcome}"] += 1
 
 
-def _dempoly(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "dempoly", *args], env=ENV, capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
-
-
 def _one_line_error(err: str, status: int, expect: int = 2) -> str:
     """The stderr of a named error: one line, no traceback, the exit status ``expect``."""
     assert "Traceback" not in err, err
@@ -115,13 +114,25 @@ def scene(tmp_path_factory) -> Path:
     return path
 
 
+def _main(*args: str) -> tuple[int, str, str]:
+    """``dempoly ARGS`` in this process (no interpreter to start: a second or more on a loaded machine):
+    its exit status, stdout and stderr."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            status = main(list(args))
+        except SystemExit as stop:
+            status = int(stop.code)
+    return status, out.getvalue(), err.getvalue()
+
+
 @pytest.fixture(scope="module")
 def reference_run(scene, tmp_path_factory) -> Path:
     """The uninterrupted run (no checkpoints)."""
     out = tmp_path_factory.mktemp("reference") / "run"
-    done = _dempoly("run", str(scene), "--out", str(out))
-    assert done.returncode == 0, done.stderr
-    (out.parent / "stdout.txt").write_text(done.stdout)
+    status, said, err = _main("run", str(scene), "--out", str(out))
+    assert status == 0, err
+    (out.parent / "stdout.txt").write_text(said)
     return out
 
 
@@ -139,7 +150,7 @@ def test_interrupt_then_resume_is_byte_identical(scene, reference_run, tmp_path,
     while not index.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
     assert proc.poll() is None, "the run ended before its first checkpoint: make the scene longer"
-    time.sleep(random.Random(seed).uniform(0.0, 0.6))  # a random point after the first checkpoint
+    time.sleep(random.Random(seed).uniform(0.0, 0.25))  # a random point after the first checkpoint
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     if proc.returncode == 0:  # it finished before the signal came: nothing was interrupted
@@ -150,9 +161,9 @@ def test_interrupt_then_resume_is_byte_identical(scene, reference_run, tmp_path,
         assert index.exists()  # what finished is kept
     else:
         assert proc.returncode == -signal.SIGKILL
-    done = _dempoly(*cmd[:-2], "--resume")
-    assert done.returncode == 0, done.stderr
-    assert "Traceback" not in done.stderr
+    status, _, err = _main(*cmd[:-2], "--resume")  # resumed in this process: no start-up to wait for
+    assert status == 0, err
+    assert "Traceback" not in err
     for name in ("state.npz", "frames.npz"):
         assert (out / name).read_bytes() == (reference_run / name).read_bytes(), name
     assert sorted(p.name for p in (out / "vtk").iterdir()) == sorted(
@@ -200,8 +211,8 @@ def test_ctrl_c_of_a_single_heap_is_one_line_and_resumes(tmp_path):
     else:
         line = _one_line_error(err, proc.returncode, expect=130)
         assert "interrupted" in line and "--resume" in line, line
-    done = _dempoly(*cmd, "--resume")
-    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    status, _, err = _main(*cmd, "--resume")
+    assert status == 0 and "Traceback" not in err, err
     assert outdir.verify(out, "heap").finished
     _count("SIGINT during a heap", "one line, exit 130, resumed")
 
@@ -242,9 +253,9 @@ def test_a_second_run_into_a_locked_folder_is_refused_then_a_stale_lock_is_taken
     deadline = time.monotonic() + 60
     while outdir.holder_of(out) is None and time.monotonic() < deadline:
         time.sleep(0.02)
-    try:
-        second = _dempoly("run", str(scene), "--out", str(out), "--set", "run.seed=4")
-        line = _one_line_error(second.stderr, second.returncode)
+    try:  # the second and third runs in this process: the lock is the kernel's, per open file
+        status, _, err = _main("run", str(scene), "--out", str(out), "--set", "run.seed=4")
+        line = _one_line_error(err, status)
         assert "in use by another dempoly run" in line and f"pid {first.pid}" in line, line
         assert "dempoly run" in line and "started" in line
         _count("two runs into one --out", "second refused, naming the holder")
@@ -252,9 +263,9 @@ def test_a_second_run_into_a_locked_folder_is_refused_then_a_stale_lock_is_taken
         first.kill()  # as kill -9: its lock file stays behind, stale
         first.wait()
     assert (out / outdir.LOCK_NAME).exists()
-    third = _dempoly("run", str(scene), "--out", str(out), "--set", "run.duration=0.001")
-    assert third.returncode == 0, third.stderr
-    assert "taking over the lock" in third.stderr and f"pid {first.pid}" in third.stderr
+    status, _, err = _main("run", str(scene), "--out", str(out), "--set", "run.duration=0.001")
+    assert status == 0, err
+    assert "taking over the lock" in err and f"pid {first.pid}" in err
     _count("stale lock of a killed run", "taken over with a message")
 
 
@@ -488,12 +499,12 @@ def test_a_run_into_a_heaps_folder_is_refused(scene, heap_folder, tmp_path, caps
 
 def test_a_new_run_removes_the_stale_outputs_of_the_last(scene, tmp_path):
     out = tmp_path / "run"
-    assert _dempoly("run", str(scene), "--out", str(out), "--set", "run.duration=0.002").returncode == 0
+    assert _main("run", str(scene), "--out", str(out), "--set", "run.duration=0.002")[0] == 0
     before = len(list((out / "vtk").glob("particles_*.vtu")))
     (out / "notes.txt").write_text("mine")  # not dempoly's: never touched
-    done = _dempoly("run", str(scene), "--out", str(out), "--set", "run.duration=0.002",
-                    "--set", "output.frames=2")  # fmt: skip
-    assert done.returncode == 0, done.stderr
+    status, _, err = _main("run", str(scene), "--out", str(out), "--set", "run.duration=0.002",
+                           "--set", "output.frames=2")  # fmt: skip
+    assert status == 0, err
     frames = len(json.loads((out / "summary.json").read_text())["series"]["time"])
     assert before > frames >= 3  # t = 0, one frame, the final state
     assert len(list((out / "vtk").glob("particles_*.vtu"))) == frames  # no stale frame of the first run

@@ -186,6 +186,21 @@ def test_vtk_files_are_versioned_and_read_back(series, tmp_path):
         _count(f".pvd, {what}", "StateFileError")
 
 
+def test_a_resumed_series_drops_the_temporary_files_of_a_killed_writer(series, tmp_path):
+    """kill -9 in mid-frame leaves a frame's or a series' temporary file; the resumed writer removes
+    them (a resumed run's folder was found to differ from an uninterrupted one's by such a file)."""
+    from dempoly.vtk import VTKWriter
+
+    folder = tmp_path / "vtk"
+    shutil.copytree(series, folder)
+    (folder / ".particles_00003.vtu.part").write_text("<VTKFile")
+    (folder / ".walls.pvd.x1y2z3.tmp").write_text("<?xml")
+    writer = VTKWriter(folder, resume=True)
+    assert sorted(p.name for p in folder.iterdir()) == sorted(p.name for p in series.iterdir())
+    assert len(writer.frames) == 3
+    _count("a series' folder after kill -9 in mid-write", "temporary files removed on resume")
+
+
 # -- heap --vtk --resume continues the series ---------------------------------------------------------
 def _status(argv: list[str]) -> int:
     try:
