@@ -233,7 +233,10 @@ def register(sub) -> None:
         help="wall-clock seconds between checkpoints (default 300)",
     )
     run.add_argument(
-        "--yes", action="store_true", help="run a scene estimated to take more than a few hours anyway"
+        "--yes",
+        action="store_true",
+        help="run a scene estimated to take more than a few hours anyway (a time step above the stability "
+        'limit needs run.dt_check = "ignore" instead)',
     )
     run.set_defaults(func=_run)
 
