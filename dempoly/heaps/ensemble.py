@@ -410,7 +410,8 @@ def _run_dask(args: list[tuple], finished, scheduler: str | None, workers: int) 
         if not interrupted:
             # the nannies warn that a worker "still alive after 4.0 seconds" is killed at the close of a
             # finished run (its numba threads end slowly on a loaded machine): nothing is lost, noise
-            logging.getLogger("distributed.nanny").setLevel(logging.ERROR)
+            for name in ("distributed", "distributed.nanny"):
+                logging.getLogger(name).setLevel(logging.ERROR)
             client.close(timeout=30)
             if cluster is not None:
                 cluster.close(timeout=30)
