@@ -78,6 +78,13 @@ def _copy_in() -> None:
     if paper.exists():
         shutil.rmtree(paper)
     shutil.copytree(ROOT / "validation" / "paper", paper, ignore=shutil.ignore_patterns("heaps", "*.json"))
+    # the studies of what builds a dip (issue 19), their pages and figures
+    studies = GENERATED / "studies"
+    if studies.exists():
+        shutil.rmtree(studies)
+    shutil.copytree(
+        ROOT / "validation" / "studies", studies, ignore=shutil.ignore_patterns("heaps", "*.json")
+    )
     _notebooks()
     # the gallery and the scene-file reference, written from the example scenes and the parser
     sys.path.insert(0, str(DOCS / "_ext"))
@@ -135,6 +142,7 @@ exclude_patterns = [
     "_generated/benchmarks_summary.md",  # included by benchmarks.md
     "_generated/cli.md",  # included by cli.md
     "_ext",
+    "_inventories",  # the intersphinx inventories and their provenance
 ]
 
 # -- API reference ---------------------------------------------------------------------------------------
@@ -155,23 +163,30 @@ autodoc_type_aliases = {"ArrayLike": "numpy.typing.ArrayLike", "NDArray": "numpy
 autodoc_preserve_defaults = True
 
 # -- intersphinx -----------------------------------------------------------------------------------------
-# The build runs offline, and none of numpy, scipy, shapely or matplotlib ships its objects.inv in the
-# wheel. An inventory is used when it is present in docs/_inventories/NAME.inv (a copy of the project's
-# objects.inv), or fetched from the project's site when DEMPOLY_DOCS_ONLINE=1; otherwise the names
-# stay plain code, and a missing inventory is no warning (so no -W failure).
-_INTERSPHINX = {
-    "python": "https://docs.python.org/3",
-    "numpy": "https://numpy.org/doc/stable",
-    "scipy": "https://docs.scipy.org/doc/scipy",
-    "shapely": "https://shapely.readthedocs.io/en/stable",
-    "matplotlib": "https://matplotlib.org/stable",
+# The build runs offline and none of numpy, scipy, shapely or matplotlib ships its objects.inv in the
+# wheel, so the inventories are committed in docs/_inventories/ (docs/_inventories/README.md says where
+# each copy comes from: the projects' own published builds, not made here). Each links to the version
+# its inventory was built for. A project without an inventory there (matplotlib, shapely: no copy of
+# their published objects.inv could be had offline) keeps its names as plain code, and a missing
+# inventory is no warning (so no -W failure); DEMPOLY_DOCS_ONLINE=1 fetches every project's current
+# inventory from its site instead.
+_INTERSPHINX = {  # name: (site of the committed inventory's version, site of the current version)
+    "python": ("https://docs.python.org/3.11", "https://docs.python.org/3"),
+    "numpy": ("https://numpy.org/doc/2.4", "https://numpy.org/doc/stable"),
+    "scipy": ("https://docs.scipy.org/doc/scipy-1.10.1", "https://docs.scipy.org/doc/scipy"),
+    "shapely": (None, "https://shapely.readthedocs.io/en/stable"),
+    "matplotlib": (None, "https://matplotlib.org/stable"),
 }
+INVENTORIES = DOCS / "_inventories"
 _ONLINE = os.environ.get("DEMPOLY_DOCS_ONLINE") == "1"
-intersphinx_mapping = {
-    name: (url, str(DOCS / "_inventories" / f"{name}.inv") if not _ONLINE else None)
-    for name, url in _INTERSPHINX.items()
-    if _ONLINE or (DOCS / "_inventories" / f"{name}.inv").exists()
-}
+if _ONLINE:
+    intersphinx_mapping = {name: (current, None) for name, (_, current) in _INTERSPHINX.items()}
+else:
+    intersphinx_mapping = {
+        name: (pinned, str(INVENTORIES / f"{name}.inv"))
+        for name, (pinned, _) in _INTERSPHINX.items()
+        if pinned is not None and (INVENTORIES / f"{name}.inv").exists()
+    }
 
 
 def _plain_bars(app, what, name, obj, options, lines) -> None:
@@ -220,6 +235,20 @@ def _public_name(app, env, node, contnode):
     return None
 
 
+def _typing_alias(app, env, node, contnode):
+    """A type annotation that names an alias (``numpy.typing.ArrayLike``, ``NDArray``) is looked up as a
+    class, but numpy's inventory lists the aliases as data: look again as any Python object."""
+    from sphinx.ext import intersphinx
+
+    if node.get("refdomain") != "py" or node.get("reftype") != "class":
+        return None
+    if not node.get("reftarget", "").startswith("numpy.typing."):
+        return None
+    retry = node.deepcopy()
+    retry["reftype"] = "obj"
+    return intersphinx.missing_reference(app, env, retry, contnode)
+
+
 def _name_or_code(name, rawtext, text, lineno, inliner, options=None, content=None):
     """The docstrings' default role: a Python name that can only mean one object (dotted, or a
     CamelCase class name) becomes a `py:obj` cross-reference, any other word (`velocity`, `dt`, a
@@ -239,9 +268,13 @@ def _name_or_code(name, rawtext, text, lineno, inliner, options=None, content=No
 
 
 def setup(app) -> None:
+    import api_tables  # docs/_ext (on the path since _copy_in)
+
+    api_tables.install()  # summaries not cut at "Fig."; dempoly.overlap the module, not the function
     app.add_role("name-or-code", _name_or_code)
     app.connect("autodoc-process-docstring", _plain_bars)
     app.connect("missing-reference", _public_name)
+    app.connect("missing-reference", _typing_alias)
 
 
 # -- HTML -----------------------------------------------------------------------------------------------

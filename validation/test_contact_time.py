@@ -27,8 +27,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from analytic_collisions import DENSITY, RADIUS, SIDE, Y, simulate_collision  # noqa: E402
-from analytic_contacts import (  # noqa: E402
+
+from dempoly import ContactParams  # noqa: E402
+
+from .analytic_collisions import DENSITY, RADIUS, SIDE, Y, simulate_collision  # noqa: E402
+from .analytic_contacts import (  # noqa: E402
     collide,
     flat_faces,
     polygon_vertex_down,
@@ -37,8 +40,6 @@ from analytic_contacts import (  # noqa: E402
     square_corner,
     square_mass,
 )
-
-from dempoly import ContactParams  # noqa: E402
 
 SPEEDS = {"quick": np.geomspace(1e-3, 1e-1, 5), "full": np.geomspace(1e-3, 1e-1, 13)}
 # Gear6 resolves these undamped collisions to ~1e-6 in t_c at 50 steps per contact (measured; the
@@ -130,10 +131,11 @@ def _why(laws: list[dict]) -> str:
     worst_count = max(law["max_rel_err_counting_steps"] for law in laws)
     ode = ", ".join(f"{law['exponent_ode']:+.4f}" for law in laws)
     return (
-        f"±{EXPONENT_TOLERANCE} on the exponent and {DURATION_TOLERANCE:.1%} on each t_c are the issue's. "
-        f"The model's own law has exponent {ode} over the window (ODE), inside the ±{EXPONENT_TOLERANCE}; "
-        f"halving dt changes t_c by at most {worst_dt:.1e} (discretization far below the tolerance); "
-        f"counting whole steps instead of interpolating the gap would err by up to {worst_count:.1e}."
+        f"$\\pm {EXPONENT_TOLERANCE}$ on the exponent and {DURATION_TOLERANCE:.1%} on each $t_c$ are the "
+        f"issue's. The model's own law has exponent {ode} over the window (ODE), inside the "
+        f"$\\pm {EXPONENT_TOLERANCE}$; halving $\\Delta t$ changes $t_c$ by at most {worst_dt:.1e} "
+        f"(discretization far below the tolerance); counting whole steps instead of interpolating the gap "
+        f"would err by up to {worst_count:.1e}."
     )
 
 

@@ -27,10 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from dempoly._version import __version__
+from dempoly.errors import InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, run_jobs
 from dempoly.heaps.measures import dip, seed_statistics
 from dempoly.heaps.output import write_json
-from dempoly.heaps.paper import recorded_outcomes
+from dempoly.heaps.paper import H1_FRICTION, recorded_outcomes, statements
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load_record
 from dempoly.io import atomic_write_text
@@ -63,6 +64,15 @@ IMPACT = {"base": 50, "seeds": 8, "seed": 23, "speeds": (0.42, 0.88, 1.38), "kin
 HISTORY = {"base": 50, "seeds": 16, "seed": 29, "mu": 0.6}
 CRITERIA["history"] = {"dip_difference_in_se": 2.0}  # D(point) − D(rain) > 2 combined s.e.: a dip
 
+# Item 7: the protocol map (which of the paper's seven statements hold for each grain set and impact
+# speed of study b, judged by `dempoly.heaps.paper.statements` with its criteria against h1 built at the
+# same base) and the rule that picks the protocol to confirm at base 100 with new seeds, written down
+# before any confirmation run.
+MAP_RULE = (
+    "the (grains, impact speed) group of study b with the most statements holding; ties go to the lower "
+    "impact speed, then to the grain set listed first in IMPACT['grains']; only groups with at least two "
+    "heaps each of h2 and h3 take part"
+)
 STUDIES_DIR = Path("validation/studies")
 BUILD_COMMAND = "nice -n 10 python -m dempoly.heaps.studies disorder --workers 1 --resume"
 
@@ -116,13 +126,22 @@ def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], com
                  for label, get in MEASURES}  # fmt: skip
         rows.append({"group": json.loads(key), "heaps": len(done), "of": len(members), "failed": len(failed),
                      "blew_up": sum("SimulationBlowUp" in (o.error or "") for o in failed),
+                     "unrelaxed": sum(not o.summary.get("relaxation_criterion_reached", True) for o in done),
                      "dt_s": done[0].summary["dt_s"] if done else None, "measures": stats,
+                     "values": {label: [get(o.summary["measures"]) for o in done if "measures" in o.summary]
+                                for label, get in MEASURES},
                      "wall_time_s": [o.summary["wall_time_s"] for o in done]})  # fmt: skip
-    result = {"dempoly_version": __version__, "study": name, "command": command, "groups": rows}
+    bases = sorted({o.params.base for o in outcomes})
+    design = {"impact": IMPACT, "history": HISTORY}.get(name, {})
+    result = {"dempoly_version": __version__, "study": name, "command": command, "design": design,
+              "bases_run": bases, "groups": rows,
+              "complete": all(r["heaps"] + r["failed"] == r["of"] for r in rows)}  # fmt: skip
     if name == "history":
         result["criterion"] = _history_verdict(rows)
     write_json(out / f"{name}.json", result)
-    head = ["kind", "grains", "protocol", "impact (m/s)", "heaps", "blew up", *[m for m, _ in MEASURES]]
+    _group_figure(out / f"{name}.png", name, rows, outcomes)
+    head = ["kind", "grains", "protocol", "impact (m/s)", "heaps", "blew up", "unrelaxed",
+            *[m for m, _ in MEASURES]]  # fmt: skip
     lines = [f"# {title}", "", f"dempoly {__version__}. Run: `{command}`. Each measure: seed mean ± "
              "standard error (n); `dempoly.heaps.measures`.", "", "| " + " | ".join(head) + " |",
              "|" + "---|" * len(head)]  # fmt: skip
@@ -136,13 +155,181 @@ def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], com
             speed,
             f"{r['heaps']} of {r['of']}",
             str(r["blew_up"]),
+            str(r["unrelaxed"]),
         ]
         cells += [_stat(r["measures"][m]) for m, _ in MEASURES]
         lines.append("| " + " | ".join(cells) + " |")
     if name == "history":
         lines += ["", f"**Criterion** (fixed before the runs): {result['criterion']['text']}"]
+    if design and bases != [design["base"]]:
+        lines += ["", f"**Scale.** The design's base is {design['base']}; this run used base "
+                  f"{', '.join(map(str, bases))}, chosen to fit the time of the session that ran it. The "
+                  "same command without `--base` (and with `--resume`) runs the design."]  # fmt: skip
+    build_s = sum(sum(r["wall_time_s"]) for r in rows)
+    lines += ["", f"![the study's measures by group]({name}.png)", "",
+              f"{sum(r['heaps'] for r in rows)} heaps, {build_s / 60:.1f} min of build time (the heaps' wall "
+              "times added up, on the project's shared 2-core machine); each heap's wall time is in "
+              f"`{name}.json`, its summary and profiles in `heaps/<label>/`. *unrelaxed*: heaps that "
+              "ended at the relaxation time cap before the kinetic-energy criterion."]  # fmt: skip
     atomic_write_text(out / f"{name}.md", "\n".join(lines) + "\n")
     return result
+
+
+def h1_reference_jobs(base: int) -> list[HeapParams]:
+    """h1 at the paper's three μ at ``base``, relaxed as `dempoly.heaps.paper.jobs` relaxes them: the
+    reference the protocol map judges study b's heaps against."""
+    return [HeapParams(kind="h1", base=base, mu=mu, relaxer="fire" if mu == 0 else "dynamic")
+            for mu in H1_FRICTION]  # fmt: skip
+
+
+def choose_protocol(rows: list[dict]) -> dict | None:
+    """The row `MAP_RULE` picks from the protocol map's rows (each with ``grains``, ``impact_speed_m_s``
+    in m/s, ``h2`` and ``h3`` heap counts and ``count``, the statements holding), or None."""
+    order = {g: k for k, g in enumerate(IMPACT["grains"])}
+    eligible = [r for r in rows if r["h2"] >= 2 and r["h3"] >= 2]
+    last = len(order)
+    return min(eligible, key=lambda r: (-r["count"], r["impact_speed_m_s"], order.get(r["grains"], last)),
+               default=None)  # fmt: skip
+
+
+def protocol_map(out: Path, outcomes: list[JobOutcome], h1_outcomes: list[JobOutcome], command: str) -> dict:
+    """``protocol_map.md`` and ``protocol_map.json`` in ``out``: for each (grains, impact speed) group of
+    study b, the paper's seven statements (`dempoly.heaps.paper.statements`) judged on its h2 and h3
+    heaps against h1 at the same base, and the group `MAP_RULE` picks."""
+    h1 = {o.params.mu: load_record(o.folder) for o in h1_outcomes if o.ok}
+    if 0.0 not in h1:
+        raise InvalidParameterError(f"the protocol map needs h1 at μ = 0 at the study's base in {out}")
+    groups: dict[tuple, dict[str, list]] = {}
+    for o in outcomes:
+        if o.ok and o.params.kind in ("h2", "h3"):
+            key = (o.params.grains, o.params.protocol_key["impact_speed_m_s"])
+            groups.setdefault(key, {"h2": [], "h3": []})[o.params.kind].append(load_record(o.folder))
+    rows = []
+    for (grains, speed), heaps in groups.items():
+        found = statements(h1, heaps["h2"], heaps["h3"])
+        rows.append({"grains": grains, "impact_speed_m_s": speed, "h2": len(heaps["h2"]),
+                     "h3": len(heaps["h3"]), "holds": [s["holds"] for s in found],
+                     "count": sum(s["holds"] is True for s in found),
+                     "measured": [s["measured"] for s in found]})  # fmt: skip
+    order = {g: k for k, g in enumerate(IMPACT["grains"])}
+    rows.sort(key=lambda r: (order.get(r["grains"], len(order)), r["impact_speed_m_s"]))
+    chosen = choose_protocol(rows)
+    base = sorted({o.params.base for o in outcomes})
+    picked = None if chosen is None else {k: chosen[k] for k in ("grains", "impact_speed_m_s")}
+    data = {"dempoly_version": __version__, "command": command, "bases": base, "rule": MAP_RULE,
+            "criteria": "dempoly.heaps.paper.CRITERIA", "rows": rows, "chosen": picked}  # fmt: skip
+    write_json(out / "protocol_map.json", data)
+    short = ["h1 slope 30°", "h1 μ-independent", "h2, h3 flatter", "S_zz similar", "no dip", "φ similar",
+             "h3 not triangular"]  # fmt: skip
+    mark = {True: "yes", False: "**no**", None: "—"}
+    bases = ", ".join(map(str, base))
+    lines = [
+        f"# Protocol map: the paper's statements by grain set and impact speed (base {bases})",
+        "",
+        f"dempoly {__version__}. Run: `{command}`. Each group's h2 and h3 heaps of study b (`impact.md`), "
+        "judged by `dempoly.heaps.paper.statements` with the paper page's criteria "
+        "(`dempoly.heaps.paper.CRITERIA`, fixed before the paper's runs) against h1 at the same base "
+        "and the paper's three μ. The first two statements are h1's alone and the same in every row.",
+        "",
+        "| grains | impact (m/s) | h2 | h3 | " + " | ".join(short) + " | statements holding |",
+        "|" + "---|" * (len(short) + 5),
+    ]
+    for r in rows:
+        cells = [r["grains"], _speed(r["impact_speed_m_s"]), str(r["h2"]), str(r["h3"])]
+        cells += [mark[h] for h in r["holds"]] + [f"{r['count']} of {len(r['holds'])}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    if chosen is None:
+        pick = "nothing yet: no group has two heaps each of h2 and h3"
+    else:
+        pick = (f"**{chosen['grains']} at {chosen['impact_speed_m_s']:.2f} m/s** ({chosen['count']} of "
+                f"{len(chosen['holds'])} statements)")  # fmt: skip
+    lines += ["", "**The rule** (written in `dempoly.heaps.studies.MAP_RULE` before any confirmation run): "
+              f"{MAP_RULE}. It picks {pick}. The confirmation — that protocol rebuilt at base 100 with at "
+              "least 8 new seeds (streams the map did not use) — is a separate run and page."]  # fmt: skip
+    atomic_write_text(out / "protocol_map.md", "\n".join(lines) + "\n")
+    return data
+
+
+def _group_name(g: dict) -> str:
+    speed = "" if g["impact_speed_m_s"] is None else f" {g['impact_speed_m_s']:.2f} m/s"
+    return f"{g['kind']} {g['grains']} {g['protocol']}{speed}"
+
+
+def _group_figure(path: Path, name: str, rows: list[dict], outcomes: list[JobOutcome]) -> None:
+    """``<name>.png``: for study c the seed-mean S_zz of each group (band ± 2 s.e.) and each heap's D and
+    a_c; for study b slope, D and ordered fraction against the impact speed, one line per kind and grains.
+    """
+    from dempoly import heap_plots
+
+    plt = heap_plots.plt
+    if name == "impact":
+        labels = ("slope (°)", "D", "ordered fraction", "a_c")
+        fig, axes = plt.subplots(1, len(labels), figsize=(16, 4.2), dpi=120)
+        lines: dict[tuple, list] = {}
+        for r in rows:
+            g = r["group"]
+            lines.setdefault((g["kind"], g["grains"]), []).append(r)
+        for k, ((kind, grains), members) in enumerate(sorted(lines.items())):
+            members = sorted(members, key=lambda r: r["group"]["impact_speed_m_s"] or 0.0)
+            v = [r["group"]["impact_speed_m_s"] for r in members]
+            for ax, label in zip(axes, labels, strict=True):
+                m = [r["measures"][label]["mean"] for r in members]
+                e = [
+                    2 * r["measures"][label]["sem"] if r["measures"][label]["n"] > 1 else 0.0 for r in members
+                ]
+                ax.errorbar(v, m, yerr=e, fmt="-o" if kind == "h2" else "--s", ms=4, capsize=3, color=f"C{k}",
+                            label=f"{kind} {grains}")  # fmt: skip
+        for ax, label in zip(axes, labels, strict=True):
+            ax.set_xlabel("impact speed (m/s)")
+            ax.set_ylabel(label)
+            ax.set_title(f"{label}: seed mean ± 2 s.e.", fontsize=9)
+        axes[0].legend(fontsize=7)
+    else:
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=120)
+        for k, r in enumerate(rows):
+            colour = f"C{k}"
+            members = [
+                o for o in outcomes if o.ok and json.dumps(o.params.protocol_key) == json.dumps(r["group"])
+            ]
+            profiles = [load_record(o.folder).profile() for o in members]
+            if profiles:
+                try:
+                    averaged = heap_plots.average_profiles(profiles)
+                except ValueError:  # heaps of one group with different bins: no mean profile to draw
+                    averaged = None
+                if averaged is not None:
+                    x, mean, sem = averaged["x"] * 1e3, averaged["S_zz"]["mean"], averaged["S_zz"]["sem"]
+                    axes[0].plot(
+                        x,
+                        mean,
+                        "-o",
+                        ms=3,
+                        color=colour,
+                        label=f"{_group_name(r['group'])} ({len(profiles)})",
+                    )
+                    axes[0].fill_between(x, mean - 2 * sem, mean + 2 * sem, color=colour, alpha=0.2, lw=0)
+            for ax, label in zip(axes[1:], ("D", "a_c"), strict=True):
+                values = r["values"][label]
+                ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values, ".",
+                        color=colour, alpha=0.6)  # fmt: skip
+                s = r["measures"][label]
+                if s["n"] > 1:
+                    lo, hi = s["ci95"]
+                    ax.errorbar([k + 0.3], [s["mean"]], yerr=[[s["mean"] - lo], [hi - s["mean"]]], fmt="s",
+                                color=colour, capsize=4)  # fmt: skip
+        axes[0].set_xlabel("x (mm)")
+        axes[0].set_ylabel("S_zz (Pa, compression > 0)")
+        axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
+        axes[0].legend(fontsize=7)
+        titles = ("dip D (of the peak)", "contact-normal anisotropy a_c")
+        for ax, label in zip(axes[1:], titles, strict=True):
+            ax.set_xticks(
+                range(len(rows)), [_group_name(r["group"]).replace(" ", "\n", 2) for r in rows], fontsize=7
+            )
+            ax.set_ylabel(label)
+            ax.set_title(f"{label}:\neach heap (dots), mean with 95 % interval (squares)", fontsize=9)
+    fig.tight_layout()
+    heap_plots.save(fig, path)
 
 
 def _speed(v) -> str:
@@ -363,7 +550,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m dempoly.heaps.studies", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("study", choices=["disorder", "impact", "history"])
+    parser.add_argument(
+        "study",
+        choices=["disorder", "impact", "history", "map"],
+        help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
+        "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol)",
+    )
     parser.add_argument("--out", default=None, help="folder (default validation/studies/<study>)")
     parser.add_argument("--seeds", type=int, default=None, help="default: the study's design")
     parser.add_argument("--base", type=int, default=None, help="default: the study's design")
@@ -373,9 +565,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--page-only", action="store_true")
     args = parser.parse_args(argv)
-    out = Path(args.out or STUDIES_DIR / args.study)
-    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY}[args.study]
+    out = Path(args.out or STUDIES_DIR / ("impact" if args.study == "map" else args.study))
+    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY, "map": IMPACT}[args.study]
     seeds, base = args.seeds or design["seeds"], args.base or design["base"]
+    if args.study == "map":
+        h1_jobs = h1_reference_jobs(base)
+        if args.page_only:
+            h1_outcomes = recorded_outcomes(h1_jobs, out / "h1-reference")
+        else:
+            h1_outcomes = run_jobs(
+                h1_jobs, out / "h1-reference", workers=args.workers, figures=False, resume=args.resume
+            )
+        outcomes = recorded_outcomes(impact_jobs(seeds, base), out / "heaps")
+        protocol_map(out, outcomes, h1_outcomes, shlex.join(["python", "-m", "dempoly.heaps.studies",
+                     *(argv if argv is not None else sys.argv[1:])]))  # fmt: skip
+        print(f"page: {(out / 'protocol_map.md').resolve()}")
+        return 0
     if args.study == "disorder":
         jobs = disorder_jobs(seeds, base)
     else:

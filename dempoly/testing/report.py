@@ -1,4 +1,5 @@
-"""The validation report: cases with setup, theory, measurement, tolerance and verdict (see conftest.py)."""
+"""The validation report: cases with setup, theory, measurement, tolerance and verdict (validation/conftest.py
+shows a case; `python -m pytest validation` writes the report)."""
 
 from __future__ import annotations
 
@@ -203,7 +204,7 @@ class Report:
             lines += [f"{key}: {fmt(value, EXACT, 24)}" for key, value in d.items()]
             lines += ["```", "", "</details>"]
         for fig in c["figures"]:
-            lines += ["", f"![{c['name']}: {Path(fig).stem.replace('_', ' ')}]({fig})"]
+            lines += ["", f"![{_alt(c, fig)}]({fig})"]
         return lines
 
 
@@ -250,8 +251,10 @@ def fmt(value, tolerance=None, limit: int = 8) -> str:
 
 
 def _escape(text: str, chars: str) -> str:
-    """Backslash-escape ``chars`` outside code spans (inside one a backslash would show)."""
-    parts = re.split(r"(`[^`]*`)", text)
+    """Backslash-escape ``chars`` outside code spans and math (inside either a backslash would show or
+    break the formula). A case writes a formula as ``$...$`` (LaTeX, as MyST renders it): its ``*``,
+    ``_`` and ``|`` stay as they are."""
+    parts = re.split(r"(`[^`]*`|\$[^$\s][^$]*\$)", text)
     for k in range(0, len(parts), 2):
         for char in "\\" + chars:
             parts[k] = parts[k].replace(char, "\\" + char)
@@ -267,6 +270,17 @@ def cell(text: str) -> str:
 def inline(text: str) -> str:
     """Text safe in running Markdown (not a table): emphasis characters escaped outside code spans."""
     return _escape(text, "*_")
+
+
+def _alt(case: dict, figure: str, limit: int = 160) -> str:
+    """A figure's alt text: what it shows (its file's words), the case and what the case sets up, cut at
+    a word near ``limit`` characters; plain text (no Markdown, math or brackets)."""
+    setup = str(case["details"].get("setup") or "")
+    text = f"{Path(figure).stem.replace('_', ' ')}, case {case['name']}" + (f": {setup}" if setup else "")
+    text = " ".join(re.sub(r"[\[\]*_`$\\]", " ", text).split())
+    if len(text) > limit:
+        text = text[:limit].rsplit(" ", 1)[0] + " …"
+    return text
 
 
 def _anchor(prefix: str) -> str:
