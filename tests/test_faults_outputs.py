@@ -75,9 +75,8 @@ def test_an_ensembles_worker_prints_progress_lines_naming_its_heap(tmp_path, mon
 
 def test_a_film_reports_progress_off_a_terminal(tmp_path, monkeypatch, capsys):
     pytest.importorskip("imageio")
-    from test_walls import moving_wall_scene
-
     from dempoly.film import FrameRecorder, render_film
+    from dempoly.testing.scenes import moving_wall_scene
 
     sim = Simulation(moving_wall_scene(), 2e-6, engine="numpy")
     recorder = FrameRecorder()
@@ -139,8 +138,7 @@ def test_a_heaps_summary_of_another_schema_version_is_refused_by_load(heap_folde
 @pytest.fixture(scope="module")
 def series(tmp_path_factory) -> Path:
     pytest.importorskip("meshio")
-    from test_walls import moving_wall_scene
-
+    from dempoly.testing.scenes import moving_wall_scene
     from dempoly.vtk import VTKWriter
 
     out = tmp_path_factory.mktemp("vtk") / "series"
