@@ -63,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
         f"{spec.duration:g} s ({run_steps(spec)} steps), {spec.integrator}",
         flush=True,
     )
-    cost = check(spec, yes=args.yes)
+    cost = check(spec, yes=args.yes, compile=not args.check)  # a --check compiles nothing
     print(f"dempoly run: {cost.describe()}", flush=True)
     if args.check:
         print("dempoly run: the scene file is valid and passed the pre-flight (--check: nothing was run)")
@@ -233,7 +233,10 @@ def register(sub) -> None:
         help="wall-clock seconds between checkpoints (default 300)",
     )
     run.add_argument(
-        "--yes", action="store_true", help="run a scene estimated to take more than a few hours anyway"
+        "--yes",
+        action="store_true",
+        help="run a scene estimated to take more than a few hours anyway (a time step above the stability "
+        'limit needs run.dt_check = "ignore" instead)',
     )
     run.set_defaults(func=_run)
 
