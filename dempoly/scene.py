@@ -20,6 +20,7 @@ from dempoly.geometry import (
     validate_polygon,
 )
 from dempoly.state import Model, pad_polygons
+from dempoly.tether import DOFS, Tether
 from dempoly.walls import WallMotion
 
 __all__ = [
@@ -137,6 +138,8 @@ class Scene:
         self.walls: list[NDArray] = []
         # the kinematic walls' motion by wall index (dempoly.walls); walls not in it stand still
         self.wall_motion: dict[int, WallMotion] = {}
+        # damped springs from bodies to fixed anchors (dempoly.tether), in the order they were added
+        self.tethers: list[Tether] = []
 
     def add_body(
         self,
@@ -256,6 +259,84 @@ class Scene:
             _vector("wall pivot", pivot)
         return index
 
+    def add_tether(
+        self,
+        body: int,
+        anchor: ArrayLike,
+        k: float,
+        c: float,
+        dofs: tuple[str, ...] | list[str] = ("y",),
+        *,
+        angle: float | None = None,
+    ) -> int:
+        """Hold ``body`` to a fixed anchor by a damped linear spring; returns the tether's index.
+
+        On each chosen degree of freedom d the body feels F_d = −k (q_d − a_d) − c q̇_d
+        (`dempoly.tether`; docs/design.md §7): on x and y a force at its centre of mass, on "phi" a
+        torque. The paper's spring-mounted base (§3.1) is ``dofs=("y",)``. Under gravity a body tethered
+        on y rests at ``anchor[1] − m|g|/k``.
+
+        Parameters
+        ----------
+        body : int
+            Index of a movable body (from `add_body`).
+        anchor : (2,) float
+            The anchor point (x, y) in m: where the spring is at rest.
+        k : float
+            Stiffness > 0: N/m on x and y; N·m/rad on "phi". Per the scene's ``thickness``, as Y is
+            (docs/design.md §1).
+        c : float
+            Damping ≥ 0: N·s/m on x and y; N·m·s/rad on "phi". Critical damping of a lone body is
+            2√(k m) (2√(k I) on "phi").
+        dofs : sequence of {"x", "y", "phi"}
+            The degrees of freedom the tether acts on. A tether acts on translations or on the angle,
+            not both (k and c would need two units): add a second tether for the other.
+        angle : float or None
+            The anchor angle φ₀ in rad of a tether on "phi"; None: the body's angle now.
+
+        Raises
+        ------
+        InvalidParameterError
+            For a body that does not exist or is fixed, "phi" on a body whose rotation is locked, an
+            unknown, repeated or mixed set of ``dofs``, or k, c, anchor or angle that are not finite
+            numbers of the right sign.
+        """
+        n = len(self.bodies)
+        whole = isinstance(body, int | np.integer) and not isinstance(body, bool)
+        if not whole or not 0 <= body < n:
+            raise InvalidParameterError(f"tether body must be a body index in [0, {n}), got {body!r}")
+        body = int(body)
+        record = self.bodies[body]
+        if record.fixed:
+            raise InvalidParameterError(
+                f"body {body} is fixed: it never moves, so a tether would do nothing; add it with fixed=False"
+            )
+        if isinstance(dofs, str) or not isinstance(dofs, tuple | list):
+            raise InvalidParameterError(f"tether dofs must be a tuple of names from {DOFS}, got {dofs!r}")
+        unknown = [d for d in dofs if d not in DOFS]
+        if unknown or not dofs or len(set(dofs)) != len(dofs):
+            raise InvalidParameterError(
+                f"tether dofs must be distinct names from {DOFS}, at least one, got {tuple(dofs)!r}"
+            )
+        if "phi" in dofs and len(dofs) > 1:
+            raise InvalidParameterError(
+                f"tether dofs {tuple(dofs)!r} mix the angle with a translation: k would be N/m for one and "
+                "N·m/rad for the other. Add one tether on ('phi',) and one on the translations"
+            )
+        if "phi" in dofs and not record.rotation:
+            raise InvalidParameterError(
+                f"body {body} has rotation=False (its angle is locked): a tether on 'phi' would do nothing"
+            )
+        point = _vector("tether anchor", anchor)
+        stiffness = _scalar("tether k", k, positive=True)
+        damping = _scalar("tether c", c)
+        if damping < 0:
+            raise InvalidParameterError(f"tether c must be >= 0 (a damping), got {c!r}")
+        phi = record.angle if angle is None else _scalar("tether angle", angle)
+        ordered = tuple(d for d in DOFS if d in dofs)
+        self.tethers.append(Tether(body, np.array([*point, phi]), stiffness, damping, ordered))
+        return len(self.tethers) - 1
+
     def __len__(self) -> int:
         return len(self.bodies)
 
@@ -274,16 +355,19 @@ class Scene:
         other.wall_motion = {
             w: WallMotion(m.velocity.copy(), m.omega, m.pivot.copy()) for w, m in self.wall_motion.items()
         }
+        other.tethers = [replace(t, anchor=t.anchor.copy()) for t in self.tethers]
         return other
 
     def signature(self) -> tuple:
-        """What `Simulation` compares to notice a change: counts, params, thickness, gravity, wall motions."""
+        """What `Simulation` compares to notice a change: counts, params, thickness, gravity, wall motions,
+        tethers."""
         gravity = tuple(np.asarray(self.gravity).ravel().tolist())
         motions = tuple(
             (w, *np.asarray(m.velocity).tolist(), float(m.omega), *np.asarray(m.pivot).tolist())
             for w, m in sorted(self.wall_motion.items())
         )
-        return (len(self.bodies), len(self.walls), self.params, self.thickness, gravity, motions)
+        tethers = tuple((t.body, *t.anchor.tolist(), t.k, t.c, t.dofs) for t in self.tethers)
+        return (len(self.bodies), len(self.walls), self.params, self.thickness, gravity, motions, tethers)
 
     def model(self) -> Model:
         """The constant arrays every engine reads."""
@@ -319,6 +403,11 @@ class Scene:
             wall_pivot=pivot,
             wall_velocity=velocity,
             wall_omega=omega,
+            tether_body=np.array([t.body for t in self.tethers], dtype=np.int64),
+            tether_anchor=np.array([t.anchor for t in self.tethers], dtype=float).reshape(-1, 3),
+            tether_k=np.array([t.k for t in self.tethers], dtype=float),
+            tether_c=np.array([t.c for t in self.tethers], dtype=float),
+            tether_dofs=np.array([t.mask for t in self.tethers], dtype=bool).reshape(-1, 3),
         )
 
 

@@ -72,6 +72,7 @@ from dempoly.state import (
     rotational_energy,
     translational_energy,
 )
+from dempoly.tether import Tether, tether_energy, tether_period
 from dempoly.walls import WallMotion, wall_pose, wall_speed_bound
 
 __all__ = ["Simulation"]
@@ -284,6 +285,7 @@ class Simulation:
         above DT_UNSTABLE_FRACTION of t_c or the limit itself (see dempoly.scene)."""
         if self.dt_check == "ignore":
             return
+        self._check_tether_dt()
         t_c = collision_time(self.scene)
         if not math.isfinite(t_c):
             return  # nothing moves
@@ -308,6 +310,35 @@ class Simulation:
         if self.dt_check == "raise":
             raise TimeStepError(message)
         warnings.warn(message, TimeStepWarning, stacklevel=3)
+
+    def _check_tether_dt(self) -> None:
+        """Refuse a dt beyond the integrator's stability limit for a tether, warn above half of it.
+
+        A tether on a body of mass m (moment of inertia I on φ) is the oscillator of `stable_dt` with
+        ω₀ = √(k/m) and ζ = c/(2√(k m)) (`dempoly.tether.tether_period`): stable up to
+        ω₀ dt = `dempoly.integrators.stable_step`.
+        """
+        from dempoly.integrators import stable_step
+
+        m = self.model
+        worst, limit = None, math.inf
+        for t in set(zip(m.tether_body.tolist(), m.tether_k.tolist(), m.tether_c.tolist(),
+                         m.tether_dofs[:, 2].tolist(), strict=True)):  # fmt: skip
+            body, k, c, angle = t
+            omega, zeta = tether_period(k, c, float(m.inertia[body] if angle else m.mass[body]))
+            here = stable_step(self.integrator, zeta) / omega
+            if here < limit:
+                worst, limit = t, here
+        if not self.dt > 0.5 * limit:
+            return
+        message = (
+            f"dt = {self.dt:.3g} s is above half the stability limit {limit:.3g} s of the tether on body "
+            f"{worst[0]} (k = {worst[1]:.3g}, c = {worst[2]:.3g}; {self.integrator.name}): reduce dt to "
+            f"{0.25 * limit:.3g} s or soften the tether"
+        )
+        if self.dt > limit or self.dt_check == "raise":
+            raise TimeStepError(f"{message}; pass dt_check='ignore' to run anyway")
+        warnings.warn(message, TimeStepWarning, stacklevel=4)
 
     def add_body(self, *args, **kwargs) -> int:
         """Add a body while the simulation runs (same arguments as `Scene.add_body`); returns its index.
@@ -708,6 +739,8 @@ class Simulation:
         stored = float(np.sum(np.maximum(c.fn, 0.0) * np.sqrt(2.0 * c.area)))
         if self.state.step == 0 and len(c):
             self._warn_initial_overlap(c)
+        # a stretched tether's elastic energy can turn into motion too (dempoly.tether): a source
+        stored += tether_energy(m.tether_body, m.tether_anchor, m.tether_k, m.tether_dofs, self.state.q)
         weight = float(np.sum(m.mass[movable])) * float(np.hypot(*m.gravity))
         scale = max(ke, weight * float(np.mean(m.radius)), stored, 1e-300)
         return ke + self.potential_energy() + stored, scale

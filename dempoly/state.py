@@ -155,6 +155,9 @@ class Model:
     wall_moves : (W,) bool: the kinematic walls (`dempoly.walls`); ``wall_frame`` (W, m_max, 2) their
         vertices relative to the pivot at t = 0 (m), ``wall_pivot`` (W, 2) the pivot at t = 0 (m),
         ``wall_velocity`` (W, 2) m/s, ``wall_omega`` (W,) rad/s; zeros for walls that stand still.
+    tether_body : (T,) int64: the body each tether holds (`dempoly.tether`); ``tether_anchor`` (T, 3)
+        the anchor (x, y in m; φ₀ in rad), ``tether_k`` (T,) N/m (N·m/rad on φ), ``tether_c`` (T,)
+        N·s/m (N·m·s/rad on φ), ``tether_dofs`` (T, 3) bool: which of (x, y, φ) it acts on.
     """
 
     vertices: NDArray
@@ -174,8 +177,18 @@ class Model:
     wall_pivot: NDArray | None = None
     wall_velocity: NDArray | None = None
     wall_omega: NDArray | None = None
+    tether_body: NDArray | None = None
+    tether_anchor: NDArray | None = None
+    tether_k: NDArray | None = None
+    tether_c: NDArray | None = None
+    tether_dofs: NDArray | None = None
 
     def __post_init__(self) -> None:
+        if self.tether_body is None:  # a model built without tethers
+            self.tether_body = np.zeros(0, dtype=np.int64)
+            self.tether_anchor = np.zeros((0, 3))
+            self.tether_k, self.tether_c = np.zeros(0), np.zeros(0)
+            self.tether_dofs = np.zeros((0, 3), dtype=bool)
         w = self.n_walls
         if self.wall_moves is None:  # a model built without wall motion: every wall stands still
             self.wall_moves = np.zeros(w, dtype=bool)
@@ -187,6 +200,11 @@ class Model:
     def moving_walls(self) -> bool:
         """True when some wall moves (the scene pays for wall motion only then)."""
         return bool(np.any(self.wall_moves))
+
+    @property
+    def tethers(self) -> tuple:
+        """The tether arrays in the order `dempoly.tether.add_tethers` takes them: body, anchor, k, c, dofs."""
+        return self.tether_body, self.tether_anchor, self.tether_k, self.tether_c, self.tether_dofs
 
     @property
     def n_bodies(self) -> int:

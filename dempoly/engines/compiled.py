@@ -21,6 +21,7 @@ each is defined once in dempoly, and not here):
 - STAGE kinetic energy: dempoly.state.mean_kinetic_energies
 - STAGE contact keys: dempoly.state.contact_key
 - STAGE kinematic walls: dempoly.walls.wall_pose
+- STAGE tethers: dempoly.tether.add_tethers
 
 What is left here is the order of work: the loops over bodies and candidate pairs, the parallel
 schedule of the narrow phase, the compaction of its hits, the accumulation of forces in the reference's
@@ -72,7 +73,7 @@ from numba import prange
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
-from dempoly import contact, guards, integrators, neighbors, pair_overlap, state
+from dempoly import contact, guards, integrators, neighbors, pair_overlap, state, tether
 from dempoly import walls as kinematic_walls
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.engines.threads import ThreadPolicy, most_threads
@@ -111,6 +112,7 @@ STAGES = (
     state.mean_kinetic_energies,
     state.contact_key,
     kinematic_walls.wall_pose,
+    tether.add_tethers,
 )
 # Registering each function lets numba compile calls to it inside the kernels, while it stays an
 # ordinary Python function for the other engines; the helpers of the contact law and of the overlap too.
@@ -123,6 +125,7 @@ for _function in (
     contact.damping_force,
     contact.relative_velocity,
     contact.tangential_spring,
+    tether.tether_force,
     pair_overlap.work_arrays,
     *STAGES,
 ):
@@ -161,6 +164,7 @@ _DEPENDENCIES = [
     Path(state.__file__),
     Path(neighbors.__file__),
     Path(guards.__file__),
+    Path(tether.__file__),
 ]
 
 
@@ -369,6 +373,12 @@ def _accumulate(n, ii, jj, law, rotation, force, torque):
 
 
 @jit
+def _tethers(body, anchor, k, c, dofs, q, qdot, rotation, force, torque):
+    """`dempoly.tether.add_tethers`, compiled: the tethers' forces added after the contacts'."""
+    tether.add_tethers(body, anchor, k, c, dofs, q, qdot, rotation, force, torque)
+
+
+@jit
 def _sorted_history(n, ii, jj, law, keys, springs):
     """The springs of the first ``n`` contacts sorted by `dempoly.state.contact_keys`; returns how many."""
     raw = np.empty(n, dtype=np.int64)
@@ -404,7 +414,7 @@ def _run(
     max_overlap, quarter_radius2, first_step, energy_check, e0, allowed,
     world, hit, slots, ii, jj, area, point, normal, law, force, torque, accel,
     predicted, qp, vp, threads, n_contacts, info, sample_every, sample_mass, sample_inertia, sample_members,
-    samples,
+    samples, tether_body, tether_anchor, tether_k, tether_c, tether_dofs,
 ):  # fmt: skip
     """Advance ``steps`` steps of Gear6 (``gear``) or Verlet in place; returns the number of steps done.
 
@@ -504,6 +514,10 @@ def _run(
             Y, gamma_n, mu, k_t, reduced, tensile, friction, law,
         )  # fmt: skip
         _accumulate(n, ii, jj, law, rotation, force, torque)
+        if tether_body.size:  # 5b. the tethers, after the contacts (`dempoly.tether`)
+            tether.add_tethers(
+                tether_body, tether_anchor, tether_k, tether_c, tether_dofs, qp, vp, rotation, force, torque
+            )
         # 6. accelerations and 7. correct
         for b in range(nb):
             accel[b, 0], accel[b, 1], accel[b, 2] = state.accelerations(
@@ -625,8 +639,8 @@ def _before_parallel() -> None:
 
 
 _KERNELS = (
-    _world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate, _sorted_history, _kinetic_energies,
-    _run,
+    _world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate, _tethers, _sorted_history,
+    _kinetic_energies, _run,
 )  # fmt: skip
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
@@ -672,6 +686,7 @@ def warm_up() -> float:
     scene.add_wall([(-2e-3, -1e-3), (2e-3, -1e-3), (2e-3, 0.0), (-2e-3, 0.0)])
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 0.49e-3))
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 1.45e-3))
+    scene.add_tether(1, (0.0, 1.45e-3), 1.0, 0.01)  # compiles the tethers' stage too
     for integrator in ("gear6", "verlet"):
         sim = Simulation(scene, 1e-6, integrator, engine="compiled")
         sim.run(steps=2)
@@ -789,6 +804,9 @@ class CompiledEngine(Engine):
         )  # fmt: skip
         force, torque = np.empty((self.model.n_bodies, 2)), np.empty(self.model.n_bodies)
         _accumulate(n, ii, jj, law, bool(rotation), force, torque)
+        if self.model.tether_body.size:
+            _tethers(*self.model.tethers, np.ascontiguousarray(q, dtype=float),
+                     np.ascontiguousarray(qdot, dtype=float), bool(rotation), force, torque)  # fmt: skip
         contacts = Contacts.of(g, law[:, 4].copy(), law[:, 5].copy())
         springs_now = ContactHistory.from_arrays(ii, jj, law[:, 5]) if friction else ContactHistory()
         return Evaluation(force, torque, springs_now, contacts)
@@ -834,7 +852,7 @@ class CompiledEngine(Engine):
                 run.friction, run.max_overlap, run.quarter_radius2, run.first_step, run.energy_check, run.e0,
                 run.allowed, b.world, b.hit[:k], b.slots[:k], b.ii, b.jj, b.area, b.point, b.normal, b.law,
                 b.force, b.torque, run.accel, run.predicted, run.qp, run.vp, threads, n_contacts, info,
-                *(sampling.arguments() if sampling is not None else _NO_SAMPLING), samples,
+                *(sampling.arguments() if sampling is not None else _NO_SAMPLING), samples, *m.tethers,
             )  # fmt: skip
         self.policy.record(threads, time.perf_counter() - start, done)
         n, m = int(n_contacts[0]), int(n_springs[0])

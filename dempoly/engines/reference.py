@@ -3,7 +3,7 @@
 Narrow phase: for each candidate pair whose bounding circles overlap, intersect the two polygons with
 the per-pair geometry of `dempoly.pair_overlap` (the same functions the compiled engine compiles), body
 pairs first, then the contacts with walls. Contact law: for each contact, `dempoly.contact.pair_force` at
-the overlap's centroid, −F added to i and +F to j. This is the twin that the fast engines are checked
+the overlap's centroid, −F added to i and +F to j; then the tethers' forces (`dempoly.tether`). This is the twin that the fast engines are checked
 against; keep it simple rather than fast.
 """
 
@@ -15,6 +15,7 @@ from dempoly.contact import pair_force, reduced_mass
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.pair_overlap import pair_overlap, work_arrays
 from dempoly.state import ContactHistory
+from dempoly.tether import add_tethers
 
 __all__ = ["ReferenceEngine"]
 
@@ -76,6 +77,7 @@ class ReferenceEngine(Engine):
                 torque[j] += torque_j
         if not rotation:
             torque[:] = 0.0
+        add_tethers(*model.tethers, q, qdot, rotation, force, torque)  # after the contacts, tether by tether
         contacts = Contacts.of(g, fn, ft)
         springs_now = ContactHistory.from_arrays(g.i, g.partner, ft) if friction else ContactHistory()
         return Evaluation(force, torque, springs_now, contacts)

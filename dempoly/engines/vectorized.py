@@ -4,6 +4,8 @@ Narrow phase: bounding-circle filter of the candidates, then the batched overlap
 vectorized twin of `dempoly.pair_overlap`: the same arithmetic in the same order). Contact law: the same
 function as the reference engine (`dempoly.contact.pair_force`) applied to arrays, and a scatter-add of
 forces and torques with ``np.bincount`` in the reference engine's order, so that the engines round alike.
+The tethers' forces (`dempoly.tether.tether_force` on arrays) are then added with ``np.add.at``, which adds
+in index order: tether by tether, as `dempoly.tether.add_tethers` does in the other engines.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from dempoly.contact import pair_force, reduced_mass
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.overlap import overlap_batch
 from dempoly.state import ContactHistory
+from dempoly.tether import tether_force
 
 __all__ = ["NumpyEngine"]
 
@@ -80,8 +83,22 @@ class NumpyEngine(Engine):
                 tau = _interleave(torque_i, torque_j)
             rows.append((who, gx, gy, tau, f_n, np.broadcast_to(xi, ii.shape)))
         who, gx, gy, tau, fn, ft = (np.concatenate(parts) for parts in zip(*rows, strict=True))
-        force = np.column_stack((np.bincount(who, gx, n), np.bincount(who, gy, n)))
-        torque = np.bincount(who, tau, n) if rotation else np.zeros(n)
+        # float even without contacts (np.bincount of no weights counts, in int64)
+        force = np.column_stack((np.bincount(who, gx, n), np.bincount(who, gy, n))).astype(float, copy=False)
+        torque = np.bincount(who, tau, n).astype(float, copy=False) if rotation else np.zeros(n)
+        self._add_tethers(q, qdot, rotation, force, torque)
         contacts = Contacts.of(g, fn, ft)
         springs = ContactHistory.from_arrays(g.i, g.partner, ft) if friction else ContactHistory()
         return Evaluation(force, torque, springs, contacts)
+
+    def _add_tethers(self, q, qdot, rotation, force, torque) -> None:
+        """`dempoly.tether.add_tethers` on arrays: each component's tethers in index order (``np.add.at``
+        is unbuffered and goes in order, so a body with two tethers gets them in the loop's order)."""
+        body, anchor, k, c, dofs = self.model.tethers
+        if body.size == 0:
+            return
+        targets = ((0, force[:, 0]), (1, force[:, 1])) + (((2, torque),) if rotation else ())
+        for d, out in targets:
+            on = dofs[:, d]
+            b = body[on]
+            np.add.at(out, b, tether_force(q[b, d], qdot[b, d], anchor[on, d], k[on], c[on]))
