@@ -581,15 +581,21 @@ def _add_bodies(scene: Scene, t: _Table, rng: np.random.Generator) -> Pour | Non
     radius = bounding_radius(body)
 
     where = {"single": "position", "lattice": "origin", "random": "region"}.get(placement, "source")
+    tether = _tether(t, placement)
 
     def add(position, angle=0.0, omega=0.0) -> None:
         try:
-            scene.add_body(body, position, angle, velocity, omega, density, fixed, rotation)
+            index = scene.add_body(body, position, angle, velocity, omega, density, fixed, rotation)
         except DempolyError as error:
             text = str(error)
             key = "velocity" if "fixed=True" in text else "omega" if "rotation=False" in text else where
             key = f"{t.key('density')} / scene.thickness" if "moment of inertia" in text else t.key(key)
             t.fail(key, text.replace("fixed=True", "fixed = true").replace("=False", " = false"))
+        if tether is not None:  # anchored where the body starts (its angle too, for "phi")
+            try:
+                scene.add_tether(index, position, *tether)
+            except DempolyError as error:
+                t.fail(t.key("tether"), str(error).replace("fixed=False", "fixed = false"))
 
     if placement == "single":
         add(t.vector("position", required=True), 0.0, t.number("omega", 0.0))
@@ -644,6 +650,23 @@ def _add_bodies(scene: Scene, t: _Table, rng: np.random.Generator) -> Pour | Non
         return pour
     t.done()
     return None
+
+
+def _tether(t: _Table, placement: str) -> tuple[float, float, tuple[str, ...]] | None:
+    """A body table's ``tether = {k, c, dofs}``: each of its bodies held where it starts by a damped
+    spring (`dempoly.Scene.add_tether`); (k, c, dofs) or None."""
+    table = t.table("tether")
+    if table is None:
+        return None
+    if placement == "pour":
+        t.fail(t.key("tether"), "a poured body has no place to be anchored at: tether placed bodies only")
+    k = table.number("k", required=True, positive=True)
+    c = table.number("c", 0.0, minimum=0.0)
+    dofs = table.get("dofs", ["y"])
+    if not isinstance(dofs, list) or not all(isinstance(d, str) for d in dofs):
+        table.fail(table.key("dofs"), f'must be a list of names from ["x", "y", "phi"], got {dofs!r}')
+    table.done()
+    return k, c, tuple(dofs)
 
 
 def _random_positions(scene, radius, count, box, circle, rng) -> list[NDArray] | None:

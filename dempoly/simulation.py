@@ -72,7 +72,7 @@ from dempoly.state import (
     rotational_energy,
     translational_energy,
 )
-from dempoly.tether import Tether, tether_energy, tether_period
+from dempoly.tether import tether_energy, tether_period
 from dempoly.walls import WallMotion, wall_pose, wall_speed_bound
 
 __all__ = ["Simulation"]
@@ -940,6 +940,11 @@ class Simulation:
                 [[*w.velocity, w.omega, *w.pivot] for _, w in sorted(scene.wall_motion.items())]
             ).reshape(-1, 5),
         }
+        if scene.tethers:  # only then: a file without tethers stays readable by a dempoly without them
+            arrays["tether_body"] = np.array([t.body for t in scene.tethers], dtype=np.int64)
+            arrays["tether_anchor"] = np.array([t.anchor for t in scene.tethers], dtype=float)
+            arrays["tether_constants"] = np.array([[t.k, t.c] for t in scene.tethers], dtype=float)
+            arrays["tether_dofs"] = np.array([t.mask for t in scene.tethers], dtype=bool)
         for k, v in s.extra.items():
             arrays[f"extra_{k}"] = v
         return atomic_save_npz(path, arrays, header, kind=STATE_FORMAT)
@@ -1028,7 +1033,14 @@ _STATE_OPTIONAL = {
     # kinematic walls (dempoly.walls): which walls move, and their (vx, vy, ω, pivot x, pivot y)
     "wall_moving": ArraySpec("i", ("M",)),
     "wall_motion": ArraySpec("f", ("M", 5), finite=True),
+    # tethers (dempoly.tether), all four or none: the body, the anchor (x, y, φ₀), (k, c), the dof mask.
+    # A dempoly without tethers refuses such a file by name (members "this layout does not have").
+    "tether_body": ArraySpec("i", ("T",)),
+    "tether_anchor": ArraySpec("f", ("T", 3), finite=True),
+    "tether_constants": ArraySpec("f", ("T", 2), finite=True),
+    "tether_dofs": ArraySpec("b", ("T", 3)),
 }
+_TETHER_MEMBERS = ("tether_body", "tether_anchor", "tether_constants", "tether_dofs")
 _HEADER_FIELDS = (
     "dt", "integrator", "engine", "shortcuts", "neighbours", "skin", "max_overlap_fraction",
     "energy_growth", "params", "thickness", "time", "step", "energy_reference", "extra",
@@ -1125,6 +1137,16 @@ def _simulation_from_file(cls, path: Path, header: dict, data: dict, engine: str
         raise bad("its wall motions name walls that do not exist (or wall_moving and wall_motion differ)")
     for w, (vx, vy, omega, px, py) in zip(moving, motion, strict=True):
         scene.wall_motion[int(w)] = WallMotion(np.array([vx, vy]), float(omega), np.array([px, py]))
+    present_tethers = [k for k in _TETHER_MEMBERS if k in data]
+    if present_tethers and len(present_tethers) != len(_TETHER_MEMBERS):
+        raise bad(
+            f"its tether members {present_tethers} are incomplete (all of {list(_TETHER_MEMBERS)}, or none)"
+        )
+    if present_tethers:
+        for body, anchor, (k, c), mask in zip(*(data[m] for m in _TETHER_MEMBERS), strict=True):
+            dofs = tuple(d for d, on in zip(("x", "y", "phi"), mask, strict=True) if on)
+            # add_tether's own checks: a body that exists and moves, k > 0, c >= 0, dofs that fit
+            scene.add_tether(int(body), anchor[:2], float(k), float(c), dofs, angle=float(anchor[2]))
     hi, hj, xi = data["history_i"], data["history_j"], data["history_xi"]
     if len(hi) and (
         np.any((hi < 0) | (hi >= n)) or np.any((hj < -len(wall_counts)) | (hj >= n)) or np.any(hi == hj)

@@ -203,7 +203,7 @@ class Model:
 
     @property
     def tethers(self) -> tuple:
-        """The tether arrays in the order `dempoly.tether.add_tethers` takes them: body, anchor, k, c, dofs."""
+        """The tether arrays as `dempoly.tether.add_tethers` takes them: body, anchor, k, c, dofs."""
         return self.tether_body, self.tether_anchor, self.tether_k, self.tether_c, self.tether_dofs
 
     @property

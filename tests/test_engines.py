@@ -105,6 +105,18 @@ def _branch_scene(params):
         0.0,
         False,
     )
+    return _tethered(scene)
+
+
+def _tethered(scene, k=1e3):
+    """Tethers on every branch of `dempoly.tether.add_tethers`: x and y, y alone, the angle, and two on one
+    body; anchors 1 mm off, so that the springs pull as hard as the contacts push (k = 1e3 N/m: 1 N against
+    ~0.04 N of weight)."""
+    turning = next(b for b, r in enumerate(scene.bodies) if r.rotation and not r.fixed and b > 5)
+    scene.add_tether(1, scene.bodies[1].position + (1e-3, 0.0), k, 0.5, dofs=("x", "y"))
+    scene.add_tether(2, scene.bodies[2].position + (0.0, 1e-3), k, 0.0)
+    scene.add_tether(turning, scene.bodies[turning].position, k, 1.0, dofs=("y",))
+    scene.add_tether(turning, (0.0, 0.0), 1e-5, 1e-8, dofs=("phi",), angle=scene.bodies[turning].angle + 1.0)
     return scene
 
 
@@ -190,17 +202,20 @@ def test_compiled_cache_is_keyed_on_the_contact_law(tmp_path, monkeypatch):
 
 @pytest.mark.skipif("compiled" not in ENGINES, reason="needs numba")
 @pytest.mark.parametrize("integrator", ["gear6", "verlet"])
-def test_whole_compiled_steps_are_the_reference_for_any_thread_count(integrator):
-    """Many steps in one compiled call (neighbour-list rebuilds, springs opening and closing, walls)
-    give the reference engine's trajectory to the last bit, with one thread and with two."""
+@pytest.mark.parametrize("tethers", [False, True], ids=["", "tethers"])
+def test_whole_compiled_steps_are_the_reference_for_any_thread_count(integrator, tethers):
+    """Many steps in one compiled call (neighbour-list rebuilds, springs opening and closing, walls,
+    tethers) give the reference engine's trajectory to the last bit, with one thread and with two."""
     runs = {}
     for name, threads in (("reference", None), ("compiled", 1), ("compiled", 2)):
         scene = agitated_scene(n=24, mu=0.4)
+        scene = _tethered(scene, k=10.0) if tethers else scene  # 0.01 N: the contacts still open and close
         sim = Simulation(scene, suggest_dt(scene), integrator, engine=name, threads=threads)
         sim.run(steps=400)
         runs[name, threads] = sim
     ref = runs["reference", None]
-    assert ref.neighbour_list.builds >= 2 and len(ref.state.history) > 5
+    # springs open at the end (the tethered scene holds 5 at step 400, the other more)
+    assert ref.neighbour_list.builds >= 2 and len(ref.state.history) >= 5
     for key in (("compiled", 1), ("compiled", 2)):
         fast = runs[key]
         assert fast.engine.threads == key[1]

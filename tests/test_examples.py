@@ -96,3 +96,23 @@ def test_a_bad_scene_file_fails_with_the_key_named(tmp_path, capsys):
     assert main(["run", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "bodies[0].sides" in err and ">= 3" in err
+
+
+def test_springs_carry_the_weight_of_what_they_hold_up(tmp_path):
+    """examples/springs.toml: a row of 6 squares on springs (k = 2000 N/m, x and y) under a pyramid of 12
+    squares. At rest Σ k (y − a) over the row balances the weight W of all 18 (docs/design.md §7), the row
+    sinking by W/(6k) = 0.294 mm. At 0.05 s the pyramid still rings (c is critical for one square, not
+    for the loaded row: e^(−βt) with β = c/2m_loaded ≈ 105/s gives ~5e-3 of the sag left); tolerance
+    2 %, measured 5.4e-3. (At the file's 0.1 s: 7e-6.)"""
+    from dempoly import Simulation
+
+    out, s = _run(tmp_path, "springs", "run.duration=0.05", frames=4)
+    sim = Simulation.load(out / "state.npz")
+    m = sim.model
+    held = m.tether_dofs[:, 1]
+    rows = m.tether_body[held]
+    carried = float(np.sum(m.tether_k[held] * (sim.state.q[rows, 1] - m.tether_anchor[held, 1])))
+    weight = float(np.sum(m.mass)) * 9.81
+    assert len(rows) == 6 and s["n_bodies"] == 18
+    assert carried / -weight == pytest.approx(1.0, rel=0.02)
+    _check_outputs(out, s, "springs.mp4")

@@ -3,8 +3,8 @@
 Narrow phase: for each candidate pair whose bounding circles overlap, intersect the two polygons with
 the per-pair geometry of `dempoly.pair_overlap` (the same functions the compiled engine compiles), body
 pairs first, then the contacts with walls. Contact law: for each contact, `dempoly.contact.pair_force` at
-the overlap's centroid, −F added to i and +F to j; then the tethers' forces (`dempoly.tether`). This is the twin that the fast engines are checked
-against; keep it simple rather than fast.
+the overlap's centroid, −F added to i and +F to j; then the tethers' forces (`dempoly.tether`). This is
+the twin that the fast engines are checked against; keep it simple rather than fast.
 """
 
 from __future__ import annotations

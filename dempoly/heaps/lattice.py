@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from dempoly.heaps.build import Build
 from dempoly.heaps.grains import disorder_scales
-from dempoly.heaps.params import LATTICE_GAP, ROW_HEIGHT, SPACING, HeapParams, particle
+from dempoly.heaps.params import LATTICE_GAP, ROW_HEIGHT, SPACING, HeapParams, base_mounts, particle
 from dempoly.heaps.result import Heap
 from dempoly.scene import Scene
 
@@ -47,6 +47,10 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
     contact network depends on such details; an ensemble over seeds measures how much.
     ``disorder`` r > 0 is Luding's (1997): each 12-gon, the fixed row's too, scaled by 1 + ξ, ξ uniform
     in [−r/2, r/2] from the seed, on a lattice widened by 1 + r/2 (`dempoly.heaps.grains`).
+    ``base_springs`` K (N/m): the lowest row is mounted on springs instead of fixed (paper §3.1,
+    `dempoly.heaps.params.base_mounts`): each of its bodies tethered (`dempoly.Scene.add_tether`) to its
+    lattice position, free to move vertically on a critically damped spring K; the floor's level is
+    then the row's top face where it settled.
 
     Parameters
     ----------
@@ -72,12 +76,22 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
                 fixed[:, None], 0.0, rng.uniform(-p.jitter, p.jitter, centres.shape) * SPACING
             )
         shape = particle()
+        springs = p.base_springs is not None
         for c, f, scale in zip(centres, fixed, scales, strict=True):
-            scene.add_body(shape * scale, c, density=p.density, fixed=bool(f))
+            # a spring-mounted row moves but does not turn (the paper: "permitting vertical motion")
+            b = scene.add_body(shape * scale, c, density=p.density, fixed=bool(f) and not springs,
+                               rotation=not (bool(f) and springs))  # fmt: skip
+            if f and springs:
+                mount = base_mounts(p, scene.bodies[b].mass)
+                scene.add_tether(b, c, mount["k_y"], mount["c_y"], dofs=("y",))
+                scene.add_tether(b, c, mount["k_x"], mount["c_x"], dofs=("x",))
         sim = build.simulation(scene)
         build.construction = {"placed": int(len(centres)), "rows": int(rows), "fixed_row": int(p.base),
                               "protocol": "lattice", "disorder": p.disorder,
                               "size_range": [float(scales.min()), float(scales.max())]}  # fmt: skip
+        if springs:
+            build.construction["base_springs"] = {**base_mounts(p, scene.bodies[0].mass), "unit_k": "N/m",
+                                                  "unit_c": "N s/m", "bodies": int(p.base)}  # fmt: skip
         relax_from = {}
     else:
         sim, _, relax_from = build.resumed
@@ -87,4 +101,7 @@ def h1(params: HeapParams | None = None, **options) -> Heap:
         relaxation = build.relax(sim, lambda: ~sim.model.fixed, rows, bar, relax_from, {})
     finally:
         bar.close()
-    return build.finish(sim, floor_level=0.5 * SPACING, relaxation=relaxation)
+    floor_level = 0.5 * SPACING
+    if p.base_springs is not None:  # the row's top face where the springs let it settle
+        floor_level += float(np.mean(sim.state.q[sim.model.tether_body, 1]))
+    return build.finish(sim, floor_level=floor_level, relaxation=relaxation)

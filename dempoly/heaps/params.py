@@ -37,6 +37,7 @@ __all__ = [
     "heap_dt",
     "default_engine",
     "PROTOCOLS",
+    "base_mounts",
 ]
 
 SIDES = 12
@@ -125,6 +126,27 @@ def heap_dt(
     return fraction * collision_time(scene) * min(1.0, stable_dt(scene) / stable_dt(paper))
 
 
+def base_mounts(params: HeapParams, mass: float) -> dict[str, float]:
+    """The springs of a spring-mounted base (``base_springs``) for a body of ``mass`` (kg).
+
+    Vertical: K = ``base_springs`` N/m, critically damped for one body, c = 2√(K m) N·s/m (a body
+    alone on it comes to rest in ~1/√(K/m) without ringing; under the heap's weight it rests
+    W/(N K) lower on average, N the row's bodies). Horizontal: the paper lets the row move vertically
+    only; a spring as stiff as a face contact of two 12-gons, k = Y s/l (s the face, l = 4 apothems:
+    the characteristic length against a wall, docs/design.md §4), with the contact law's damping
+    γ_n √(Y m) (paper §2.1), holds each body in place as firmly as a wall would push it.
+    """
+    k_y = params.base_springs
+    face = 2.0 * CIRCUMRADIUS * math.sin(math.pi / SIDES)
+    k_x = params.Y * face / (4.0 * 0.5 * SPACING)
+    return {
+        "k_y": k_y,
+        "c_y": 2.0 * math.sqrt(k_y * mass),
+        "k_x": k_x,
+        "c_x": params.gamma_n * math.sqrt(params.Y * mass),
+    }
+
+
 def _is_whole(value) -> bool:
     return is_number(value) and math.isfinite(value) and int(value) == value
 
@@ -199,6 +221,12 @@ class HeapParams:
     skin : float or None
         The Verlet skin of the neighbour list in m (default `HEAP_SKIN`, one circumradius; None:
         `NeighbourList`'s 10 % of it). It changes no bit of the heap, only how often the list is rebuilt.
+    base_springs : float or None
+        h1: the paper's variant "mounting the lowermost layer on springs ... and permitting vertical
+        motion" (§3.1): the lowest row is not fixed but each body held on a vertical spring of this
+        stiffness K (N/m, per the thickness of docs/design.md §1) to its lattice position, critically
+        damped for one body (c = 2√(K m)), with horizontal springs as stiff as a face contact and its
+        damping (`base_mounts`); the row's angles stay locked. None (default): the row is fixed.
     """
 
     kind: str = "h1"
@@ -228,6 +256,7 @@ class HeapParams:
     protocol: str | None = None
     impact_speed: float | None = None
     skin: float | None = HEAP_SKIN
+    base_springs: float | None = None
 
     def __post_init__(self) -> None:
         def need(name: str, ok: bool, what: str) -> None:
@@ -306,6 +335,11 @@ class HeapParams:
             self.protocol in PROTOCOLS[self.kind],
             f"{self.kind}: must be one of {PROTOCOLS[self.kind]}",
         )
+        if self.base_springs is not None:
+            k = self.base_springs
+            need("base_springs", is_number(k) and math.isfinite(k) and k > 0, "must be > 0 N/m or None")
+            object.__setattr__(self, "base_springs", float(k))
+            need("base_springs", self.kind == "h1", "is h1's (its lowest row on springs): must be None")
         if self.impact_speed is not None:
             v = self.impact_speed
             falls = is_number(v) and math.isfinite(v) and v > self.drop_speed
@@ -355,6 +389,7 @@ class HeapParams:
             "disorder": self.disorder,
             "protocol": self.protocol,
             "impact_speed_m_s": None if speed is None else round(speed, 6),
+            "base_springs_N_m": self.base_springs,
         }
 
     def relax_time_cap(self) -> float:
@@ -401,7 +436,8 @@ class HeapParams:
     def label(self) -> str:
         """A short name: ``h2-base100-mu0.6-seed0`` (``-stream3`` for an ensemble member, ``-fire`` when
         relaxed by FIRE; the grains, ``-r<disorder>``, ``-rain`` and ``-v<impact speed>`` when not
-        the defaults, so that heaps of two protocols never share a folder)."""
+        the defaults, and ``-springs<K>`` on a spring-mounted base, so that heaps of two protocols never
+        share a folder)."""
         name = f"{self.kind}-base{self.base}-mu{self.mu:g}-seed{self.seed}"
         name = name if self.stream is None else f"{name}-stream{self.stream}"
         name = name if self.relaxer == "dynamic" else f"{name}-{self.relaxer}"
@@ -413,6 +449,8 @@ class HeapParams:
             name += "-rain"
         if self.impact_speed is not None:
             name += f"-v{self.impact_speed:g}"
+        if self.base_springs is not None:
+            name += f"-springs{self.base_springs:g}"
         return name
 
     # -- conversions ------------------------------------------------------------------------------

@@ -24,6 +24,7 @@ from dempoly.heaps.shape import (
     angle_of_repose,
     base_width,
     bottom_layer,
+    floor_bodies,
     heap_members,
     surface_profile,
     triangle_misfit,
@@ -69,8 +70,9 @@ class Heap:
 
     @property
     def floor(self) -> NDArray:
-        """(N,) bool: the floor's bodies (the fixed ones); walls are floor as well."""
-        return self.sim.model.fixed.copy()
+        """(N,) bool: the floor's bodies (the fixed ones, and h1's spring-mounted row: `floor_bodies`);
+        walls are floor as well."""
+        return floor_bodies(self.sim)
 
     @property
     def particles(self) -> NDArray:
@@ -80,7 +82,7 @@ class Heap:
     @property
     def outside(self) -> NDArray:
         """(N,) bool: movable particles that are not part of the heap (rolled away, fell off the floor)."""
-        return ~self.sim.model.fixed & ~self.particles
+        return ~self.floor & ~self.particles
 
     @property
     def parameters(self) -> dict:
@@ -98,12 +100,12 @@ class Heap:
 
     def base_vertical_force(self) -> float:
         """Σ of the vertical forces the floor exerts on the heap's particles, in N (`floor_forces`)."""
-        _, f = floor_forces(self.sim, bodies=self.particles)
+        _, f = floor_forces(self.sim, floor=self.floor, bodies=self.particles)
         return float(np.sum(f[:, 1]))
 
     def base_horizontal_force(self) -> float:
         """Σ of the horizontal forces the floor exerts on the heap, in N (zero for a symmetric heap)."""
-        _, f = floor_forces(self.sim, bodies=self.particles)
+        _, f = floor_forces(self.sim, floor=self.floor, bodies=self.particles)
         return float(np.sum(f[:, 0]))
 
     def profile(self, bin_width: float | None = None, band_height: float | None = None) -> BaseProfile:
@@ -122,6 +124,7 @@ class Heap:
             floor_level=self.floor_level,
             band_height=band_height,
             bodies=self.particles,
+            floor=self.floor,
         )
 
     def shape(self) -> dict:
@@ -211,6 +214,7 @@ class Heap:
             "protocol": self.params.protocol,
             "impact_speed_m_s": self.params.nominal_impact_speed(),
             "protocol_key": self.params.protocol_key,
+            "base_springs_N_m": self.params.base_springs,
             "parameters": self.params.to_dict(),
             "engine": sim.engine_name,
             "integrator": self.params.integrator,

@@ -12,6 +12,7 @@ from dempoly.heaps.params import ROW_HEIGHT, SPACING
 from dempoly.simulation import Simulation
 
 __all__ = [
+    "floor_bodies",
     "carried",
     "heap_members",
     "heap_cluster",
@@ -23,9 +24,17 @@ __all__ = [
 ]
 
 
+def floor_bodies(sim: Simulation) -> NDArray:
+    """(N,) bool: the floor's bodies: the fixed ones, and those held by tethers (h1's spring-mounted
+    row, `dempoly.heaps.params.base_mounts`)."""
+    floor = sim.model.fixed.copy()
+    floor[sim.model.tether_body] = True
+    return floor
+
+
 def carried(sim: Simulation, floor_level: float) -> NDArray:
     """(N,) bool: movable particles not fallen below the floor's surface."""
-    return ~sim.model.fixed & (sim.state.position[:, 1] > floor_level - SPACING)
+    return ~floor_bodies(sim) & (sim.state.position[:, 1] > floor_level - SPACING)
 
 
 def heap_members(sim: Simulation) -> NDArray:
@@ -40,7 +49,7 @@ def heap_members(sim: Simulation) -> NDArray:
 
     m = sim.model
     c = sim.contacts()
-    free = ~m.fixed
+    free = ~floor_bodies(sim)
     i, j = c["i"], c["j"]
     link = (j >= 0) & free[i] & free[np.maximum(j, 0)]
     n = m.n_bodies

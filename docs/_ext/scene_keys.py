@@ -78,6 +78,10 @@ UNITS = {
     ("bodies", "source"): "m",
     ("bodies", "interval"): "s",
     ("bodies", "spread"): "m",
+    ("bodies", "tether"): "—",
+    ("bodies.tether", "k"): "N/m (N·m/rad on phi)",
+    ("bodies.tether", "c"): "N·s/m (N·m·s/rad on phi)",
+    ("bodies.tether", "dofs"): "—",
     ("output", "dir"): "—",
     ("output", "frames"): "",
     ("output", "vtk"): "—",
@@ -122,6 +126,11 @@ VARIANTS = {
             "`lattice`",
             _FLOOR + '[[bodies]]\nplacement = "lattice"\nsides = 6\nradius = 0.5e-3\norigin = [0.0, 1e-3]\n'
             "rows = 2\ncolumns = 2\n",
+        ),
+        (
+            "`lattice` on tethers",
+            _FLOOR + '[[bodies]]\nplacement = "lattice"\nsides = 6\nradius = 0.5e-3\norigin = [0.0, 1e-3]\n'
+            'rows = 1\ncolumns = 2\ntether = {k = 100.0, c = 0.1, dofs = ["y"]}\n',
         ),
         (
             "`random`",
