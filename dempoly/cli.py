@@ -110,7 +110,7 @@ def _heap_params(args: argparse.Namespace, kind: str, **changes):
     # kind takes the options that are its own (disorder h1's, the pour's h2's and h3's)
     for name, value, own in (("grains", args.grains, kind != "h1" or args.grains == "12-gon"),
                              ("disorder", args.disorder, kind == "h1"),
-                             ("base_springs", args.base_springs, kind == "h1"),
+                             ("base_springs", args.base_springs, kind != "h3"),
                              ("protocol", args.protocol, kind != "h1"),
                              ("impact_speed", args.impact_speed, kind != "h1")):  # fmt: skip
         if args.kind != "all" or own:
@@ -523,8 +523,8 @@ def main(argv: list[str] | None = None) -> int:
         type=checks.real_number_arg("--base-springs", minimum=0.0, strict=True),
         default=None,
         metavar="K",
-        help="h1: the lowest row on vertical springs of K N/m (critically damped for one body) instead of "
-        "fixed, the paper's spring-mounted variant (§3.1); default: fixed",
+        help="h1 (h2): the lowest row (the floor's grains) on vertical springs of K N/m, critically damped "
+        "for one body, instead of fixed: the paper's spring-mounted variant (§3.1); default: fixed",
     )
     heap.add_argument(
         "--protocol",

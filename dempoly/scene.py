@@ -274,7 +274,8 @@ class Scene:
         On each chosen degree of freedom d the body feels F_d = −k (q_d − a_d) − c q̇_d
         (`dempoly.tether`; docs/design.md §7): on x and y a force at its centre of mass, on "phi" a
         torque. The paper's spring-mounted base (§3.1) is ``dofs=("y",)``. Under gravity a body tethered
-        on y rests at ``anchor[1] − m|g|/k``.
+        on y rests at ``anchor[1] − m|g|/k``. Add tethers before making the `Simulation` (one added to
+        ``sim.scene`` afterwards makes its next run raise SceneChangedError); they are saved with it.
 
         Parameters
         ----------

@@ -280,10 +280,23 @@ def test_a_spring_mounted_h1_rests_where_the_closed_form_says():
     assert heap.params.protocol_key != rigid.protocol_key
 
 
-def test_base_springs_are_h1s_and_positive():
+def test_base_springs_need_a_floor_of_grains_and_are_positive():
     from dempoly.heaps import HeapParams
 
-    for fields in ({"kind": "h2", "base_springs": 1e4}, {"kind": "h1", "base_springs": 0.0},
+    for fields in ({"kind": "h3", "base_springs": 1e4}, {"kind": "h1", "base_springs": 0.0},
                    {"kind": "h1", "base_springs": "1e4"}):  # fmt: skip
         with pytest.raises(InvalidParameterError, match="base_springs"):
             HeapParams(**fields)
+
+
+def test_a_poured_heap_on_a_floor_of_grains_on_springs_builds():
+    """h2 with ``base_springs``: the rough floor's grains are tethered, not fixed, and are the floor."""
+    from dempoly.heaps import h2
+
+    heap = h2(base=4, base_springs=1e4, max_relax_time=0.01)
+    model = heap.sim.model
+    floor = heap.floor
+    assert not model.fixed.any() and floor.sum() == len(set(model.tether_body.tolist())) > 4
+    assert not (floor & heap.particles).any() and heap.particles.any()
+    assert heap.params.label.endswith("-springs10000")
+    assert "springs of 10000 N/m" in heap.construction["floor"]

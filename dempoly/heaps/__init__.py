@@ -7,6 +7,9 @@
   ``base`` particles, then relaxed.
 - `h3`: the same onto a smooth floor (a wall).
 
+``base_springs`` K mounts h1's lowest row (h2's floor grains) on vertical springs instead of fixing it, the
+paper's variant of §3.1 (`dempoly.heaps.params.base_mounts`, `dempoly.Scene.add_tether`).
+
 Each builder is a pure function of its `HeapParams` (every input, validated, a bad field named): it
 returns a `Heap` (the final `Simulation` with what is needed to analyse it) and writes nothing;
 `save` and `load` write and read a heap's folder. The modules:

@@ -226,7 +226,8 @@ class HeapParams:
         motion" (§3.1): the lowest row is not fixed but each body held on a vertical spring of this
         stiffness K (N/m, per the thickness of docs/design.md §1) to its lattice position, critically
         damped for one body (c = 2√(K m)), with horizontal springs as stiff as a face contact and its
-        damping (`base_mounts`); the row's angles stay locked. None (default): the row is fixed.
+        damping (`base_mounts`); the row's angles stay locked. h2: the rough floor's grains likewise.
+        None (default): the row (the floor) is fixed; h3's floor is a wall and takes None.
     """
 
     kind: str = "h1"
@@ -339,7 +340,7 @@ class HeapParams:
             k = self.base_springs
             need("base_springs", is_number(k) and math.isfinite(k) and k > 0, "must be > 0 N/m or None")
             object.__setattr__(self, "base_springs", float(k))
-            need("base_springs", self.kind == "h1", "is h1's (its lowest row on springs): must be None")
+            need("base_springs", self.kind != "h3", "h3's floor is a wall, not grains: must be None")
         if self.impact_speed is not None:
             v = self.impact_speed
             falls = is_number(v) and math.isfinite(v) and v > self.drop_speed

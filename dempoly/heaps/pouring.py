@@ -8,7 +8,7 @@ import numpy as np
 
 from dempoly.heaps import grains, sources
 from dempoly.heaps.build import Build
-from dempoly.heaps.params import CIRCUMRADIUS, ROW_HEIGHT, SIDES, SPACING, HeapParams, particle
+from dempoly.heaps.params import CIRCUMRADIUS, ROW_HEIGHT, SIDES, SPACING, HeapParams, base_mounts, particle
 from dempoly.heaps.result import Heap
 from dempoly.heaps.shape import bottom_layer, heap_cluster, heap_members
 from dempoly.scene import Scene
@@ -61,6 +61,16 @@ def _drop(sim_or_scene, rng: np.random.Generator, source: np.ndarray, p: HeapPar
     )
 
 
+def _floor_name(p: HeapParams) -> str:
+    if p.kind == "h3":
+        return "smooth: a wall"
+    return (
+        "rough: fixed 12-gons"
+        if p.base_springs is None
+        else f"rough: 12-gons on springs of {p.base_springs:g} N/m"
+    )
+
+
 def _poured(build: Build) -> Heap:
     p = build.params
     max_particles = p.particle_cap()
@@ -74,9 +84,18 @@ def _poured(build: Build) -> Heap:
             n_floor = 2 * math.ceil(half / SPACING) + 1
             xs = (np.arange(n_floor) - (n_floor - 1) / 2) * SPACING
             drops = rng.uniform(0.0, p.roughness * SPACING, n_floor)
+            springs = p.base_springs is not None
             for x, dz in zip(xs, drops, strict=True):
-                scene.add_body(particle(), (x, -0.5 * SPACING - dz), density=p.density, fixed=True)
-            floor_level = -0.5 * p.roughness * SPACING  # mean height of the floor particles' tops
+                # on springs the floor's grains move vertically but do not turn (`base_mounts`)
+                centre = (x, -0.5 * SPACING - dz)
+                b = scene.add_body(particle(), centre, density=p.density, fixed=not springs, rotation=False)
+                if springs:
+                    mount = base_mounts(p, scene.bodies[b].mass)
+                    scene.add_tether(b, centre, mount["k_y"], mount["c_y"], dofs=("y",))
+                    scene.add_tether(b, centre, mount["k_x"], mount["c_x"], dofs=("x",))
+            # mean height of the floor particles' tops (on springs: where they are anchored; under the
+            # heap they sink by up to the weight of the column above over K)
+            floor_level = -0.5 * p.roughness * SPACING
         else:
             scene.add_wall([(-half, -SPACING), (half, -SPACING), (half, 0.0), (-half, 0.0)])
             floor_level = 0.0
@@ -146,7 +165,7 @@ def _poured(build: Build) -> Heap:
                     else ("max_particles dropped" if dropped >= max_particles else "pouring took too long")
                 ),
                 "lowest_layer_at_stop": lowest,
-                "floor": "rough: fixed 12-gons" if p.kind == "h2" else "smooth: a wall",
+                "floor": _floor_name(p),
                 "protocol": p.protocol,
                 "grains": p.grains,
                 "nominal_impact_speed_m_s": p.nominal_impact_speed(),
