@@ -74,29 +74,32 @@ def draw_heap(
         x_lo, x_hi = pos[members, 0].min() - 2 * SPACING, pos[members, 0].max() + 2 * SPACING
     else:
         x_lo, x_hi = xlim
-    floor = m.fixed & (pos[:, 0] > x_lo) & (pos[:, 0] < x_hi)
+    grey = heap.floor  # the fixed floor, or h1's row on springs (`floor_bodies`)
+    floor = grey & (pos[:, 0] > x_lo) & (pos[:, 0] < x_hi)
     world = m.body_world_vertices(sim.state.q)
     show = np.flatnonzero(members | floor)
     polys = [world[k, : m.counts[k]] * 1e3 for k in show]
     collection = PolyCollection(polys, edgecolors="0.3", linewidths=0.25)
     if pressure:
         p = particle_pressure(heap)
-        values = np.where(m.fixed[show], np.nan, p[show])
+        values = np.where(grey[show], np.nan, p[show])
         collection.set_array(np.ma.masked_invalid(values))
         collection.set_cmap("viridis")
         collection.set_clim(0.0, float(np.nanmax(values)) if np.isfinite(values).any() else 1.0)
         cmap = collection.get_cmap().with_extremes(bad="0.55")  # the fixed floor: grey
         collection.set_cmap(cmap)
     else:
-        collection.set_facecolors(np.where(m.fixed[show, None], [[0.55] * 3 + [1]], [[0.85] * 3 + [1]]))
+        collection.set_facecolors(np.where(grey[show, None], [[0.55] * 3 + [1]], [[0.85] * 3 + [1]]))
     ax.add_collection(collection)
     for w in range(m.n_walls):
         wall = m.walls[w, : m.wall_counts[w]].copy()
         wall[:, 0] = np.clip(wall[:, 0], x_lo, x_hi)
         ax.add_collection(PolyCollection([wall * 1e3], facecolors="0.3", edgecolors="0.1"))
     key = []
-    if np.any(m.fixed[show]):
-        key.append(Patch(facecolor="0.55", edgecolor="0.3", label="fixed floor particles"))
+    if np.any(grey[show]):
+        on_springs = bool(np.any(grey[show] & ~m.fixed[show]))
+        label = "floor particles on springs" if on_springs else "fixed floor particles"
+        key.append(Patch(facecolor="0.55", edgecolor="0.3", label=label))
     if forces:
         c = sim.contacts()
         keep = members[c["i"]] | ((c["j"] >= 0) & members[np.maximum(c["j"], 0)])

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from dempoly.heaps.params import CIRCUMRADIUS, SOURCE_CLEARANCE, SPACING, HeapParams
+from dempoly.heaps.shape import floor_bodies
 
 __all__ = ["first_source", "ready", "after_drop", "follows_top", "local_surface"]
 
@@ -37,7 +38,7 @@ def local_surface(sim, x: float, floor_level: float, max_speed: float) -> float:
     of ``x``; the floor's level less half a spacing (a grain's centre on the floor) if there is none."""
     pos = sim.state.position
     speed = np.hypot(*sim.state.velocity.T)
-    near = (~sim.model.fixed) & (np.abs(pos[:, 0] - x) < CIRCUMRADIUS) & (speed < max_speed)
+    near = ~floor_bodies(sim) & (np.abs(pos[:, 0] - x) < CIRCUMRADIUS) & (speed < max_speed)
     near &= pos[:, 1] > floor_level - SPACING
     return float(pos[near, 1].max()) if near.any() else floor_level - 0.5 * SPACING
 
