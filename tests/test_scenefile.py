@@ -1,6 +1,7 @@
 """Scene files (dempoly.scenefile): what they build, and errors that name the key before anything runs."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -155,3 +156,30 @@ def test_measures_on_a_known_state():
     sim = Simulation(scene, 1e-6, engine="numpy")
     assert bed_angle(sim, (0.0, 0.0)) == pytest.approx(math.degrees(math.atan2(2.0, 4.0)), rel=1e-12)
     assert fraction_below(sim, -4e-3) == 0.5
+
+
+def test_a_body_table_on_tethers(tmp_path):
+    """``tether = {k, c, dofs}``: each body of the table held where it starts (dempoly.Scene.add_tether)."""
+    grid = LATTICE + "rows = 1\ncolumns = 3\nangle_deg = 10.0\n"
+    spec = _load(
+        tmp_path, "[run]\nduration = 1e-4\n" + grid + "tether = {k = 50.0, c = 0.1, dofs = ['y', 'x']}\n"
+    )
+    tethers = spec.scene.tethers
+    assert [t.body for t in tethers] == [0, 1, 2] and {t.dofs for t in tethers} == {("x", "y")}
+    for t, body in zip(tethers, spec.scene.bodies, strict=True):
+        assert np.array_equal(t.anchor[:2], body.position) and (t.k, t.c) == (50.0, 0.1)
+    bad = [
+        ("tether = {k = 0.0}", "bodies[0].tether.k", "> 0"),
+        ("tether = {k = 1.0, c = -1.0}", "bodies[0].tether.c", ">= 0"),
+        ("tether = {k = 1.0, dofs = 'y'}", "bodies[0].tether.dofs", "list of names"),
+        ("tether = {k = 1.0, dofs = ['z']}", "bodies[0].tether", "distinct names"),
+        ("tether = {k = 1.0, spring = 2.0}", "bodies[0].tether.spring", "keys allowed"),
+        ("fixed = true\ntether = {k = 1.0}", "bodies[0].tether", "fixed = false"),
+    ]
+    for line, key, allowed in bad:
+        with pytest.raises(SceneFileError, match=rf"{re.escape(key)}: .*{re.escape(allowed)}"):
+            _load(tmp_path, "[run]\nduration = 1e-4\n" + LATTICE + "rows = 1\ncolumns = 1\n" + line + "\n")
+    pour = "[[bodies]]\nplacement = 'pour'\nsides = 6\nradius = 1e-3\ncount = 2\nsource = [0, 0.01]\n"
+    pour += "interval = 0.01\n"
+    with pytest.raises(SceneFileError, match=r"bodies\[1\]\.tether: a poured body"):
+        _load(tmp_path, BASE + pour + "tether = {k = 1.0}\n")
