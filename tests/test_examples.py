@@ -115,4 +115,5 @@ def test_springs_carry_the_weight_of_what_they_hold_up(tmp_path):
     weight = float(np.sum(m.mass)) * 9.81
     assert len(rows) == 6 and s["n_bodies"] == 18
     assert carried / -weight == pytest.approx(1.0, rel=0.02)
+    assert s["measures"]["fraction_below"] == pytest.approx(6 / 18)  # the row, below its anchors at y = 0
     _check_outputs(out, s, "springs.mp4")
