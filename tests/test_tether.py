@@ -300,3 +300,33 @@ def test_a_poured_heap_on_a_floor_of_grains_on_springs_builds():
     assert not (floor & heap.particles).any() and heap.particles.any()
     assert heap.params.label.endswith("-springs10000")
     assert "springs of 10000 N/m" in heap.construction["floor"]
+
+
+def test_a_spring_mounted_h1_resumes_bit_identically(tmp_path):
+    """Stopped at its first relaxation checkpoint (as a kill would) and resumed, h1 on springs ends as the
+    uninterrupted build: the checkpoint's state file keeps the tethers. A checkpoint of the rigid h1 is
+    refused by the spring-mounted build (its parameters differ)."""
+    from dempoly.heaps import Checkpoint, HeapParams, h1
+
+    params = HeapParams(kind="h1", base=7, base_springs=1e4, max_relax_time=0.01)
+    whole = h1(params)
+
+    class Stop(Exception):
+        pass
+
+    class StopAt(Checkpoint):
+        def save(self, sim, at, progress):
+            super().save(sim, at, progress)
+            raise Stop
+
+    folder = tmp_path / "ck"
+    with pytest.raises(Stop):
+        h1(params, checkpoint=StopAt(folder, params, every_s=0.0))
+    resumed = h1(params, checkpoint=Checkpoint(folder, params), resume=True)
+    assert len(resumed.sim.scene.tethers) == 14
+    assert resumed.sim.state.step == whole.sim.state.step
+    assert np.array_equal(resumed.sim.state.q, whole.sim.state.q)
+    assert np.array_equal(resumed.sim.state.qdot, whole.sim.state.qdot)
+    rigid = params.replace(base_springs=None)
+    with pytest.raises(InvalidParameterError, match="base_springs"):
+        h1(params, checkpoint=Checkpoint(folder, rigid), resume=True)
