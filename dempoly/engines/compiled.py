@@ -21,6 +21,7 @@ each is defined once in dempoly, and not here):
 - STAGE kinetic energy: dempoly.state.mean_kinetic_energies
 - STAGE contact keys: dempoly.state.contact_key
 - STAGE kinematic walls: dempoly.walls.wall_pose
+- STAGE tethers: dempoly.tether.add_tethers
 
 What is left here is the order of work: the loops over bodies and candidate pairs, the parallel
 schedule of the narrow phase, the compaction of its hits, the accumulation of forces in the reference's
@@ -80,7 +81,7 @@ from numba import prange
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
-from dempoly import contact, guards, integrators, neighbors, pair_overlap, state
+from dempoly import contact, guards, integrators, neighbors, pair_overlap, state, tether
 from dempoly import walls as kinematic_walls
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.engines.threads import ThreadPolicy, most_threads
@@ -119,6 +120,7 @@ STAGES = (
     state.mean_kinetic_energies,
     state.contact_key,
     kinematic_walls.wall_pose,
+    tether.add_tethers,
 )
 # Registering each function lets numba compile calls to it inside the kernels, while it stays an
 # ordinary Python function for the other engines; the helpers of the contact law and of the overlap too.
@@ -131,6 +133,7 @@ for _function in (
     contact.damping_force,
     contact.relative_velocity,
     contact.tangential_spring,
+    tether.tether_force,
     pair_overlap.work_arrays,
     *STAGES,
 ):
@@ -169,6 +172,7 @@ _DEPENDENCIES = [
     Path(state.__file__),
     Path(neighbors.__file__),
     Path(guards.__file__),
+    Path(tether.__file__),
 ]
 
 
@@ -284,6 +288,12 @@ class KernelContext(NamedTuple):
     # scheduling and counters
     threads: int
     info: np.ndarray  # (5,) int64, the slots _STOP … _SPRINGS
+    # the tethers (`dempoly.tether`; T of them, none: size 0)
+    tether_body: np.ndarray  # (T,) int64
+    tether_anchor: np.ndarray  # (T, 3): x, y (m), φ₀ (rad)
+    tether_k: np.ndarray  # (T,) N/m (N·m/rad on φ)
+    tether_c: np.ndarray  # (T,) N·s/m (N·m·s/rad on φ)
+    tether_dofs: np.ndarray  # (T, 3) bool: x, y, φ
 
 
 def _install_cache_locator() -> None:
@@ -475,6 +485,12 @@ def _accumulate(n, ii, jj, law, rotation, force, torque):
 
 
 @jit
+def _tethers(body, anchor, k, c, dofs, q, qdot, rotation, force, torque):
+    """`dempoly.tether.add_tethers`, compiled: the tethers' forces added after the contacts'."""
+    tether.add_tethers(body, anchor, k, c, dofs, q, qdot, rotation, force, torque)
+
+
+@jit
 def _sorted_history(n, ii, jj, law, keys, springs):
     """The springs of the first ``n`` contacts sorted by `dempoly.state.contact_keys`; returns how many."""
     raw = np.empty(n, dtype=np.int64)
@@ -604,6 +620,19 @@ def _run(steps, x):
             x.Y, x.gamma_n, x.mu, x.k_t, x.reduced, x.tensile, x.friction, x.law,
         )  # fmt: skip
         _accumulate(n, x.ii, x.jj, x.law, x.rotation, x.force, x.torque)
+        if x.tether_body.size:  # 5b. the tethers, after the contacts (`dempoly.tether`)
+            tether.add_tethers(
+                x.tether_body,
+                x.tether_anchor,
+                x.tether_k,
+                x.tether_c,
+                x.tether_dofs,
+                x.qp,
+                x.vp,
+                x.rotation,
+                x.force,
+                x.torque,
+            )
         # 6. accelerations and 7. correct
         for b in range(nb):
             x.accel[b, 0], x.accel[b, 1], x.accel[b, 2] = state.accelerations(
@@ -726,8 +755,8 @@ def _before_parallel() -> None:
 
 
 _KERNELS = (
-    _world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate, _sorted_history, _kinetic_energies,
-    _run,
+    _world_vertices, _narrow_range, _narrow, _compact, _law, _accumulate, _tethers, _sorted_history,
+    _kinetic_energies, _run,
 )  # fmt: skip
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
@@ -778,6 +807,7 @@ def warm_up() -> float:
     scene.add_wall([(-2e-3, -1e-3), (2e-3, -1e-3), (2e-3, 0.0), (-2e-3, 0.0)])
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 0.49e-3))
     scene.add_body(regular_polygon(12, 0.5e-3), (0.0, 1.45e-3))
+    scene.add_tether(1, (0.0, 1.45e-3), 1.0, 0.01)  # compiles the tethers' stage too
     model = scene.model()
     engine = CompiledEngine.uncompiled(model)
     n, dt = model.n_bodies, 1e-6
@@ -925,6 +955,9 @@ class CompiledEngine(Engine):
         )  # fmt: skip
         force, torque = np.empty((self.model.n_bodies, 2)), np.empty(self.model.n_bodies)
         _accumulate(n, ii, jj, law, bool(rotation), force, torque)
+        if self.model.tether_body.size:
+            _tethers(*self.model.tethers, np.ascontiguousarray(q, dtype=float),
+                     np.ascontiguousarray(qdot, dtype=float), bool(rotation), force, torque)  # fmt: skip
         contacts = Contacts.of(g, law[:, 4].copy(), law[:, 5].copy())
         springs_now = ContactHistory.from_arrays(ii, jj, law[:, 5]) if friction else ContactHistory()
         return Evaluation(force, torque, springs_now, contacts)
@@ -968,6 +1001,8 @@ class CompiledEngine(Engine):
             normal=b.normal, law=b.law, force=b.force, torque=b.torque,
             accel=run.accel, predicted=run.predicted, qp=run.qp, vp=run.vp,
             threads=int(threads), info=info,
+            tether_body=m.tether_body, tether_anchor=m.tether_anchor, tether_k=m.tether_k,
+            tether_c=m.tether_c, tether_dofs=m.tether_dofs,
         )  # fmt: skip
 
     def run_steps(self, steps: int, run: StepContext) -> StepOutcome:

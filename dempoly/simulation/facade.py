@@ -188,6 +188,7 @@ class Simulation:
 
     def _check_dt(self) -> None:
         """`dempoly.simulation.guards.check_dt` with this simulation's scene, dt and integrator."""
+        guards.check_tether_dt(self.model, self.dt, self.integrator, self.dt_check, stacklevel=5)
         guards.check_dt(self.scene, self.dt, self.integrator, self.dt_check)
 
     # -- adding bodies ------------------------------------------------------------------------------

@@ -32,12 +32,14 @@ from dempoly.scene import (
     suggest_dt,
 )
 from dempoly.state import Model, State
+from dempoly.tether import tether_energy, tether_period
 from dempoly.walls import wall_speed_bound
 
 __all__ = [
     "INITIAL_OVERLAP_WARNING",
     "check_contacts",
     "check_dt",
+    "check_tether_dt",
     "check_state",
     "check_wall_speed",
     "dt_advice",
@@ -102,6 +104,38 @@ def check_dt(scene: Scene, dt: float, integrator, dt_check: str, stacklevel: int
         )
     if dt_check == "raise":
         raise TimeStepError(message)
+    warnings.warn(message, TimeStepWarning, stacklevel=stacklevel)
+
+
+def check_tether_dt(model: Model, dt: float, integrator, dt_check: str, stacklevel: int = 4) -> None:
+    """Refuse a dt beyond the integrator's stability limit for a tether, warn above half of it.
+
+    A tether on a body of mass m (moment of inertia I on φ) is the oscillator of `stable_dt` with
+    ω₀ = √(k/m) and ζ = c/(2√(k m)) (`dempoly.tether.tether_period`): stable up to
+    ω₀ dt = `dempoly.integrators.stable_step`.
+    """
+    from dempoly.integrators import stable_step
+
+    if dt_check == "ignore":
+        return
+    m = model
+    worst, limit = None, math.inf
+    for t in set(zip(m.tether_body.tolist(), m.tether_k.tolist(), m.tether_c.tolist(),
+                     m.tether_dofs[:, 2].tolist(), strict=True)):  # fmt: skip
+        body, k, c, angle = t
+        omega, zeta = tether_period(k, c, float(m.inertia[body] if angle else m.mass[body]))
+        here = stable_step(integrator, zeta) / omega
+        if here < limit:
+            worst, limit = t, here
+    if not dt > 0.5 * limit:
+        return
+    message = (
+        f"dt = {dt:.3g} s is above half the stability limit {limit:.3g} s of the tether on body "
+        f"{worst[0]} (k = {worst[1]:.3g}, c = {worst[2]:.3g}; {integrator.name}): reduce dt to "
+        f"{0.25 * limit:.3g} s or soften the tether"
+    )
+    if dt > limit or dt_check == "raise":
+        raise TimeStepError(f"{message}; pass dt_check='ignore' to run anyway")
     warnings.warn(message, TimeStepWarning, stacklevel=stacklevel)
 
 
@@ -220,6 +254,8 @@ def energy_scale(sim, contacts: Contacts) -> tuple[float, float]:
     stored = float(np.sum(np.maximum(c.fn, 0.0) * np.sqrt(2.0 * c.area)))
     if sim.state.step == 0 and len(c):
         warn_initial_overlap(m, c)
+    # a stretched tether's elastic energy can turn into motion too (dempoly.tether): a source
+    stored += tether_energy(m.tether_body, m.tether_anchor, m.tether_k, m.tether_dofs, sim.state.q)
     weight = float(np.sum(m.mass[movable])) * float(np.hypot(*m.gravity))
     scale = max(ke, weight * float(np.mean(m.radius)), stored, 1e-300)
     return ke + sim.potential_energy() + stored, scale
