@@ -437,8 +437,19 @@ def pair_overlap(P, i, nP, Q, j, nQ, w, code, out, pieces):
         area A (m²), the force point S (m, world frame), the unit normal n from P into Q (NaN when
         undefined), the chord c (m), and the numbers of P's and Q's pieces listed in ``pieces``.
     """
+    px0, py0, px1, py1, p_size = relative_vertices(P, i, nP, P[i, 0, 0], P[i, 0, 1], w, PX)
+    return overlap_of_relative(P, i, nP, Q, j, nQ, w, code, out, pieces, px0, py0, px1, py1, p_size)
+
+
+def overlap_of_relative(P, i, nP, Q, j, nQ, w, code, out, pieces, px0, py0, px1, py1, p_size):
+    """`pair_overlap` once P[i]'s relative vertices and edges are in w (rows PX…PEY) and its box and
+    size (`relative_vertices`) are given.
+
+    Nothing here writes those rows, so a caller that takes the pairs of one polygon P[i] in turn (the
+    compiled narrow phase: candidates sorted by body) makes them once for all its pairs: the same numbers
+    from the same operations, so the result is the same to the last bit.
+    """
     ox, oy = P[i, 0, 0], P[i, 0, 1]
-    px0, py0, px1, py1, p_size = relative_vertices(P, i, nP, ox, oy, w, PX)
     qx0, qy0, qx1, qy1, q_size = relative_vertices(Q, j, nQ, ox, oy, w, QX)
     if px1 <= qx0 or qx1 <= px0 or py1 <= qy0 or qy1 <= py0:
         return False  # boxes apart or touching: no overlap
@@ -464,11 +475,11 @@ def pair_overlap(P, i, nP, Q, j, nQ, w, code, out, pieces):
     out[6] = cy
     out[7] = n_p
     out[8] = n_q
-    # Σ (|e_x| + |e_y|) >= perimeter clears the usual pair without hypotenuses; the few it cannot clear
-    # (a chord so short that one polygon may contain the other) take the exact test.
-    bound = 0.0
-    for k in range(nP):
-        bound += abs(w[PEX, k]) + abs(w[PEY, k])
+    # The perimeter of the box, 2 (width + height), is Σ (|e_x| + |e_y|) of a convex polygon and so at
+    # least its perimeter (up to a few ulps, far inside the factor 2 below): it clears the usual pair
+    # without hypotenuses; the few it cannot clear (a chord so short that one polygon may contain the
+    # other) take the exact test, which decides alike wherever this one clears.
+    bound = 2.0 * ((px1 - px0) + (py1 - py0))
     length = np.hypot(cx, cy)
     if length > 2.0 * CHORD_RTOL * bound:
         out[3] = cy / length

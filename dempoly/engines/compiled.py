@@ -124,6 +124,7 @@ for _function in (
     contact.relative_velocity,
     contact.tangential_spring,
     pair_overlap.work_arrays,
+    pair_overlap.overlap_of_relative,
     *STAGES,
 ):
     register_jitable(_function)
@@ -246,22 +247,32 @@ bare_jit = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 @bare_jit
 def _narrow_range(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, start, stop, w, code, out,
                   pieces, hit, slots):  # fmt: skip
-    """Candidates ``start`` to ``stop`` of `_narrow` (one thread's share), with its own work arrays."""
+    """Candidates ``start`` to ``stop`` of `_narrow` (one thread's share), with its own work arrays.
+
+    The candidates come sorted by their first body i, so body i's relative vertices are made once for
+    its run of pairs (`dempoly.pair_overlap.overlap_of_relative`; h1 lattice: 1717 instead of 4818).
+    """
     bodies = ci.size
+    made = -1  # the body whose relative vertices w and `box` hold
+    box = (0.0, 0.0, 0.0, 0.0, 0.0)
     for k in range(start, stop):
         if k < bodies:
-            i, j = ci[k], cj[k]
+            i, j, Q, nQ = ci[k], cj[k], world, counts[cj[k]]
             dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
             reach = radius[i] + radius[j]
-            found = False
-            if dx * dx + dy * dy < reach * reach:
-                found = pair_overlap.pair_overlap(
-                    world, i, counts[i], world, j, counts[j], w, code, out, pieces
-                )
+            near = dx * dx + dy * dy < reach * reach
         else:
-            i, v = wi[k - bodies], ww[k - bodies]
-            found = pair_overlap.pair_overlap(
-                world, i, counts[i], walls, v, wall_counts[v], w, code, out, pieces
+            i, j, Q, nQ = wi[k - bodies], ww[k - bodies], walls, wall_counts[ww[k - bodies]]
+            near = True
+        found = False
+        if near:
+            if i != made:
+                box = pair_overlap.relative_vertices(
+                    world, i, counts[i], world[i, 0, 0], world[i, 0, 1], w, pair_overlap.PX
+                )
+                made = i
+            found = pair_overlap.overlap_of_relative(
+                world, i, counts[i], Q, j, nQ, w, code, out, pieces, *box
             )
         hit[k] = found
         if found:
