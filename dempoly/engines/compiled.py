@@ -11,7 +11,7 @@ each is defined once in dempoly, and not here):
 - STAGE kick (Verlet): dempoly.integrators.verlet_kick
 - STAGE world vertices: dempoly.state.world_point
 - STAGE skin test: dempoly.neighbors.squared_displacement
-- STAGE narrow phase: dempoly.pair_overlap.pair_overlap
+- STAGE narrow phase: dempoly.pair_overlap.overlap_of_relative
 - STAGE contact law: dempoly.contact.pair_force
 - STAGE accelerations: dempoly.state.accelerations
 - STAGE guard, overlap depth: dempoly.guards.too_deep
@@ -22,13 +22,15 @@ each is defined once in dempoly, and not here):
 - STAGE contact keys: dempoly.state.contact_key
 - STAGE kinematic walls: dempoly.walls.wall_pose
 
-What is left here is the order of work: the loops over bodies and candidate pairs, the parallel
-schedule of the narrow phase, the compaction of its hits, the accumulation of forces in the reference's
-order (−F on i then +F on j, contact by contact; a loop, as the reference engine's) and the finite test
-(numpy's ``isfinite``). The kernels do the reference engine's floating-point operations in the
-reference engine's order — bounding circles, the overlap of each candidate pair, body pairs before
-walls, −F on i then +F on j — so that the engines agree to the last bit. Numba compiles without
-``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
+The narrow phase's stage is `pair_overlap` less the making of P's relative vertices, which the loop over
+candidate pairs does once per body (`_narrow_range`). What is left here is the order of work: the loops
+over bodies and candidate pairs, the parallel schedule of the narrow phase, the compaction of its hits,
+the accumulation of forces in the reference's order (−F on i then +F on j, contact by contact; a loop, as
+the reference engine's) and the finite test (numpy's ``isfinite``). The kernels do the reference engine's
+floating-point operations in the reference engine's order — bounding circles, the overlap of each
+candidate pair, body pairs before walls, −F on i then +F on j — so that the engines agree to the last
+bit. Numba compiles without ``fastmath``, which keeps IEEE semantics (no reassociation, no fused
+multiply-add).
 
 Two ways in:
 
@@ -101,7 +103,7 @@ STAGES = (
     integrators.verlet_kick,
     state.world_point,
     neighbors.squared_displacement,
-    pair_overlap.pair_overlap,
+    pair_overlap.overlap_of_relative,
     contact.pair_force,
     state.accelerations,
     guards.too_deep,
@@ -124,7 +126,6 @@ for _function in (
     contact.relative_velocity,
     contact.tangential_spring,
     pair_overlap.work_arrays,
-    pair_overlap.overlap_of_relative,
     *STAGES,
 ):
     register_jitable(_function)
