@@ -42,8 +42,11 @@ def compare(base: int, steps: int, repeats: int) -> dict:
     for sim in sims.values():
         sim.run(steps=steps)  # the list built, the kernels loaded
     times: dict[int | None, list[float]] = {t: [] for t in sims}
-    for _ in range(repeats):
-        for t, sim in sims.items():
+    for r in range(repeats):
+        # each count in each place of the round in turn: a call right after the all-cores call meets its
+        # threads still spinning (a busy machine: 1.1-1.4x on one thread, measured with a fixed order)
+        for t in counts[r % 3 :] + counts[: r % 3]:
+            sim = sims[t]
             start = time.perf_counter()
             sim.run(steps=steps)
             times[t].append((time.perf_counter() - start) / steps)
@@ -68,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="results stem OUT (writes OUT.json, OUT.md)")
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES), help="bottom rows of h1")
     parser.add_argument("--steps", type=int, default=200, help="steps per timed call")
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=9, help="a multiple of 3 (see compare)")
     parser.add_argument("--busy", action="store_true", help="a busy-loop process beside the measurement")
     args = parser.parse_args(argv)
     busy = None
