@@ -11,7 +11,7 @@ each is defined once in dempoly, and not here):
 - STAGE kick (Verlet): dempoly.integrators.verlet_kick
 - STAGE world vertices: dempoly.state.world_point
 - STAGE skin test: dempoly.neighbors.squared_displacement
-- STAGE narrow phase: dempoly.pair_overlap.pair_overlap
+- STAGE narrow phase: dempoly.pair_overlap.overlap_of_relative
 - STAGE contact law: dempoly.contact.pair_force
 - STAGE accelerations: dempoly.state.accelerations
 - STAGE guard, overlap depth: dempoly.guards.too_deep
@@ -23,13 +23,15 @@ each is defined once in dempoly, and not here):
 - STAGE kinematic walls: dempoly.walls.wall_pose
 - STAGE tethers: dempoly.tether.add_tethers
 
-What is left here is the order of work: the loops over bodies and candidate pairs, the parallel
-schedule of the narrow phase, the compaction of its hits, the accumulation of forces in the reference's
-order (−F on i then +F on j, contact by contact; a loop, as the reference engine's) and the finite test
-(numpy's ``isfinite``). The kernels do the reference engine's floating-point operations in the
-reference engine's order — bounding circles, the overlap of each candidate pair, body pairs before
-walls, −F on i then +F on j — so that the engines agree to the last bit. Numba compiles without
-``fastmath``, which keeps IEEE semantics (no reassociation, no fused multiply-add).
+The narrow phase's stage is `pair_overlap` less the making of P's relative vertices, which the loop over
+candidate pairs does once per body (`_narrow_range`). What is left here is the order of work: the loops
+over bodies and candidate pairs, the parallel schedule of the narrow phase, the compaction of its hits,
+the accumulation of forces in the reference's order (−F on i then +F on j, contact by contact; a loop, as
+the reference engine's) and the finite test (numpy's ``isfinite``). The kernels do the reference engine's
+floating-point operations in the reference engine's order — bounding circles, the overlap of each
+candidate pair, body pairs before walls, −F on i then +F on j — so that the engines agree to the last
+bit. Numba compiles without ``fastmath``, which keeps IEEE semantics (no reassociation, no fused
+multiply-add).
 
 Two ways in:
 
@@ -110,7 +112,7 @@ STAGES = (
     integrators.verlet_kick,
     state.world_point,
     neighbors.squared_displacement,
-    pair_overlap.pair_overlap,
+    pair_overlap.overlap_of_relative,
     contact.pair_force,
     state.accelerations,
     guards.too_deep,
@@ -362,22 +364,32 @@ bare_jit = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 @bare_jit
 def _narrow_range(world, counts, q, radius, ci, cj, walls, wall_counts, wi, ww, start, stop, w, code, out,
                   pieces, hit, slots):  # fmt: skip
-    """Candidates ``start`` to ``stop`` of `_narrow` (one thread's share), with its own work arrays."""
+    """Candidates ``start`` to ``stop`` of `_narrow` (one thread's share), with its own work arrays.
+
+    The candidates come sorted by their first body i, so body i's relative vertices are made once for
+    its run of pairs (`dempoly.pair_overlap.overlap_of_relative`; h1 lattice: 1717 instead of 4818).
+    """
     bodies = ci.size
+    made = -1  # the body whose relative vertices w and `box` hold
+    box = (0.0, 0.0, 0.0, 0.0, 0.0)
     for k in range(start, stop):
         if k < bodies:
-            i, j = ci[k], cj[k]
+            i, j, Q, nQ = ci[k], cj[k], world, counts[cj[k]]
             dx, dy = q[j, 0] - q[i, 0], q[j, 1] - q[i, 1]
             reach = radius[i] + radius[j]
-            found = False
-            if dx * dx + dy * dy < reach * reach:
-                found = pair_overlap.pair_overlap(
-                    world, i, counts[i], world, j, counts[j], w, code, out, pieces
-                )
+            near = dx * dx + dy * dy < reach * reach
         else:
-            i, v = wi[k - bodies], ww[k - bodies]
-            found = pair_overlap.pair_overlap(
-                world, i, counts[i], walls, v, wall_counts[v], w, code, out, pieces
+            i, j, Q, nQ = wi[k - bodies], ww[k - bodies], walls, wall_counts[ww[k - bodies]]
+            near = True
+        found = False
+        if near:
+            if i != made:
+                box = pair_overlap.relative_vertices(
+                    world, i, counts[i], world[i, 0, 0], world[i, 0, 1], w, pair_overlap.PX
+                )
+                made = i
+            found = pair_overlap.overlap_of_relative(
+                world, i, counts[i], Q, j, nQ, w, code, out, pieces, *box
             )
         hit[k] = found
         if found:
