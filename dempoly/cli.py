@@ -348,7 +348,9 @@ def _record_top(out: Path, command: str, identity: dict, files: list[Path]) -> N
 
 
 def _heap_all_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
-    from dempoly import heap_plots, heaps
+    from dempoly import heaps
+    from dempoly.figures import heap_plots
+    from dempoly.stress import average_profiles
 
     start = time.perf_counter()
     identity = _top_identity(args, jobs)
@@ -361,7 +363,7 @@ def _heap_all_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
     profiles = {kind: [h.profile() for h in hs] for kind, hs in group.items()}
     heap_plots.save(heap_plots.figure2({kind: hs[0] for kind, hs in group.items()}), out / "fig2.png")
     heap_plots.save(heap_plots.figure3(profiles), out / "fig3.png")
-    averaged = {kind: heap_plots.average_profiles(p) for kind, p in profiles.items()}
+    averaged = {kind: average_profiles(p) for kind, p in profiles.items()}
     _write_json(out / "profiles.json", {"units": profiles["h1"][0].UNITS, "averaged": averaged})
     _write_json(
         out / "summary.json",
@@ -440,7 +442,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _demo_locked(args: argparse.Namespace, out: Path, heap) -> int:
-    from dempoly import heap_plots
+    from dempoly.figures import heap_plots
 
     profile = heap.profile()
     picture = heap_plots.save(heap_plots.figure_heap(heap), out / "demo.png")

@@ -7,7 +7,7 @@
   VTK series (``vtk/particles.pvd``, ``contacts.pvd``, ``walls.pvd``). ``--check`` only checks; a
   run estimated above a few hours (`dempoly.checks.REFUSE_SECONDS`) starts only with ``--yes``.
 - ``dempoly animate FRAMES.npz|RUN_DIR [-o FILM.mp4|.gif] [--field speed|pressure|omega|none]``: render
-  recorded frames (`dempoly.film`).
+  recorded frames (`dempoly.figures.film`).
 - ``dempoly vtk STATE.npz [-o DIR]``: one VTK frame (and its ``.pvd``) of a saved simulation — the
   ``state.npz`` of ``dempoly heap`` or ``dempoly run`` — for ParaView.
 - ``dempoly reference check THEIRS.json [--kind K] [--tier T] [--strict]``: compare another code's
@@ -109,7 +109,7 @@ def _interrupted_run(out: Path) -> int:
 def _animate(args: argparse.Namespace) -> int:
     import time
 
-    from dempoly.film import load_frames, render_film
+    from dempoly.figures.film import load_frames, render_film
 
     source = Path(args.frames)
     if source.is_dir():
@@ -192,7 +192,7 @@ def _reference_cases(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     """Add ``run``, ``animate``, ``vtk`` and ``reference`` to the ``dempoly`` command's subparsers."""
     from dempoly.checks import real_number_arg
-    from dempoly.film import FIELDS
+    from dempoly.figures.film import FIELDS
 
     run = sub.add_parser(
         "run",

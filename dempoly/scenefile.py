@@ -790,7 +790,7 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
     from dempoly import outdir
     from dempoly import run_checkpoint as rc
     from dempoly.errors import InitialOverlapWarning, OutputFolderError
-    from dempoly.film import FrameRecorder, render_film
+    from dempoly.figures.film import FrameRecorder, render_film
     from dempoly.io import SCHEMA_VERSION, atomic_write_text, read_json
     from dempoly.simulation import Simulation
 
@@ -941,7 +941,7 @@ def _figures(sim, spec: SceneSpec, series: dict, out: Path) -> dict[str, Path]:
     """final.png (packing, force network, pressure) and measures.png (each measure against time)."""
     import matplotlib.pyplot as plt
 
-    from dempoly.plot import draw_packing
+    from dempoly.figures.plot import draw_packing
     from dempoly.stress import particle_stress
 
     paths = {}

@@ -20,6 +20,7 @@ without friction, paper §3); profiles report the symmetric part and the size of
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,7 @@ __all__ = [
     "BaseProfile",
     "base_profile",
     "bin_centres",
+    "average_profiles",
 ]
 
 
@@ -325,3 +327,45 @@ def base_profile(
         floor_fz=fz,
         floor_fx=fx,
     )
+
+
+def average_profiles(profiles: Sequence[BaseProfile]) -> dict:
+    """Mean and spread over several profiles with the same bins (several seeds of one heap).
+
+    Returns ``x`` (m) and, for S_zz, S_xz, S_xx, phi_deg and antisymmetric, ``mean``, ``std``
+    (sample standard deviation over the profiles, 0 for one) and ``sem`` (standard error of the mean),
+    ignoring bins a profile left empty; ``n`` is the number of profiles averaged per bin.
+
+    φ is an axis, defined modulo 180° (docs/design.md §7), and is not averaged as a number (16.9° and
+    174.3° would give 95.6°, perpendicular to both): its ``mean`` is the major principal axis of the
+    seed-mean stress tensor (`principal_angle` of the mean S_xx, S_zz, S_xz), its ``std`` the axial
+    spread of the seeds' φ (`axis_mean`), ``sem`` = std/√n, and ``axis_mean`` their doubled-angle mean
+    (equal to ``mean`` when the seeds' tensors differ only in orientation).
+    """
+    x = profiles[0].x
+    for p in profiles[1:]:
+        if p.x.shape != x.shape or not np.allclose(p.x, x):
+            raise ValueError("profiles to average must have the same bins")
+    out: dict = {"x": x, "count": len(profiles)}
+    for key in ("S_zz", "S_xz", "S_xx", "antisymmetric"):
+        data = np.array([getattr(p, key) for p in profiles], dtype=float)
+        finite = np.isfinite(data)
+        n = finite.sum(axis=0)
+        mean = np.where(n > 0, np.where(finite, data, 0.0).sum(axis=0) / np.maximum(n, 1), np.nan)
+        squares = np.where(finite, data - mean, 0.0) ** 2
+        std = np.where(n > 1, np.sqrt(squares.sum(axis=0) / np.maximum(n - 1, 1)), 0.0)
+        sem = np.where(n > 0, std / np.sqrt(np.maximum(n, 1)), np.nan)
+        out[key] = {"mean": mean, "std": std, "sem": sem, "n": n}
+    phi = np.array([p.phi_deg for p in profiles], dtype=float)
+    n = np.isfinite(phi).sum(axis=0)
+    doubled, spread = axis_mean(phi, axis=0)
+    spread = np.where(n > 1, spread, 0.0)
+    out["phi_deg"] = {
+        "mean": principal_angle(out["S_xx"]["mean"], out["S_zz"]["mean"], out["S_xz"]["mean"]),
+        "std": spread,
+        "sem": np.where(n > 0, spread / np.sqrt(np.maximum(n, 1)), np.nan),
+        "n": n,
+        "axis_mean": doubled,
+    }
+    out["phi_deg"]["mean"] = np.where(np.isfinite(out["S_zz"]["mean"]), out["phi_deg"]["mean"], np.nan)
+    return out

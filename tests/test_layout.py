@@ -40,7 +40,7 @@ CORE_MODULES = {
     "dempoly._version",
 }
 CORE_PACKAGES = ("dempoly.engines", "dempoly.simulation")
-DRAWING = ("dempoly.plot", "dempoly.heap_plots", "dempoly.film")
+DRAWING = ("dempoly.figures", "dempoly.plot", "dempoly.heap_plots", "dempoly.film")
 COMMAND_LINE = ("dempoly.cli", "dempoly.cli_scenes")
 
 

@@ -31,7 +31,7 @@
 # physics of rigid bodies. Results are compared in units of the size $d$ and the time $T_0 = \sqrt{d/g}$.
 #
 # The API used here: {py:class}`dempoly.Scene`, {py:func}`dempoly.stress.floor_forces`,
-# {py:func}`dempoly.plot.draw_packing`; the [model page](../../model.md) has the equations.
+# {py:func}`dempoly.figures.plot.draw_packing`; the [model page](../../model.md) has the equations.
 
 # %%
 import os
@@ -42,7 +42,7 @@ import numpy as np
 import pymunk
 
 from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_dt
-from dempoly.plot import draw_packing
+from dempoly.figures.plot import draw_packing
 from dempoly.stress import floor_forces
 
 # %% tags=["remove-cell"]

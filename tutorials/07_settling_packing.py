@@ -37,7 +37,7 @@
 # $= E_\mathrm{start}$, up to the error of integrating the powers between samples (which shrinks with
 # $\Delta t$).
 #
-# The API used here: {py:func}`dempoly.stress.floor_forces`, {py:func}`dempoly.plot.draw_packing`,
+# The API used here: {py:func}`dempoly.stress.floor_forces`, {py:func}`dempoly.figures.plot.draw_packing`,
 # {py:class}`dempoly.Simulation`; the [model page](../../model.md) has the equations.
 
 # %%
@@ -48,7 +48,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_dt
-from dempoly.plot import draw_packing
+from dempoly.figures.plot import draw_packing
 from dempoly.stress import floor_forces
 
 # %% tags=["remove-cell"]

@@ -46,7 +46,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from dempoly import ContactParams, Scene, Simulation, regular_polygon, suggest_dt
-from dempoly.plot import draw_packing
+from dempoly.figures.plot import draw_packing
 from dempoly.stress import particle_stress, principal_angle
 
 # %% tags=["remove-cell"]

@@ -40,7 +40,7 @@
 #
 # The API used here: {py:func}`dempoly.heaps.h1`, {py:func}`dempoly.heaps.h2`,
 # {py:func}`dempoly.heaps.h3`, {py:class}`dempoly.heaps.Heap` and the figures of
-# {py:mod}`dempoly.heap_plots`.
+# {py:mod}`dempoly.figures.heap_plots`.
 
 # %%
 import json
@@ -51,7 +51,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import dempoly
-from dempoly import heap_plots
+from dempoly.figures import heap_plots
 from dempoly.heaps import h1, h2, h3
 
 # %% tags=["remove-cell"]

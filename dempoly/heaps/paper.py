@@ -90,7 +90,7 @@ def _fmt(stat: dict, unit: str = "", digits: int = 2) -> str:
 def statements(h1: dict, h2: list, h3: list) -> list[dict]:
     """Each statement of the paper with its measured figure: ``h1`` maps μ to a heap, ``h2``, ``h3`` are
     lists of heaps (seeds)."""
-    from dempoly.heap_plots import average_profiles
+    from dempoly.stress import average_profiles
 
     # a run stopped early may lack one of the random heaps: its statements say so
     randoms = {k: hs for k, hs in (("h2", h2), ("h3", h3)) if hs}
@@ -263,7 +263,7 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
     (`load_record`); Fig. 2 draws the heaps and needs their state files: where one is missing (a
     committed page keeps none) an existing ``fig2.png`` is kept and the page says so.
     """
-    from dempoly import heap_plots
+    from dempoly.figures import heap_plots
 
     out = Path(out)
     heaps: list[tuple[JobOutcome, HeapRecord]] = [(o, load_record(o.folder)) for o in outcomes if o.ok]

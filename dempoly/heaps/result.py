@@ -266,7 +266,7 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
             writer.writerows(profile.rows())
         heap.sim.save(stage / names["state"])
         if figures:
-            from dempoly import heap_plots
+            from dempoly.figures import heap_plots
 
             heap_plots.save(heap_plots.figure_heap(heap), stage / names["heap_png"])
             heap_plots.save(heap_plots.figure_stress(heap, profile), stage / names["stress_png"])

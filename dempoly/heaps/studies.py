@@ -259,7 +259,8 @@ def _group_figure(path: Path, name: str, rows: list[dict], outcomes: list[JobOut
     """``<name>.png``: for study c the seed-mean S_zz of each group (band ± 2 s.e.) and each heap's D and
     a_c; for study b slope, D and ordered fraction against the impact speed, one line per kind and grains.
     """
-    from dempoly import heap_plots
+    from dempoly.figures import heap_plots
+    from dempoly.stress import average_profiles
 
     plt = heap_plots.plt
     if name == "impact":
@@ -294,7 +295,7 @@ def _group_figure(path: Path, name: str, rows: list[dict], outcomes: list[JobOut
             profiles = [load_record(o.folder).profile() for o in members]
             if profiles:
                 try:
-                    averaged = heap_plots.average_profiles(profiles)
+                    averaged = average_profiles(profiles)
                 except ValueError:  # heaps of one group with different bins: no mean profile to draw
                     averaged = None
                 if averaged is not None:
@@ -413,7 +414,7 @@ def _r_name(r: float) -> str:
 
 def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time_s: float) -> dict:
     """``disorder.md``, ``disorder.json`` and ``disorder.png`` in ``out`` from the finished heaps."""
-    from dempoly import heap_plots
+    from dempoly.stress import average_profiles
 
     threshold = CRITERIA["disorder"]["dip_threshold"]
     rows, figure_data = [], {}
@@ -423,7 +424,7 @@ def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time
         profiles = [rec.profile() for rec in records]
         d = [dip(p.S_zz) for p in profiles]
         stats = seed_statistics(d)
-        averaged = heap_plots.average_profiles(profiles) if profiles else None
+        averaged = average_profiles(profiles) if profiles else None
         mean_profile = bootstrap_dip([p.S_zz for p in profiles], CRITERIA["disorder"]["bootstrap"])
         rows.append(
             {
@@ -509,7 +510,7 @@ def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time
 
 
 def _figure(path: Path, data: dict, threshold: float) -> None:
-    from dempoly import heap_plots
+    from dempoly.figures import heap_plots
 
     fig, axes = heap_plots.plt.subplots(1, 2, figsize=(12, 4.5), dpi=120)
     for k, (r, (averaged, d, folded)) in enumerate(data.items()):

@@ -28,7 +28,7 @@ default is the cheapest (largest) dt that meets every criterion that can be met,
 A job is a dict (kind, base, mu, seed, k with dt = t_c/k; optionally relax_energy, clearance, engine);
 `run_one` builds it and returns a JSON-ready record, `run_builds` runs many on a process pool with a
 cache of one file per record, and `analyse` turns the records into the errors, the spread and the
-choice. The figure is `dempoly.heap_plots.figure_time_step`; the command line and the Markdown are
+choice. The figure is `dempoly.figures.heap_plots.figure_time_step`; the command line and the Markdown are
 `benchmarks.heap_dt`'s, and the validation case ``work_precision.heap`` (validation/test_heap_time_step.py)
 runs the same computation at a small size.
 """

@@ -3,7 +3,7 @@
 - ``overlap.png``: the overlap geometry of the paper's Fig. 1 (two 12-gons, the overlap polygon, the
   force point, the crossing points, the chord normal and the lever arms), drawn from ``dempoly.overlap``;
 - ``heap.png``: a relaxed heap h1 (base 19) coloured by pressure with its force network
-  (``dempoly.heap_plots.figure_heap``).
+  (``dempoly.figures.heap_plots.figure_heap``).
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dempoly import heap_plots, overlap, regular_polygon  # noqa: E402
+from dempoly import overlap, regular_polygon  # noqa: E402
+from dempoly.figures import heap_plots  # noqa: E402
 from dempoly.geometry import world_vertices  # noqa: E402
 from dempoly.heaps import h1  # noqa: E402
 

@@ -1,7 +1,7 @@
 """The gallery: each example scene (``examples/*.toml``) with its picture, its film and its file.
 
 ``python docs/_ext/gallery.py`` runs every example with ``dempoly run`` and copies its ``final.png`` and
-its film (the scene file's ``[output] film``, made by ``dempoly run`` through ``dempoly.film``) into
+its film (the scene file's ``[output] film``, made by ``dempoly run`` through ``dempoly.figures.film``) into
 ``docs/_static/gallery/``, where they are committed: a few tens of kB each, and running the three
 scenes takes minutes, too long for every build. The documentation build calls ``markdown()``, which
 writes the page from the scene files and those media.
