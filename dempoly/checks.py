@@ -1,9 +1,7 @@
-"""Checks of command-line and run arguments, made before any simulation starts.
+"""Checks of run arguments, made before any simulation starts, and the cost model of heaps and runs.
 
-Each ``*_arg`` function builds an ``argparse`` ``type=`` converter: a bad value ends the command at
-parse time with ``dempoly: error: argument --seed: …`` (exit status 2) rather than a traceback from
-deep inside a run, possibly after other heaps were already computed. The same checks are available
-to code as plain functions (`whole_number`, `real_number`) raising `InvalidParameterError`.
+`whole_number`, `real_number` and `scheduler_address` check a value and raise `InvalidParameterError`
+naming it; the command line's ``argparse`` converters built on them live in `dempoly.cli.converters`.
 
 `heap_cost` estimates the bodies, memory and time of a heap run from its size, so that
 `check_heap_cost` can print the estimate of a large run first and refuse one that cannot fit in
@@ -14,11 +12,9 @@ run above `REFUSE_SECONDS` is refused unless the user confirms it (``--yes``).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import os
-import re
 import socket
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,8 +25,6 @@ from dempoly.errors import InvalidParameterError
 __all__ = [
     "whole_number",
     "real_number",
-    "whole_number_arg",
-    "real_number_arg",
     "HeapCost",
     "heap_cost",
     "available_memory",
@@ -46,8 +40,6 @@ __all__ = [
     "REFUSE_SECONDS",
     "MAX_STEPS",
     "scheduler_address",
-    "scheduler_arg",
-    "in_cli_words",
 ]
 
 # Measured on the project's 2-core Xeon: 10⁵ bodies take 0.4 GB, 1.25 s per step and 97 s to build
@@ -126,50 +118,6 @@ def real_number(
     return float(number)
 
 
-def _as_arg(check: Callable[[str], object], what: str) -> Callable[[str], object]:
-    def convert(text: str) -> object:
-        try:
-            return check(text)
-        except InvalidParameterError as e:
-            # argparse prints "argument --seed: <this>"
-            raise argparse.ArgumentTypeError(str(e)) from None
-
-    convert.__name__ = what  # argparse names the type in some messages
-    return convert
-
-
-def whole_number_arg(name: str, minimum: int | None = None, maximum: int | None = None):
-    """An argparse ``type=`` for a whole number in [minimum, maximum]."""
-    return _as_arg(lambda text: whole_number(name, text, minimum, maximum), "whole number")
-
-
-def real_number_arg(
-    name: str, minimum: float | None = None, strict: bool = False, maximum: float | None = None
-):
-    """An argparse ``type=`` for a finite number ≥ ``minimum`` (> with ``strict``) and ≤ ``maximum``."""
-    return _as_arg(lambda text: real_number(name, text, minimum, strict, maximum), "number")
-
-
-# The advice of dempoly's Python API (`Simulation`'s messages) that a command-line user cannot act on, as
-# (pattern, replacement with {dt} for the flag or key of the time step).
-_PYTHON_ADVICE = (
-    (r"(?:dempoly\.)?suggest_dt\(scene\) = ", "{dt} = "),
-    (r"suggest_dt gives", "the suggested step is"),
-    (r"; pass dt_check='ignore' to run anyway", ""),
-    (r", or raise max_overlap_fraction", ""),
-    (r"\bReduce dt\b", "Reduce {dt}"),
-)
-
-
-def in_cli_words(message: str, dt: str = "--dt") -> str:
-    """``message`` with the Python API's advice (``suggest_dt(scene)``, ``dt_check='ignore'``,
-    ``max_overlap_fraction``) turned into what a command's user changes: ``dt``, the flag or the scene
-    file's key of the time step."""
-    for pattern, replacement in _PYTHON_ADVICE:
-        message = re.sub(pattern, replacement.format(dt=dt), message)
-    return message
-
-
 # Seconds to wait for a dask scheduler to answer a connection before the command gives up on it (dask's
 # own client waits 30 s, and only after the heaps' set-up).
 SCHEDULER_TIMEOUT_S = 3.0
@@ -199,9 +147,6 @@ def scheduler_address(address: object, timeout: float = SCHEDULER_TIMEOUT_S) -> 
             "local one"
         ) from None
     return text
-
-
-scheduler_arg = _as_arg(scheduler_address, "address")
 
 
 @dataclass(frozen=True)

@@ -94,7 +94,7 @@ def test_unknown_heap_kind_is_refused():
 def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
     # private (_check_cost): the cost notice of `dempoly heap`, tested without building the heaps it announces
     from dempoly import checks, outdir
-    from dempoly.cli import _check_cost
+    from dempoly.cli.commands import _check_cost
     from dempoly.heaps import HeapParams
 
     h2, h3 = (HeapParams(kind=k, base=100, seed=0, stream=0) for k in ("h2", "h3"))

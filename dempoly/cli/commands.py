@@ -35,6 +35,7 @@ from pathlib import Path
 
 from dempoly import checks, outdir
 from dempoly._version import __version__
+from dempoly.cli import converters
 from dempoly.errors import DempolyError, OutputFolderError
 
 __all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
@@ -484,12 +485,12 @@ def main(argv: list[str] | None = None) -> int:
     demo.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
     demo.add_argument(
         "--base",
-        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
+        type=converters.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
         default=16,
         help="particles in the fixed lowest row (default 16)",
     )
     demo.add_argument(
-        "--mu", type=checks.real_number_arg("--mu", minimum=0.0), default=0.0, help="friction (default 0)"
+        "--mu", type=converters.real_number_arg("--mu", minimum=0.0), default=0.0, help="friction (default 0)"
     )
     demo.set_defaults(func=_demo)
 
@@ -502,28 +503,31 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument("kind", choices=["h1", "h2", "h3", "all"])
     heap.add_argument(
         "--base",
-        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
+        type=converters.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
         default=None,
         help="particles in the lowest layer (default: h1 31, h2/h3 10, all 13; the paper: 100)",
     )
     heap.add_argument(
         "--mu",
-        type=checks.real_number_arg("--mu", minimum=0.0),
+        type=converters.real_number_arg("--mu", minimum=0.0),
         default=None,
         help="friction coefficient (default: h1 0, h2/h3 0.6)",
     )
     heap.add_argument(
         "--gamma",
-        type=checks.real_number_arg("--gamma", minimum=0.0),
+        type=converters.real_number_arg("--gamma", minimum=0.0),
         default=0.1,
         help="normal damping gamma_n (default 0.1)",
     )
     heap.add_argument(
-        "--seed", type=checks.whole_number_arg("--seed", minimum=0), default=0, help="random seed (default 0)"
+        "--seed",
+        type=converters.whole_number_arg("--seed", minimum=0),
+        default=0,
+        help="random seed (default 0)",
     )
     heap.add_argument(
         "--seeds",
-        type=checks.whole_number_arg("--seeds", minimum=1),
+        type=converters.whole_number_arg("--seeds", minimum=1),
         default=None,
         help="heaps per kind, streams of numpy.random.SeedSequence(--seed) (default: 1; 'all': 2)",
     )
@@ -533,7 +537,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     heap.add_argument(
         "--dt",
-        type=checks.real_number_arg("--dt", minimum=0.0, strict=True),
+        type=converters.real_number_arg("--dt", minimum=0.0, strict=True),
         default=None,
         help="time step in s (default: t_c/50 of two particles, within the damped stability limit)",
     )
@@ -551,7 +555,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     heap.add_argument(
         "--max-relax-time",
-        type=checks.real_number_arg("--max-relax-time", minimum=0.0, strict=True),
+        type=converters.real_number_arg("--max-relax-time", minimum=0.0, strict=True),
         default=None,
         help="cap on the simulated relaxation time in s (default: h1 0.02 + 1e-4·base², h2/h3 0.5 s more)",
     )
@@ -564,14 +568,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     heap.add_argument(
         "--disorder",
-        type=checks.real_number_arg("--disorder", minimum=0.0),
+        type=converters.real_number_arg("--disorder", minimum=0.0),
         default=0.0,
         metavar="R",
         help="h1: Luding's disorder, sizes scaled by 1 + xi, xi uniform in [-R/2, R/2] (default 0)",
     )
     heap.add_argument(
         "--base-springs",
-        type=checks.real_number_arg("--base-springs", minimum=0.0, strict=True),
+        type=converters.real_number_arg("--base-springs", minimum=0.0, strict=True),
         default=None,
         metavar="K",
         help="h1 (h2): the lowest row (the floor's grains) on vertical springs of K N/m, critically damped "
@@ -585,7 +589,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     heap.add_argument(
         "--impact-speed",
-        type=checks.real_number_arg("--impact-speed", minimum=0.0, strict=True),
+        type=converters.real_number_arg("--impact-speed", minimum=0.0, strict=True),
         default=None,
         metavar="V",
         help="h2/h3: speed in m/s at which a grain meets the heap; sets the source's height "
@@ -594,7 +598,7 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument("--out", default=None, help="output folder (default: heap-out/<kind>)")
     heap.add_argument(
         "--vtk",
-        type=checks.whole_number_arg("--vtk", minimum=1),
+        type=converters.whole_number_arg("--vtk", minimum=1),
         default=None,
         metavar="EVERY",
         help="one heap: a ParaView series (vtk/particles.pvd, contacts.pvd, walls.pvd) every EVERY steps",
@@ -612,19 +616,19 @@ def main(argv: list[str] | None = None) -> int:
     paper.add_argument("--out", required=True, help="output folder")
     paper.add_argument(
         "--base",
-        type=checks.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
+        type=converters.whole_number_arg("--base", minimum=HEAP_MIN_BASE),
         default=100,
         help="particles in the lowest layer (default 100)",
     )
     paper.add_argument(
         "--seeds",
-        type=checks.whole_number_arg("--seeds", minimum=1),
+        type=converters.whole_number_arg("--seeds", minimum=1),
         default=8,
         help="heaps of h2 and of h3 (default 8)",
     )
     paper.add_argument(
         "--seed",
-        type=checks.whole_number_arg("--seed", minimum=0),
+        type=converters.whole_number_arg("--seed", minimum=0),
         default=0,
         help="root seed of numpy.random.SeedSequence (default 0)",
     )
@@ -637,7 +641,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     paper.add_argument(
         "--impact-speed",
-        type=checks.real_number_arg("--impact-speed", minimum=0.0, strict=True),
+        type=converters.real_number_arg("--impact-speed", minimum=0.0, strict=True),
         default=None,
         metavar="V",
         help="h2/h3: speed in m/s at which a grain meets the heap (default: 0.42 m/s)",
@@ -661,8 +665,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     warm.set_defaults(func=_warm_up)
 
-    # --- own scenes, films and the conformance kit: `run`, `animate`, `reference` (dempoly.cli_scenes) ---
-    from dempoly.cli_scenes import register as register_scene_commands
+    # --- own scenes, films and the conformance kit: `run`, `animate`, `reference` (dempoly.cli.scenes) ---
+    from dempoly.cli.scenes import register as register_scene_commands
 
     register_scene_commands(sub)
     # --- end of own scenes, films and the conformance kit ---
@@ -683,7 +687,7 @@ def main(argv: list[str] | None = None) -> int:
         # dempoly's own errors say what is wrong and what to change: one line is the whole message
         if args.debug:
             raise
-        print(f"dempoly: error: {checks.in_cli_words(str(e))}", file=sys.stderr)
+        print(f"dempoly: error: {converters.in_cli_words(str(e))}", file=sys.stderr)
         return 2
     except OSError as e:
         # a full disk, a folder where a file was meant, no permission: the file and the reason, in one line
@@ -716,20 +720,20 @@ class _Parser(argparse.ArgumentParser):
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--workers",
-        type=checks.whole_number_arg("--workers", minimum=1),
+        type=converters.whole_number_arg("--workers", minimum=1),
         default=None,
         help="local worker processes (default: one per core)",
     )
     p.add_argument(
         "--scheduler",
-        type=checks.scheduler_arg,
+        type=converters.scheduler_arg,
         default=None,
         help="address of a running dask scheduler (default: DASK_SCHEDULER_ADDRESS, else a LocalCluster)",
     )
     p.add_argument("--resume", action="store_true", help="continue from the checkpoints in --out")
     p.add_argument(
         "--checkpoint-every",
-        type=checks.real_number_arg("--checkpoint-every", minimum=0.0),
+        type=converters.real_number_arg("--checkpoint-every", minimum=0.0),
         default=300.0,
         help="wall-clock seconds between checkpoints (default 300)",
     )
