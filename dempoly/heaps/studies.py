@@ -64,6 +64,17 @@ IMPACT = {"base": 50, "seeds": 8, "seed": 23, "speeds": (0.42, 0.88, 1.38), "kin
 HISTORY = {"base": 50, "seeds": 16, "seed": 29, "mu": 0.6}
 CRITERIA["history"] = {"dip_difference_in_se": 2.0}  # D(point) − D(rain) > 2 combined s.e.: a dip
 
+# Study d, floor compliance: h1 at the paper's three μ, its lowest row fixed (rigid) against mounted on
+# critically damped vertical springs of K N/m (`HeapParams.base_springs`, the paper §3.1: "mounting the
+# lowermost layer on springs ... did not change the qualitative outcome"). K is not in the paper; 1e4 N/m
+# lets the row sink by micrometres under the heap (a compliance far larger than a contact's).
+COMPLIANCE = {"base": 100, "mu": (0.0, 0.3, 0.6), "base_springs": 1e4}
+# "No qualitative change", fixed before the runs: at every μ the rms over the bins of S_zz(springs) −
+# S_zz(rigid) below 0.10 of the rigid peak (the paper page's bound for "did not change noticeably",
+# `dempoly.heaps.paper.CRITERIA["h1_friction"]`), and a dip (D > 0.05 of the peak, study a's threshold)
+# in both or in neither.
+CRITERIA["compliance"] = {"rms_over_peak": 0.10, "dip_threshold": 0.05}
+
 # Item 7: the protocol map (which of the paper's seven statements hold for each grain set and impact
 # speed of study b, judged by `dempoly.heaps.paper.statements` with its criteria against h1 built at the
 # same base) and the rule that picks the protocol to confirm at base 100 with new seeds, written down
@@ -173,6 +184,96 @@ def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], com
               "ended at the relaxation time cap before the kinetic-energy criterion."]  # fmt: skip
     atomic_write_text(out / f"{name}.md", "\n".join(lines) + "\n")
     return result
+
+
+def compliance_jobs(base: int = COMPLIANCE["base"]) -> list[HeapParams]:
+    """Study d's heaps: h1 at each μ rigid, then on springs (relaxed as `dempoly.heaps.paper.jobs` does)."""
+    return [
+        HeapParams(kind="h1", base=base, mu=mu, relaxer="fire" if mu == 0 else "dynamic", base_springs=k)
+        for mu in COMPLIANCE["mu"]
+        for k in (None, COMPLIANCE["base_springs"])
+    ]
+
+
+def compliance_page(out: Path, outcomes: list[JobOutcome], command: str) -> dict:
+    """``compliance.md``, ``compliance.json`` and ``compliance.png`` in ``out`` (study d)."""
+    from dempoly import heap_plots
+
+    crit = CRITERIA["compliance"]
+    records = {(o.params.mu, o.params.base_springs): load_record(o.folder) for o in outcomes if o.ok}
+    rows = []
+    fig, axes = heap_plots.plt.subplots(1, len(COMPLIANCE["mu"]), figsize=(15, 4.2), dpi=120, squeeze=False)
+    for ax, mu in zip(axes[0], COMPLIANCE["mu"], strict=True):
+        rigid, springs = records.get((mu, None)), records.get((mu, COMPLIANCE["base_springs"]))
+        if rigid is None or springs is None:
+            rows.append({"mu": mu, "built": False})
+            continue
+        a, b = rigid.profile(), springs.profile()
+        peak = float(np.nanmax(a.S_zz))
+        rms = float(np.sqrt(np.nanmean((b.S_zz - a.S_zz) ** 2)) / peak)
+        d_rigid, d_springs = dip(a.S_zz), dip(b.S_zz)
+        same_dip = (d_rigid > crit["dip_threshold"]) == (d_springs > crit["dip_threshold"])
+        holds = rms < crit["rms_over_peak"] and same_dip
+        times = [rigid.summary["wall_time_s"], springs.summary["wall_time_s"]]
+        relaxed = [
+            rigid.summary["relaxation_criterion_reached"],
+            springs.summary["relaxation_criterion_reached"],
+        ]
+        rows.append({"mu": mu, "built": True, "rms_over_peak": rms, "dip_rigid": d_rigid,
+                     "dip_springs": d_springs, "holds": holds, "peak_rigid_Pa": peak,
+                     "peak_springs_Pa": float(np.nanmax(b.S_zz)), "wall_time_s": times,
+                     "relaxed": relaxed})  # fmt: skip
+        ax.plot(a.x * 1e3, a.S_zz, "-o", ms=3, label="lowest row fixed")
+        ax.plot(b.x * 1e3, b.S_zz, "-s", ms=3, label=f"on springs, K = {COMPLIANCE['base_springs']:g} N/m")
+        ax.set_title(f"h1, μ = {mu:g}: rms difference {rms:.3f} of the peak", fontsize=9)
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("S_zz (Pa, compression > 0)")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    heap_plots.save(fig, out / "compliance.png")
+    built = [r for r in rows if r["built"]]
+    holds = all(r["holds"] for r in built) if len(built) == len(rows) else None
+    bases = sorted({o.params.base for o in outcomes})
+    data = {"dempoly_version": __version__, "study": "compliance", "design": COMPLIANCE, "criteria": crit,
+            "command": command, "bases_run": bases, "rows": rows, "holds": holds}  # fmt: skip
+    write_json(out / "compliance.json", data)
+    said = {None: "not decided (a heap is missing)", True: "**yes**", False: "**no**"}[holds]
+    lines = [
+        "# Study d: floor compliance, the lowest row on springs against fixed",
+        "",
+        f"dempoly {__version__}. Run: `{command}`. h1 (12-gons on the hexagonal lattice) at base "
+        f"{', '.join(map(str, bases))} and μ = 0 (FIRE), 0.3, 0.6 (the paper's dynamics), its lowest row "
+        f"either fixed or on critically damped vertical springs of K = {COMPLIANCE['base_springs']:g} N/m "
+        "(`HeapParams.base_springs`, `dempoly.heaps.params.base_mounts`; held on x as firmly as a wall "
+        "contact would). The paper (§3.1): mounting the lowermost layer on springs and permitting vertical "
+        'motion "did not change the qualitative outcome".',
+        "",
+        "**Criterion** (fixed in `dempoly.heaps.studies.CRITERIA['compliance']` before the runs): at every "
+        f"μ the rms over the bins of S_zz(springs) − S_zz(fixed) below {crit['rms_over_peak']} of the fixed "
+        f"heap's peak, and a dip (D > {crit['dip_threshold']}) in both or in neither.",
+        "",
+        "| μ | rms difference / peak | D fixed | D springs | peak fixed (Pa) | peak springs (Pa) | relaxed "
+        "(fixed, springs) | holds |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if not r["built"]:
+            lines.append(f"| {r['mu']:g} | not built | | | | | | |")
+            continue
+        lines.append(f"| {r['mu']:g} | {r['rms_over_peak']:.4f} | {r['dip_rigid']:.3f} | {r['dip_springs']:.3f} | "
+                     f"{r['peak_rigid_Pa']:.1f} | {r['peak_springs_Pa']:.1f} | {r['relaxed'][0]}, {r['relaxed'][1]} | "
+                     f"{'yes' if r['holds'] else '**no**'} |")  # fmt: skip
+    lines += ["", f"**Does the paper's statement hold here?** {said}.", "", "![S_zz fixed against on springs]"
+              "(compliance.png)", ""]  # fmt: skip
+    if bases != [COMPLIANCE["base"]]:
+        lines += [f"**Scale.** The design's base is {COMPLIANCE['base']}; this run used base "
+                  f"{', '.join(map(str, bases))}, chosen to fit the session's time. The same command without "
+                  "`--base` runs the design.", ""]  # fmt: skip
+    build_s = sum(sum(r["wall_time_s"]) for r in built)
+    lines.append(f"{2 * len(built)} heaps, {build_s / 60:.1f} min of build time (the heaps' wall times added "
+                 "up, on the project's shared 2-core machine); summaries and profiles in `heaps/<label>/`.")  # fmt: skip
+    atomic_write_text(out / "compliance.md", "\n".join(lines) + "\n")
+    return data
 
 
 def h1_reference_jobs(base: int) -> list[HeapParams]:
@@ -552,7 +653,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "study",
-        choices=["disorder", "impact", "history", "map"],
+        choices=["disorder", "impact", "history", "compliance", "map"],
         help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
         "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol)",
     )
@@ -566,8 +667,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--page-only", action="store_true")
     args = parser.parse_args(argv)
     out = Path(args.out or STUDIES_DIR / ("impact" if args.study == "map" else args.study))
-    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY, "map": IMPACT}[args.study]
-    seeds, base = args.seeds or design["seeds"], args.base or design["base"]
+    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY, "map": IMPACT,
+              "compliance": COMPLIANCE}[args.study]  # fmt: skip
+    seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
     if args.study == "map":
         h1_jobs = h1_reference_jobs(base)
         if args.page_only:
@@ -583,6 +685,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.study == "disorder":
         jobs = disorder_jobs(seeds, base)
+    elif args.study == "compliance":
+        jobs = compliance_jobs(base)
     else:
         smoke = {k: v for k, v in (("max_relax_time", args.max_relax_time), ("max_particles",
                  args.max_particles)) if v is not None}  # fmt: skip
@@ -597,6 +701,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     if args.study == "disorder":
         disorder_page(out, outcomes, command, time.perf_counter() - start)
+    elif args.study == "compliance":
+        compliance_page(out, outcomes, command)
     else:
         title = {"impact": "Study b: impact speed × grains", "history": "Study c: construction history"}
         group_page(out, args.study, title[args.study], outcomes, command)
