@@ -9,7 +9,7 @@ step, and the differences are set against the wall time of each build.
 The errors, the criteria (h1 below 1 % of the peak S_zz; h2 against the seed-to-seed spread, or the
 ensemble's shift when no dt can be told from a seed) and the choice are computed by
 `dempoly.heaps.time_step`, whose docstring states them; the figure is
-`dempoly.heap_plots.figure_time_step`. This module is the command line and the Markdown.
+`dempoly.figures.heap_plots.figure_time_step`. This module is the command line and the Markdown.
 
 A dt at which any build blows up (`SimulationBlowUp`, recorded as data) is never chosen.
 
@@ -48,13 +48,13 @@ from dempoly.heaps.time_step import (
 
 
 def figure(results: dict, path: Path) -> None:
-    """`dempoly.heap_plots.figure_time_step`, saved as a PNG."""
+    """`dempoly.figures.heap_plots.figure_time_step`, saved as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from dempoly.heap_plots import figure_time_step
+    from dempoly.figures.heap_plots import figure_time_step
 
     fig = figure_time_step(results)
     fig.savefig(path, dpi=120)

@@ -69,7 +69,7 @@ def test_the_heap_time_step_figure_shows_the_seed_range():
     import matplotlib.pyplot as plt
 
     from benchmarks import heap_dt
-    from dempoly.heap_plots import figure_time_step
+    from dempoly.figures.heap_plots import figure_time_step
 
     path = Path(heap_dt.__file__).parent / "results" / "heap-dt-xeon-2core.json"
     results = json.loads(path.read_text())

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from dempoly.heap_plots import average_profiles, continuous_axis
+from dempoly.figures.heap_plots import average_profiles, continuous_axis
 from dempoly.stress import BaseProfile, axis_difference, axis_mean, principal_angle
 
 

@@ -74,7 +74,7 @@ def test_the_figure_has_a_panel_per_heap():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from dempoly.heap_plots import figure_time_step
+    from dempoly.figures.heap_plots import figure_time_step
 
     data = json.loads((RESULTS / "heap-dt-xeon-2core.json").read_text())
     fig = figure_time_step(data)

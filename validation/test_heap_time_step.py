@@ -29,7 +29,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from dempoly.heap_plots import figure_time_step  # noqa: E402
+from dempoly.figures.heap_plots import figure_time_step  # noqa: E402
 from dempoly.heaps.time_step import (  # noqa: E402
     H1_THRESHOLD,
     collision_time,

@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from dempoly import heap_plots  # noqa: E402
+from dempoly.figures import heap_plots  # noqa: E402
 from dempoly.heaps import build, process_pool  # noqa: E402
 
 SETTINGS = {

@@ -197,7 +197,7 @@ def compliance_jobs(base: int = COMPLIANCE["base"]) -> list[HeapParams]:
 
 def compliance_page(out: Path, outcomes: list[JobOutcome], command: str) -> dict:
     """``compliance.md``, ``compliance.json`` and ``compliance.png`` in ``out`` (study d)."""
-    from dempoly import heap_plots
+    from dempoly.figures import heap_plots
 
     crit = CRITERIA["compliance"]
     records = {(o.params.mu, o.params.base_springs): load_record(o.folder) for o in outcomes if o.ok}
@@ -260,9 +260,10 @@ def compliance_page(out: Path, outcomes: list[JobOutcome], command: str) -> dict
         if not r["built"]:
             lines.append(f"| {r['mu']:g} | not built | | | | | | |")
             continue
-        lines.append(f"| {r['mu']:g} | {r['rms_over_peak']:.4f} | {r['dip_rigid']:.3f} | {r['dip_springs']:.3f} | "
-                     f"{r['peak_rigid_Pa']:.1f} | {r['peak_springs_Pa']:.1f} | {r['relaxed'][0]}, {r['relaxed'][1]} | "
-                     f"{'yes' if r['holds'] else '**no**'} |")  # fmt: skip
+        cells = [f"{r['mu']:g}", f"{r['rms_over_peak']:.4f}", f"{r['dip_rigid']:.3f}",
+                 f"{r['dip_springs']:.3f}", f"{r['peak_rigid_Pa']:.1f}", f"{r['peak_springs_Pa']:.1f}",
+                 f"{r['relaxed'][0]}, {r['relaxed'][1]}", "yes" if r["holds"] else "**no**"]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
     lines += ["", f"**Does the paper's statement hold here?** {said}.", "", "![S_zz fixed against on springs]"
               "(compliance.png)", ""]  # fmt: skip
     if bases != [COMPLIANCE["base"]]:
