@@ -271,8 +271,10 @@ def compliance_page(out: Path, outcomes: list[JobOutcome], command: str) -> dict
                   f"{', '.join(map(str, bases))}, chosen to fit the session's time. The same command without "
                   "`--base` runs the design.", ""]  # fmt: skip
     build_s = sum(sum(r["wall_time_s"]) for r in built)
-    lines.append(f"{2 * len(built)} heaps, {build_s / 60:.1f} min of build time (the heaps' wall times "
-                 "added up, on the project's shared 2-core machine); summaries, profiles: `heaps/<label>/`.")  # fmt: skip
+    lines.append(
+        f"{2 * len(built)} heaps, {build_s / 60:.1f} min of build time (the heaps' wall times "
+        "added up, on the project's shared 2-core machine); summaries, profiles: `heaps/<label>/`."
+    )
     atomic_write_text(out / "compliance.md", "\n".join(lines) + "\n")
     return data
 
