@@ -25,6 +25,7 @@ __all__ = [
     "Verlet",
     "get_integrator",
     "INTEGRATORS",
+    "INTEGRATOR_NAMES",
     "predict",
     "gear_correct",
     "verlet_drift",
@@ -252,6 +253,8 @@ def _split(result, has_aux: bool) -> tuple:
 
 
 INTEGRATORS = {"gear6": Gear6, "verlet": Verlet}
+# Every name `get_integrator` takes: the one list that scene files, heaps and the command line offer.
+INTEGRATOR_NAMES = ("gear6", "gear6-3/20", "verlet")
 
 
 def get_integrator(name: str | Gear6 | Verlet, **options) -> Gear6 | Verlet:
@@ -261,7 +264,7 @@ def get_integrator(name: str | Gear6 | Verlet, **options) -> Gear6 | Verlet:
     if name == "gear6-3/20":
         return Gear6(c0=3.0 / 20.0, **options)
     if name not in INTEGRATORS:
-        raise InvalidParameterError(f"integrator {name!r} is unknown; choose one of {sorted(INTEGRATORS)}")
+        raise InvalidParameterError(f"integrator {name!r} is unknown; choose one of {list(INTEGRATOR_NAMES)}")
     return INTEGRATORS[name](**options)
 
 
@@ -298,7 +301,7 @@ def stable_step(integrator: str | Gear6 | Verlet, zeta: float) -> float:
     """The largest ω·dt for which ``integrator`` is stable on a linear contact of damping ratio ζ.
 
     The spectral radius of `step_matrix` must stay ≤ 1 + `STABLE_GROWTH` at every step up to it (scanned
-    on a fine logarithmic grid from 1e-4, then bisected). Undamped velocity Verlet gives 2; Gear6
+    on a fine logarithmic grid from 1e-6, then bisected). Undamped velocity Verlet gives 2; Gear6
     (c0 = 3/16) gives 0.31 at ζ = 0, 0.63 at ζ = 0.05, 0.43 at ζ = 0.14 and 0.081 at ζ = 1; for large ζ
     both fall as 1/ζ (the damping rate c/m = 2ζω sets the step: Gear6 needs dt·c/m ≲ 0.18).
     """

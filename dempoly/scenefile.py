@@ -79,6 +79,7 @@ from dempoly._version import __version__
 from dempoly.contact import ContactParams
 from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.geometry import bounding_radius, regular_polygon, to_body_frame
+from dempoly.integrators import INTEGRATOR_NAMES
 from dempoly.measures import MEASURES
 from dempoly.neighbors import point_polygons_distance
 from dempoly.scene import Scene, suggest_dt
@@ -95,7 +96,7 @@ __all__ = [
 ]
 
 SCENE_FILE_VERSION = 1
-INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
+INTEGRATORS = INTEGRATOR_NAMES
 ENGINES = ("auto", "reference", "numpy", "compiled")
 DT_CHECKS = ("warn", "raise", "ignore")  # run.dt_check: `Simulation`'s dt_check
 WALL_SHAPES = ("polygon", "box", "ring")

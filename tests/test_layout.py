@@ -191,3 +191,30 @@ def test_the_core_imports_no_figure_and_no_command_line():
         if in_group(target, DRAWING + COMMAND_LINE)
     ]
     assert not hits, "the core (docs/design.md §8, layers 1-4) reaches into a wing:\n" + "\n".join(hits)
+
+
+def test_each_name_list_is_written_once():
+    """The integrator, engine, heap-kind and relaxer names are one tuple each, imported wherever they are
+    offered (scene files, heaps, the command line): a literal list of them appears once in dempoly."""
+    import ast
+    from pathlib import Path
+
+    import dempoly
+
+    lists = {
+        "integrators": {"gear6", "gear6-3/20", "verlet"},
+        "engines": {"reference", "numpy", "compiled"},
+        "heap kinds": {"h1", "h2", "h3"},
+        "relaxers": {"dynamic", "fire"},
+    }
+    found = {name: [] for name in lists}
+    for path in Path(dempoly.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Tuple | ast.List | ast.Set) and node.elts:
+                if all(isinstance(e, ast.Constant) and isinstance(e.value, str) for e in node.elts):
+                    values = {e.value for e in node.elts}
+                    for name, names in lists.items():
+                        if values == names and len(node.elts) == len(names):
+                            found[name].append(f"{path.name}:{node.lineno}")
+    for name, places in found.items():
+        assert len(places) == 1, f"the {name} are listed in {len(places)} places: {places}"

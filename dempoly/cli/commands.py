@@ -36,7 +36,10 @@ from pathlib import Path
 from dempoly import checks, outdir
 from dempoly._version import __version__
 from dempoly.cli import converters
+from dempoly.engines import ENGINE_NAMES
 from dempoly.errors import DempolyError, OutputFolderError
+from dempoly.heaps.params import RELAXERS
+from dempoly.integrators import INTEGRATOR_NAMES
 
 __all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
 
@@ -45,7 +48,7 @@ __all__ = ["main", "write_heap", "load_heap", "HEAP_DEFAULTS", "EXIT_UNRELAXED"]
 EXIT_UNRELAXED = 3
 # The smallest heap the builders make (`HeapParams.base`); the engines a command may name.
 HEAP_MIN_BASE = 4
-ENGINE_CHOICES = ["reference", "numpy", "compiled"]
+ENGINE_CHOICES = list(ENGINE_NAMES)
 # The grain sets of `dempoly.heaps.grains.GRAIN_SETS`, named here so that `--help` imports no heap code
 # (tests/test_cli.py checks that the two agree).
 GRAIN_CHOICES = ["12-gon", "12-gon-disperse", "irregular"]
@@ -532,9 +535,7 @@ def main(argv: list[str] | None = None) -> int:
         help="heaps per kind, streams of numpy.random.SeedSequence(--seed) (default: 1; 'all': 2)",
     )
     heap.add_argument("--engine", default=None, choices=ENGINE_CHOICES, help="engine (default: the fastest)")
-    heap.add_argument(
-        "--integrator", default="gear6", choices=["gear6", "gear6-3/20", "verlet"], help="default gear6"
-    )
+    heap.add_argument("--integrator", default="gear6", choices=list(INTEGRATOR_NAMES), help="default gear6")
     heap.add_argument(
         "--dt",
         type=converters.real_number_arg("--dt", minimum=0.0, strict=True),
@@ -544,7 +545,7 @@ def main(argv: list[str] | None = None) -> int:
     heap.add_argument(
         "--relaxer",
         default=None,
-        choices=["dynamic", "fire"],
+        choices=list(RELAXERS),
         help="dynamic (the paper's protocol) or fire (faster; a departure from the paper at mu > 0); "
         "default: fire at mu = 0, where both reach the same rest, dynamic at mu > 0",
     )

@@ -20,6 +20,7 @@ from dempoly.engines.vectorized import NumpyEngine
 
 __all__ = [
     "ENGINES",
+    "ENGINE_NAMES",
     "UNAVAILABLE",
     "Engine",
     "Evaluation",
@@ -29,6 +30,10 @@ __all__ = [
     "ReferenceEngine",
     "NumpyEngine",
 ]
+
+# The engines dempoly ships, slowest first: the one list the command line offers (`ENGINES` holds those
+# registered here; "compiled" is missing from it without numba, and `UNAVAILABLE` says why).
+ENGINE_NAMES = ("reference", "numpy", "compiled")
 
 # Engines that exist but cannot run here, with the reason (shown when one is asked for by name).
 UNAVAILABLE: dict[str, str] = {}

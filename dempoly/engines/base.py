@@ -190,6 +190,8 @@ class Engine:
     name = "base"
 
     def __init__(self, model: Model, threads: int | None = None) -> None:
+        # ``threads`` is part of every engine's signature; an engine without parallel work (this base,
+        # the reference and numpy engines) runs on one thread whatever is asked, and says so here
         self.model = model
         self.threads = 1
         self.wall_world = np.array(model.walls, dtype=float)

@@ -772,8 +772,9 @@ _KERNELS = (
 )  # fmt: skip
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
-# Measured on a 2-core machine (benchmarks: start-up); said before a cold compile.
-_COLD_COMPILE_SECONDS = 30
+# Said before a cold compile: numba's compile of these kernels took 48–69 s wall on an idle 2-core machine
+# and 60.8 s of CPU on a loaded one (benchmarks/results/engine-core-issue18a.md).
+_COLD_COMPILE_SECONDS = 60
 
 
 def _cached() -> bool:

@@ -263,7 +263,9 @@ def figure_time_step(results: dict):
     """The heap time-step study: base-stress error against wall time per build, log-log, one panel per
     heap, with the criteria (`dempoly.heaps.time_step`; ``results`` as its `analyse` returns them, with
     ``results["chosen"]["k"]``). Errors in Pa, wall times in s; a matplotlib Figure."""
-    panels = [name for name in ("h1", "h2", "h3") if results.get(name)]
+    from dempoly.heaps.params import KINDS
+
+    panels = [name for name in KINDS if results.get(name)]
     # one panel above the other: side by side, a page shrank the three to a third and their legends
     # to 6-px type
     fig, axes = plt.subplots(len(panels), 1, figsize=(8.0, 7.0 * len(panels)), squeeze=False)

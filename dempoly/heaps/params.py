@@ -18,6 +18,7 @@ from dempoly.engines import ENGINES, fastest_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import regular_polygon
 from dempoly.heaps import grains as grain_sets
+from dempoly.integrators import INTEGRATOR_NAMES
 from dempoly.scene import Scene, collision_time, is_number, stable_dt
 
 __all__ = [
@@ -81,7 +82,7 @@ RELAXERS = ("dynamic", "fire")
 # Relaxation time (s) a poured heap (h2, h3) gets beyond h1's cap: its avalanches go on after the last drop
 # (`HeapParams.relax_time_cap` says why 0.5 s).
 POURED_RELAX_EXTRA_S = 0.5
-INTEGRATORS = ("gear6", "gear6-3/20", "verlet")
+INTEGRATORS = INTEGRATOR_NAMES
 # The paper's Fig. 3 shows h1 at μ = 0; the random heaps need friction to come to rest, and the paper
 # does not say which μ it used: the default is its largest, 0.6 ("the tangential force ... is able to
 # stabilize heaps for polygonal particles ... even on smooth surfaces", §2.2).
