@@ -185,11 +185,19 @@ def documented_objects() -> list[tuple[str, object]]:
     return found
 
 
+def _needs_docs_tools(*modules: str) -> None:
+    """Skip unless the documentation's tools (the ``docs`` extra) are installed: ``.ci/run`` installs
+    them after the README's test command and runs this file again, with the built site."""
+    for name in modules:
+        pytest.importorskip(name, reason="needs the docs extra: pip install -e '.[docs]' (.ci/run runs it)")
+
+
 def test_api_summaries_are_not_cut_at_an_abbreviation():
     """autosummary's one-line summary is the docstring's first sentence; without docs/_ext/api_tables.py
     the sentence splitter ends it at "Fig." ("... (Matuttis & Luding §2, Fig.")."""
     import inspect
 
+    _needs_docs_tools("sphinx", "docutils")
     import api_tables
     from docutils.frontend import get_default_settings
     from docutils.parsers.rst import Parser
@@ -211,6 +219,7 @@ def test_api_summaries_are_not_cut_at_an_abbreviation():
 def test_every_api_page_name_resolves_to_its_module():
     """``dempoly.overlap`` and ``dempoly.heaps.build`` are modules and functions; autosummary must
     document the modules (their members, their [source] anchors), as docs/_ext/api_tables.py makes it."""
+    _needs_docs_tools("sphinx")
     import api_tables
     from sphinx.ext import autosummary
 
@@ -322,6 +331,7 @@ DRAWS = re.compile(r"plt\.(subplots|subplot)\(|\bfigure\w*\(|\bdraw\(|\bplot_\w+
 
 @pytest.mark.parametrize("path", TUTORIALS, ids=lambda p: p.stem)
 def test_every_tutorial_figure_has_an_alt_text(path):
+    _needs_docs_tools("jupytext")
     import jupytext
 
     notebook = jupytext.read(path)

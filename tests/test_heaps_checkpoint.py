@@ -72,9 +72,11 @@ def test_resume_refuses_other_parameters(tmp_path):
 
 def test_sigkill_after_first_checkpoint_then_resume(tmp_path, uninterrupted):
     out = tmp_path / "run"
-    # 0.05 s does not relax it: without --accept-unrelaxed the exit status would be 3
+    # 0.05 s does not relax it: without --accept-unrelaxed the exit status would be 3. Checkpoints at
+    # every opportunity (0 s): the first comes within the pour's first steps, however fast the machine
+    # (every 0.5 s of wall time, a free machine finished the whole build before the first one)
     cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "6", "--seed", "4",
-           "--max-relax-time", "0.05", "--checkpoint-every", "0.5", "--out", str(out),
+           "--max-relax-time", "0.05", "--checkpoint-every", "0", "--out", str(out),
            "--accept-unrelaxed"]  # fmt: skip
     env = {**os.environ, "DEMPOLY_THREADS": "1"}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
