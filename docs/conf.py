@@ -83,7 +83,9 @@ def _copy_in() -> None:
     if studies.exists():
         shutil.rmtree(studies)
     shutil.copytree(
-        ROOT / "validation" / "studies", studies, ignore=shutil.ignore_patterns("heaps", "*.json")
+        ROOT / "validation" / "studies",
+        studies,
+        ignore=shutil.ignore_patterns("heaps", "h1-reference", "*.json"),
     )
     _notebooks()
     # the gallery and the scene-file reference, written from the example scenes and the parser
