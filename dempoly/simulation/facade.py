@@ -87,9 +87,6 @@ class Simulation:
     wall_time : float
         Wall-clock seconds spent in `run` (the compiled engine's one-off compilation is not in it: see
         `dempoly.engines.compiled.COMPILE_TIME`).
-    force_evaluations : int
-        Force evaluations so far: one per step, those of the integrator's start, and those of
-        `contacts` or the energy reference before the first step.
     settings : Settings
         The checked settings (``dt``, ``engine``, ``shortcuts``, ...; `dempoly.simulation.settings`);
         ``sim.dt``, ``sim.engine_name``, ``sim.skin`` and the others read them.
@@ -150,7 +147,11 @@ class Simulation:
     neighbour_list = property(lambda self: self.dynamics.neighbour_list, doc="The Verlet list.")
     friction = property(lambda self: self.dynamics.friction, doc="Whether tangential springs are kept.")
     rotation = property(lambda self: self.dynamics.rotation, doc="Whether torques turn bodies.")
-    force_evaluations = property(lambda self: self.dynamics.evaluations, doc="Force evaluations so far.")
+    force_evaluations = property(
+        lambda self: self.dynamics.evaluations,
+        doc="Force evaluations so far (int): one per step, those of the integrator's start, and those of "
+        "`contacts` or the energy reference before the first step.",
+    )
 
     @property
     def energy_reference(self) -> tuple[float, float] | None:
