@@ -256,6 +256,26 @@ def check_schema_version(
     _check_version(Path(path), record, None, version)
 
 
+def check_text_version(path: str | Path, found: str | None, version: int, marker: str, remedy: str) -> None:
+    """Refuse a text file whose version marker (``marker``, e.g. ``'# dempoly heap-profiles vN'``) is
+    missing (``found`` None) or gives another version than ``version``; ``remedy`` says what to do.
+
+    The one rule for dempoly's versioned text files (profiles.csv, .vtu, .pvd), as `check_schema_version`
+    is for its JSON records.
+
+    Raises
+    ------
+    StateFileError
+        Naming the file, the marker or the version found, and ``remedy``.
+    """
+    if found is None:
+        raise StateFileError(path, f"it has no {marker}: it was not written by dempoly, or by one before "
+                                   f"these files were versioned; {remedy}")  # fmt: skip
+    if found != str(version):
+        raise StateFileError(path, f"its {marker} says version {found!r}; this dempoly ({__version__}) reads "
+                                   f"version {version}: {remedy}")  # fmt: skip
+
+
 def _open_bytes(path: Path) -> bytes:
     if not path.exists():
         raise _fail(path, "no such file")

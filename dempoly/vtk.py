@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dempoly.errors import MissingDependencyError, StateFileError
-from dempoly.io import atomic_write_text
+from dempoly.io import atomic_write_text, check_text_version
 from dempoly.outdir import file_mode
 from dempoly.stress import particle_stress
 
@@ -260,12 +260,10 @@ def read_series(path: str | Path) -> list[tuple[float, str]]:
     except (OSError, UnicodeDecodeError) as e:
         raise StateFileError(path, f"it cannot be read ({getattr(e, 'strerror', None) or e})") from e
     found = _SERIES_RE.search(text)
-    if found is None:
-        raise StateFileError(path, "it has no '<!-- dempoly vtk-series vN -->' line: it was not written by "
-                                   "dempoly, or by one before VTK series were versioned")  # fmt: skip
-    if found.group(1) != str(SERIES_VERSION):
-        raise StateFileError(path, f"it is a VTK series of version {found.group(1)!r}; this dempoly reads "
-                                   f"version {SERIES_VERSION}: write it again with this dempoly")  # fmt: skip
+    marker = "'<!-- dempoly vtk-series vN -->' line"
+    check_text_version(
+        path, found and found.group(1), SERIES_VERSION, marker, "write it again with this dempoly"
+    )
     if "</VTKFile>" not in text:
         raise StateFileError(path, "it ends before </VTKFile> (truncated)")
     frames = []
@@ -297,12 +295,13 @@ def read_frame(path: str | Path):
     except OSError as e:
         raise StateFileError(path, f"it cannot be read ({e.strerror or e})") from e
     found = _VTU_VERSION_RE.search(head)
-    if found is None:
-        raise StateFileError(path, "it has no dempoly_vtu_version field: it was not written by dempoly, or "
-                                   "by one before VTK files were versioned")  # fmt: skip
-    if found.group(1) != str(VTU_VERSION):
-        said = f"it is a dempoly VTK frame of version {found.group(1)!r}; this dempoly reads version "
-        raise StateFileError(path, f"{said}{VTU_VERSION}: write it again with this dempoly")
+    check_text_version(
+        path,
+        found and found.group(1),
+        VTU_VERSION,
+        "dempoly_vtu_version field",
+        "write it again with this dempoly",
+    )
     try:  # meshio's own reader: meshio.read prints its error and calls sys.exit
         return meshio.vtu.read(str(path))
     except Exception as e:  # meshio raises ReadError, ValueError, ParseError, zlib.error, …

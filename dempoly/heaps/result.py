@@ -30,7 +30,7 @@ from dempoly.heaps.shape import (
     surface_profile,
     triangle_misfit,
 )
-from dempoly.io import check_schema_version, read_json
+from dempoly.io import check_schema_version, check_text_version, read_json
 from dempoly.simulation import Simulation
 from dempoly.stress import BaseProfile, base_profile, floor_forces
 
@@ -305,19 +305,11 @@ def read_profiles_csv(path: str | Path) -> dict[str, NDArray]:
     except (OSError, UnicodeDecodeError) as e:
         raise StateFileError(path, f"it cannot be read as text: {e}") from e
     first = lines[0] if lines else ""
-    if not first.startswith(PROFILES_CSV_HEADER):
-        raise StateFileError(
-            path,
-            f"its first line is not '{PROFILES_CSV_HEADER}N': it was not written by dempoly, or by one "
-            "before profiles.csv was versioned; write it again with dempoly heap",
-        )
+    versioned = first.startswith(PROFILES_CSV_HEADER)
     found, _, count = first[len(PROFILES_CSV_HEADER) :].strip().partition(" ")
-    if found != str(PROFILES_CSV_VERSION):
-        raise StateFileError(
-            path,
-            f"it is profiles.csv version {found!r}; this dempoly ({__version__}) reads version "
-            f"{PROFILES_CSV_VERSION}. Read it with the dempoly that wrote it, or write it again with this",
-        )
+    check_text_version(path, found if versioned else None, PROFILES_CSV_VERSION,
+                       f"first line '{PROFILES_CSV_HEADER}N'", "read it with the dempoly that wrote it, or "
+                       "write it again with dempoly heap")  # fmt: skip
     rows = list(csv.reader(lines[1:]))
     columns = profiles_csv_columns()
     if not rows or rows[0] != columns:
