@@ -216,8 +216,9 @@ def test_whole_compiled_steps_are_the_reference_for_any_thread_count(integrator,
         sim.run(steps=400)
         runs[name, threads] = sim
     ref = runs["reference", None]
-    # springs open at the end (the tethered scene holds 5 at step 400, the other more)
-    assert ref.neighbour_list.builds >= 2 and len(ref.state.history) >= 5
+    # springs open at the end: the untethered scene's bound as before the tethers; the tethered scene,
+    # held by its springs, keeps 5 at step 400 (what this case needs: several, opening and closing)
+    assert ref.neighbour_list.builds >= 2 and len(ref.state.history) > (4 if tethers else 5)
     for key in (("compiled", 1), ("compiled", 2)):
         fast = runs[key]
         assert fast.engine.threads == key[1]
