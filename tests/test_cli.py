@@ -39,6 +39,11 @@ def test_heap_writes_the_contract_files(heap_out):
         assert (heap_out / name).stat().st_size > 0, name
     for png in ("heap.png", "stress.png"):
         assert (heap_out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the command draws the figures (the heaps never draw) inside the staged save: the manifest lists them
+    from dempoly import outdir
+
+    listed = set(outdir.read_manifest(heap_out)["files"])
+    assert {"heap.png", "stress.png", "summary.json", "state.npz"} <= listed
     summary = json.loads((heap_out / "summary.json").read_text())
     for key in SUMMARY_KEYS:
         assert key in summary, key

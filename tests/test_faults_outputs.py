@@ -65,7 +65,7 @@ def test_an_ensembles_worker_prints_progress_lines_naming_its_heap(tmp_path, mon
 
     monkeypatch.setenv("DEMPOLY_PROGRESS_INTERVAL", "1e-9")  # a line at every update
     params = HeapParams(kind="h1", base=4, engine="numpy", max_relax_time=0.003)
-    run_job(params, str(tmp_path / "job"), figures=False)
+    run_job(params, str(tmp_path / "job"))
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("dempoly: ")]
     assert lines, "no progress line"
     assert all(line.startswith(f"dempoly: {params.label}: step ") for line in lines), lines[:3]
@@ -255,7 +255,7 @@ def test_paper_registers_its_page_in_the_manifest_and_resume_verifies_it(tmp_pat
     h1, h2 = (p for p in paper.jobs(base=5, seeds=1) if (p.kind, p.mu) in (("h1", 0.0), ("h2", 0.6)))
     jobs = [h1.replace(max_relax_time=0.005, engine="numpy"),
             h2.replace(max_relax_time=0.005, engine="numpy", max_particles=2)]  # fmt: skip
-    assert all(o.ok for o in run_jobs(jobs, out, workers=2, use_dask=False, figures=False, report=None))
+    assert all(o.ok for o in run_jobs(jobs, out, workers=2, use_dask=False, report=None))
     monkeypatch.setattr(paper, "jobs", lambda **_: jobs)
     argv = ["paper", "--base", "5", "--seeds", "1", "--accept-unrelaxed", "--out", str(out), "--resume"]
     assert main(argv) == 0  # every heap finished: the page is written, nothing built

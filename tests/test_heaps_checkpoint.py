@@ -108,10 +108,10 @@ def test_staged_output_leaves_old_files_on_failure(tmp_path):
 
 def test_save_replaces_every_file(tmp_path):
     heap = h1(base=4)
-    first = save(heap, tmp_path, figures=False)
+    first = save(heap, tmp_path)
     before = {k: p.stat().st_mtime_ns for k, p in first.items()}
     time.sleep(0.01)
-    second = save(heap, tmp_path, figures=False)
+    second = save(heap, tmp_path)
     assert all(p.stat().st_size > 0 for p in second.values())
     assert all(second[k].stat().st_mtime_ns > before[k] for k in before)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".staging")]

@@ -35,7 +35,7 @@ def test_bit_identical_in_process_and_on_workers(tmp_path, use_dask):
         pytest.importorskip("dask.distributed")
     jobs = ensemble_params("h2", 2, seed=1, **SMALL)
     lines = []
-    outcomes = run_jobs(jobs, tmp_path, workers=2, use_dask=use_dask, figures=False, report=lines.append)
+    outcomes = run_jobs(jobs, tmp_path, workers=2, use_dask=use_dask, report=lines.append)
     assert all(o.ok for o in outcomes), [o.error for o in outcomes]
     assert len(lines) == 2 and all("particles" in line for line in lines)  # one line per finished job
     for o in outcomes:
@@ -48,7 +48,7 @@ def test_a_failed_job_is_reported_and_the_others_kept(tmp_path):
     # a time step far above the stability limit: the build stops with a named error
     bad = HeapParams(kind="h2", seed=4, dt=1e-4, **SMALL)
     lines = []
-    outcomes = run_jobs([good, bad], tmp_path, workers=2, use_dask=False, figures=False, report=lines.append)
+    outcomes = run_jobs([good, bad], tmp_path, workers=2, use_dask=False, report=lines.append)
     assert outcomes[0].ok and (outcomes[0].folder / "state.npz").is_file()
     assert not outcomes[1].ok and "TimeStepError" in outcomes[1].error
     assert any("FAILED" in line and "'dt': 0.0001" in line for line in lines)
@@ -102,7 +102,7 @@ def test_a_blow_up_in_a_worker_comes_back_named(tmp_path):
     # t_c/10 blows up in a heap (benchmarks/heap_dt.py): the job fails, the pool and the other job go on
     good = HeapParams(kind="h2", seed=3, **SMALL)
     bad = HeapParams(kind="h2", seed=5, dt_fraction=0.1, base=8, max_relax_time=0.05)
-    outcomes = run_jobs([bad, good], tmp_path, workers=1, use_dask=False, figures=False, report=None)
+    outcomes = run_jobs([bad, good], tmp_path, workers=1, use_dask=False, report=None)
     assert outcomes[1].ok
     assert not outcomes[0].ok and "SimulationBlowUp" in outcomes[0].error
 

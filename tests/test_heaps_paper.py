@@ -6,6 +6,7 @@ import pytest
 
 from dempoly import InvalidParameterError
 from dempoly.cli import main
+from dempoly.figures.heap_plots import draw_paper_figures
 from dempoly.heaps import paper, run_jobs
 from dempoly.heaps.ensemble import found_outcomes
 
@@ -22,7 +23,7 @@ def test_paper_page_sets_each_statement_beside_its_figure(tmp_path, capsys):
     out = tmp_path / "paper"
     # the paper's jobs at a tiny base, relaxed briefly (what `dempoly paper` runs, minus the time)
     jobs = [p.replace(max_relax_time=0.01) for p in paper.jobs(base=5, seeds=2)]
-    outcomes = run_jobs(jobs, out, workers=2, use_dask=False, figures=False, report=None)
+    outcomes = run_jobs(jobs, out, workers=2, use_dask=False, report=None)
     assert all(o.ok for o in outcomes)
     paper.write(out, outcomes, wall_time_s=1.0)
     data = json.loads((out / "paper.json").read_text())
@@ -33,7 +34,11 @@ def test_paper_page_sets_each_statement_beside_its_figure(tmp_path, capsys):
     # a run stopped before any h3 finished: its page says what was not measured
     partial = paper.write(out, [o for o in outcomes if o.params.kind != "h3"], wall_time_s=1.0)
     assert "not measured (no heap finished)" in partial["paper_md"].read_text()
-    paper.write(out, outcomes, wall_time_s=1.0)
+    # the heaps never draw: the caller hands the page its drawer (what `dempoly paper` passes)
+    assert set(paper.write(out, outcomes, wall_time_s=1.0)) == {"paper_md", "paper_json"}
+    assert not (out / "fig2.png").exists()
+    written = paper.write(out, outcomes, wall_time_s=1.0, draw=draw_paper_figures)
+    assert list(written) == ["paper_md", "paper_json", "fig2", "fig3"]
     for name in ("fig2.png", "fig3.png"):
         assert (out / name).stat().st_size > 10_000
     # the page again from what is on disk, building nothing (the same jobs: --page-only finds them)

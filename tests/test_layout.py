@@ -6,11 +6,15 @@ The *core* is layers 1–4 of docs/design.md §8 and the plumbing they stand on:
 (`state`), the engines (`engines/*`), the simulation (`scene`, `neighbors`, `simulation/*`) and the files and
 errors they use (`io`, `outdir`, `progress`, `errors`, `_version`). The *drawing wing* is every module that
 draws a figure or a film (`figures/*` and the old paths `plot`, `heap_plots`, `film`); the *command-line
-wing* is `cli/*` (and the old path `cli_scenes`).
+wing* is `cli/*` (and the old path `cli_scenes`). The *data layers* are the heaps (`heaps/*`): they
+compute and write data, and take the drawing as a callable from the caller.
 
 Checked: no circle among dempoly's modules through module-level imports (a circle there is an import that
 fails or depends on the order of imports); the core imports neither wing, at any level (a function-level
-import is still a dependency: the core must run without matplotlib and without argparse's converters).
+import is still a dependency: the core must run without matplotlib and without argparse's converters);
+the data layers import neither wing either, at any level. A module's ``if __name__ == "__main__":``
+block runs only when the module is run as a script (``python -m dempoly.heaps.studies``): it is not an
+import of the module, and it may only hand over to the command-line wing.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ CORE_MODULES = {
 CORE_PACKAGES = ("dempoly.engines", "dempoly.simulation")
 DRAWING = ("dempoly.figures", "dempoly.plot", "dempoly.heap_plots", "dempoly.film")
 COMMAND_LINE = ("dempoly.cli", "dempoly.cli_scenes")
+DATA = ("dempoly.heaps",)
 
 
 def module_name(path: Path) -> str:
@@ -63,9 +68,17 @@ def is_core(name: str) -> bool:
     return name in CORE_MODULES or in_group(name, CORE_PACKAGES)
 
 
-def imports(name: str, path: Path, known: set[str]) -> list[tuple[str, int, bool]]:
-    """The dempoly modules that module ``name`` imports: (module, line, at module level)."""
+def is_main_block(node: ast.AST) -> bool:
+    """``if __name__ == "__main__":``, the part of a module that runs only when it is run as a script."""
+    return isinstance(node, ast.If) and ast.unparse(node.test).replace("'", '"') == '__name__ == "__main__"'
+
+
+def imports(name: str, path: Path, known: set[str], main_block: bool = False) -> list[tuple[str, int, bool]]:
+    """The dempoly modules that module ``name`` imports: (module, line, at module level); with
+    ``main_block``, those that its ``if __name__ == "__main__":`` block imports instead."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
+    if main_block:
+        tree = ast.Module(body=[n for n in tree.body if is_main_block(n)], type_ignores=[])
     is_package = path.name == "__init__.py"
     found: list[tuple[str, int, bool]] = []
 
@@ -98,8 +111,10 @@ def imports(name: str, path: Path, known: set[str]) -> list[tuple[str, int, bool
                         target = target.rpartition(".")[0]
                     if target:
                         found.append((target, child.lineno, top))
-            # `if TYPE_CHECKING:` imports never run
+            # `if TYPE_CHECKING:` imports never run; a script's main block does not run on import
             if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                continue
+            if not main_block and is_main_block(child):
                 continue
             visit(child, inner)
 
@@ -172,7 +187,7 @@ def test_the_walker_resolves_relative_and_function_level_imports(tmp_path):
 def test_the_layer_sets_name_existing_modules():
     names = set(modules())
     assert CORE_MODULES <= names, CORE_MODULES - names
-    for group in CORE_PACKAGES + DRAWING + COMMAND_LINE:
+    for group in CORE_PACKAGES + DRAWING + COMMAND_LINE + DATA:
         assert any(in_group(n, (group,)) for n in names), group
 
 
@@ -218,3 +233,41 @@ def test_each_name_list_is_written_once():
                             found[name].append(f"{path.name}:{node.lineno}")
     for name, places in found.items():
         assert len(places) == 1, f"the {name} are listed in {len(places)} places: {places}"
+
+
+def test_the_data_layers_import_no_figure_and_no_command_line():
+    """The heaps compute and write data; the figures of a heap folder, the paper's page and the studies
+    are drawn by a drawer the caller hands them (`dempoly.figures.heap_plots.draw_heap_figures`, …)."""
+    known = set(modules())
+    hits = [
+        f"{name} line {line} imports {target}"
+        for name, path in modules().items()
+        if in_group(name, DATA)
+        for target, line, _ in imports(name, path, known)
+        if in_group(target, DRAWING + COMMAND_LINE)
+    ]
+    assert not hits, "a data layer (docs/design.md §8) reaches into a wing:\n" + "\n".join(hits)
+
+
+def test_a_script_block_only_hands_over_to_the_command_line():
+    """``python -m dempoly.heaps.studies`` runs the module's main block: it may import the command that
+    draws (`dempoly.cli.studies`), as no import of the module does."""
+    known = set(modules())
+    main_blocks = {
+        name: imports(name, path, known, main_block=True)
+        for name, path in modules().items()
+        if any(is_main_block(n) for n in ast.parse(path.read_text(encoding="utf-8")).body)
+    }
+    assert "dempoly.heaps.studies" in main_blocks
+    assert [t for t, _, _ in main_blocks["dempoly.heaps.studies"]] == ["dempoly.cli.studies"]
+    for name, found in main_blocks.items():
+        if is_core(name) or in_group(name, DATA):
+            assert all(in_group(t, COMMAND_LINE) for t, _, _ in found), (name, found)
+
+
+def test_the_walker_skips_a_script_block(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text('import dempoly.a\nif __name__ == "__main__":\n    from dempoly.b import main\n')
+    known = {"dempoly", "dempoly.a", "dempoly.b"}
+    assert imports("dempoly.m", path, known) == [("dempoly.a", 1, True)]
+    assert imports("dempoly.m", path, known, main_block=True) == [("dempoly.b", 3, True)]

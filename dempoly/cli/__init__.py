@@ -7,6 +7,8 @@ it); the commands call the library and print what it returns.
   the heap commands: ``dempoly demo``, ``heap h1|h2|h3|all``, ``paper``, ``warm-up``, the studies.
 - `dempoly.cli.scenes` — the scene-file commands: ``dempoly run``, ``animate``, ``vtk``,
   ``reference check``, ``reference cases``.
+- `dempoly.cli.studies` — ``python -m dempoly.heaps.studies``: the studies' heaps run and their pages
+  written, with the figures of `dempoly.figures.studies`.
 - `dempoly.cli.converters` — the ``argparse`` ``type=`` converters (``--seed``, ``--dt``, ``--scheduler``)
   built on `dempoly.checks`, and `in_cli_words`, the Python API's advice in a command user's words.
 

@@ -71,10 +71,19 @@ def _write_json(path: Path, data) -> Path:
 
 
 def write_heap(heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
-    """Write a heap's folder: `dempoly.heaps.save` (staged, moved into place file by file)."""
+    """Write a heap's folder: `dempoly.heaps.save` (staged, moved into place file by file), with its
+    figures ``heap.png`` and ``stress.png`` unless ``figures`` is False."""
     from dempoly.heaps import save
 
-    return save(heap, out, figures=figures)
+    return save(heap, out, draw=_heap_drawer() if figures else None)
+
+
+def _heap_drawer():
+    """The drawer of a heap folder's figures (`dempoly.figures.heap_plots.draw_heap_figures`), imported
+    when a heap is written: matplotlib loads only then, not for ``--help``."""
+    from dempoly.figures.heap_plots import draw_heap_figures
+
+    return draw_heap_figures
 
 
 def load_heap(out: str | Path, engine: str | None = None):
@@ -218,7 +227,7 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
         )
         print(f"dempoly heap: interrupted: {kept}", file=sys.stderr, flush=True)
         raise SystemExit(130) from None
-    paths = heaps.save(heap, out)
+    paths = heaps.save(heap, out, draw=_heap_drawer())
     checkpoint.remove()
     print(_describe(heap))
     for name, path in paths.items():
@@ -284,7 +293,7 @@ def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
     try:
         outcomes = heaps.run_jobs(
             jobs, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-            checkpoint_every=args.checkpoint_every,
+            checkpoint_every=args.checkpoint_every, draw=_heap_drawer(),
         )  # fmt: skip
     except KeyboardInterrupt:
         print(f"dempoly: interrupted: the finished heaps are in {out.resolve()}; --resume continues the "
@@ -404,6 +413,7 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _paper_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
+    from dempoly.figures.heap_plots import draw_paper_figures
     from dempoly.heaps import paper
 
     start = time.perf_counter()
@@ -415,7 +425,7 @@ def _paper_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
     else:
         outcomes = _run_ensemble(args, jobs, out)
     (out / outdir.MANIFEST_NAME).unlink(missing_ok=True)  # a folder stopped while writing has none
-    written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
+    written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start, draw=draw_paper_figures)
     _record_top(out, "paper", identity, [p for p in written.values() if p.is_file()])
     for name, path in written.items():
         print(f"{name}: {path.resolve()}")

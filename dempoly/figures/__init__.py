@@ -8,7 +8,9 @@ import pymunk and never the reverse (`tests/test_layout.py` checks it). Every mo
   (`draw_packing`).
 - `dempoly.figures.heap_plots` — the paper's heap figures: Fig. 2 (the heaps drawn), Fig. 3 (stress along
   the base) and the time-step study's error against cost. The computations they draw live in the library
-  (`dempoly.stress.average_profiles`, `dempoly.heaps`).
+  (`dempoly.stress.average_profiles`, `dempoly.heaps`). The heaps never draw: the command line hands
+  `draw_heap_figures` to `dempoly.heaps.save` and `draw_paper_figures` to `dempoly.heaps.paper.write`.
+- `dempoly.figures.studies` — the figures of the studies of what builds a dip (`dempoly.heaps.studies`).
 - `dempoly.figures.film` — films of a run: `FrameRecorder` (an observer), `load_frames`, `render_film`
   (mp4, GIF).
 

@@ -2,7 +2,10 @@
 and the time-step study's error against cost (`figure_time_step`).
 
 Plotting sits outside the engine: these functions read heaps and profiles and never change them.
-Lengths are drawn in mm, stresses in Pa with compression positive, z vertical.
+Lengths are drawn in mm, stresses in Pa with compression positive, z vertical. The heaps never draw
+(docs/design.md §8); the command line hands the drawers here to them: `draw_heap_figures` to
+`dempoly.heaps.save` (a heap folder's ``heap.png`` and ``stress.png``), `draw_paper_figures` to
+`dempoly.heaps.paper.write` (``fig2.png``, ``fig3.png``).
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ __all__ = [
     "figure3",
     "figure_time_step",
     "save",
+    "draw_heap_figures",
+    "draw_paper_figures",
 ]
 
 _COLOURS = {"h1": "tab:blue", "h2": "tab:orange", "h3": "tab:green"}
@@ -375,3 +380,26 @@ def save(fig, path: str | Path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def draw_heap_figures(heap: Heap, profile: BaseProfile, folder: str | Path) -> dict[str, Path]:
+    """A heap folder's figures, ``heap.png`` (`figure_heap`) and ``stress.png`` (`figure_stress` of
+    ``profile``), written to ``folder``: the `dempoly.heaps.result.HeapDrawer` that the command line
+    gives `dempoly.heaps.save` and `dempoly.heaps.run_jobs`. Returns ``heap_png`` and ``stress_png``."""
+    folder = Path(folder)
+    return {
+        "heap_png": save(figure_heap(heap), folder / "heap.png"),
+        "stress_png": save(figure_stress(heap, profile), folder / "stress.png"),
+    }
+
+
+def draw_paper_figures(
+    folder: str | Path, heaps: Mapping[str, Heap] | None, profiles: Mapping[str, Sequence[BaseProfile]]
+) -> dict[str, Path]:
+    """The paper page's ``fig2.png`` (`figure2` of ``heaps``; None: the one on disk is kept) and
+    ``fig3.png`` (`figure3` of ``profiles``) in ``folder``: the `dempoly.heaps.paper.PaperDrawer` of
+    ``dempoly paper``. Returns ``fig2`` and ``fig3``."""
+    folder = Path(folder)
+    if heaps is not None:
+        save(figure2(heaps), folder / "fig2.png")
+    return {"fig2": folder / "fig2.png", "fig3": save(figure3(profiles), folder / "fig3.png")}

@@ -29,7 +29,7 @@ from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
 from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.pouring import h2, h3
-from dempoly.heaps.result import Heap, save
+from dempoly.heaps.result import Heap, HeapDrawer, save
 from dempoly.io import SCHEMA_VERSION, read_json
 
 __all__ = [
@@ -148,7 +148,7 @@ class JobOutcome:
 def run_job(
     params: HeapParams,
     folder: str,
-    figures: bool = True,
+    draw: HeapDrawer | None = None,
     checkpoint_every: float = CHECKPOINT_EVERY_S,
     resume: bool = False,
     threads: int | None = 1,
@@ -157,14 +157,16 @@ def run_job(
 
     What a worker runs (a module-level function, so that process pools and dask can send it). Its
     progress is a line on its stderr at a steady interval (`dempoly.progress`), naming the heap: on
-    one machine the workers share the command's stderr, so a log shows every heap moving.
+    one machine the workers share the command's stderr, so a log shows every heap moving. ``draw`` draws
+    the heap's figures into its folder (`dempoly.heaps.save`); a module-level function, so that it is
+    sent to the worker by name (`dempoly.figures.heap_plots.draw_heap_figures`).
     """
     folder = Path(folder)
     checkpoint = Checkpoint(folder / ".checkpoint", params, every_s=checkpoint_every)
     if resume:
         checkpoint.discard_if_damaged(report=_print_line)
     heap = build(params, progress="lines", threads=threads, checkpoint=checkpoint, resume=resume)
-    save(heap, folder, figures=figures)
+    save(heap, folder, draw=draw)
     checkpoint.remove()
     return heap.summary()
 
@@ -175,7 +177,7 @@ def run_jobs(
     *,
     scheduler: str | None = None,
     workers: int | None = None,
-    figures: bool = True,
+    draw: HeapDrawer | None = None,
     checkpoint_every: float = CHECKPOINT_EVERY_S,
     resume: bool = False,
     report: Callable[[str], object] | None = _print_line,
@@ -194,6 +196,8 @@ def run_jobs(
         None: dask if it imports, else a local process pool; False: the process pool.
     report : callable
         Called with a line per finished job (default: printed at once).
+    draw : HeapDrawer, optional
+        Draws each heap's figures into its folder (`run_job`); None: no figures.
 
     Ctrl-C (KeyboardInterrupt) cancels the queued jobs and stops the workers at once; what finished
     is kept. A job that fails is reported with its parameters; the others go on.
@@ -223,7 +227,7 @@ def run_jobs(
                 Checkpoint(outcomes[k].folder / ".checkpoint", jobs[k]).remove()
             elif status == "damaged" and report is not None:
                 report(f"{outcomes[k].folder}: {reason}: it is built again")
-    args = [(jobs[k], str(outcomes[k].folder), figures, checkpoint_every, resume) for k in todo]
+    args = [(jobs[k], str(outcomes[k].folder), draw, checkpoint_every, resume) for k in todo]
     start = time.perf_counter()
     done = len(jobs) - len(todo)
 

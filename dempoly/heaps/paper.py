@@ -4,12 +4,15 @@ measured figure (``dempoly paper``).
 The jobs: h1 at μ = 0, 0.3 and 0.6 (the lattice is not random: one heap each), and ``seeds`` heaps of
 h2 and of h3 (streams of ``numpy.random.SeedSequence(seed)``), all at ``base`` (paper: 100). The page
 ``paper.md`` lists the paper's statements (§3, §4) with the quantity that tests each, the criterion
-(fixed here, before any heap is built), the seed mean and spread, and whether it holds.
+(fixed here, before any heap is built), the seed mean and spread, and whether it holds. The figures
+are drawn by the caller's `PaperDrawer` (``dempoly paper`` passes
+`dempoly.figures.heap_plots.draw_paper_figures`): the heaps never draw (docs/design.md §8).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -20,11 +23,18 @@ from dempoly.heaps.ensemble import JobOutcome, ensemble_params
 from dempoly.heaps.measures import dip
 from dempoly.heaps.output import write_json
 from dempoly.heaps.params import HeapParams
-from dempoly.heaps.result import HeapRecord, load, load_record
+from dempoly.heaps.result import Heap, HeapRecord, load, load_record
 from dempoly.io import atomic_write_text
-from dempoly.stress import axis_difference
+from dempoly.stress import BaseProfile, axis_difference
 
-__all__ = ["jobs", "statements", "write", "recorded_outcomes", "H1_FRICTION", "CRITERIA"]
+__all__ = ["jobs", "statements", "write", "recorded_outcomes", "PaperDrawer", "H1_FRICTION", "CRITERIA"]
+
+# Draws the page's figures: called with the folder, Fig. 2's heaps (one per kind, or None when their
+# state files are not kept: the figure on disk is kept) and Fig. 3's profiles (per kind, the seeds), it
+# writes ``fig2.png`` and ``fig3.png`` there and returns their paths by name (``fig2``, ``fig3``).
+PaperDrawer = Callable[
+    [Path, Mapping[str, Heap] | None, Mapping[str, Sequence[BaseProfile]]], Mapping[str, Path]
+]
 
 H1_FRICTION = (0.0, 0.3, 0.6)  # the paper's three friction coefficients (§3.1)
 # the figures' alt texts on the page (what a reader who cannot see them is told)
@@ -256,15 +266,16 @@ def recorded_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcom
     return outcomes
 
 
-def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> dict[str, Path]:
-    """Figures, ``paper.json`` and ``paper.md`` in ``out`` from the finished jobs.
+def write(
+    out: str | Path, outcomes: list[JobOutcome], wall_time_s: float, draw: PaperDrawer | None = None
+) -> dict[str, Path]:
+    """``paper.json``, ``paper.md`` and, with ``draw``, the figures in ``out`` from the finished jobs.
 
     The statements and Fig. 3 come from each heap's ``summary.json`` and ``profiles.json``
     (`load_record`); Fig. 2 draws the heaps and needs their state files: where one is missing (a
-    committed page keeps none) an existing ``fig2.png`` is kept and the page says so.
+    committed page keeps none) an existing ``fig2.png`` is kept and the page says so. Returns the
+    paths by name: ``paper_md``, ``paper_json``, then those ``draw`` returns (``fig2``, ``fig3``).
     """
-    from dempoly.figures import heap_plots
-
     out = Path(out)
     heaps: list[tuple[JobOutcome, HeapRecord]] = [(o, load_record(o.folder)) for o in outcomes if o.ok]
     h1 = {o.params.mu: h for o, h in heaps if o.params.kind == "h1"}
@@ -278,13 +289,12 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
         )
     found = statements(h1, h2, h3)
     first = {"h1": h1[0.0]} | {k: hs[0] for k, hs in (("h2", h2), ("h3", h3)) if hs}
-    fig2 = out / "fig2.png"
     drawn = all((r.folder / "state.npz").is_file() for r in first.values())
-    if drawn:
-        heap_plots.save(heap_plots.figure2({k: load(r.folder) for k, r in first.items()}), fig2)
     profiles = {"h1": [h1[0.0].profile()]}
     profiles |= {k: [h.profile() for h in hs] for k, hs in (("h2", h2), ("h3", h3)) if hs}
-    fig3 = heap_plots.save(heap_plots.figure3(profiles), out / "fig3.png")
+    figures = {}
+    if draw is not None:
+        figures = draw(out, {k: load(r.folder) for k, r in first.items()} if drawn else None, profiles)
     base = outcomes[0].params.base
     runs = [
         {"label": o.params.label, "kind": o.params.kind, "mu": o.params.mu, "seed": o.params.seed,
@@ -334,4 +344,4 @@ def write(out: str | Path, outcomes: list[JobOutcome], wall_time_s: float) -> di
               for r in runs]  # fmt: skip
     md = out / "paper.md"
     atomic_write_text(md, "\n".join(lines) + "\n")
-    return {"paper_md": md, "paper_json": json_path, "fig2": fig2, "fig3": fig3}
+    return {"paper_md": md, "paper_json": json_path, **figures}

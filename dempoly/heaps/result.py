@@ -2,14 +2,19 @@
 
 A heap folder holds ``summary.json`` (every figure of the heap and its `HeapParams`), ``profiles.json``
 and ``profiles.csv`` (the stress along the base; its first line, ``# dempoly heap-profiles v1 (N rows)``,
-is its version and length, `read_profiles_csv`), ``state.npz`` (the final `Simulation`) and the
-figures ``heap.png`` and ``stress.png``. `save` stages the files and moves them into place one by one
-(`dempoly.heaps.output.staged`): an interrupted save leaves the folder as it was.
+is its version and length, `read_profiles_csv`), ``state.npz`` (the final `Simulation`) and, when
+the caller draws them, the figures ``heap.png`` and ``stress.png``. `save` stages the files and moves
+them into place one by one (`dempoly.heaps.output.staged`): an interrupted save leaves the folder as it
+was.
+
+The heaps are data and never draw (docs/design.md §8): `save` takes the drawing as a callable, a
+`HeapDrawer` such as `dempoly.figures.heap_plots.draw_heap_figures`, which the command line passes.
 """
 
 from __future__ import annotations
 
 import csv
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,7 +39,9 @@ from dempoly.io import check_schema_version, check_text_version, read_json
 from dempoly.simulation import Simulation
 from dempoly.stress import BaseProfile, base_profile, floor_forces
 
-__all__ = ["Heap", "HeapRecord", "save", "load", "load_record", "read_profiles_csv", "compile_time"]
+__all__ = [
+    "Heap", "HeapDrawer", "HeapRecord", "save", "load", "load_record", "read_profiles_csv", "compile_time",
+]  # fmt: skip
 
 
 def compile_time() -> float:
@@ -227,12 +234,25 @@ class Heap:
         }
 
 
-def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
-    """Write a heap's summary, stress profiles, state and figures to the folder ``out``.
+# Draws a heap's figures into a folder: called with the heap, its base profile and the folder (the
+# staging folder of `save`), it writes its files there and returns their paths by name.
+HeapDrawer = Callable[[Heap, BaseProfile, Path], Mapping[str, Path]]
 
-    The files are staged and moved into place one by one (`dempoly.heaps.output.staged`). Returns the
-    paths written, by name (``summary``, ``profiles_json``, ``profiles_csv``, ``state``, ``heap_png``,
-    ``stress_png``).
+
+def save(heap: Heap, out: str | Path, draw: HeapDrawer | None = None) -> dict[str, Path]:
+    """Write a heap's summary, stress profiles, state and, with ``draw``, its figures to the folder ``out``.
+
+    The files are staged and moved into place one by one (`dempoly.heaps.output.staged`), the figures
+    with them, so that the folder's manifest lists them. Returns the paths written, by name
+    (``summary``, ``profiles_json``, ``profiles_csv``, ``state``, then the names ``draw`` returns:
+    ``heap_png`` and ``stress_png`` for `dempoly.figures.heap_plots.draw_heap_figures`).
+
+    Parameters
+    ----------
+    draw : HeapDrawer, optional
+        Called as ``draw(heap, profile, folder)`` inside the staging folder; it writes the figures there
+        and returns their paths by name. None: no figures (the heaps never import the drawing wing,
+        docs/design.md §8).
     """
     out = Path(out)
     profile = heap.profile()
@@ -242,8 +262,6 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
         "profiles_csv": "profiles.csv",
         "state": "state.npz",
     }
-    if figures:
-        names.update(heap_png="heap.png", stress_png="stress.png")
     with staged(out) as stage:
         write_json(stage / names["summary"], heap.summary())
         write_json(
@@ -265,11 +283,8 @@ def save(heap: Heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
             writer.writerow(profiles_csv_columns())
             writer.writerows(profile.rows())
         heap.sim.save(stage / names["state"])
-        if figures:
-            from dempoly.figures import heap_plots
-
-            heap_plots.save(heap_plots.figure_heap(heap), stage / names["heap_png"])
-            heap_plots.save(heap_plots.figure_stress(heap, profile), stage / names["stress_png"])
+        drawn = {} if draw is None else draw(heap, profile, stage)
+        names.update({k: str(Path(p).relative_to(stage)) for k, p in drawn.items()})
     return {k: out / v for k, v in names.items()}
 
 

@@ -11,32 +11,42 @@ Run (resumable: a finished heap is not built again, an interrupted one continues
 
     nice -n 10 python -m dempoly.heaps.studies disorder --workers 1 --resume
     python -m dempoly.heaps.studies disorder --page-only    # the page from the heaps found
+
+This module is data: the jobs, the criteria and the pages' numbers. It never draws (docs/design.md §8):
+each page function takes a drawer for its figure (`dempoly.figures.studies`), and the command
+(``python -m dempoly.heaps.studies``, `dempoly.cli.studies.main`) passes it.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import shlex
 import sys
-import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from dempoly._version import __version__
 from dempoly.errors import InvalidParameterError
-from dempoly.heaps.ensemble import JobOutcome, run_jobs
+from dempoly.heaps.ensemble import JobOutcome
 from dempoly.heaps.measures import dip, seed_statistics
 from dempoly.heaps.output import write_json
-from dempoly.heaps.paper import H1_FRICTION, recorded_outcomes, statements
+from dempoly.heaps.paper import H1_FRICTION, statements
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load_record
 from dempoly.io import atomic_write_text
 
-__all__ = ["DISORDER", "CRITERIA", "disorder_jobs", "disorder_page", "main"]
+__all__ = [
+    "DISORDER", "IMPACT", "HISTORY", "COMPLIANCE", "CRITERIA", "disorder_jobs", "disorder_page",
+    "impact_jobs", "history_jobs", "group_page", "group_profiles", "compliance_jobs", "compliance_page",
+    "h1_reference_jobs", "protocol_map", "group_name", "r_name",
+]  # fmt: skip
+
+# A page's drawer: called with the PNG's path and what the page computed for its figure, it writes the
+# figure there (`dempoly.figures.studies`: `group_figure`, `compliance_figure`, `disorder_figure`).
+Drawer = Callable[..., object]
 
 # Study a's design, fixed before its runs.
 DISORDER = {"base": 97, "disorder": (2 / 3000, 2 / 300, 1 / 30), "seeds": 40, "seed": 19}
@@ -122,9 +132,15 @@ MEASURES = (
 )
 
 
-def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], command: str) -> dict:
+def group_page(
+    out: Path, name: str, title: str, outcomes: list[JobOutcome], command: str, draw: Drawer | None = None
+) -> dict:
     """``<name>.md`` and ``<name>.json``: per group of heaps (kind, grains, protocol, impact speed) the
-    heaps built and failed (blow-ups named) and each measure's seed statistics (`seed_statistics`)."""
+    heaps built and failed (blow-ups named) and each measure's seed statistics (`seed_statistics`).
+
+    ``draw(path, name, rows, averaged)`` draws ``<name>.png`` (`dempoly.figures.studies.group_figure`):
+    ``rows`` as in the JSON, ``averaged`` for study c each row's seed-mean profile and heap count
+    (`group_profiles`), None for study b."""
     groups: dict[str, list[JobOutcome]] = {}
     for o in outcomes:
         key = o.params.protocol_key
@@ -150,7 +166,8 @@ def group_page(out: Path, name: str, title: str, outcomes: list[JobOutcome], com
     if name == "history":
         result["criterion"] = _history_verdict(rows)
     write_json(out / f"{name}.json", result)
-    _group_figure(out / f"{name}.png", name, rows, outcomes)
+    if draw is not None:
+        draw(out / f"{name}.png", name, rows, group_profiles(rows, outcomes) if name != "impact" else None)
     head = ["kind", "grains", "protocol", "impact (m/s)", "heaps", "blew up", "unrelaxed",
             *[m for m, _ in MEASURES]]  # fmt: skip
     lines = [f"# {title}", "", f"dempoly {__version__}. Run: `{command}`. Each measure: seed mean ± "
@@ -195,18 +212,20 @@ def compliance_jobs(base: int = COMPLIANCE["base"]) -> list[HeapParams]:
     ]
 
 
-def compliance_page(out: Path, outcomes: list[JobOutcome], command: str) -> dict:
-    """``compliance.md``, ``compliance.json`` and ``compliance.png`` in ``out`` (study d)."""
-    from dempoly.figures import heap_plots
+def compliance_page(out: Path, outcomes: list[JobOutcome], command: str, draw: Drawer | None = None) -> dict:
+    """``compliance.md``, ``compliance.json`` and, with ``draw``, ``compliance.png`` in ``out`` (study d).
 
+    ``draw(path, panels)`` draws the figure (`dempoly.figures.studies.compliance_figure`): per μ of
+    `COMPLIANCE`, ``(mu, fixed, springs, rms)`` with the two base profiles and their rms difference over
+    the fixed peak, or ``(mu, None, None, None)`` where a heap is missing."""
     crit = CRITERIA["compliance"]
     records = {(o.params.mu, o.params.base_springs): load_record(o.folder) for o in outcomes if o.ok}
-    rows = []
-    fig, axes = heap_plots.plt.subplots(1, len(COMPLIANCE["mu"]), figsize=(15, 4.2), dpi=120, squeeze=False)
-    for ax, mu in zip(axes[0], COMPLIANCE["mu"], strict=True):
+    rows, panels = [], []
+    for mu in COMPLIANCE["mu"]:
         rigid, springs = records.get((mu, None)), records.get((mu, COMPLIANCE["base_springs"]))
         if rigid is None or springs is None:
             rows.append({"mu": mu, "built": False})
+            panels.append((mu, None, None, None))
             continue
         a, b = rigid.profile(), springs.profile()
         peak = float(np.nanmax(a.S_zz))
@@ -223,14 +242,9 @@ def compliance_page(out: Path, outcomes: list[JobOutcome], command: str) -> dict
                      "dip_springs": d_springs, "holds": holds, "peak_rigid_Pa": peak,
                      "peak_springs_Pa": float(np.nanmax(b.S_zz)), "wall_time_s": times,
                      "relaxed": relaxed})  # fmt: skip
-        ax.plot(a.x * 1e3, a.S_zz, "-o", ms=3, label="lowest row fixed")
-        ax.plot(b.x * 1e3, b.S_zz, "-s", ms=3, label=f"on springs, K = {COMPLIANCE['base_springs']:g} N/m")
-        ax.set_title(f"h1, μ = {mu:g}: rms difference {rms:.3f} of the peak", fontsize=9)
-        ax.set_xlabel("x (mm)")
-        ax.set_ylabel("S_zz (Pa, compression > 0)")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    heap_plots.save(fig, out / "compliance.png")
+        panels.append((mu, a, b, rms))
+    if draw is not None:
+        draw(out / "compliance.png", panels)
     built = [r for r in rows if r["built"]]
     holds = all(r["holds"] for r in built) if len(built) == len(rows) else None
     bases = sorted({o.params.base for o in outcomes})
@@ -354,87 +368,32 @@ def protocol_map(out: Path, outcomes: list[JobOutcome], h1_outcomes: list[JobOut
     return data
 
 
-def _group_name(g: dict) -> str:
+def group_name(g: dict) -> str:
+    """A group of study b or c in words: kind, grains, protocol and impact speed."""
     speed = "" if g["impact_speed_m_s"] is None else f" {g['impact_speed_m_s']:.2f} m/s"
     return f"{g['kind']} {g['grains']} {g['protocol']}{speed}"
 
 
-def _group_figure(path: Path, name: str, rows: list[dict], outcomes: list[JobOutcome]) -> None:
-    """``<name>.png``: for study c the seed-mean S_zz of each group (band ± 2 s.e.) and each heap's D and
-    a_c; for study b slope, D and ordered fraction against the impact speed, one line per kind and grains.
-    """
-    from dempoly.figures import heap_plots
+def group_profiles(rows: list[dict], outcomes: list[JobOutcome]) -> list[tuple[dict | None, int]]:
+    """Per row of `group_page`: the seed-averaged base profile of its finished heaps
+    (`dempoly.stress.average_profiles`; None without heaps, or for heaps of different bins) and how many
+    heaps it averages."""
     from dempoly.stress import average_profiles
 
-    plt = heap_plots.plt
-    if name == "impact":
-        labels = ("slope (°)", "D", "ordered fraction", "a_c")
-        fig, axes = plt.subplots(1, len(labels), figsize=(16, 4.2), dpi=120)
-        lines: dict[tuple, list] = {}
-        for r in rows:
-            g = r["group"]
-            lines.setdefault((g["kind"], g["grains"]), []).append(r)
-        for k, ((kind, grains), members) in enumerate(sorted(lines.items())):
-            members = sorted(members, key=lambda r: r["group"]["impact_speed_m_s"] or 0.0)
-            v = [r["group"]["impact_speed_m_s"] for r in members]
-            for ax, label in zip(axes, labels, strict=True):
-                m = [r["measures"][label]["mean"] for r in members]
-                e = [
-                    2 * r["measures"][label]["sem"] if r["measures"][label]["n"] > 1 else 0.0 for r in members
-                ]
-                ax.errorbar(v, m, yerr=e, fmt="-o" if kind == "h2" else "--s", ms=4, capsize=3, color=f"C{k}",
-                            label=f"{kind} {grains}")  # fmt: skip
-        for ax, label in zip(axes, labels, strict=True):
-            ax.set_xlabel("impact speed (m/s)")
-            ax.set_ylabel(label)
-            ax.set_title(f"{label}: seed mean ± 2 s.e.", fontsize=9)
-        axes[0].legend(fontsize=7)
-    else:
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=120)
-        for k, r in enumerate(rows):
-            colour = f"C{k}"
-            members = [
-                o for o in outcomes if o.ok and json.dumps(o.params.protocol_key) == json.dumps(r["group"])
-            ]
-            profiles = [load_record(o.folder).profile() for o in members]
-            if profiles:
-                try:
-                    averaged = average_profiles(profiles)
-                except ValueError:  # heaps of one group with different bins: no mean profile to draw
-                    averaged = None
-                if averaged is not None:
-                    x, mean, sem = averaged["x"] * 1e3, averaged["S_zz"]["mean"], averaged["S_zz"]["sem"]
-                    axes[0].plot(
-                        x,
-                        mean,
-                        "-o",
-                        ms=3,
-                        color=colour,
-                        label=f"{_group_name(r['group'])} ({len(profiles)})",
-                    )
-                    axes[0].fill_between(x, mean - 2 * sem, mean + 2 * sem, color=colour, alpha=0.2, lw=0)
-            for ax, label in zip(axes[1:], ("D", "a_c"), strict=True):
-                values = r["values"][label]
-                ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values, ".",
-                        color=colour, alpha=0.6)  # fmt: skip
-                s = r["measures"][label]
-                if s["n"] > 1:
-                    lo, hi = s["ci95"]
-                    ax.errorbar([k + 0.3], [s["mean"]], yerr=[[s["mean"] - lo], [hi - s["mean"]]], fmt="s",
-                                color=colour, capsize=4)  # fmt: skip
-        axes[0].set_xlabel("x (mm)")
-        axes[0].set_ylabel("S_zz (Pa, compression > 0)")
-        axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
-        axes[0].legend(fontsize=7)
-        titles = ("dip D (of the peak)", "contact-normal anisotropy a_c")
-        for ax, label in zip(axes[1:], titles, strict=True):
-            ax.set_xticks(
-                range(len(rows)), [_group_name(r["group"]).replace(" ", "\n", 2) for r in rows], fontsize=7
-            )
-            ax.set_ylabel(label)
-            ax.set_title(f"{label}:\neach heap (dots), mean with 95 % interval (squares)", fontsize=9)
-    fig.tight_layout()
-    heap_plots.save(fig, path)
+    out = []
+    for r in rows:
+        members = [
+            o for o in outcomes if o.ok and json.dumps(o.params.protocol_key) == json.dumps(r["group"])
+        ]
+        profiles = [load_record(o.folder).profile() for o in members]
+        averaged = None
+        if profiles:
+            try:
+                averaged = average_profiles(profiles)
+            except ValueError:  # heaps of one group with different bins: no mean profile to draw
+                averaged = None
+        out.append((averaged, len(profiles)))
+    return out
 
 
 def _speed(v) -> str:
@@ -509,15 +468,23 @@ def _times(seconds: list[float]) -> str:
     return f"{np.median(seconds):.0f} s ({min(seconds):.0f}–{max(seconds):.0f} s)"
 
 
-def _r_name(r: float) -> str:
+def r_name(r: float) -> str:
+    """A disorder r as the design writes it (2/3000, 2/300, 1/30)."""
     for name, value in (("2/3000", 2 / 3000), ("2/300", 2 / 300), ("1/30", 1 / 30)):
         if math.isclose(r, value):
             return name
     return f"{r:g}"
 
 
-def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time_s: float) -> dict:
-    """``disorder.md``, ``disorder.json`` and ``disorder.png`` in ``out`` from the finished heaps."""
+def disorder_page(
+    out: Path, outcomes: list[JobOutcome], command: str, wall_time_s: float, draw: Drawer | None = None
+) -> dict:
+    """``disorder.md``, ``disorder.json`` and, with ``draw``, ``disorder.png`` in ``out`` from the
+    finished heaps.
+
+    ``draw(path, data, threshold)`` draws the figure (`dempoly.figures.studies.disorder_figure`):
+    ``data`` maps each r to its seed-averaged profile (`average_profiles`, None without heaps), the
+    heaps' dips and the folded seed-mean profile's `bootstrap_dip`."""
     from dempoly.stress import average_profiles
 
     threshold = CRITERIA["disorder"]["dip_threshold"]
@@ -533,7 +500,7 @@ def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time
         rows.append(
             {
                 "r": r,
-                "r_name": _r_name(r),
+                "r_name": r_name(r),
                 "heaps": len(done),
                 "of": sum(math.isclose(o.params.disorder, r) for o in outcomes),
                 "unrelaxed": sum(not o.summary["relaxation_criterion_reached"] for o in done),
@@ -558,7 +525,8 @@ def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time
             "provisional_outcome_holds": holds,
             "labels": [o.params.label for o in outcomes if o.ok]}  # fmt: skip
     write_json(out / "disorder.json", data)
-    _figure(out / "disorder.png", figure_data, threshold)
+    if draw is not None:
+        draw(out / "disorder.png", figure_data, threshold)
     build_s = sum(sum(x["wall_time_s"]) for x in rows)
     lines = [
         "# Study a: Luding's disorder on the lattice heap, and the dip",
@@ -613,106 +581,7 @@ def disorder_page(out: Path, outcomes: list[JobOutcome], command: str, wall_time
     return data
 
 
-def _figure(path: Path, data: dict, threshold: float) -> None:
-    from dempoly.figures import heap_plots
+if __name__ == "__main__":  # the command lives in the command-line wing, which draws the figures
+    from dempoly.cli.studies import main
 
-    fig, axes = heap_plots.plt.subplots(1, 2, figsize=(12, 4.5), dpi=120)
-    for k, (r, (averaged, d, folded)) in enumerate(data.items()):
-        if averaged is None:
-            continue
-        colour = f"C{k}"
-        x = averaged["x"] * 1e3
-        mean, sem = averaged["S_zz"]["mean"], averaged["S_zz"]["sem"]
-        axes[0].plot(x, mean, "-o", ms=3, color=colour, label=f"r = {_r_name(r)} ({len(d)} seeds)")
-        axes[0].fill_between(x, mean - 2 * sem, mean + 2 * sem, color=colour, alpha=0.2, lw=0)
-        stats = seed_statistics(d)
-        axes[1].plot(np.full(len(d), k) + np.linspace(-0.15, 0.15, len(d)), d, ".", color=colour, alpha=0.6)
-        if stats["n"] > 1:
-            lo, hi = stats["ci95"]
-            axes[1].errorbar([k + 0.3], [stats["mean"]], yerr=[[stats["mean"] - lo], [hi - stats["mean"]]],
-                             fmt="s", color=colour, capsize=4)  # fmt: skip
-            lo, hi = folded["ci95"]
-            axes[1].errorbar([k + 0.42], [folded["D"]], yerr=[[folded["D"] - lo], [hi - folded["D"]]],
-                             fmt="D", color="k", mfc=colour, capsize=4)  # fmt: skip
-    axes[0].set_xlabel("x (mm)")
-    axes[0].set_ylabel("S_zz (Pa, compression > 0)")
-    axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
-    axes[0].legend(fontsize=8)
-    axes[1].axhline(threshold, color="0.5", ls="--", lw=1, label=f"criterion threshold {threshold}")
-    axes[1].set_xticks(range(len(data)), [f"r = {_r_name(r)}" for r in data])
-    axes[1].set_ylabel("dip D (of the peak)")
-    axes[1].set_title(
-        "D of each heap (dots), their mean with its 95 % interval (squares);\n"
-        "D of the folded seed-mean profile, bootstrap 95 % interval (diamonds: the criterion's)",
-        fontsize=9,
-    )
-    axes[1].legend(fontsize=8)
-    fig.tight_layout()
-    heap_plots.save(fig, path)
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m dempoly.heaps.studies", description=__doc__.split("\n")[0]
-    )
-    parser.add_argument(
-        "study",
-        choices=["disorder", "impact", "history", "compliance", "map"],
-        help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
-        "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol)",
-    )
-    parser.add_argument("--out", default=None, help="folder (default validation/studies/<study>)")
-    parser.add_argument("--seeds", type=int, default=None, help="default: the study's design")
-    parser.add_argument("--base", type=int, default=None, help="default: the study's design")
-    parser.add_argument("--max-relax-time", type=float, default=None, help="s (a smoke test: short)")
-    parser.add_argument("--max-particles", type=int, default=None, help="poured heaps (a smoke test)")
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--resume", action="store_true")
-    parser.add_argument("--page-only", action="store_true")
-    args = parser.parse_args(argv)
-    out = Path(args.out or STUDIES_DIR / ("impact" if args.study == "map" else args.study))
-    design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY, "map": IMPACT,
-              "compliance": COMPLIANCE}[args.study]  # fmt: skip
-    seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
-    if args.study == "map":
-        h1_jobs = h1_reference_jobs(base)
-        if args.page_only:
-            h1_outcomes = recorded_outcomes(h1_jobs, out / "h1-reference")
-        else:
-            h1_outcomes = run_jobs(
-                h1_jobs, out / "h1-reference", workers=args.workers, figures=False, resume=args.resume
-            )
-        outcomes = recorded_outcomes(impact_jobs(seeds, base), out / "heaps")
-        protocol_map(out, outcomes, h1_outcomes, shlex.join(["python", "-m", "dempoly.heaps.studies",
-                     *(argv if argv is not None else sys.argv[1:])]))  # fmt: skip
-        print(f"page: {(out / 'protocol_map.md').resolve()}")
-        return 0
-    if args.study == "disorder":
-        jobs = disorder_jobs(seeds, base)
-    elif args.study == "compliance":
-        jobs = compliance_jobs(base)
-    else:
-        smoke = {k: v for k, v in (("max_relax_time", args.max_relax_time), ("max_particles",
-                 args.max_particles)) if v is not None}  # fmt: skip
-        jobs = (impact_jobs if args.study == "impact" else history_jobs)(seeds, base, **smoke)
-    start = time.perf_counter()
-    if args.page_only:
-        outcomes = recorded_outcomes(jobs, out / "heaps")
-    else:
-        outcomes = run_jobs(jobs, out / "heaps", workers=args.workers, figures=False, resume=args.resume)
-    command = shlex.join(
-        ["python", "-m", "dempoly.heaps.studies", *(argv if argv is not None else sys.argv[1:])]
-    )
-    if args.study == "disorder":
-        disorder_page(out, outcomes, command, time.perf_counter() - start)
-    elif args.study == "compliance":
-        compliance_page(out, outcomes, command)
-    else:
-        title = {"impact": "Study b: impact speed × grains", "history": "Study c: construction history"}
-        group_page(out, args.study, title[args.study], outcomes, command)
-    print(f"page: {(out / (args.study + '.md')).resolve()}")
-    return 0
-
-
-if __name__ == "__main__":
     sys.exit(main())

@@ -1,0 +1,90 @@
+"""``python -m dempoly.heaps.studies``: the studies of what builds a dip (`dempoly.heaps.studies`), run
+and written as pages, their figures drawn by `dempoly.figures.studies`.
+
+The study's jobs, criteria and pages are data in `dempoly.heaps.studies`; this command runs the jobs
+(`dempoly.heaps.run_jobs`, resumable), writes the page and hands each page its drawer, so that the
+heaps never draw (docs/design.md §8). ``python -m dempoly.heaps.studies`` comes here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from dempoly.heaps import studies
+from dempoly.heaps.ensemble import run_jobs
+from dempoly.heaps.paper import recorded_outcomes
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m dempoly.heaps.studies STUDY [--out …] [--resume] [--page-only]``: run a study's heaps
+    (resumable) and write its page, with its figure drawn here (`dempoly.figures.studies`)."""
+    from dempoly.figures import studies as figures
+
+    parser = argparse.ArgumentParser(
+        prog="python -m dempoly.heaps.studies", description=(studies.__doc__ or "").split("\n")[0]
+    )
+    parser.add_argument(
+        "study",
+        choices=["disorder", "impact", "history", "compliance", "map"],
+        help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
+        "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol)",
+    )
+    parser.add_argument("--out", default=None, help="folder (default validation/studies/<study>)")
+    parser.add_argument("--seeds", type=int, default=None, help="default: the study's design")
+    parser.add_argument("--base", type=int, default=None, help="default: the study's design")
+    parser.add_argument("--max-relax-time", type=float, default=None, help="s (a smoke test: short)")
+    parser.add_argument("--max-particles", type=int, default=None, help="poured heaps (a smoke test)")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--page-only", action="store_true")
+    args = parser.parse_args(argv)
+    command = shlex.join(
+        ["python", "-m", "dempoly.heaps.studies", *(argv if argv is not None else sys.argv[1:])]
+    )
+    out = Path(args.out or studies.STUDIES_DIR / ("impact" if args.study == "map" else args.study))
+    design = {"disorder": studies.DISORDER, "impact": studies.IMPACT, "history": studies.HISTORY,
+              "map": studies.IMPACT, "compliance": studies.COMPLIANCE}[args.study]  # fmt: skip
+    seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
+    if args.study == "map":
+        h1_jobs = studies.h1_reference_jobs(base)
+        if args.page_only:
+            h1_outcomes = recorded_outcomes(h1_jobs, out / "h1-reference")
+        else:
+            h1_outcomes = run_jobs(h1_jobs, out / "h1-reference", workers=args.workers, resume=args.resume)
+        outcomes = recorded_outcomes(studies.impact_jobs(seeds, base), out / "heaps")
+        studies.protocol_map(out, outcomes, h1_outcomes, command)
+        print(f"page: {(out / 'protocol_map.md').resolve()}")
+        return 0
+    if args.study == "disorder":
+        jobs = studies.disorder_jobs(seeds, base)
+    elif args.study == "compliance":
+        jobs = studies.compliance_jobs(base)
+    else:
+        smoke = {k: v for k, v in (("max_relax_time", args.max_relax_time), ("max_particles",
+                 args.max_particles)) if v is not None}  # fmt: skip
+        jobs = (studies.impact_jobs if args.study == "impact" else studies.history_jobs)(seeds, base, **smoke)
+    start = time.perf_counter()
+    if args.page_only:
+        outcomes = recorded_outcomes(jobs, out / "heaps")
+    else:
+        outcomes = run_jobs(jobs, out / "heaps", workers=args.workers, resume=args.resume)
+    if args.study == "disorder":
+        wall = time.perf_counter() - start
+        studies.disorder_page(out, outcomes, command, wall, draw=figures.disorder_figure)
+    elif args.study == "compliance":
+        studies.compliance_page(out, outcomes, command, draw=figures.compliance_figure)
+    else:
+        title = {"impact": "Study b: impact speed × grains", "history": "Study c: construction history"}
+        studies.group_page(out, args.study, title[args.study], outcomes, command, draw=figures.group_figure)
+    print(f"page: {(out / (args.study + '.md')).resolve()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
