@@ -14,11 +14,11 @@ the file's key to change, rather than after the compile, the allocation or hours
   ``run.dt_check`` changes them as `Simulation`'s ``dt_check`` does: ``"raise"`` refuses above the safe
   step, ``"ignore"`` runs anyway with a warning (``--set run.dt_check=ignore``; ``--yes`` confirms only
   a long run's cost, never an unstable step);
-- the run's cost (`dempoly.checks.run_cost`): steps, time on this machine and memory, refused above
-  `dempoly.checks.REFUSE_SECONDS` unless confirmed (``--yes``). The time is measured (`probe`): a copy
+- the run's cost (`dempoly.run_cost.run_cost`): steps, time on this machine and memory, refused above
+  `dempoly.run_cost.REFUSE_SECONDS` unless confirmed (``--yes``). The time is measured (`probe`): a copy
   of the scene runs a few steps on the run's engine for `PROBE_SECONDS` of wall time, and the estimate
-  is that step's time × the steps, as a range when bodies are poured later (`dempoly.checks.calibrated`);
-  the constants of `dempoly.checks` alone, an idle machine's with the compiled engine, were 20× low on
+  is that step's time × the steps, as a range when bodies are poured later (`dempoly.run_cost.calibrated`);
+  the constants of `dempoly.run_cost` alone, an idle machine's with the compiled engine, were 20× low on
   a loaded machine. Scenes too large to build twice quickly, and a ``--check`` whose compiled engine is
   not compiled yet, keep the constants' estimate, and the line says so.
 
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dempoly import checks
+from dempoly import run_cost
 from dempoly.errors import DempolyError, InitialOverlapWarning, InvalidParameterError, TimeStepWarning
 from dempoly.neighbors import point_polygons_distance
 from dempoly.overlap import overlap_batch
@@ -83,7 +83,7 @@ class Probe:
         return (
             f"measured: {self.seconds_per_step * 1e3:.3g} ms a step over {self.steps} steps of the "
             f"{self.engine} engine here at the present load (1-min load average "
-            f"{checks.load_factor() * (os.cpu_count() or 1):.1f} on {os.cpu_count()} cores)"
+            f"{run_cost.load_factor() * (os.cpu_count() or 1):.1f} on {os.cpu_count()} cores)"
         )
 
 
@@ -103,7 +103,7 @@ def probe(spec, compile: bool = True, budget: float = PROBE_SECONDS, clock=None)
     clock = clock or _clock
     engine = fastest_engine() if spec.engine == "auto" else spec.engine
     bodies = len(spec.scene.bodies)
-    build = checks.run_cost(bodies, len(spec.scene.walls)).build_seconds
+    build = run_cost.run_cost(bodies, len(spec.scene.walls)).build_seconds
     if build > PROBE_MAX_BUILD_SECONDS:
         return Probe(None, 0, bodies, engine, f"not measured: the scene takes ~{build:.0f} s to build")
     if engine == "compiled":
@@ -138,14 +138,14 @@ OVERLAP_LIMIT = 0.1
 _BLOCK_ENTRIES = 2_000_000
 
 
-def check(spec, yes: bool = False, announce=None, compile: bool = True) -> checks.RunCost:
+def check(spec, yes: bool = False, announce=None, compile: bool = True) -> run_cost.RunCost:
     """Evaluate a checked scene file once; raise on what would fail, warn on what looks wrong.
 
     Parameters
     ----------
     spec : SceneSpec
         From `dempoly.scenefile.load_scene_file`.
-    yes : run a scene estimated above `dempoly.checks.REFUSE_SECONDS` (``--yes``).
+    yes : run a scene estimated above `dempoly.run_cost.REFUSE_SECONDS` (``--yes``).
     announce : called with the estimate of a long run (default: nothing).
     compile : whether the time probe may compile the compiled engine (`probe`; False for ``--check``).
 
@@ -171,18 +171,18 @@ def check(spec, yes: bool = False, announce=None, compile: bool = True) -> check
     _check_dt(spec, timing_scene(spec.scene, spec.pours), fail)
     steps = max(1, math.ceil(spec.duration / spec.dt - 1e-9))
     bodies = len(spec.scene.bodies) + sum(p.count for p in spec.pours)
-    cost = checks.run_cost(bodies, len(spec.scene.walls), steps, spec.output["frames"] + 1)
+    cost = run_cost.run_cost(bodies, len(spec.scene.walls), steps, spec.output["frames"] + 1)
     try:  # what cannot fit in memory or be counted is refused before the probe builds anything
-        checks.check_run_cost(cost, True)
+        run_cost.check_run_cost(cost, True)
     except InvalidParameterError as error:
         raise SceneFileError(f"{spec.source}: {error}") from None
     measured = probe(spec, compile=compile)
     if measured.seconds_per_step is not None:
-        cost = checks.calibrated(cost, measured.seconds_per_step, measured.bodies, measured.basis())
+        cost = run_cost.calibrated(cost, measured.seconds_per_step, measured.bodies, measured.basis())
     else:
         cost = dataclasses.replace(cost, basis=measured.reason)
     try:
-        checks.check_run_cost(
+        run_cost.check_run_cost(
             cost, yes, announce=announce,
             change=f"a shorter run.duration (now {spec.duration:g} s) or a larger time step (dt = "
             f"{spec.dt:.3g} s, set by the stiffest contact of the lightest body), or fewer bodies",

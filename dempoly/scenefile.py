@@ -53,7 +53,7 @@ are SI, angles in degrees where the key says ``_deg``; `examples/` has complete 
 
 `load_scene_file` parses and checks the whole file (unknown keys, types, ranges, shapes — a
 `SceneFileError` names the file and the key, e.g. ``bodies[1].sides``, and says what is allowed),
-estimates the size of the scene before it allocates anything (`dempoly.checks.run_cost`: a lattice of
+estimates the size of the scene before it allocates anything (`dempoly.run_cost.run_cost`: a lattice of
 10¹⁰ bodies is refused, not attempted), builds the `Scene` (polygons are checked by `dempoly.geometry`),
 and returns a `SceneSpec`; `dempoly.preflight.check` evaluates it once (initial overlaps, pour sources
 in walls, the time step against the damped stability limit, the run's cost); `run_scene` runs it and
@@ -74,7 +74,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from dempoly import checks
+from dempoly import run_cost
 from dempoly._version import __version__
 from dempoly.contact import ContactParams
 from dempoly.errors import DempolyError, InvalidParameterError
@@ -273,7 +273,7 @@ class SceneSpec:
     wall_tables: list[str] = field(default_factory=list)
     dt_given: bool = False
     dt_check: str = "warn"
-    cost: checks.RunCost | None = None
+    cost: run_cost.RunCost | None = None
 
 
 def parse_override(text: str) -> tuple[list, object]:
@@ -316,7 +316,7 @@ def load_scene_file(
     Parameters
     ----------
     overrides : ``KEY=VALUE`` texts (`parse_override`), applied before the file is checked.
-    yes : build a scene estimated to take longer than `dempoly.checks.REFUSE_SECONDS` (``--yes``).
+    yes : build a scene estimated to take longer than `dempoly.run_cost.REFUSE_SECONDS` (``--yes``).
     announce : called with the estimate of a large scene before it is built (default: say nothing).
 
     Raises
@@ -421,8 +421,8 @@ def _build(data: dict, file: str, stem: str, raw: dict, yes: bool = False, annou
 
     planned_bodies, planned_walls = _planned_size(data)
     try:
-        checks.check_run_cost(
-            checks.run_cost(planned_bodies, planned_walls), yes, announce=announce,
+        run_cost.check_run_cost(
+            run_cost.run_cost(planned_bodies, planned_walls), yes, announce=announce,
             change="fewer bodies (bodies[].count, rows × columns) or wall segments (walls[].segments)",
         )  # fmt: skip
     except InvalidParameterError as error:

@@ -98,9 +98,9 @@ def test_unknown_heap_kind_is_refused():
 
 def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
     # private (_check_cost): the cost notice of `dempoly heap`, tested without building the heaps it announces
-    from dempoly import checks, outdir
+    from dempoly import outdir
     from dempoly.cli.commands import _check_cost
-    from dempoly.heaps import HeapParams
+    from dempoly.heaps import HeapParams, cost
 
     h2, h3 = (HeapParams(kind=k, base=100, seed=0, stream=0) for k in ("h2", "h3"))
     finished = tmp_path / h2.label  # what run_jobs leaves for a finished heap
@@ -114,8 +114,8 @@ def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
         _check_cost([h2, h3], 1, str(tmp_path), resume)
         return capsys.readouterr().out.strip().removeprefix("dempoly: ")
 
-    both = checks.heap_cost(["h2", "h3"], 100, h2.time_step(), h2.relax_time_cap(), 1, h2.pour_interval())
-    only_h3 = checks.heap_cost(["h3"], 100, h3.time_step(), h3.relax_time_cap(), 1, h3.pour_interval())
+    both = cost.heap_cost(["h2", "h3"], 100, h2.time_step(), h2.relax_time_cap(), 1, h2.pour_interval())
+    only_h3 = cost.heap_cost(["h3"], 100, h3.time_step(), h3.relax_time_cap(), 1, h3.pour_interval())
     assert announced(resume=False) == both.describe()
     assert announced(resume=True) == only_h3.describe()
     # a heap of another parameter set in the folder is not this job's: it is counted (and refused by the
@@ -129,17 +129,17 @@ def test_a_resumed_run_estimates_only_the_heaps_it_will_build(tmp_path, capsys):
 
 
 def test_the_pour_estimate_counts_the_drops_of_the_pour_loop():
-    from dempoly import checks
     from dempoly.heaps import CIRCUMRADIUS, HeapParams
+    from dempoly.heaps.cost import POURED_PER_BASE2, heap_cost
 
     p = HeapParams(kind="h2", base=100, drop_speed=0.5)
     # a particle leaves the source once it is 1.05 circumscribed diameters clear (heaps.pouring)
     assert p.pour_interval() == pytest.approx(1.05 * 2 * CIRCUMRADIUS / 0.5, rel=1e-12)
     dt, relax = p.time_step(), p.relax_time_cap()
-    cost = checks.heap_cost(["h2"], 100, dt, relax, pour_interval=p.pour_interval())
-    drops = checks.POURED_PER_BASE2 * 100**2
+    cost = heap_cost(["h2"], 100, dt, relax, pour_interval=p.pour_interval())
+    drops = POURED_PER_BASE2 * 100**2
     assert cost.steps == pytest.approx(drops * p.pour_interval() / dt + relax / dt, abs=2)
-    slower = checks.heap_cost(["h2"], 100, dt, relax, pour_interval=2 * p.pour_interval())
+    slower = heap_cost(["h2"], 100, dt, relax, pour_interval=2 * p.pour_interval())
     assert slower.seconds > cost.seconds and slower.steps > cost.steps
 
 

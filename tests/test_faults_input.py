@@ -325,37 +325,37 @@ def test_heap_default_relaxer_is_fire_only_without_friction():
 
 
 def test_yes_confirms_a_long_run_but_not_one_that_cannot_fit_or_be_counted():
-    from dempoly import checks
+    from dempoly import run_cost
 
-    long = checks.run_cost(10, 1, steps=10**10)  # 1e10 steps of 1.2e-4 s: far above REFUSE_SECONDS
-    assert long.seconds > checks.REFUSE_SECONDS
+    long = run_cost.run_cost(10, 1, steps=10**10)  # 1e10 steps of 1.2e-4 s: far above REFUSE_SECONDS
+    assert long.seconds > run_cost.REFUSE_SECONDS
     with pytest.raises(InvalidParameterError, match="--yes"):
-        checks.check_run_cost(long, memory=1e12)
-    checks.check_run_cost(long, yes=True, memory=1e12)  # confirmed: no error
-    huge = checks.run_cost(10**9, 0)  # 1e9 bodies of BYTES_PER_BODY: 4 TB
+        run_cost.check_run_cost(long, memory=1e12)
+    run_cost.check_run_cost(long, yes=True, memory=1e12)  # confirmed: no error
+    huge = run_cost.run_cost(10**9, 0)  # 1e9 bodies of BYTES_PER_BODY: 4 TB
     with pytest.raises(InvalidParameterError, match="cannot fit in memory"):
-        checks.check_run_cost(huge, yes=True, memory=1e12)
-    endless = checks.run_cost(1, 0, steps=2 * checks.MAX_STEPS)
+        run_cost.check_run_cost(huge, yes=True, memory=1e12)
+    endless = run_cost.run_cost(1, 0, steps=2 * run_cost.MAX_STEPS)
     with pytest.raises(InvalidParameterError, match="cannot be run"):
-        checks.check_run_cost(endless, yes=True, memory=1e12)
+        run_cost.check_run_cost(endless, yes=True, memory=1e12)
 
 
 # -- the estimate of a run's time: measured here, not from an idle machine's constants ---------------
 def test_a_measured_step_calibrates_the_estimate_as_a_range():
-    """`checks.calibrated`: the steps × the measured step, from the bodies at the start to those at the
+    """`run_cost.calibrated`: the steps × the measured step, from the bodies at the start to those at the
     end (the model's ratio of a step at N_end to one at N_start, computed here from the constants)."""
-    from dempoly import checks
+    from dempoly import run_cost
 
-    still = checks.calibrated(checks.run_cost(10, 1, steps=1000), 2e-3, 10, "measured: a test")
+    still = run_cost.calibrated(run_cost.run_cost(10, 1, steps=1000), 2e-3, 10, "measured: a test")
     assert still.seconds_low == pytest.approx(still.build_seconds + 1000 * 2e-3, rel=1e-12)
     assert still.seconds == still.seconds_low == still.seconds_high  # no body poured: no spread
     assert "measured: a test" in still.describe() and "with those of the end" not in still.describe()
-    poured = checks.calibrated(checks.run_cost(100, 1, steps=1000), 2e-3, 10, "measured: a test")
+    poured = run_cost.calibrated(run_cost.run_cost(100, 1, steps=1000), 2e-3, 10, "measured: a test")
 
     def step(n):  # SECONDS_PER_STEP + N·seconds_per_body_step(N), N = bodies + walls
-        (n0, t0), (n1, t1) = checks.SECONDS_PER_BODY_STEP
+        (n0, t0), (n1, t1) = run_cost.SECONDS_PER_BODY_STEP
         x = min(max((math.log(n) - math.log(n0)) / (math.log(n1) - math.log(n0)), 0.0), 1.0)
-        return checks.SECONDS_PER_STEP + n * t0 * (t1 / t0) ** x
+        return run_cost.SECONDS_PER_STEP + n * t0 * (t1 / t0) ** x
 
     ratio = step(101) / step(11)
     assert ratio > 1
@@ -390,7 +390,7 @@ def test_the_probe_times_the_runs_own_steps(tmp_path):
 def test_a_run_measured_too_long_is_refused_unless_confirmed(tmp_path, capsys, monkeypatch):
     """A scene the idle machine's constants put at seconds, but whose steps are measured at 200 s each
     here (a stand-in clock), is refused as too long without --yes: the refusal uses the measurement."""
-    from dempoly import checks, preflight
+    from dempoly import preflight, run_cost
 
     path = _file(tmp_path, "lattice", BASE + LATTICE)
     monkeypatch.setattr(preflight, "_clock", _Clock(1000.0))  # 1000 s per reading: 200 s a step
@@ -399,5 +399,5 @@ def test_a_run_measured_too_long_is_refused_unless_confirmed(tmp_path, capsys, m
     assert "too long" in err and "measured: 2e+05 ms a step" in err and "--yes" in err, err
     assert main(["run", path, "--check", "--yes"]) == 0
     assert "measured" in capsys.readouterr().out
-    spec_cost = checks.run_cost(9, 1, steps=426)  # what the constants alone say: well below the limit
-    assert spec_cost.seconds < checks.REFUSE_SECONDS
+    spec_cost = run_cost.run_cost(9, 1, steps=426)  # what the constants alone say: well below the limit
+    assert spec_cost.seconds < run_cost.REFUSE_SECONDS

@@ -12,8 +12,9 @@ it); the commands call the library and print what it returns.
 - `dempoly.cli.converters` — the ``argparse`` ``type=`` converters (``--seed``, ``--dt``, ``--scheduler``)
   built on `dempoly.checks`, and `in_cli_words`, the Python API's advice in a command user's words.
 
-The cost model the commands consult before a run (`dempoly.checks`) stays in the library: code that builds
-heaps asks it too. The old path `dempoly.cli_scenes` re-exports `dempoly.cli.scenes`.
+The cost models the commands consult before a run stay in the library, beside what they estimate:
+`dempoly.heaps.cost` (code that builds heaps asks it too) and `dempoly.run_cost` (the pre-flight's).
+The old path `dempoly.cli_scenes` re-exports `dempoly.cli.scenes`.
 """
 
 from dempoly.cli.commands import (

@@ -33,7 +33,7 @@ import time
 import warnings
 from pathlib import Path
 
-from dempoly import checks, outdir
+from dempoly import outdir
 from dempoly._version import __version__
 from dempoly.cli import converters
 from dempoly.engines import ENGINE_NAMES
@@ -236,11 +236,13 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
 
 
 def _check_cost(jobs: list, workers: int | None, out: str | None = None, resume: bool = False) -> None:
-    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.checks`).
+    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.heaps.cost`).
 
     With ``resume``, heaps already finished in ``out`` are not counted (they are not built again).
     """
     import os
+
+    from dempoly.heaps import cost
 
     if resume and out is not None:
         from dempoly.heaps.ensemble import found_outcomes
@@ -249,12 +251,12 @@ def _check_cost(jobs: list, workers: int | None, out: str | None = None, resume:
         if not jobs:
             return
     at_once = workers or os.cpu_count() or 1
-    total = checks.heap_cost(
+    total = cost.heap_cost(
         [p.kind for p in jobs], max(p.base for p in jobs), min(p.time_step() for p in jobs),
         max(p.relax_time_cap() for p in jobs), workers=at_once,
         pour_interval=min((p.pour_interval() for p in jobs if p.kind != "h1"), default=None),
     )  # fmt: skip
-    checks.check_heap_cost(total, announce=lambda line: print(line, flush=True))
+    cost.check_heap_cost(total, announce=lambda line: print(line, flush=True))
 
 
 def _relaxed_status(args: argparse.Namespace, summaries: list[dict]) -> int:

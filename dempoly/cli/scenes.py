@@ -5,7 +5,7 @@
   (`dempoly.preflight`: initial overlaps, the time step, the estimated cost), run it, and write
   ``summary.json``, ``state.npz``, ``frames.npz``, ``final.png``, ``measures.png``, the film and the
   VTK series (``vtk/particles.pvd``, ``contacts.pvd``, ``walls.pvd``). ``--check`` only checks; a
-  run estimated above a few hours (`dempoly.checks.REFUSE_SECONDS`) starts only with ``--yes``.
+  run estimated above a few hours (`dempoly.run_cost.REFUSE_SECONDS`) starts only with ``--yes``.
 - ``dempoly animate FRAMES.npz|RUN_DIR [-o FILM.mp4|.gif] [--field speed|pressure|omega|none]``: render
   recorded frames (`dempoly.figures.film`).
 - ``dempoly vtk STATE.npz [-o DIR]``: one VTK frame (and its ``.pvd``) of a saved simulation — the

@@ -24,7 +24,11 @@ returns a `Heap` (the final `Simulation` with what is needed to analyse it) and 
 - `grains`: the grain sets (12-gons, size-disperse 12-gons, irregular polygons) and Luding's disorder;
 - `sources`: where the pour drops its next grain (a point source, or rain over the base);
 - `measures`: the dip, bond-orientational order, contact anisotropy, packing fraction, seed statistics;
+- `cost`: the bodies, memory and time of building heaps, estimated before they start;
 - `studies`: ensembles that ask what builds a dip, each with its criterion and page.
+
+The heaps are data: they never draw (docs/design.md §8). `save`, `run_jobs`, `paper.write` and the
+studies' pages take the drawing as a callable from the caller (`dempoly.figures`).
 
 The heap is the largest group of movable particles held together by their contacts (`heap_members`):
 a 12-gon rolls far on a smooth floor, and particles that rolled away or fell off the floor's edge are
