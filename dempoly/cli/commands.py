@@ -33,7 +33,7 @@ import time
 import warnings
 from pathlib import Path
 
-from dempoly import checks, outdir
+from dempoly import outdir
 from dempoly._version import __version__
 from dempoly.cli import converters
 from dempoly.engines import ENGINE_NAMES
@@ -71,10 +71,19 @@ def _write_json(path: Path, data) -> Path:
 
 
 def write_heap(heap, out: str | Path, figures: bool = True) -> dict[str, Path]:
-    """Write a heap's folder: `dempoly.heaps.save` (staged, moved into place file by file)."""
+    """Write a heap's folder: `dempoly.heaps.save` (staged, moved into place file by file), with its
+    figures ``heap.png`` and ``stress.png`` unless ``figures`` is False."""
     from dempoly.heaps import save
 
-    return save(heap, out, figures=figures)
+    return save(heap, out, draw=_heap_drawer() if figures else None)
+
+
+def _heap_drawer():
+    """The drawer of a heap folder's figures (`dempoly.figures.heap_plots.draw_heap_figures`), imported
+    when a heap is written: matplotlib loads only then, not for ``--help``."""
+    from dempoly.figures.heap_plots import draw_heap_figures
+
+    return draw_heap_figures
 
 
 def load_heap(out: str | Path, engine: str | None = None):
@@ -218,7 +227,7 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
         )
         print(f"dempoly heap: interrupted: {kept}", file=sys.stderr, flush=True)
         raise SystemExit(130) from None
-    paths = heaps.save(heap, out)
+    paths = heaps.save(heap, out, draw=_heap_drawer())
     checkpoint.remove()
     print(_describe(heap))
     for name, path in paths.items():
@@ -227,11 +236,13 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
 
 
 def _check_cost(jobs: list, workers: int | None, out: str | None = None, resume: bool = False) -> None:
-    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.checks`).
+    """Print a large run's estimated memory and time; refuse one that cannot fit (`dempoly.heaps.cost`).
 
     With ``resume``, heaps already finished in ``out`` are not counted (they are not built again).
     """
     import os
+
+    from dempoly.heaps import cost
 
     if resume and out is not None:
         from dempoly.heaps.ensemble import found_outcomes
@@ -240,12 +251,12 @@ def _check_cost(jobs: list, workers: int | None, out: str | None = None, resume:
         if not jobs:
             return
     at_once = workers or os.cpu_count() or 1
-    total = checks.heap_cost(
+    total = cost.heap_cost(
         [p.kind for p in jobs], max(p.base for p in jobs), min(p.time_step() for p in jobs),
         max(p.relax_time_cap() for p in jobs), workers=at_once,
         pour_interval=min((p.pour_interval() for p in jobs if p.kind != "h1"), default=None),
     )  # fmt: skip
-    checks.check_heap_cost(total, announce=lambda line: print(line, flush=True))
+    cost.check_heap_cost(total, announce=lambda line: print(line, flush=True))
 
 
 def _relaxed_status(args: argparse.Namespace, summaries: list[dict]) -> int:
@@ -284,7 +295,7 @@ def _run_ensemble(args: argparse.Namespace, jobs: list, out: Path) -> list:
     try:
         outcomes = heaps.run_jobs(
             jobs, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-            checkpoint_every=args.checkpoint_every,
+            checkpoint_every=args.checkpoint_every, draw=_heap_drawer(),
         )  # fmt: skip
     except KeyboardInterrupt:
         print(f"dempoly: interrupted: the finished heaps are in {out.resolve()}; --resume continues the "
@@ -404,6 +415,7 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _paper_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
+    from dempoly.figures.heap_plots import draw_paper_figures
     from dempoly.heaps import paper
 
     start = time.perf_counter()
@@ -415,7 +427,7 @@ def _paper_locked(args: argparse.Namespace, jobs: list, out: Path) -> int:
     else:
         outcomes = _run_ensemble(args, jobs, out)
     (out / outdir.MANIFEST_NAME).unlink(missing_ok=True)  # a folder stopped while writing has none
-    written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start)
+    written = paper.write(out, outcomes, wall_time_s=time.perf_counter() - start, draw=draw_paper_figures)
     _record_top(out, "paper", identity, [p for p in written.values() if p.is_file()])
     for name, path in written.items():
         print(f"{name}: {path.resolve()}")
