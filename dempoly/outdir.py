@@ -265,7 +265,7 @@ def write_manifest(
     command : what wrote them (``"heap"``, ``"run"``, ``"vtk"``, …).
     identity : JSON value of what the result is of (its parameters), compared by `verify`.
     """
-    from dempoly.io import write_json
+    from dempoly.formats.io import write_json
 
     out = Path(out)
     listed = {}
@@ -301,7 +301,7 @@ class Verdict:
 
 def read_manifest(out: str | Path) -> dict:
     """The manifest of ``out`` (StateFileError if it is missing or unreadable)."""
-    from dempoly.io import read_json
+    from dempoly.formats.io import read_json
 
     m = read_json(Path(out) / MANIFEST_NAME, required=("command", "identity", "files"), kind=MANIFEST_FORMAT)
     if not isinstance(m["files"], dict) or not all(

@@ -23,7 +23,7 @@ the file's key to change, rather than after the compile, the allocation or hours
   not compiled yet, keep the constants' estimate, and the line says so.
 
 "Nothing moves" and the size of the scene before it is built are checked by
-`dempoly.scenefile.load_scene_file` itself.
+`dempoly.formats.scenefile.load_scene_file` itself.
 """
 
 from __future__ import annotations
@@ -144,7 +144,7 @@ def check(spec, yes: bool = False, announce=None, compile: bool = True) -> run_c
     Parameters
     ----------
     spec : SceneSpec
-        From `dempoly.scenefile.load_scene_file`.
+        From `dempoly.formats.scenefile.load_scene_file`.
     yes : run a scene estimated above `dempoly.run_cost.REFUSE_SECONDS` (``--yes``).
     announce : called with the estimate of a long run (default: nothing).
     compile : whether the time probe may compile the compiled engine (`probe`; False for ``--check``).
@@ -161,7 +161,7 @@ def check(spec, yes: bool = False, announce=None, compile: bool = True) -> run_c
         wall, a time step above the stability limit, a run that cannot fit in memory, or one too long
         without ``yes``.
     """
-    from dempoly.scenefile import SceneFileError, timing_scene
+    from dempoly.formats.scenefile import SceneFileError, timing_scene
 
     def fail(key: str, what: str):
         raise SceneFileError(f"{spec.source}: {key}: {what}")

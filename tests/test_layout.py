@@ -4,17 +4,21 @@ sources with `ast` (module-level imports and the imports inside functions, relat
 The *core* is layers 1–4 of docs/design.md §8 and the plumbing they stand on: the leaves (`geometry`,
 `pair_overlap`, `overlap`, `contact`, `integrators`, `stress`, `walls`, `tether`, `guards`), the state
 (`state`), the engines (`engines/*`), the simulation (`scene`, `neighbors`, `simulation/*`) and the files and
-errors they use (`io`, `outdir`, `progress`, `errors`, `_version`). The *drawing wing* is every module that
-draws a figure or a film (`figures/*` and the old paths `plot`, `heap_plots`, `film`); the *command-line
-wing* is `cli/*` (and the old path `cli_scenes`). The *data layers* are the heaps (`heaps/*`): they
-compute and write data, and take the drawing as a callable from the caller.
+errors they use (`formats/io`, `formats/statefile`, `outdir`, `progress`, `errors`, `_version`). The *drawing
+wing* is every module that draws a figure or a film (`figures/*` and the old paths `plot`, `heap_plots`,
+`film`); the *command-line wing* is `cli/*` (and the old path `cli_scenes`). The *data layers* are the heaps
+(`heaps/*`), the file formats (`formats/*`: io, statefile, vtk, scene-file parsing) and the cost models
+and checks (`run_cost`, `preflight`, `checks`): they compute, read and write data, and take any drawing as a
+callable from the caller. The *jobs* (`jobs/*`, running a scene file, its checkpoints) draw through the
+drawing wing and never import the command line, which calls them.
 
 Checked: no circle among dempoly's modules through module-level imports (a circle there is an import that
 fails or depends on the order of imports); the core imports neither wing, at any level (a function-level
-import is still a dependency: the core must run without matplotlib and without argparse's converters);
-the data layers import neither wing either, at any level. A module's ``if __name__ == "__main__":``
-block runs only when the module is run as a script (``python -m dempoly.heaps.studies``): it is not an
-import of the module, and it may only hand over to the command-line wing.
+import is still a dependency: the core must run without matplotlib and without argparse's converters); the
+data layers import neither wing either, at any level; the jobs import no command line. A module's ``if
+__name__ == "__main__":`` block runs only when the module is run as a script (``python -m
+dempoly.heaps.studies``): it is not an import of the module, and it may only hand over to the command-line
+wing.
 """
 
 from __future__ import annotations
@@ -37,7 +41,8 @@ CORE_MODULES = {
     "dempoly.state",
     "dempoly.scene",
     "dempoly.neighbors",
-    "dempoly.io",
+    "dempoly.formats.io",
+    "dempoly.formats.statefile",
     "dempoly.outdir",
     "dempoly.progress",
     "dempoly.errors",
@@ -46,7 +51,8 @@ CORE_MODULES = {
 CORE_PACKAGES = ("dempoly.engines", "dempoly.simulation")
 DRAWING = ("dempoly.figures", "dempoly.plot", "dempoly.heap_plots", "dempoly.film")
 COMMAND_LINE = ("dempoly.cli", "dempoly.cli_scenes")
-DATA = ("dempoly.heaps",)
+DATA = ("dempoly.heaps", "dempoly.formats", "dempoly.run_cost", "dempoly.preflight", "dempoly.checks")
+JOBS = ("dempoly.jobs",)
 
 
 def module_name(path: Path) -> str:
@@ -187,7 +193,7 @@ def test_the_walker_resolves_relative_and_function_level_imports(tmp_path):
 def test_the_layer_sets_name_existing_modules():
     names = set(modules())
     assert CORE_MODULES <= names, CORE_MODULES - names
-    for group in CORE_PACKAGES + DRAWING + COMMAND_LINE + DATA:
+    for group in CORE_PACKAGES + DRAWING + COMMAND_LINE + DATA + JOBS:
         assert any(in_group(n, (group,)) for n in names), group
 
 
@@ -271,3 +277,47 @@ def test_the_walker_skips_a_script_block(tmp_path):
     known = {"dempoly", "dempoly.a", "dempoly.b"}
     assert imports("dempoly.m", path, known) == [("dempoly.a", 1, True)]
     assert imports("dempoly.m", path, known, main_block=True) == [("dempoly.b", 3, True)]
+
+
+def test_the_jobs_import_no_command_line():
+    known = set(modules())
+    hits = [
+        f"{name} line {line} imports {target}"
+        for name, path in modules().items()
+        if in_group(name, JOBS)
+        for target, line, _ in imports(name, path, known)
+        if in_group(target, COMMAND_LINE)
+    ]
+    assert not hits, "a job (docs/design.md §8) reaches into the command line:\n" + "\n".join(hits)
+
+
+def test_the_old_paths_are_the_new_homes():
+    """The modules moved into `dempoly.formats` and `dempoly.jobs` keep their old import paths as thin
+    re-exports: every name, also those outside ``__all__``, is the very object of the new home."""
+    import importlib
+
+    moved = {
+        "dempoly.io": ["dempoly.formats.io"],
+        "dempoly.vtk": ["dempoly.formats.vtk"],
+        "dempoly.run_checkpoint": ["dempoly.jobs.run_checkpoint"],
+        "dempoly.simulation.statefile": ["dempoly.formats.statefile"],
+        "dempoly.scenefile": ["dempoly.formats.scenefile", "dempoly.jobs.scene_run"],
+    }
+    for old, homes in moved.items():
+        shim = importlib.import_module(old)
+        for home in map(importlib.import_module, homes):
+            names = [
+                n
+                for n in vars(home)
+                if not n.startswith("__")
+                and getattr(home, n).__class__.__name__ != "module"
+                and getattr(getattr(home, n), "__module__", home.__name__) == home.__name__
+            ]
+            assert names, home
+            for name in names:
+                assert getattr(shim, name) is getattr(home, name), (old, name)
+    # the old checks path of the cost models
+    from dempoly import checks, run_cost
+    from dempoly.heaps import cost
+
+    assert checks.heap_cost is cost.heap_cost and checks.run_cost is run_cost.run_cost

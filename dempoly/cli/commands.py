@@ -204,7 +204,7 @@ def _heap_one(args: argparse.Namespace, params, out: Path) -> int:
     observers = []
     if args.vtk:
         from dempoly.errors import StateFileError
-        from dempoly.vtk import VTKWriter
+        from dempoly.formats.vtk import VTKWriter
 
         try:  # resumed: the series goes on from the checkpoint's time (its numbering continues)
             writer = VTKWriter(out / "vtk", resume=bool(continued))

@@ -1,7 +1,7 @@
 """The ``dempoly`` subcommands for one's own scenes and for other codes: ``run``, ``animate``, ``reference``.
 
 - ``dempoly run SCENE.toml [--set KEY=VALUE ...] [--out DIR] [--vtk | --no-vtk] [--film NAME | --no-film]
-  [--no-figures] [--check] [--yes]``: check the scene file (`dempoly.scenefile`) and its pre-flight
+  [--no-figures] [--check] [--yes]``: check the scene file (`dempoly.formats.scenefile`) and its pre-flight
   (`dempoly.preflight`: initial overlaps, the time step, the estimated cost), run it, and write
   ``summary.json``, ``state.npz``, ``frames.npz``, ``final.png``, ``measures.png``, the film and the
   VTK series (``vtk/particles.pvd``, ``contacts.pvd``, ``walls.pvd``). ``--check`` only checks; a
@@ -51,8 +51,9 @@ def _say(line: str) -> None:
 @_named_errors
 def _run(args: argparse.Namespace) -> int:
     from dempoly.errors import SimulationBlowUp
+    from dempoly.formats.scenefile import load_scene_file, run_steps
+    from dempoly.jobs.scene_run import run_scene
     from dempoly.preflight import check
-    from dempoly.scenefile import load_scene_file, run_scene, run_steps
 
     spec = load_scene_file(args.scene, args.set, yes=args.yes, announce=_say)
     moving = sorted(spec.scene.wall_motion)
@@ -93,7 +94,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _interrupted_run(out: Path) -> int:
     """Say in one line what an interrupted ``dempoly run`` kept; the exit status of a Ctrl-C, 130."""
-    from dempoly.io import read_json
+    from dempoly.formats.io import read_json
 
     index = out / ".checkpoint" / "checkpoint.json"
     try:
@@ -129,8 +130,8 @@ def _animate(args: argparse.Namespace) -> int:
 @_named_errors
 def _vtk(args: argparse.Namespace) -> int:
     from dempoly import outdir
+    from dempoly.formats.vtk import VTKWriter
     from dempoly.simulation import Simulation
-    from dempoly.vtk import VTKWriter
 
     state = Path(args.state)
     if not state.is_file():

@@ -10,6 +10,8 @@ import pymunk and never the reverse (`tests/test_layout.py` checks it). Every mo
   the base) and the time-step study's error against cost. The computations they draw live in the library
   (`dempoly.stress.average_profiles`, `dempoly.heaps`). The heaps never draw: the command line hands
   `draw_heap_figures` to `dempoly.heaps.save` and `draw_paper_figures` to `dempoly.heaps.paper.write`.
+- `dempoly.figures.runs` — the figures of a scene-file run (`draw_run_figures`: ``final.png``,
+  ``measures.png``).
 - `dempoly.figures.studies` — the figures of the studies of what builds a dip (`dempoly.heaps.studies`).
 - `dempoly.figures.film` — films of a run: `FrameRecorder` (an observer), `load_frames`, `render_film`
   (mp4, GIF).

@@ -5,7 +5,7 @@ Two steps, so that a long run is recorded cheaply and rendered once, or again wi
 1. `FrameRecorder` is an observer (``sim.add_observer(FrameRecorder(), every=200)``) that keeps, per
    frame, the time, the bodies' coordinates and speeds, their pressure, the contacts (centres, force
    points, F_n) and the walls where they are. `FrameRecorder.save` writes them to one versioned
-   ``.npz`` (`dempoly.io`: plain arrays, no pickle, a JSON header); `load_frames` reads it back and
+   ``.npz`` (`dempoly.formats.io`: plain arrays, no pickle, a JSON header); `load_frames` reads it back and
    raises `StateFileError` for any file it cannot read as written.
 2. `render_film` draws each frame with matplotlib — bodies coloured by a field (``speed`` m/s,
    ``pressure`` Pa compression positive, ``omega`` rad/s, or ``none``) on a colour scale fixed for the
@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dempoly.errors import InvalidParameterError, MissingDependencyError, StateFileError
-from dempoly.io import ArraySpec, atomic_save_npz, check_members, read_npz
+from dempoly.formats.io import ArraySpec, atomic_save_npz, check_members, read_npz
 from dempoly.outdir import file_mode
 from dempoly.stress import particle_stress
 
@@ -112,7 +112,7 @@ class FrameRecorder:
         f.walls.append(padded)
 
     def save(self, path: str | Path) -> Path:
-        """Write the frames to ``path``: a versioned, compressed ``.npz`` (`dempoly.io`, format
+        """Write the frames to ``path``: a versioned, compressed ``.npz`` (`dempoly.formats.io`, format
         ``"dempoly-frames"``), atomically."""
         f = self.frames
         if f is None or not len(f):
@@ -125,7 +125,7 @@ class FrameRecorder:
         return atomic_save_npz(path, arrays, {"frames": len(f)}, kind=FRAMES_FORMAT, compress=True)
 
 
-# What each member of a frames file must be (`dempoly.io.ArraySpec`); per frame k, members name_kkkkk.
+# What each member of a frames file must be (`dempoly.formats.io.ArraySpec`); per frame k, members name_kkkkk.
 _CONSTANTS = {
     "vertices": ArraySpec("f", ("N", None, 2), finite=True),
     "counts": ArraySpec("i", ("N",)),

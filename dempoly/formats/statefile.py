@@ -1,8 +1,8 @@
 """The state file: a simulation written to one versioned .npz and read back bit-identically.
 
 `save` writes exactly what the run uses (the simulation's own scene, the state, the integrator history,
-the tangential springs, the settings) as a `dempoly.io` file of format ``"dempoly-state"``: plain arrays
-and a JSON header, no pickle, written atomically. `load` checks everything before it makes the
+the tangential springs, the settings) as a `dempoly.formats.io` file of format ``"dempoly-state"``:
+plain arrays and a JSON header, no pickle, written atomically. `load` checks everything before it makes the
 simulation, and refuses a file that cannot be read back as it was written with one error,
 `StateFileError`, naming the file and the problem.
 """
@@ -16,8 +16,8 @@ import numpy as np
 
 from dempoly.contact import ContactParams
 from dempoly.errors import DempolyError, InvalidPolygonError, StateFileError
+from dempoly.formats.io import STATE_FORMAT, ArraySpec, atomic_save_npz, finite_number, read_npz
 from dempoly.geometry import bounding_radius, polygon_area, polygon_centroid, validate_polygon
-from dempoly.io import STATE_FORMAT, ArraySpec, atomic_save_npz, finite_number, read_npz
 from dempoly.scene import BodyRecord, Scene, is_number
 from dempoly.state import ContactHistory, State, contact_keys
 from dempoly.walls import WallMotion

@@ -24,7 +24,7 @@ resumed build): its numbering goes on from the frames written before the simulat
 those written after it (by the run that was stopped) are replaced.
 
 Each ``.pvd`` is rewritten after every frame (write to a temporary file, then rename,
-`dempoly.io.atomic_write_text`), so a run that stops early leaves a series that opens. A write that
+`dempoly.formats.io.atomic_write_text`), so a run that stops early leaves a series that opens. A write that
 fails (a full disk) raises `StateFileError` naming the file. The files are written by meshio, a
 maintained pure-Python writer (a few hundred kB with its dependencies; VTK's own Python package is
 over 500 MB, too heavy for an optional output). Polygons of different vertex counts go into separate
@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dempoly.errors import MissingDependencyError, StateFileError
-from dempoly.io import atomic_write_text, check_text_version
+from dempoly.formats.io import atomic_write_text, check_text_version
 from dempoly.outdir import file_mode
 from dempoly.stress import particle_stress
 

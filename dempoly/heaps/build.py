@@ -44,7 +44,7 @@ class Build:
         observers: list | None = None,
     ) -> None:
         self.params = params
-        self.observers = list(observers or [])  # (callable, every): e.g. a dempoly.vtk.VTKWriter
+        self.observers = list(observers or [])  # (callable, every): e.g. a dempoly.formats.vtk.VTKWriter
         self.show_progress = progress
         self.threads = threads
         self.checkpoint = checkpoint

@@ -17,9 +17,9 @@ import time
 from pathlib import Path
 
 from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
+from dempoly.formats.io import content_digest, read_json
 from dempoly.heaps.output import jsonable, write_json
 from dempoly.heaps.params import HeapParams
-from dempoly.io import content_digest, read_json
 from dempoly.outdir import sha256
 from dempoly.simulation import Simulation
 
@@ -66,7 +66,7 @@ class Checkpoint:
     def save(self, sim: Simulation, phase: str, progress: dict) -> Path:
         """Write the simulation and the build's ``progress`` in ``phase``; returns the index file."""
         self.folder.mkdir(parents=True, exist_ok=True)
-        state = sim.save(self.folder / f"state-{sim.state.step:012d}.npz")  # atomic (dempoly.io)
+        state = sim.save(self.folder / f"state-{sim.state.step:012d}.npz")  # atomic (dempoly.formats.io)
         old = self._state_file()
         body = {"params": self.params.to_dict(), "phase": phase, "state": state.name, "step": sim.state.step,
                 "progress": jsonable(progress), "state_sha256": sha256(state)}  # fmt: skip
@@ -159,7 +159,7 @@ class Checkpoint:
         if state is not None:
             state.unlink(missing_ok=True)
         self.index.unlink(missing_ok=True)
-        for tmp in self.folder.glob(".state-*.tmp"):  # of a save killed half-way (dempoly.io)
+        for tmp in self.folder.glob(".state-*.tmp"):  # of a save killed half-way (dempoly.formats.io)
             tmp.unlink(missing_ok=True)
         try:
             self.folder.rmdir()

@@ -25,12 +25,12 @@ from pathlib import Path
 
 from dempoly import outdir
 from dempoly.errors import DempolyError, InvalidParameterError, OutputFolderError, ProtocolMismatchError
+from dempoly.formats.io import SCHEMA_VERSION, read_json
 from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
 from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.pouring import h2, h3
 from dempoly.heaps.result import Heap, HeapDrawer, save
-from dempoly.io import SCHEMA_VERSION, read_json
 
 __all__ = [
     "BUILDERS",

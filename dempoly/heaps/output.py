@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dempoly import io, outdir
+from dempoly import outdir
 from dempoly._version import __version__
 from dempoly.errors import InvalidParameterError, StateFileError
+from dempoly.formats import io
 
 __all__ = ["check_output_dir", "staged", "write_json", "jsonable"]
 
@@ -93,8 +94,8 @@ def jsonable(value):
 
 def write_json(path: str | Path, data) -> Path:
     """Write ``data`` as indented JSON, numpy values made plain and NaN as null (`jsonable`), atomically
-    (`dempoly.io.write_json`), with the ``schema_version`` of this dempoly's files (`dempoly.io`) and
-    the ``dempoly_version`` that wrote it."""
+    (`dempoly.formats.io.write_json`), with the ``schema_version`` of this dempoly's files
+    (`dempoly.formats.io`) and the ``dempoly_version`` that wrote it."""
     plain = jsonable(data)
     if isinstance(plain, dict):
         plain = {**plain, "schema_version": io.SCHEMA_VERSION}

@@ -19,12 +19,12 @@ import numpy as np
 
 from dempoly._version import __version__
 from dempoly.errors import DempolyError, InvalidParameterError
+from dempoly.formats.io import atomic_write_text
 from dempoly.heaps.ensemble import JobOutcome, ensemble_params
 from dempoly.heaps.measures import dip
 from dempoly.heaps.output import write_json
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import Heap, HeapRecord, load, load_record
-from dempoly.io import atomic_write_text
 from dempoly.stress import BaseProfile, axis_difference
 
 __all__ = ["jobs", "statements", "write", "recorded_outcomes", "PaperDrawer", "H1_FRICTION", "CRITERIA"]

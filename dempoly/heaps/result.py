@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from dempoly._version import __version__
 from dempoly.errors import DempolyError, StateFileError
+from dempoly.formats.io import check_schema_version, check_text_version, read_json
 from dempoly.heaps import measures as heap_measures
 from dempoly.heaps.output import staged, write_json
 from dempoly.heaps.params import SPACING, HeapParams
@@ -35,7 +36,6 @@ from dempoly.heaps.shape import (
     surface_profile,
     triangle_misfit,
 )
-from dempoly.io import check_schema_version, check_text_version, read_json
 from dempoly.simulation import Simulation
 from dempoly.stress import BaseProfile, base_profile, floor_forces
 
@@ -340,7 +340,7 @@ def read_profiles_csv(path: str | Path) -> dict[str, NDArray]:
     return {name: values[:, k].copy() for k, name in enumerate(columns)}
 
 
-# What `load` needs from summary.json. Its ``schema_version`` must be `dempoly.io.SCHEMA_VERSION`; a
+# What `load` needs from summary.json. Its ``schema_version`` must be `dempoly.formats.io.SCHEMA_VERSION`; a
 # summary without one was written before heap results were versioned, in the layout of version 1.
 SUMMARY_KEYS = ("kind", "parameters", "floor_level_m", "relaxation", "construction", "wall_time_s")
 
@@ -351,7 +351,7 @@ def load(out: str | Path, engine: str | None = None) -> Heap:
     Raises
     ------
     StateFileError
-        The folder is missing, a file in it cannot be read back (`dempoly.io`; the message names it),
+        The folder is missing, a file in it cannot be read back (`dempoly.formats.io`; the message names it),
         or its ``summary.json`` has another ``schema_version`` than this dempoly reads (the message
         says which dempoly wrote it and what to do).
     """

@@ -30,13 +30,13 @@ import numpy as np
 
 from dempoly._version import __version__
 from dempoly.errors import InvalidParameterError
+from dempoly.formats.io import atomic_write_text
 from dempoly.heaps.ensemble import JobOutcome
 from dempoly.heaps.measures import dip, seed_statistics
 from dempoly.heaps.output import write_json
 from dempoly.heaps.paper import H1_FRICTION, statements
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load_record
-from dempoly.io import atomic_write_text
 
 __all__ = [
     "DISORDER", "IMPACT", "HISTORY", "COMPLIANCE", "CRITERIA", "disorder_jobs", "disorder_page",

@@ -48,9 +48,9 @@ import numpy as np
 
 from dempoly.contact import ContactParams
 from dempoly.errors import SimulationBlowUp
+from dempoly.formats.io import atomic_write_text
 from dempoly.heaps.ensemble import build, process_pool
 from dempoly.heaps.params import SPACING, HeapParams, heap_dt, particle
-from dempoly.io import atomic_write_text
 from dempoly.scene import Scene
 from dempoly.scene import collision_time as scene_collision_time
 

@@ -1,6 +1,6 @@
 """Checkpoints of ``dempoly run``: a run of a scene file that is interrupted continues bit-identically.
 
-A checkpoint lives in ``OUT/.checkpoint`` and is three files, each written atomically (`dempoly.io`):
+A checkpoint lives in ``OUT/.checkpoint`` and is three files, each written atomically (`dempoly.formats.io`):
 ``state-<step>.npz`` (the `Simulation`, `Simulation.save`), ``frames-<step>.npz`` (the film's frames
 recorded so far, `dempoly.figures.film.FrameRecorder.save`) and ``checkpoint.json``, written last: the scene's
 identity (a SHA-256 of the scene file after ``--set``), the measure series so far, the pours' counts and
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from dempoly.errors import InvalidParameterError, StateFileError
-from dempoly.io import content_digest, read_json, write_json
+from dempoly.formats.io import content_digest, read_json, write_json
 from dempoly.outdir import sha256
 
 __all__ = ["RunCheckpoint", "scene_identity", "CHECKPOINT_EVERY_S"]

@@ -6,7 +6,7 @@
   and the stages of one force evaluation (broad phase, narrow phase, checks, contact law, accelerations);
 - `dempoly.simulation.guards`: the blow-up checks of the contacts and of the state, and the dt advice;
 - `dempoly.simulation.observers`: observers and the progress bar of a run;
-- `dempoly.simulation.statefile`: `save` and `load` of the versioned state file;
+- `dempoly.formats.statefile`: `save` and `load` of the versioned state file;
 - `dempoly.engines.compiled_path`: the marshalling in and out of the compiled engine's run of steps.
 
 A step of the Gear integrator is *predict → broad phase → narrow phase → contact law → correct*; the
@@ -14,9 +14,9 @@ integrator owns predict and correct and calls the force function of `Dynamics.fo
 After the step: non-finite values, speeds and energy growth are checked, observers are called.
 """
 
+from dempoly.formats.statefile import SAVED
 from dempoly.simulation.facade import Simulation
 from dempoly.simulation.guards import INITIAL_OVERLAP_WARNING
 from dempoly.simulation.observers import Observer
-from dempoly.simulation.statefile import SAVED
 
 __all__ = ["INITIAL_OVERLAP_WARNING", "SAVED", "Observer", "Simulation"]

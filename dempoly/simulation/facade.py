@@ -26,9 +26,10 @@ from numpy.typing import ArrayLike, NDArray
 from dempoly.engines import compiled_path, get_engine
 from dempoly.engines.base import Contacts
 from dempoly.errors import InvalidParameterError, SceneChangedError, SceneChangedWarning
+from dempoly.formats import statefile
 from dempoly.integrators import get_integrator
 from dempoly.scene import BodyRecord, Scene, _scalar, _stiffest_contact, _vector, is_number
-from dempoly.simulation import guards, statefile
+from dempoly.simulation import guards
 from dempoly.simulation.dynamics import Dynamics
 from dempoly.simulation.observers import Observer, Watch, checked_observers
 from dempoly.simulation.settings import Settings
@@ -512,7 +513,7 @@ class Simulation:
     def save(self, path: str | Path) -> Path:
         """Write the scene, the state, the tangential springs and the settings to ``path`` (.npz).
 
-        A versioned `dempoly.io` file (format ``"dempoly-state"``; `dempoly.simulation.statefile`): plain
+        A versioned `dempoly.formats.io` file (format ``"dempoly-state"``; `dempoly.formats.statefile`): plain
         arrays and a JSON header, no pickle, written atomically. It holds exactly what the run uses (the
         simulation's own scene; see the class), and `Simulation.load` continues the run bit-identically.
 

@@ -2,7 +2,7 @@
 
 `Settings.checked` refuses a wrong value with an InvalidParameterError that names it (as HOOMD-blue
 validates its parameters when they are set); the facade (`dempoly.simulation.Simulation`) keeps the
-frozen result and reads it, and the state file (`dempoly.simulation.statefile`) writes and reads it back.
+frozen result and reads it, and the state file (`dempoly.formats.statefile`) writes and reads it back.
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ imports only what it needs (hypothesis only in `strategies`, which the ``test`` 
 - `strategies`: hypothesis strategies for convex polygons and pairs, near-degenerate ones included;
 - `exact`: the exact overlap (rational arithmetic, nothing rounded) and the rounding bounds of a clipper;
 - `report`: the validation report, each case with setup, theory, measurement, tolerance and verdict;
-- `vtu`: a reader of the VTK XML files `dempoly.vtk` writes, from the format's specification (not meshio).
+- `vtu`: a reader of the VTK XML files `dempoly.formats.vtk` writes, from the format's specification
+  (not meshio).
 
 Import the module you need (``from dempoly.testing.scenes import agitated_scene``): this package's own
 import loads none of them.

@@ -1,6 +1,6 @@
-"""A reader of the VTK XML files that `dempoly.vtk` writes, from the file-format specification alone.
+"""A reader of the VTK XML files that `dempoly.formats.vtk` writes, from the file-format specification alone.
 
-`dempoly.vtk` writes with meshio; the tests read back with this, which shares no code with meshio (and
+`dempoly.formats.vtk` writes with meshio; the tests read back with this, which shares no code with meshio (and
 needs neither it nor VTK's own 500 MB package): xml.etree, base64, zlib and numpy, following the VTK
 XML formats as VTK documents them ("VTK File Formats", the XML section: ``DataArray`` in ``format``
 ascii or binary, base64, a binary array's header of block sizes as ``header_type``, zlib blocks).
@@ -95,7 +95,7 @@ def _data_array(element: ET.Element, root: ET.Element) -> NDArray:
 
 
 def read_vtu(path: str | Path) -> VTUFile:
-    """An UnstructuredGrid file written by `dempoly.vtk` (one piece), read from the specification.
+    """An UnstructuredGrid file written by `dempoly.formats.vtk` (one piece), read from the specification.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """The scene-file reference, generated from the parser: every key of every table, its type, its default
-and its allowed values, as ``dempoly.scenefile`` reads them.
+and its allowed values, as ``dempoly.formats.scenefile`` reads them.
 
-The parser has no table of keys: each table is read by typed getters of ``dempoly.scenefile._Table``
+The parser has no table of keys: each table is read by typed getters of ``dempoly.formats.scenefile._Table``
 (``number``, ``choice``, ``vector``, …) that name the key, its default and its range. ``keys()`` parses
 one small scene file per variant (each wall shape, each placement, a polygon by vertices) with a
 recording subclass of ``_Table`` in its place, so the reference lists exactly what the code reads. Units
@@ -16,8 +16,8 @@ import re
 from contextlib import contextmanager
 from pathlib import Path
 
-from dempoly import scenefile
 from dempoly.contact import ContactParams
+from dempoly.formats import scenefile
 from dempoly.measures import MEASURES
 
 # (table, key) -> unit; "" for a number without a unit, "—" for a word, a flag or a table
@@ -287,9 +287,9 @@ def markdown(tmp: Path) -> str:
         "# Scene-file reference",
         "",
         "Every key of every table of a scene file, generated when these pages were built from the code "
-        "that reads them (`dempoly.scenefile`): a key the parser reads is listed, with the type, default "
-        "and range the parser checks, so the page cannot drift from the code. Units are SI (1: a pure "
-        "number, —: a word, a flag or a table). The [user guide to scenes](scenes.md) explains how the "
+        "that reads them (`dempoly.formats.scenefile`): a key the parser reads is listed, with the type, "
+        "default and range the parser checks, so the page cannot drift from the code. Units are SI (1: a "
+        "pure number, —: a word, a flag or a table). The [user guide to scenes](scenes.md) explains how the "
         "tables work together; the [gallery](gallery.md) shows complete files.",
         "",
     ]
