@@ -202,15 +202,20 @@ def test_no_import_circle_at_module_level():
     assert not found, f"import circles among dempoly's modules: {found}"
 
 
-def test_the_core_imports_no_figure_and_no_command_line():
+def reaching(inside, targets: tuple[str, ...]) -> list[str]:
+    """Each import, at any level, of a module in ``targets`` by a module for which ``inside(name)``."""
     known = set(modules())
-    hits = [
+    return [
         f"{name} line {line} imports {target}"
         for name, path in modules().items()
-        if is_core(name)
+        if inside(name)
         for target, line, _ in imports(name, path, known)
-        if in_group(target, DRAWING + COMMAND_LINE)
+        if in_group(target, targets)
     ]
+
+
+def test_the_core_imports_no_figure_and_no_command_line():
+    hits = reaching(is_core, DRAWING + COMMAND_LINE)
     assert not hits, "the core (docs/design.md §8, layers 1-4) reaches into a wing:\n" + "\n".join(hits)
 
 
@@ -244,14 +249,7 @@ def test_each_name_list_is_written_once():
 def test_the_data_layers_import_no_figure_and_no_command_line():
     """The heaps compute and write data; the figures of a heap folder, the paper's page and the studies
     are drawn by a drawer the caller hands them (`dempoly.figures.heap_plots.draw_heap_figures`, …)."""
-    known = set(modules())
-    hits = [
-        f"{name} line {line} imports {target}"
-        for name, path in modules().items()
-        if in_group(name, DATA)
-        for target, line, _ in imports(name, path, known)
-        if in_group(target, DRAWING + COMMAND_LINE)
-    ]
+    hits = reaching(lambda name: in_group(name, DATA), DRAWING + COMMAND_LINE)
     assert not hits, "a data layer (docs/design.md §8) reaches into a wing:\n" + "\n".join(hits)
 
 
@@ -280,14 +278,7 @@ def test_the_walker_skips_a_script_block(tmp_path):
 
 
 def test_the_jobs_import_no_command_line():
-    known = set(modules())
-    hits = [
-        f"{name} line {line} imports {target}"
-        for name, path in modules().items()
-        if in_group(name, JOBS)
-        for target, line, _ in imports(name, path, known)
-        if in_group(target, COMMAND_LINE)
-    ]
+    hits = reaching(lambda name: in_group(name, JOBS), COMMAND_LINE)
     assert not hits, "a job (docs/design.md §8) reaches into the command line:\n" + "\n".join(hits)
 
 
