@@ -1,7 +1,11 @@
 """Checks of run arguments, made before any simulation starts, and the cost model of heaps and runs.
 
-`whole_number`, `real_number` and `scheduler_address` check a value and raise `InvalidParameterError`
-naming it; the command line's ``argparse`` converters built on them live in `dempoly.cli.converters`.
+What counts as a number is decided here, once, for every module that checks one: `is_number` (a real
+number, Python's or numpy's, never a bool or text), `is_finite_number` and `is_whole_number`. Callers
+that raise their own error (a scene file's key, a state file's header field) test with these and word
+the message for their context; `whole_number`, `real_number` and `scheduler_address` check a value and
+raise `InvalidParameterError` naming it; the command line's ``argparse`` converters built on them live
+in `dempoly.cli.converters`.
 
 `heap_cost` estimates the bodies, memory and time of a heap run from its size, so that
 `check_heap_cost` can print the estimate of a large run first and refuse one that cannot fit in
@@ -14,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import os
 import socket
 from collections.abc import Callable
@@ -23,6 +28,9 @@ from urllib.parse import urlsplit
 from dempoly.errors import InvalidParameterError
 
 __all__ = [
+    "is_number",
+    "is_finite_number",
+    "is_whole_number",
     "whole_number",
     "real_number",
     "HeapCost",
@@ -73,9 +81,35 @@ REFUSE_SECONDS = 4 * 3600.0
 MAX_STEPS = 2**53
 
 
+def is_number(value: object) -> bool:
+    """True for a real number: Python's or numpy's (np.float32, np.int64), never a bool or text.
+
+    A bool is an int to Python, but ``True`` given for a count or a length is a mistake, not 1; numpy's
+    ``np.bool_`` is not a `numbers.Real`, so it is refused too.
+    """
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def is_finite_number(value: object) -> bool:
+    """True for a real number (`is_number`) that is neither infinite nor NaN."""
+    return is_number(value) and math.isfinite(value)
+
+
+def is_whole_number(value: object, integral_floats: bool = False) -> bool:
+    """True for an integer, Python's or numpy's, never a bool or text.
+
+    With ``integral_floats``, also a finite real number of whole value (``3.0``): what a count such as
+    a number of steps may be given as when it comes out of arithmetic.
+    """
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return True
+    return integral_floats and is_finite_number(value) and int(value) == value
+
+
 def whole_number(name: str, value: object, minimum: int | None = None, maximum: int | None = None) -> int:
     """``value`` as an int, refusing text that is not a whole number, bools, and values out of range.
 
+    Text (a command-line argument) is read as a whole number; otherwise `is_whole_number` decides.
     Raises InvalidParameterError naming ``name``, the value, and the range.
     """
     number = value
@@ -84,13 +118,13 @@ def whole_number(name: str, value: object, minimum: int | None = None, maximum: 
             number = int(value.strip())
         except ValueError:
             number = None
-    ok = isinstance(number, int) and not isinstance(number, bool)
+    ok = is_whole_number(number)
     if not ok or (minimum is not None and number < minimum) or (maximum is not None and number > maximum):
         low = "" if minimum is None else f" >= {minimum}"
         high = "" if maximum is None else f" <= {maximum}"
         joint = " and" if low and high else ""
         raise InvalidParameterError(f"{name} must be a whole number{low}{joint}{high}, got {value!r}")
-    return number
+    return int(number)
 
 
 def real_number(
@@ -98,6 +132,7 @@ def real_number(
 ) -> float:
     """``value`` as a finite float ≥ ``minimum`` (> with ``strict``) and ≤ ``maximum``.
 
+    Text (a command-line argument) is read as a number; otherwise `is_finite_number` decides.
     Raises InvalidParameterError naming ``name``, the value, and the range.
     """
     number = value
@@ -106,7 +141,7 @@ def real_number(
             number = float(value.strip())
         except ValueError:
             number = None
-    ok = isinstance(number, int | float) and not isinstance(number, bool) and math.isfinite(number)
+    ok = is_finite_number(number)
     if ok and minimum is not None:
         ok = number > minimum if strict else number >= minimum
     if ok and maximum is not None:

@@ -12,11 +12,11 @@ Conventions (docs/design.md §4): the normal ``n`` points from body i into body 
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from dempoly.checks import is_number
 from dempoly.errors import InvalidParameterError
 
 __all__ = [
@@ -72,9 +72,7 @@ class ContactParams:
 
         for name in ("Y", "gamma_n", "mu", "k_t"):
             value = getattr(self, name)
-            # numpy scalars (np.float32, np.int64) are numbers as much as Python's are; bools are not
-            number = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-            need(name, number, "must be a number")
+            need(name, is_number(value), "must be a number")
             need(name, math.isfinite(value), "must be finite")
             # stored as float, so that every engine, the JSON header and equality see one type
             object.__setattr__(self, name, float(value))

@@ -11,13 +11,13 @@ dict of arrays, ``extra``, so that a saved state restarts bit-identically.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from math import comb
 
 import numpy as np
 from numpy.typing import NDArray
 
+from dempoly.checks import is_finite_number
 from dempoly.errors import InvalidParameterError
 
 __all__ = [
@@ -306,7 +306,7 @@ def stable_step(integrator: str | Gear6 | Verlet, zeta: float) -> float:
     both fall as 1/ζ (the damping rate c/m = 2ζω sets the step: Gear6 needs dt·c/m ≲ 0.18).
     """
     integ = get_integrator(integrator)
-    if not (isinstance(zeta, int | float) and math.isfinite(zeta) and zeta >= 0):
+    if not (is_finite_number(zeta) and zeta >= 0):
         raise InvalidParameterError(f"damping ratio zeta must be a finite number >= 0, got {zeta!r}")
     key = (integ.name, float(getattr(integ, "c0", 0.0)), float(zeta))
     if key not in _STABLE_STEPS:

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dempoly.checks import is_finite_number, is_number, is_whole_number
 from dempoly.contact import ContactParams
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import (
@@ -84,13 +84,8 @@ def _vector(name: str, value: ArrayLike) -> NDArray:
     return v
 
 
-def is_number(value: object) -> bool:
-    """True for a real number: Python's or numpy's (np.float32, np.int64), never a bool or text."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-
-
 def _scalar(name: str, value: float, positive: bool = False) -> float:
-    ok = is_number(value) and math.isfinite(value)
+    ok = is_finite_number(value)
     if not ok or (positive and value <= 0):
         need = "a positive finite number" if positive else "a finite number"
         raise InvalidParameterError(f"{name} must be {need}, got {value!r}")
@@ -303,8 +298,7 @@ class Scene:
             numbers of the right sign.
         """
         n = len(self.bodies)
-        whole = isinstance(body, int | np.integer) and not isinstance(body, bool)
-        if not whole or not 0 <= body < n:
+        if not is_whole_number(body) or not 0 <= body < n:
             raise InvalidParameterError(f"tether body must be a body index in [0, {n}), got {body!r}")
         body = int(body)
         record = self.bodies[body]

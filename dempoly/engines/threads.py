@@ -31,8 +31,8 @@ import statistics
 from collections import deque
 
 import numba
-import numpy as np
 
+from dempoly.checks import is_whole_number
 from dempoly.errors import InvalidParameterError
 
 __all__ = ["PARALLEL_MIN_CANDIDATES", "PROBE_EVERY", "PROBE_STEPS", "ThreadPolicy", "most_threads"]
@@ -63,11 +63,7 @@ def most_threads(threads: int | None) -> tuple[int, bool]:
             raise InvalidParameterError(f"DEMPOLY_THREADS = {text!r}: use a whole number of threads >= 1")
         explicit = bool(text)
         threads = int(text or 0) or numba.config.NUMBA_NUM_THREADS
-    if (
-        isinstance(threads, bool)
-        or not isinstance(threads, int | np.integer)
-        or not (1 <= threads <= numba.config.NUMBA_NUM_THREADS)
-    ):
+    if not is_whole_number(threads) or not (1 <= threads <= numba.config.NUMBA_NUM_THREADS):
         raise InvalidParameterError(
             f"threads = {threads!r}: use a whole number from 1 to {numba.config.NUMBA_NUM_THREADS} "
             "(NUMBA_NUM_THREADS, the cores numba may use)"

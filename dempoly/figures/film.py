@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from dempoly.checks import is_whole_number
 from dempoly.errors import InvalidParameterError, MissingDependencyError, StateFileError
 from dempoly.io import ArraySpec, atomic_save_npz, check_members, read_npz
 from dempoly.outdir import file_mode
@@ -161,7 +162,7 @@ def load_frames(path: str | Path) -> Frames:
         raise InvalidParameterError(f"{path}: no such frames file (dempoly run writes frames.npz)")
     header, z = read_npz(path, FRAMES_FORMAT)
     n = header.get("frames")
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+    if not is_whole_number(n) or n < 1:
         raise StateFileError(path, f"header field 'frames' is {n!r}, not a count of frames >= 1")
     per_frame = {f"{name}_{k:05d}": spec for k in range(n) for name, spec in _FRAME_SPECS.items()}
     check_members(path, {k: v for k, v in z.items() if k in _CONSTANTS}, _CONSTANTS, {})

@@ -13,13 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from dempoly.checks import is_finite_number, is_number, is_whole_number
 from dempoly.contact import ContactParams
 from dempoly.engines import ENGINES, fastest_engine
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import regular_polygon
 from dempoly.heaps import grains as grain_sets
 from dempoly.integrators import INTEGRATOR_NAMES
-from dempoly.scene import Scene, collision_time, is_number, stable_dt
+from dempoly.scene import Scene, collision_time, stable_dt
 
 __all__ = [
     "HeapParams",
@@ -65,7 +66,7 @@ PAPER_GAMMA_N = 0.1  # the damping at which HEAP_DT_FRACTION was chosen
 # The heaps' Verlet skin (m): one circumradius R instead of `NeighbourList`'s 10 % of it. The stream of
 # falling particles (0.4 m/s at the top) used up the default skin every ~10 steps: a profile of h3 at
 # base 100 spent 12 % of its time in the rebuilds, and more in the short compiled runs between them
-# (benchmarks/heap_skin.py measures what the larger skin saves). Two particles are now candidates
+# (benchmarks/heap_skin.py measures what the larger skin saves). With it two particles are candidates
 # within 2R + R = 1.5 mm, short of the lattice's second shell (√3·d ≈ 1.67 mm), so the candidate list
 # hardly grows. The result does not change by a bit: the contacts are the overlapping candidates in
 # (i, j) order, and a candidate that does not overlap adds nothing and keeps no tangential spring
@@ -146,10 +147,6 @@ def base_mounts(params: HeapParams, mass: float) -> dict[str, float]:
         "k_x": k_x,
         "c_x": params.gamma_n * math.sqrt(params.Y * mass),
     }
-
-
-def _is_whole(value) -> bool:
-    return is_number(value) and math.isfinite(value) and int(value) == value
 
 
 @dataclass(frozen=True)
@@ -271,24 +268,25 @@ class HeapParams:
         if self.roughness is None:
             object.__setattr__(self, "roughness", DEFAULT_ROUGHNESS[self.kind])
         for name in ("base", "seed"):
-            need(name, _is_whole(getattr(self, name)), "must be a whole number")
+            need(name, is_whole_number(getattr(self, name), integral_floats=True), "must be a whole number")
             object.__setattr__(self, name, int(getattr(self, name)))
         need("base", self.base >= 4, "a heap needs at least 4 particles in its lowest layer (paper: 100)")
         need("base", self.base <= 10_000, "at most 10000 (about 1.7e7 particles); the paper uses 100")
         need("seed", self.seed >= 0, "must be >= 0 (numpy.random.SeedSequence takes no negative seed)")
         if self.stream is not None:
-            need("stream", _is_whole(self.stream) and self.stream >= 0, "must be a whole number >= 0 or None")
+            whole = is_whole_number(self.stream, integral_floats=True)
+            need("stream", whole and self.stream >= 0, "must be a whole number >= 0 or None")
             object.__setattr__(self, "stream", int(self.stream))
         names = ("mu", "gamma_n", "Y", "k_t", "density", "dt_fraction", "relax_energy", "jitter")
         for name in names + ("drop_speed", "clearance", "roughness", "floor_width"):
             value = getattr(self, name)
-            need(name, is_number(value) and math.isfinite(value), "must be a finite number")
+            need(name, is_finite_number(value), "must be a finite number")
             object.__setattr__(self, name, float(value))
         ContactParams(Y=self.Y, gamma_n=self.gamma_n, mu=self.mu, k_t=self.k_t)  # its own named checks
         need("density", self.density > 0, "must be > 0 kg/m³ (paper: 5000)")
         need("dt_fraction", 0 < self.dt_fraction <= 1 / 6, "must be in (0, 1/6] of the collision time")
         if self.dt is not None:
-            need("dt", is_number(self.dt) and math.isfinite(self.dt) and self.dt > 0, "must be > 0 s or None")
+            need("dt", is_finite_number(self.dt) and self.dt > 0, "must be > 0 s or None")
             object.__setattr__(self, "dt", float(self.dt))
         need(
             "engine",
@@ -304,7 +302,7 @@ class HeapParams:
         )
         if self.max_relax_time is not None:
             value = self.max_relax_time
-            need("max_relax_time", is_number(value) and value > 0 and math.isfinite(value),
+            need("max_relax_time", is_finite_number(value) and value > 0,
                  "must be > 0 s or None (the default cap)")  # fmt: skip
             object.__setattr__(self, "max_relax_time", float(value))
         need("jitter", 0 <= self.jitter < 0.1, "must be in [0, 0.1) lattice spacings")
@@ -316,12 +314,12 @@ class HeapParams:
         if self.skin is not None:
             need(
                 "skin",
-                is_number(self.skin) and math.isfinite(self.skin) and self.skin >= 0,
+                is_finite_number(self.skin) and self.skin >= 0,
                 "must be >= 0 m or None",
             )
         if self.max_particles is not None:
-            need("max_particles", _is_whole(self.max_particles) and self.max_particles >= 1,
-                 "must be a whole number >= 1 or None")  # fmt: skip
+            whole = is_whole_number(self.max_particles, integral_floats=True)
+            need("max_particles", whole and self.max_particles >= 1, "must be a whole number >= 1 or None")
             object.__setattr__(self, "max_particles", int(self.max_particles))
         need("grains", self.grains in grain_sets.GRAIN_SETS, f"must be one of {grain_sets.GRAIN_SETS}")
         need("grains", self.kind != "h1" or self.grains == "12-gon",
@@ -339,12 +337,12 @@ class HeapParams:
         )
         if self.base_springs is not None:
             k = self.base_springs
-            need("base_springs", is_number(k) and math.isfinite(k) and k > 0, "must be > 0 N/m or None")
+            need("base_springs", is_finite_number(k) and k > 0, "must be > 0 N/m or None")
             object.__setattr__(self, "base_springs", float(k))
             need("base_springs", self.kind != "h3", "h3's floor is a wall, not grains: must be None")
         if self.impact_speed is not None:
             v = self.impact_speed
-            falls = is_number(v) and math.isfinite(v) and v > self.drop_speed
+            falls = is_finite_number(v) and v > self.drop_speed
             need("impact_speed", falls, f"must be > drop_speed = {self.drop_speed} m/s or None")
             object.__setattr__(self, "impact_speed", float(v))
             need("impact_speed", self.kind != "h1", "is the pour's (h2, h3): must be None for h1")

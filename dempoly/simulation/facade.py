@@ -23,11 +23,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dempoly.checks import is_finite_number, is_whole_number
 from dempoly.engines import compiled_path, get_engine
 from dempoly.engines.base import Contacts
 from dempoly.errors import InvalidParameterError, SceneChangedError, SceneChangedWarning
 from dempoly.integrators import get_integrator
-from dempoly.scene import BodyRecord, Scene, _scalar, _stiffest_contact, _vector, is_number
+from dempoly.scene import BodyRecord, Scene, _scalar, _stiffest_contact, _vector
 from dempoly.simulation import guards, statefile
 from dempoly.simulation.dynamics import Dynamics
 from dempoly.simulation.observers import Observer, Watch, checked_observers
@@ -393,7 +394,7 @@ class Simulation:
             raise InvalidParameterError(
                 f"members must be ({self.model.n_bodies},) bools, got {members.shape}"
             )
-        if not is_number(every) or int(every) != every or every < 1:
+        if not is_whole_number(every, integral_floats=True) or every < 1:
             raise InvalidParameterError(f"every must be a whole number of steps >= 1, got {every!r}")
         every = int(every)
         first = self.state.step
@@ -429,7 +430,7 @@ class Simulation:
         if (steps is None) == (until is None):
             raise InvalidParameterError("give exactly one of steps=N or until=t (s)")
         if steps is None:
-            if not is_number(until) or not math.isfinite(until):
+            if not is_finite_number(until):
                 raise InvalidParameterError(f"until must be a finite time in s, got {until!r}")
             if until < self.state.time:
                 raise InvalidParameterError(
@@ -437,7 +438,7 @@ class Simulation:
                     "a run cannot go back; give a later time, or steps=N"
                 )
             steps = max(0, math.ceil((until - self.state.time) / self.dt - 1e-9))
-        if not is_number(steps) or not math.isfinite(steps) or int(steps) != steps or steps < 0:
+        if not is_whole_number(steps, integral_floats=True) or steps < 0:
             raise InvalidParameterError(f"steps must be a whole number >= 0, got {steps!r}")
         observing = self.observers + checked_observers(observers)
         if progress is not None and not isinstance(progress, bool):
@@ -569,7 +570,7 @@ class Simulation:
             rotation is locked, or values that are not finite numbers.
         """
         n = len(self.state.q)
-        if not isinstance(index, int | np.integer) or isinstance(index, bool) or not -n <= index < n:
+        if not is_whole_number(index) or not -n <= index < n:
             raise InvalidParameterError(f"index must be a body index in [0, {n}), got {index!r}")
         index = int(index) % n
         if self.model.fixed[index]:

@@ -9,12 +9,11 @@ the ones due.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
+from dempoly.checks import is_whole_number
 from dempoly.errors import InvalidParameterError
 from dempoly.progress import Reporter
-from dempoly.scene import is_number
 
 __all__ = ["Observer", "Watch", "checked_observers"]
 
@@ -37,7 +36,7 @@ def checked_observers(observers: object) -> list[tuple[Observer, int]]:
         fn, every = item
         if not callable(fn):
             raise InvalidParameterError(f"observer {k}: {fn!r} is not callable")
-        if not is_number(every) or not math.isfinite(every) or int(every) != every or every < 1:
+        if not is_whole_number(every, integral_floats=True) or every < 1:
             raise InvalidParameterError(
                 f"observer {k}: every must be a whole number of steps >= 1, got {every!r}"
             )

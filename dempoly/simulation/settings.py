@@ -7,14 +7,13 @@ frozen result and reads it, and the state file (`dempoly.simulation.statefile`) 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from dempoly.checks import is_finite_number, is_number, is_whole_number
 from dempoly.engines import UNAVAILABLE, fastest_engine
 from dempoly.errors import InvalidParameterError
-from dempoly.scene import is_number
 
 __all__ = ["Settings"]
 
@@ -42,7 +41,7 @@ class Settings:
         cls, dt, engine, shortcuts, neighbours, skin, max_overlap_fraction, energy_growth, dt_check, threads
     ) -> Settings:
         """The settings, or InvalidParameterError naming the first value that is not allowed."""
-        if not is_number(dt) or not math.isfinite(dt) or dt <= 0:
+        if not is_finite_number(dt) or dt <= 0:
             raise InvalidParameterError(
                 f"dt must be a positive time step in s, got {dt!r}; dempoly.suggest_dt(scene) gives one"
             )
@@ -52,10 +51,9 @@ class Settings:
             )
         if not is_number(energy_growth) or not energy_growth > 0:
             raise InvalidParameterError(f"energy_growth must be > 0 (inf disables), got {energy_growth!r}")
-        if skin is not None and (not is_number(skin) or not math.isfinite(skin) or skin < 0):
+        if skin is not None and (not is_finite_number(skin) or skin < 0):
             raise InvalidParameterError(f"skin must be None or a length >= 0 in m, got {skin!r}")
-        whole = isinstance(threads, int | np.integer) and not isinstance(threads, bool)
-        if threads is not None and not (whole and threads >= 1):
+        if threads is not None and not (is_whole_number(threads) and threads >= 1):
             raise InvalidParameterError(f"threads = {threads!r}: use None or a whole number >= 1")
         if not isinstance(shortcuts, bool | np.bool_):
             raise InvalidParameterError(f"shortcuts must be True or False, got {shortcuts!r}")

@@ -14,11 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
+from dempoly.checks import is_finite_number, is_whole_number
 from dempoly.contact import ContactParams
 from dempoly.errors import DempolyError, InvalidPolygonError, StateFileError
 from dempoly.geometry import bounding_radius, polygon_area, polygon_centroid, validate_polygon
 from dempoly.io import STATE_FORMAT, ArraySpec, atomic_save_npz, finite_number, read_npz
-from dempoly.scene import BodyRecord, Scene, is_number
+from dempoly.scene import BodyRecord, Scene
 from dempoly.state import ContactHistory, State, contact_keys
 from dempoly.walls import WallMotion
 
@@ -141,7 +142,7 @@ def _simulation_from_file(cls, path: Path, header: dict, data: dict, engine: str
     dt = finite_number(path, header, "dt", positive=True)
     thickness = finite_number(path, header, "thickness", positive=True)
     step = header["step"]
-    if not isinstance(step, int) or isinstance(step, bool) or step < 0:
+    if not is_whole_number(step) or step < 0:
         raise bad(f"header field 'step' is {step!r}, not a whole number >= 0")
     # time is step·dt exactly (see `step`); another value means the file was edited or mixed up
     if finite_number(path, header, "time") != step * dt:
@@ -150,9 +151,8 @@ def _simulation_from_file(cls, path: Path, header: dict, data: dict, engine: str
         raise bad(f"header field 'params' is {header['params']!r}, not an object")
     reference = header["energy_reference"]
     if reference is not None and not (
-        isinstance(reference, list) and len(reference) == 2 and all(is_number(x) and math.isfinite(x)
-                                                                    for x in reference)
-    ):  # fmt: skip
+        isinstance(reference, list) and len(reference) == 2 and all(is_finite_number(x) for x in reference)
+    ):
         raise bad(f"header field 'energy_reference' is {reference!r}, not null or two finite numbers")
     names = header["extra"]
     integrator = header["integrator"]
