@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dempoly._version import __version__
+from dempoly.checks import is_finite_number
 from dempoly.errors import StateFileError
 from dempoly.outdir import file_mode
 
@@ -49,6 +50,7 @@ __all__ = [
     "atomic_write_text",
     "atomic_save_npz",
     "npz_bytes",
+    "jsonable",
     "write_json",
     "read_npz",
     "check_members",
@@ -200,10 +202,31 @@ def content_digest(record: Mapping) -> str:
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode("utf-8")).hexdigest()
 
 
+def jsonable(value):
+    """``value`` with numpy scalars and arrays and tuples made plain, non-finite floats as None."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_json(path: str | Path, data: Mapping, kind: str | None = None) -> Path:
     """Write ``data`` as indented JSON, atomically; with ``kind``, ``format`` and ``schema_version`` are
-    added (checked by `read_json`). Non-finite floats are refused (JSON has none)."""
-    full = dict(data)
+    added (checked by `read_json`).
+
+    Every JSON file dempoly writes goes through here, under one rule: the file is strict JSON, which
+    has no NaN or infinity, so a non-finite float (an empty bin of a profile, a measure that could not
+    be taken) is written as ``null`` (`jsonable`, which also makes numpy values plain). A reader takes
+    null as "no value"; ``np.asarray(values, dtype=float)`` turns it back into NaN.
+    """
+    full = jsonable(dict(data))
     if kind is not None:
         full.update(format=kind, schema_version=SCHEMA_VERSION, dempoly_version=__version__)
     return atomic_write_text(path, json.dumps(full, indent=2, allow_nan=False))
@@ -426,8 +449,7 @@ def finite_number(path: str | Path, header: Mapping, key: str, positive: bool = 
     Raises StateFileError otherwise (booleans and text are not numbers).
     """
     value = header.get(key)
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or (positive and value <= 0):
+    if not is_finite_number(value) or (positive and value <= 0):
         need = "a positive finite number" if positive else "a finite number"
         raise _fail(Path(path), f"header field {key!r} is {value!r}, not {need}")
     return float(value)

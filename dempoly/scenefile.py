@@ -64,7 +64,6 @@ output folder. Overrides (``--set run.duration=0.05``) change the parsed file be
 from __future__ import annotations
 
 import copy
-import json
 import math
 import time
 import tomllib
@@ -144,7 +143,7 @@ class _Table:
         v = self.get(name, default, required)
         if v is None:
             return None
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if not checks.is_finite_number(v):
             self.fail(self.key(name), f"must be a finite number, got {v!r}")
         if positive and not v > 0:
             self.fail(self.key(name), f"must be > 0, got {v!r}")
@@ -154,7 +153,7 @@ class _Table:
 
     def integer(self, name, default=None, *, required=False, minimum=None, maximum=None) -> int:
         v = self.get(name, default, required)
-        if isinstance(v, bool) or not isinstance(v, int):
+        if not checks.is_whole_number(v):
             self.fail(self.key(name), f"must be a whole number, got {v!r}")
         if minimum is not None and v < minimum:
             self.fail(self.key(name), f"must be a whole number >= {minimum}, got {v!r}")
@@ -185,9 +184,7 @@ class _Table:
         if v is None:
             return None
         ok = isinstance(v, list | tuple) and len(v) == size
-        ok = ok and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
-        )
+        ok = ok and all(checks.is_finite_number(x) for x in v)
         if not ok:
             self.fail(self.key(name), f"must be a list of {size} finite numbers, got {v!r}")
         return np.array(v, dtype=float)
@@ -200,9 +197,7 @@ class _Table:
             self.fail(self.key(name), f"must be a list of at least 3 [x, y] points (m), got {v!r}")
         for k, p in enumerate(v):
             ok = isinstance(p, list) and len(p) == 2
-            ok = ok and all(
-                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in p
-            )
+            ok = ok and all(checks.is_finite_number(x) for x in p)
             if not ok:
                 self.fail(f"{self.key(name)}[{k}]", f"must be [x, y], two finite numbers (m), got {p!r}")
         return np.array(v, dtype=float)
@@ -354,7 +349,7 @@ def _planned_size(data: dict) -> tuple[int, int]:
 
     def whole(table: dict, key: str, default: int) -> int:
         v = table.get(key, default)
-        return v if isinstance(v, int) and not isinstance(v, bool) and v > 0 else 0
+        return v if checks.is_whole_number(v) and v > 0 else 0
 
     bodies = walls = 0
     for entry in data.get("bodies", []) if isinstance(data.get("bodies"), list) else []:
@@ -481,7 +476,7 @@ def _build(data: dict, file: str, stem: str, raw: dict, yes: bool = False, annou
                 ms.fail(ms.key(mname), "takes no parameters: write `= true`")
             measures[mname] = {}
             continue
-        if len(wanted) == 1 and isinstance(value, int | float) and not isinstance(value, bool):
+        if len(wanted) == 1 and checks.is_number(value):
             value = {wanted[0]: value}
         t = _Table(value, ms.key(mname), file)
         args = {}
@@ -792,7 +787,7 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
     from dempoly import run_checkpoint as rc
     from dempoly.errors import InitialOverlapWarning, OutputFolderError
     from dempoly.figures.film import FrameRecorder, render_film
-    from dempoly.io import SCHEMA_VERSION, atomic_write_text, read_json
+    from dempoly.io import SCHEMA_VERSION, read_json, write_json
     from dempoly.simulation import Simulation
 
     outdir.claim(out, "run")  # a heap's (or another command's) folder is refused
@@ -920,7 +915,7 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
     if o["figures"]:
         paths.update(_figures(sim, spec, series, out))
     path = out / "summary.json"
-    atomic_write_text(path, json.dumps(summary, indent=2, default=_plain))
+    write_json(path, summary)
     paths["summary"] = path
     files = [p for name, p in paths.items() if name != "vtk"]
     if writer is not None:
@@ -928,14 +923,6 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
     outdir.write_manifest(out, files, "run", identity)
     checkpoint.remove()
     return RunResult(sim, summary, paths, series)
-
-
-def _plain(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON")
 
 
 def _figures(sim, spec: SceneSpec, series: dict, out: Path) -> dict[str, Path]:

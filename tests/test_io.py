@@ -315,8 +315,12 @@ def test_json_helpers(tmp_path):
     with pytest.raises(StateFileError, match="schema version 7"):
         write_json(tmp_path / "t.json", {"schema_version": 7, "format": "demo"})
         read_json(tmp_path / "t.json", kind="demo")
-    with pytest.raises(ValueError):  # JSON has no NaN: refused when writing, not written as invalid JSON
-        write_json(tmp_path / "n.json", {"x": float("nan")})
+    # JSON has no NaN or infinity: written as null (the one rule of dempoly's JSON files), numpy made plain
+    path = write_json(
+        tmp_path / "n.json", {"x": float("nan"), "y": (np.inf, np.float32(2.5)), "z": np.arange(2)}
+    )
+    strict = json.loads(path.read_text(), parse_constant=lambda word: pytest.fail(f"{word} is not JSON"))
+    assert strict == {"x": None, "y": [None, 2.5], "z": [0, 1]}
 
 
 # -- heap folders (`load_heap`) ----------------------------------------------------------------------

@@ -15,11 +15,10 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
-
 from dempoly import io, outdir
 from dempoly._version import __version__
 from dempoly.errors import InvalidParameterError, StateFileError
+from dempoly.io import jsonable
 
 __all__ = ["check_output_dir", "staged", "write_json", "jsonable"]
 
@@ -76,27 +75,9 @@ def staged(out: str | Path, command: str = "heap", identity: object = None) -> I
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def jsonable(value):
-    """``value`` with numpy types and tuples made plain, non-finite floats as None (JSON has no NaN)."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
 def write_json(path: str | Path, data) -> Path:
-    """Write ``data`` as indented JSON, numpy values made plain and NaN as null (`jsonable`), atomically
-    (`dempoly.io.write_json`), with the ``schema_version`` of this dempoly's files (`dempoly.io`) and
-    the ``dempoly_version`` that wrote it."""
-    plain = jsonable(data)
-    if isinstance(plain, dict):
-        plain = {**plain, "schema_version": io.SCHEMA_VERSION}
-        plain.setdefault("dempoly_version", __version__)
-    return io.write_json(path, plain)
+    """Write ``data`` (`dempoly.io.write_json`: strict JSON, NaN as null) with the ``schema_version`` of
+    this dempoly's files (`dempoly.io`) and the ``dempoly_version`` that wrote it."""
+    full = {**data, "schema_version": io.SCHEMA_VERSION}
+    full.setdefault("dempoly_version", __version__)
+    return io.write_json(path, full)

@@ -50,7 +50,7 @@ from dempoly.contact import ContactParams
 from dempoly.errors import SimulationBlowUp
 from dempoly.heaps.ensemble import build, process_pool
 from dempoly.heaps.params import SPACING, HeapParams, heap_dt, particle
-from dempoly.io import atomic_write_text
+from dempoly.io import write_json
 from dempoly.scene import Scene
 from dempoly.scene import collision_time as scene_collision_time
 
@@ -194,9 +194,8 @@ def run_builds(
 def _store(records: dict, cache: Path | None, job: dict, rec: dict, log: Callable[[str], None]) -> None:
     records[job_name(job)] = rec
     if cache is not None:
-        # not write_json: a profile's empty bins are NaN, which its strict JSON refuses
         cache.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(cache / f"{job_name(job)}.json", json.dumps(rec))
+        write_json(cache / f"{job_name(job)}.json", rec)  # a profile's empty bins (NaN) as null
     if rec["failed"]:
         log(f"  {job_name(job)}: FAILED after {rec['wall_time_s']:.1f} s: {rec['failed']['message']}")
         return
@@ -293,7 +292,7 @@ def h2_errors(records: list[dict]) -> dict:
         # acts like a new seed; by less when the two ensembles are correlated
         mean_shift = _rms(np.nanmean(zz, axis=0) - np.nanmean(ref_zz[ok], axis=0))
         counts = np.array([runs[i]["n_particles"] for i in ok], dtype=float)
-        angles = np.array([runs[i]["angle_of_repose_deg"] for i in ok])
+        angles = np.array([runs[i]["angle_of_repose_deg"] for i in ok], dtype=float)  # null: NaN
         rows.append(
             {
                 **row,

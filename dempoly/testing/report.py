@@ -14,23 +14,10 @@ from pathlib import Path
 import numpy as np
 
 import dempoly
+from dempoly.checks import is_number
+from dempoly.io import jsonable, write_json
 
 __all__ = ["Case", "Report"]
-
-
-def _plain(value):
-    """JSON-ready copy of numbers, arrays and containers (NaN and inf become strings)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        return _plain(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
 
 
 @dataclass
@@ -76,7 +63,7 @@ class Case:
         )
 
     def as_dict(self) -> dict:
-        return _plain(
+        return jsonable(
             {
                 "name": self.name,
                 "measured": self.measured,
@@ -126,7 +113,7 @@ class Report:
     def write(self) -> None:
         cases = [c.as_dict() for c in self.cases]
         data = {"mode": self.mode, "dempoly_version": dempoly.__version__, "cases": cases}
-        (self.directory / "report.json").write_text(json.dumps(data, indent=2))
+        write_json(self.directory / "report.json", data)
         (self.directory / "report.md").write_text(self._markdown(cases))
 
     @classmethod
@@ -215,7 +202,7 @@ def _digits(value: float, tolerance) -> int:
     """Significant digits that resolve a tenth of the tolerance, whether it is meant absolutely or
     relative to the value (the larger count of the two); 4 without a positive numeric tolerance (a
     tolerance of 0 states an inequality or an identity, whose digits the details and report.json keep)."""
-    if not isinstance(tolerance, int | float) or isinstance(tolerance, bool) or not tolerance > 0:
+    if not is_number(tolerance) or not tolerance > 0:
         return 4
     if value == 0 or not math.isfinite(value):
         return 4
