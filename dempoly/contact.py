@@ -24,6 +24,7 @@ __all__ = [
     "characteristic_length",
     "wall_characteristic_length",
     "reduced_mass",
+    "contact_mass",
     "elastic_force",
     "damping_force",
     "relative_velocity",
@@ -131,6 +132,19 @@ def wall_characteristic_length(r_i):
 def reduced_mass(m_i, m_j):
     """Reduced mass m_i m_j / (m_i + m_j) in kg; an infinite (fixed) partner gives the other mass."""
     return 1.0 / (1.0 / m_i + 1.0 / m_j)
+
+
+def contact_mass(m_i, m_j, wall):
+    """The mass m_red (kg) of a contact's damping (paper §2.1): the reduced mass of bodies i and j, m_i
+    against a wall.
+
+    A wall's motion is prescribed: no force moves it, as none would move an infinitely heavy partner;
+    m_i is taken as it is (the limit of `reduced_mass`, which would round 1/(1/m_i)). ``wall`` is one
+    flag for ``m_i``, ``m_j`` (scalars or arrays; ``m_j`` is not read for a wall).
+    """
+    if wall:
+        return m_i
+    return reduced_mass(m_i, m_j)
 
 
 def elastic_force(area, length, Y):

@@ -7,12 +7,29 @@ body or contact by contact and returns to Python, which checks again and raises.
 
 from __future__ import annotations
 
-__all__ = ["too_deep", "too_fast"]
+import numpy as np
+
+__all__ = ["overlap_fraction", "partner_areas", "too_deep", "too_fast"]
 
 
-def too_deep(area, smaller, limit):
-    """Whether an overlap of ``area`` (m²) exceeds ``limit`` times the ``smaller`` polygon's area (m²)."""
-    return area / smaller > limit
+def overlap_fraction(area, area_i, area_j):
+    """The overlap ``area`` (m²) as a fraction of the smaller polygon's area, min(A_i, A_j) (m²).
+
+    A contact with a wall takes A_j = ∞ (`partner_areas`): a wall has no size to compare with, so the
+    fraction is of the body's own area. Scalars or arrays.
+    """
+    return area / np.minimum(area_i, area_j)
+
+
+def partner_areas(area, j):
+    """A_j of `overlap_fraction` for contacts with partners ``j`` (int array; j = −1 − w for wall w): the
+    bodies' ``area`` (N,) in m², ∞ for a wall."""
+    return np.where(j >= 0, area[np.maximum(j, 0)], np.inf)
+
+
+def too_deep(area, area_i, area_j, limit):
+    """Whether an overlap of ``area`` (m²) exceeds ``limit`` of the smaller polygon (`overlap_fraction`)."""
+    return overlap_fraction(area, area_i, area_j) > limit
 
 
 def too_fast(vx, vy, dt, quarter_radius2):

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from dempoly import checks
 from dempoly.errors import DempolyError, InitialOverlapWarning, InvalidParameterError, TimeStepWarning
+from dempoly.guards import overlap_fraction
 from dempoly.neighbors import point_polygons_distance
 from dempoly.overlap import overlap_batch
 from dempoly.scene import (
@@ -217,8 +218,8 @@ def _check_overlaps(spec, fail) -> None:
     if len(pairs):
         V, n = pad_polygons(world)
         o = overlap_batch(V[pairs[:, 0]], n[pairs[:, 0]], V[pairs[:, 1]], n[pairs[:, 1]])
-        smaller = np.minimum(area[pairs[:, 0]], area[pairs[:, 1]])
-        ratio = np.where(np.isnan(o.normal[:, 0]), 1.0, o.area / smaller)  # NaN normal: concentric
+        fraction = overlap_fraction(o.area, area[pairs[:, 0]], area[pairs[:, 1]])
+        ratio = np.where(np.isnan(o.normal[:, 0]), 1.0, fraction)  # NaN normal: concentric
         found += [(float(r), int(i), int(j)) for r, (i, j) in zip(ratio, pairs, strict=True) if r > 0]
     if spec.scene.walls:
         W, nw = pad_polygons(spec.scene.walls)
@@ -231,7 +232,7 @@ def _check_overlaps(spec, fail) -> None:
                 V, n = pad_polygons([world[i]])
                 o = overlap_batch(V, n, W[w : w + 1], nw[w : w + 1])
                 if o.area[0] > 0:
-                    found.append((float(o.area[0] / area[i]), i, -1 - int(w)))
+                    found.append((float(overlap_fraction(o.area[0], area[i], np.inf)), i, -1 - int(w)))
     if not found:
         return
     ratio, i, j = max(found)

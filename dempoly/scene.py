@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dempoly.checks import is_finite_number, is_number, is_whole_number
-from dempoly.contact import ContactParams
+from dempoly.contact import ContactParams, characteristic_length, wall_characteristic_length
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import (
     bounding_radius,
@@ -437,8 +437,9 @@ def _stiffest_contact(scene: Scene) -> tuple[float, float, float]:
     depth = ROUNDED_DEPTH_FRACTION
     s_max = max(s_max, max(2.0 * r.radius * math.sqrt(2.0 * depth - depth**2) for r in scene.bodies))
     r_in = min(_inradius(r.vertices) for r in scene.bodies)
-    # paper: 2(r + r) = 4 r_in for two bodies and 4 r_in for a wall; reduced: 4 r² / 2r = 2 r_in.
-    l_min = (2.0 if scene.params.reduced else 4.0) * r_in
+    # the contact law's own lengths at the smallest lever arm: two such bodies, or one against a wall
+    # (paper: 4 r_in either way; reduced: 2 r_in between bodies)
+    l_min = min(characteristic_length(r_in, r_in, scene.params.reduced), wall_characteristic_length(r_in))
     movable = [r for r in scene.bodies if not r.fixed]
     m_min = min(r.mass for r in movable) if movable else math.inf
     # Against a fixed body or a wall the reduced mass is m itself; two free bodies give m/2.

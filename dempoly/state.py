@@ -20,6 +20,7 @@ __all__ = [
     "pad_polygons",
     "contact_key",
     "contact_keys",
+    "contact_pair",
     "world_point",
     "accelerations",
     "translational_energy",
@@ -52,6 +53,14 @@ def contact_key(i, j):
 def contact_keys(i: NDArray, j: NDArray) -> NDArray[np.int64]:
     """One int64 per contact (`contact_key`); walls (j < 0) sort after bodies of the same i."""
     return contact_key(np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64))
+
+
+def contact_pair(keys: NDArray) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The contacts (i, j) of `contact_keys` ``keys``: i from the high 32 bits, j (−1 − w for wall w)
+    from the low 32 read as a signed number."""
+    keys = np.asarray(keys, dtype=np.int64)
+    low = keys & 4294967295
+    return keys >> 32, np.where(low >= 2147483648, low - 4294967296, low)
 
 
 def world_point(c, s, x, y, bx, by):

@@ -90,7 +90,7 @@ from dempoly.engines.threads import ThreadPolicy, most_threads
 from dempoly.neighbors import Candidates
 from dempoly.overlap import OverlapBatch
 from dempoly.progress import Heartbeat
-from dempoly.state import ContactHistory, contact_keys
+from dempoly.state import ContactHistory, contact_keys, contact_pair
 
 __all__ = [
     "CompiledEngine",
@@ -131,6 +131,8 @@ for _function in (
     contact.characteristic_length,
     contact.wall_characteristic_length,
     contact.reduced_mass,
+    contact.contact_mass,
+    guards.overlap_fraction,
     contact.elastic_force,
     contact.damping_force,
     contact.relative_velocity,
@@ -456,11 +458,12 @@ def _law(
             j = -1 - jj[c]
             cjx, cjy = wall_q[j, 0], wall_q[j, 1]
             vjx, vjy, wj = wall_qdot[j, 0], wall_qdot[j, 1], wall_qdot[j, 2]
-            m_red = mass[i]
+            m_j = np.inf
         else:
             j = jj[c]
             cjx, cjy, vjx, vjy, wj = q[j, 0], q[j, 1], qdot[j, 0], qdot[j, 1], qdot[j, 2]
-            m_red = contact.reduced_mass(mass[i], mass[j])
+            m_j = mass[j]
+        m_red = contact.contact_mass(mass[i], m_j, wall)
         xi0 = 0.0
         if friction and keys.size:
             key = state.contact_key(np.int64(i), np.int64(jj[c]))
@@ -621,8 +624,8 @@ def _run(steps, x):
                 return s
         for c in range(n):
             j = x.jj[c]
-            smaller = min(x.body_area[x.ii[c]], x.body_area[j]) if j >= 0 else x.body_area[x.ii[c]]
-            if guards.too_deep(x.area[c], smaller, x.max_overlap):
+            area_j = x.body_area[j] if j >= 0 else np.inf  # a wall (`guards.overlap_fraction`)
+            if guards.too_deep(x.area[c], x.body_area[x.ii[c]], area_j, x.max_overlap):
                 x.info[_STOP] = Stop.DEEP_OVERLAP
                 return s
         # 5. contact law and accumulation
@@ -1042,15 +1045,9 @@ class CompiledEngine(Engine):
             contacts = Contacts.of(g, x.law[:n, 4].copy(), x.law[:n, 5].copy())
         if done:
             keys = x.keys[:m]
-            history = ContactHistory(keys >> 32, _partner(keys), x.springs[:m].copy())
+            history = ContactHistory(*contact_pair(keys), x.springs[:m].copy())
         stop = Stop(int(info[_STOP]))
         return StepOutcome(int(done), stop, int(info[_EVALUATIONS]), contacts, history, int(info[_SAMPLES]))
-
-
-def _partner(keys: np.ndarray) -> np.ndarray:
-    """The partner j of `contact_keys` (j = −1 − w for walls), from the low 32 bits."""
-    low = keys & ((1 << 32) - 1)
-    return np.where(low >= 1 << 31, low - (1 << 32), low)
 
 
 @dataclass(frozen=True)

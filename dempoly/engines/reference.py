@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dempoly.contact import pair_force, reduced_mass
+from dempoly.contact import contact_mass, pair_force
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.pair_overlap import pair_overlap, work_arrays
 from dempoly.state import ContactHistory
@@ -59,10 +59,10 @@ class ReferenceEngine(Engine):
         for c, (i, j, w, key) in enumerate(rows):
             wall = w >= 0
             if wall:  # the wall's pivot and velocity (zeros for a wall that stands still)
-                cj, vj, m_red = self.wall_q[w, :2], self.wall_qdot[w], model.mass[i]
+                cj, vj, m_j = self.wall_q[w, :2], self.wall_qdot[w], np.inf
             else:
-                cj, vj = q[j, :2], qdot[j]
-                m_red = reduced_mass(model.mass[i], model.mass[j])
+                cj, vj, m_j = q[j, :2], qdot[j], model.mass[j]
+            m_red = contact_mass(model.mass[i], m_j, wall)
             fx, fy, torque_i, torque_j, fn[c], ft[c] = pair_force(
                 g.area[c], g.point[c, 0], g.point[c, 1], g.normal[c, 0], g.normal[c, 1],
                 q[i, 0], q[i, 1], qdot[i, 0], qdot[i, 1], qdot[i, 2],

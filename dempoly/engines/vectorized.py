@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dempoly.contact import pair_force, reduced_mass
+from dempoly.contact import contact_mass, pair_force
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.overlap import overlap_batch
 from dempoly.state import ContactHistory
@@ -62,17 +62,17 @@ class NumpyEngine(Engine):
         w = np.maximum(g.wall, 0)
         cj = np.where(is_wall[:, None], self.wall_q[w], q[j]) if len(self.wall_q) else q[j]
         vj = np.where(is_wall[:, None], self.wall_qdot[w], qdot[j]) if len(self.wall_q) else qdot[j]
-        m_red = np.where(is_wall, model.mass[i], reduced_mass(model.mass[i], model.mass[j]))
         xi0 = history.lookup(i, g.partner) if friction else 0.0
         rows = []
         # pair_force takes `wall` as one flag: once for the body pairs, once for the wall contacts
         for part, wall in ((~is_wall, False), (is_wall, True)):
             ii = i[part]
+            m_red = contact_mass(model.mass[ii], model.mass[j[part]], wall)
             fx, fy, torque_i, torque_j, f_n, xi = pair_force(
                 g.area[part], g.point[part, 0], g.point[part, 1], g.normal[part, 0], g.normal[part, 1],
                 q[ii, 0], q[ii, 1], qdot[ii, 0], qdot[ii, 1], qdot[ii, 2],
                 cj[part, 0], cj[part, 1], vj[part, 0], vj[part, 1], vj[part, 2],
-                m_red[part], xi0[part] if friction else 0.0, dt,
+                m_red, xi0[part] if friction else 0.0, dt,
                 p.Y, p.gamma_n, p.mu, p.k_t, p.reduced, p.tensile, wall, friction,
             )  # fmt: skip
             if wall:  # the wall takes no force: only i's share is scattered

@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 
+from dempoly.contact import contact_mass
 from dempoly.engines.base import Contacts
 from dempoly.errors import (
     InitialOverlapWarning,
@@ -21,7 +22,7 @@ from dempoly.errors import (
     TimeStepError,
     TimeStepWarning,
 )
-from dempoly.guards import too_deep, too_fast
+from dempoly.guards import overlap_fraction, partner_areas, too_deep, too_fast
 from dempoly.scene import (
     DT_SAFE_FRACTION,
     DT_UNSTABLE_FRACTION,
@@ -172,11 +173,10 @@ def check_contacts(c, area: np.ndarray, step: int, max_overlap_fraction: float) 
             bodies=(int(c.i[k]), int(c.partner[k])),
             cause="undefined-normal",
         )
-    j = c.j
-    smaller = np.where(j >= 0, np.minimum(area[c.i], area[np.maximum(j, 0)]), area[c.i])
-    ratio = c.area / smaller
+    area_i, area_j = area[c.i], partner_areas(area, c.j)
+    ratio = overlap_fraction(c.area, area_i, area_j)
     k = int(np.argmax(ratio))
-    if too_deep(c.area[k], smaller[k], max_overlap_fraction):
+    if too_deep(c.area[k], area_i[k], area_j[k], max_overlap_fraction):
         raise SimulationBlowUp(
             f"step {step}: the overlap of {pair_name(c, k)} is "
             f"{ratio[k]:.1%} of the smaller polygon (limit {max_overlap_fraction:.1%}): too deep "
@@ -263,14 +263,12 @@ def energy_scale(sim, contacts: Contacts) -> tuple[float, float]:
 
 def warn_initial_overlap(model: Model, c: Contacts, stacklevel: int = 4) -> None:
     """Warn when a pair starts overlapping by more than INITIAL_OVERLAP_WARNING of the smaller polygon."""
-    a = model.area
-    smaller = np.where(c.j >= 0, np.minimum(a[c.i], a[np.maximum(c.j, 0)]), a[c.i])
-    ratio = c.area / smaller
+    ratio = overlap_fraction(c.area, model.area[c.i], partner_areas(model.area, c.j))
     k = int(np.argmax(ratio))
     if ratio[k] <= INITIAL_OVERLAP_WARNING:
         return
     m = model.mass
-    m_red = m[c.i[k]] if c.j[k] < 0 else 1.0 / (1.0 / m[c.i[k]] + 1.0 / m[c.j[k]])
+    m_red = contact_mass(m[c.i[k]], m[max(c.j[k], 0)], c.j[k] < 0)
     # the stored energy is at most F_n·δ with δ ≤ sqrt(2 A) (see energy_scale)
     energy = max(float(c.fn[k]), 0.0) * math.sqrt(2.0 * float(c.area[k]))
     speed = math.sqrt(2.0 * energy / m_red) if math.isfinite(m_red) and m_red > 0 else math.inf
