@@ -90,7 +90,7 @@ class Dynamics:
             self.trans = self.rot = np.arange(m.n_bodies)
         self.rotation = self.rot.size > 0 or not shortcuts
         # the flat indices into (..., N·3) of the coordinates that move: x, y of the movable bodies,
-        # then the angles of the rotating ones (the order of the former per-column packing)
+        # then the angles of the rotating ones; an integrator's vectors hold them in this order
         self.moving = np.concatenate([(3 * self.trans[:, None] + np.arange(2)).ravel(), 3 * self.rot + 2])
         self.energy_checked = math.isfinite(self.settings.energy_growth) and not m.moving_walls
         self.inv_mass = m.inv_mass
