@@ -19,6 +19,7 @@ from pathlib import Path  # noqa: E402
 from benchmarks import suite  # noqa: E402
 from benchmarks.report import write_figures, write_markdown  # noqa: E402
 from benchmarks.timing import machine  # noqa: E402
+from dempoly.io import write_json  # noqa: E402
 
 SECTIONS = ("overlap", "h1", "profile", "scaling", "coldstart")
 
@@ -92,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         old = json.loads(stem.with_suffix(".json").read_text())
         old.update({k: v for k, v in results.items()})
         results = old
-    stem.with_suffix(".json").write_text(json.dumps(results, indent=1))
+    write_json(stem.with_suffix(".json"), results)  # strict JSON: NaN as null
     write_markdown(results, stem.with_suffix(".md"))
     figures = write_figures(results, stem)
     print(

@@ -29,7 +29,6 @@ Run it as the brief of issue 9 says: ``DEMPOLY_THREADS=1 nice -n 5 python -m ben
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -45,6 +44,7 @@ from dempoly.heaps.time_step import (
     pour_line,
     run_builds,
 )
+from dempoly.io import write_json
 
 
 def figure(results: dict, path: Path) -> None:
@@ -231,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     figure(results, args.out.with_suffix(".png"))
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1))
+    write_json(args.out.with_suffix(".json"), results)  # strict JSON: NaN as null
     args.out.with_suffix(".md").write_text(markdown(results))
     print(f"chosen dt = t_c/{results['chosen']['k']}: " + "; ".join(results["chosen"]["why"]), flush=True)
     print(f"wrote {args.out.with_suffix('.json')}, .md, .png", flush=True)

@@ -199,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1))
+    io.write_json(args.out.with_suffix(".json"), results)  # strict JSON: NaN as null
     args.out.with_suffix(".md").write_text(markdown(results))
     print(f"wrote {args.out.with_suffix('.json')} and .md", flush=True)
     return 0

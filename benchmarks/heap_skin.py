@@ -13,7 +13,6 @@ benchmarks/results/heap-skin-xeon-2core``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import statistics
@@ -22,6 +21,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from dempoly.io import write_json
 
 
 def build_once(kind: str, base: int, skin: float | None) -> dict:
@@ -117,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1))
+    write_json(args.out.with_suffix(".json"), results)  # strict JSON: NaN as null
     args.out.with_suffix(".md").write_text(markdown(results))
     print(markdown(results), flush=True)
     return 0 if all(row["bit_identical"] for row in rows) else 1

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from dempoly.heaps import build
+from dempoly.io import write_json
 from dempoly.scene import suggest_dt
 
 
@@ -166,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     results["total_wall_time_s"] = time.perf_counter() - start
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / f"{args.machine}-heaps"
-    stem.with_suffix(".json").write_text(json.dumps(results, indent=1))
+    write_json(stem.with_suffix(".json"), results)  # strict JSON: NaN as null
     stem.with_suffix(".md").write_text(_markdown(results))
     print(f"wrote {stem.with_suffix('.json')} and {stem.with_suffix('.md')}", flush=True)
     return 0

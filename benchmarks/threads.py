@@ -12,7 +12,6 @@ thread count and their ratio. Writes ``OUT.json`` and ``OUT.md``; the crossover 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import subprocess
@@ -24,6 +23,7 @@ import numpy as np
 
 from benchmarks.scenes import h1_lattice
 from benchmarks.timing import machine
+from dempoly.io import write_json
 
 SIZES = (6, 10, 16, 25, 40, 63, 100)
 
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         "sizes": rows,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps(results, indent=1))
+    write_json(args.out.with_suffix(".json"), results)  # strict JSON: NaN as null
     key = next(k for k in rows[0] if k.endswith("_threads_ms_per_step"))
     lines = [
         f"# One thread against {key.split('_')[0]} ({'with' if args.busy else 'without'} a busy loop beside)",
