@@ -12,11 +12,11 @@ Conventions (docs/design.md §4): the normal ``n`` points from body i into body 
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from dempoly.checks import is_number
 from dempoly.errors import InvalidParameterError
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "characteristic_length",
     "wall_characteristic_length",
     "reduced_mass",
+    "contact_mass",
     "elastic_force",
     "damping_force",
     "relative_velocity",
@@ -72,9 +73,7 @@ class ContactParams:
 
         for name in ("Y", "gamma_n", "mu", "k_t"):
             value = getattr(self, name)
-            # numpy scalars (np.float32, np.int64) are numbers as much as Python's are; bools are not
-            number = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-            need(name, number, "must be a number")
+            need(name, is_number(value), "must be a number")
             need(name, math.isfinite(value), "must be finite")
             # stored as float, so that every engine, the JSON header and equality see one type
             object.__setattr__(self, name, float(value))
@@ -133,6 +132,19 @@ def wall_characteristic_length(r_i):
 def reduced_mass(m_i, m_j):
     """Reduced mass m_i m_j / (m_i + m_j) in kg; an infinite (fixed) partner gives the other mass."""
     return 1.0 / (1.0 / m_i + 1.0 / m_j)
+
+
+def contact_mass(m_i, m_j, wall):
+    """The mass m_red (kg) of a contact's damping (paper §2.1): the reduced mass of bodies i and j, m_i
+    against a wall.
+
+    A wall's motion is prescribed: no force moves it, as none would move an infinitely heavy partner;
+    m_i is taken as it is (the limit of `reduced_mass`, which would round 1/(1/m_i)). ``wall`` is one
+    flag for ``m_i``, ``m_j`` (scalars or arrays; ``m_j`` is not read for a wall).
+    """
+    if wall:
+        return m_i
+    return reduced_mass(m_i, m_j)
 
 
 def elastic_force(area, length, Y):

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dempoly.contact import ContactParams
+from dempoly.checks import is_finite_number, is_number, is_whole_number
+from dempoly.contact import ContactParams, characteristic_length, wall_characteristic_length
 from dempoly.errors import InvalidParameterError
 from dempoly.geometry import (
     bounding_radius,
@@ -84,13 +84,8 @@ def _vector(name: str, value: ArrayLike) -> NDArray:
     return v
 
 
-def is_number(value: object) -> bool:
-    """True for a real number: Python's or numpy's (np.float32, np.int64), never a bool or text."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-
-
 def _scalar(name: str, value: float, positive: bool = False) -> float:
-    ok = is_number(value) and math.isfinite(value)
+    ok = is_finite_number(value)
     if not ok or (positive and value <= 0):
         need = "a positive finite number" if positive else "a finite number"
         raise InvalidParameterError(f"{name} must be {need}, got {value!r}")
@@ -303,8 +298,7 @@ class Scene:
             numbers of the right sign.
         """
         n = len(self.bodies)
-        whole = isinstance(body, int | np.integer) and not isinstance(body, bool)
-        if not whole or not 0 <= body < n:
+        if not is_whole_number(body) or not 0 <= body < n:
             raise InvalidParameterError(f"tether body must be a body index in [0, {n}), got {body!r}")
         body = int(body)
         record = self.bodies[body]
@@ -443,8 +437,9 @@ def _stiffest_contact(scene: Scene) -> tuple[float, float, float]:
     depth = ROUNDED_DEPTH_FRACTION
     s_max = max(s_max, max(2.0 * r.radius * math.sqrt(2.0 * depth - depth**2) for r in scene.bodies))
     r_in = min(_inradius(r.vertices) for r in scene.bodies)
-    # paper: 2(r + r) = 4 r_in for two bodies and 4 r_in for a wall; reduced: 4 r² / 2r = 2 r_in.
-    l_min = (2.0 if scene.params.reduced else 4.0) * r_in
+    # the contact law's own lengths at the smallest lever arm: two such bodies, or one against a wall
+    # (paper: 4 r_in either way; reduced: 2 r_in between bodies)
+    l_min = min(characteristic_length(r_in, r_in, scene.params.reduced), wall_characteristic_length(r_in))
     movable = [r for r in scene.bodies if not r.fixed]
     m_min = min(r.mass for r in movable) if movable else math.inf
     # Against a fixed body or a wall the reduced mass is m itself; two free bodies give m/2.

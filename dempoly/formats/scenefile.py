@@ -74,7 +74,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from dempoly import run_cost
+from dempoly import checks, run_cost
 from dempoly.contact import ContactParams
 from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.geometry import bounding_radius, regular_polygon, to_body_frame
@@ -142,7 +142,7 @@ class _Table:
         v = self.get(name, default, required)
         if v is None:
             return None
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if not checks.is_finite_number(v):
             self.fail(self.key(name), f"must be a finite number, got {v!r}")
         if positive and not v > 0:
             self.fail(self.key(name), f"must be > 0, got {v!r}")
@@ -152,7 +152,7 @@ class _Table:
 
     def integer(self, name, default=None, *, required=False, minimum=None, maximum=None) -> int:
         v = self.get(name, default, required)
-        if isinstance(v, bool) or not isinstance(v, int):
+        if not checks.is_whole_number(v):
             self.fail(self.key(name), f"must be a whole number, got {v!r}")
         if minimum is not None and v < minimum:
             self.fail(self.key(name), f"must be a whole number >= {minimum}, got {v!r}")
@@ -183,9 +183,7 @@ class _Table:
         if v is None:
             return None
         ok = isinstance(v, list | tuple) and len(v) == size
-        ok = ok and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
-        )
+        ok = ok and all(checks.is_finite_number(x) for x in v)
         if not ok:
             self.fail(self.key(name), f"must be a list of {size} finite numbers, got {v!r}")
         return np.array(v, dtype=float)
@@ -198,9 +196,7 @@ class _Table:
             self.fail(self.key(name), f"must be a list of at least 3 [x, y] points (m), got {v!r}")
         for k, p in enumerate(v):
             ok = isinstance(p, list) and len(p) == 2
-            ok = ok and all(
-                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in p
-            )
+            ok = ok and all(checks.is_finite_number(x) for x in p)
             if not ok:
                 self.fail(f"{self.key(name)}[{k}]", f"must be [x, y], two finite numbers (m), got {p!r}")
         return np.array(v, dtype=float)
@@ -352,7 +348,7 @@ def _planned_size(data: dict) -> tuple[int, int]:
 
     def whole(table: dict, key: str, default: int) -> int:
         v = table.get(key, default)
-        return v if isinstance(v, int) and not isinstance(v, bool) and v > 0 else 0
+        return v if checks.is_whole_number(v) and v > 0 else 0
 
     bodies = walls = 0
     for entry in data.get("bodies", []) if isinstance(data.get("bodies"), list) else []:
@@ -479,7 +475,7 @@ def _build(data: dict, file: str, stem: str, raw: dict, yes: bool = False, annou
                 ms.fail(ms.key(mname), "takes no parameters: write `= true`")
             measures[mname] = {}
             continue
-        if len(wanted) == 1 and isinstance(value, int | float) and not isinstance(value, bool):
+        if len(wanted) == 1 and checks.is_number(value):
             value = {wanted[0]: value}
         t = _Table(value, ms.key(mname), file)
         args = {}

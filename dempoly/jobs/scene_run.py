@@ -10,7 +10,6 @@ its manifest (`dempoly.outdir`).
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -110,7 +109,7 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
     from dempoly import outdir
     from dempoly.errors import InitialOverlapWarning, OutputFolderError
     from dempoly.figures.film import FrameRecorder, render_film
-    from dempoly.formats.io import SCHEMA_VERSION, atomic_write_text, read_json
+    from dempoly.formats.io import SCHEMA_VERSION, read_json, write_json
     from dempoly.jobs import run_checkpoint as rc
     from dempoly.simulation import Simulation
 
@@ -241,7 +240,7 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
 
         paths.update(draw_run_figures(sim, spec.name, series, out))
     path = out / "summary.json"
-    atomic_write_text(path, json.dumps(summary, indent=2, default=_plain))
+    write_json(path, summary)
     paths["summary"] = path
     files = [p for name, p in paths.items() if name != "vtk"]
     if writer is not None:
@@ -249,11 +248,3 @@ def _run_locked(spec, out, o, progress, resume, checkpoint_every, report) -> Run
     outdir.write_manifest(out, files, "run", identity)
     checkpoint.remove()
     return RunResult(sim, summary, paths, series)
-
-
-def _plain(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"{type(value).__name__} is not JSON")
