@@ -23,6 +23,7 @@ __all__ = [
     "point_polygon_distance",
     "point_polygons_distance",
     "squared_displacement",
+    "near_point",
 ]
 
 
@@ -73,6 +74,17 @@ def squared_displacement(x, y, x0, y0):
     """
     dx, dy = x - x0, y - y0
     return dx * dx + dy * dy
+
+
+def near_point(x, y, px, py, radius):
+    """Whether the point (x, y) is closer than ``radius`` to (px, py), all in m: hypot(x − px, y − py) <
+    radius, strictly (a body exactly ``radius`` away is clear).
+
+    Scalars or arrays: a pour's source test (`dempoly.simulation.SourceClear`; "is the source clear of
+    every body?") runs it on all bodies at once in Python and body by body in the compiled engine's run of
+    steps, with the same bits (numpy's and numba's hypot are both the C library's).
+    """
+    return np.hypot(x - px, y - py) < radius
 
 
 class NeighbourList:

@@ -22,6 +22,7 @@ each is defined once in dempoly, and not here):
 - STAGE contact keys: dempoly.state.contact_key
 - STAGE kinematic walls: dempoly.walls.wall_pose
 - STAGE tethers: dempoly.tether.add_tethers
+- STAGE source test: dempoly.neighbors.near_point
 
 The narrow phase's stage is `pair_overlap` less the making of P's relative vertices, which the loop over
 candidate pairs does once per body (`_narrow_range`). What is left here is the order of work: the loops
@@ -39,9 +40,10 @@ Two ways in:
   single force evaluation, e.g. Gear's start or `Simulation.contacts` before a step;
 - `CompiledEngine.run_steps`: many steps inside one compiled call (`_run`): predictor, neighbour-list
   validity test, narrow phase, contact law, force accumulation, corrector, tangential history and the
-  blow-up checks, for Gear6 and Verlet. It returns to Python only when the neighbour list must be
-  rebuilt, when a check fails (Python then redoes that step and raises the named error), or when the
-  steps asked for are done (observers, the progress bar).
+  blow-up checks, for Gear6 and Verlet, and the measures of a relaxation and the source test of a pour.
+  It returns to Python only when the neighbour list must be rebuilt, when a check fails (Python then
+  redoes that step and raises the named error), when a pour's source is clear, or when the steps asked
+  for are done (observers, the progress bar).
 
 The narrow phase, nine tenths of a step, runs in parallel over pairs (numba ``prange``; `set_threads`):
 each pair's result goes to its own slot, and the contact law and the accumulation of forces follow in
@@ -123,6 +125,7 @@ STAGES = (
     state.contact_key,
     kinematic_walls.wall_pose,
     tether.add_tethers,
+    neighbors.near_point,
 )
 # Registering each function lets numba compile calls to it inside the kernels, while it stays an
 # ordinary Python function for the other engines; the helpers of the contact law and of the overlap too.
@@ -188,6 +191,7 @@ class Stop(IntEnum):
     NON_FINITE = 4  # the step is taken; the new state is not finite
     TOO_FAST = 5  # the step is taken; a body moved more than a quarter of the smallest radius
     ENERGY = 6  # the step is taken; the energy may have grown beyond its bound (Python checks again)
+    SOURCE_CLEAR = 7  # the step is taken; a pour's source is clear (`dempoly.simulation.SourceClear`)
 
 
 # Columns of the contact-law slots: force on j (x, y), torques on i and j, F_n, ξ.
@@ -271,6 +275,12 @@ class KernelContext(NamedTuple):
     sample_inertia: np.ndarray  # (N,) kg m²
     sample_members: np.ndarray  # (N,) bool
     samples: np.ndarray  # (S, 2) J
+    # the source test of a pour (`dempoly.simulation.SourceClear`; source_every = 0: none)
+    source_every: int
+    source_x: float  # m
+    source_y: float  # m
+    source_radius: float  # m
+    source_not_before: float  # s
     # work arrays
     world: np.ndarray  # (N, n, 2) world vertices
     hit: np.ndarray  # (K,) bool
@@ -535,7 +545,9 @@ def _run(steps, x):
     change) and of the simulation's force evaluation and guards (`dempoly.simulation`), in the same
     order. ``x.info[_STOP]`` says why it stopped: DONE, REBUILD (the predicted positions ``x.qp`` left
     the neighbour list's skin: the step is not taken), UNDEFINED_NORMAL or DEEP_OVERLAP (the step is not
-    taken), NON_FINITE, TOO_FAST, ENERGY (the step is taken, the state fails a check).
+    taken), NON_FINITE, TOO_FAST, ENERGY (the step is taken, the state fails a check), SOURCE_CLEAR (the
+    step is taken; after it, a multiple of ``x.source_every``, no body is within ``x.source_radius`` of
+    the source and the time is at least ``x.source_not_before``).
     ``x.info[_CONTACTS]`` and the contact arrays describe the last force evaluation; the springs
     (``x.keys``, ``x.springs``, ``x.info[_SPRINGS]`` of them) are those after the last step;
     ``x.info[_EVALUATIONS]`` counts the force evaluations, ``x.info[_SAMPLES]`` the measures taken.
@@ -700,6 +712,17 @@ def _run(steps, x):
                 x.sample_mass, x.sample_inertia, x.qdot, x.sample_members
             )
             x.info[_SAMPLES] = k + 1
+        # 10. the source test of a pour (`dempoly.simulation.SourceClear`), every ``source_every`` steps:
+        # the run ends at the first step at which no body is near the source
+        if x.source_every > 0 and step % x.source_every == 0:
+            clear = True
+            for b in range(nb):
+                if neighbors.near_point(x.q[b, 0], x.q[b, 1], x.source_x, x.source_y, x.source_radius):
+                    clear = False
+                    break
+            if clear and step * x.dt >= x.source_not_before:
+                x.info[_STOP] = Stop.SOURCE_CLEAR
+                return s + 1
     x.info[_STOP] = Stop.DONE
     return steps
 
@@ -772,9 +795,11 @@ _KERNELS = (
 )  # fmt: skip
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
-# Said before a cold compile: numba's compile of these kernels took 48–69 s wall on an idle 2-core machine
-# and 60.8 s of CPU on a loaded one (benchmarks/results/engine-core-issue18a.md).
-_COLD_COMPILE_SECONDS = 60
+# Said before a cold compile: the compile is one core's work, so its wall time on a free machine is its CPU
+# time. Measured with a fresh NUMBA_CACHE_DIR (`ensure_compiled`): 62.1 s of CPU, 118.7 s wall while the load
+# rose from 0.8 to 8.5 (benchmarks/results/heap-pour-cost-issue18c.md); 60.8 s of CPU before
+# (benchmarks/results/engine-core-issue18a.md). A busy machine takes longer; the heartbeat says how long.
+_COLD_COMPILE_SECONDS = 65
 
 
 def _cached() -> bool:
@@ -794,7 +819,7 @@ def ensure_compiled(announce: bool = True) -> float:
     global COMPILE_TIME
     if COMPILE_TIME is not None:
         return COMPILE_TIME
-    note = f"once, about {_COLD_COMPILE_SECONDS} s on 2 cores; later runs load it from numba's disk cache"
+    note = f"once, about {_COLD_COMPILE_SECONDS} s on a free core; later runs load it from numba's disk cache"
     cold = announce and not _cached()
     heartbeat = Heartbeat("compiling the compiled engine", note) if cold else contextlib.nullcontext()
     with heartbeat, warnings.catch_warnings():  # also where a caller (pytest) has reset the filters
@@ -992,6 +1017,8 @@ class CompiledEngine(Engine):
         info = np.zeros(5, dtype=np.int64)
         info[_SPRINGS] = len(h)
         sampling = run.sampling if run.sampling is not None else _NO_SAMPLING
+        source = run.source
+        source_every, (sx, sy) = (0, (0.0, 0.0)) if source is None else (source.every, source.point)
         return KernelContext(
             gear=bool(run.gear), corrector=run.corrector, dt=float(run.dt), first_step=int(run.first_step),
             q=run.q, qdot=run.qdot, extra=run.extra,
@@ -1010,6 +1037,9 @@ class CompiledEngine(Engine):
             energy_check=bool(run.energy_check), e0=float(run.e0), allowed=float(run.allowed),
             sample_every=int(sampling.every), sample_mass=sampling.mass, sample_inertia=sampling.inertia,
             sample_members=sampling.members, samples=sampling.samples,
+            source_every=int(source_every), source_x=float(sx), source_y=float(sy),
+            source_radius=0.0 if source is None else float(source.radius),
+            source_not_before=0.0 if source is None else float(source.not_before),
             world=b.world, hit=b.hit[:k], slots=b.slots[:k], ii=b.ii, jj=b.jj, area=b.area, point=b.point,
             normal=b.normal, law=b.law, force=b.force, torque=b.torque,
             accel=run.accel, predicted=run.predicted, qp=run.qp, vp=run.vp,
@@ -1118,6 +1148,9 @@ class StepContext:
     vp: np.ndarray  # (N, 3) predicted rates
     # the measures of a relaxation, or None
     sampling: Sampling | None = None
+    # the test that ends the run at a clear source (`dempoly.simulation.SourceClear`: ``every``,
+    # ``point``, ``radius``, ``not_before``), or None
+    source: object | None = None
 
 
 @dataclass(frozen=True)

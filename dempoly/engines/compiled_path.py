@@ -44,10 +44,11 @@ def constants(dynamics) -> dict:
     )  # fmt: skip
 
 
-def step_context(sim, measures=None):
+def step_context(sim, measures=None, source=None):
     """The `StepContext` of a compiled run of ``sim`` (a `Simulation`; its state copied, not shared).
 
-    ``measures``: the `Sampling` of a `Simulation.run_measuring` under way, or None.
+    ``measures``: the `Sampling` of a `Simulation.run_measuring` under way, or None. ``source``: the
+    `dempoly.simulation.SourceClear` that ends the run, or None.
     """
     from dempoly.engines.compiled import StepContext
 
@@ -71,7 +72,7 @@ def step_context(sim, measures=None):
         energy_check=checked, e0=float(e0), allowed=float(settings.energy_growth * scale) if checked else 0.0,
         moving_walls=dynamics.model.moving_walls,
         wall_reference=nl.wall_reference if moving else _NO_WALL_REFERENCE,
-        sampling=measures,
+        sampling=measures, source=source,
     )  # fmt: skip
 
 

@@ -17,6 +17,9 @@ __all__ = ["h2", "h3"]
 
 CHECK_EVERY = 25  # steps between looks at the source (~0.1 ms: the stream moves ~d/50)
 LOOK_EVERY = 100  # steps between looks at the heap (its top, its lowest layer)
+# The source is tested inside the run of steps (`Simulation.run`'s ``stop_when``, `sources.clear_test`),
+# which comes back to Python only at a look at the heap or at a clear source: the drops fall on the
+# steps of a loop that came back every CHECK_EVERY steps to test it, bit for bit.
 
 
 def h2(params: HeapParams | None = None, **options) -> Heap:
@@ -120,8 +123,10 @@ def _poured(build: Build) -> Heap:
     steps_per_particle = p.pour_interval() / sim.dt
     cap = p.relax_time_cap()
     bar = build.progress(int(max_particles * steps_per_particle + cap / sim.dt), sim.dt)
-    # A source buried by its own heap would wait for ever: stop pouring after this many steps.
+    # A source buried by its own heap would wait for ever: stop pouring after this many steps (at the
+    # first test of the source at or after it).
     max_drop_steps = int(3 * max_particles * steps_per_particle) + 10_000
+    last_test = -(-max_drop_steps // CHECK_EVERY) * CHECK_EVERY
 
     def saved_loop() -> dict:
         return {**loop, "rng": rng.bit_generator.state, "source": source.tolist()}
@@ -131,8 +136,10 @@ def _poured(build: Build) -> Heap:
             skip_run = resumed_in == "pour"  # the checkpoint was taken right after a run of steps
             while loop["dropped"] < max_particles and sim.state.step < max_drop_steps:
                 if not skip_run:
-                    sim.run(steps=CHECK_EVERY, progress=False)
-                    bar.update(CHECK_EVERY)
+                    before = sim.state.step
+                    clear = sources.clear_test(p, source, loop, CHECK_EVERY, LOOK_EVERY)
+                    sim.run(steps=last_test - before, progress=False, stop_when=clear)
+                    bar.update(sim.state.step - before)
                     build.checkpoint_due(sim, "pour", saved_loop())
                 skip_run = False
                 pos = sim.state.position

@@ -13,18 +13,22 @@
   (`HeapParams.particle_cap`: base²/6, the lattice heap's count) instead of stopping when the lowest
   layer holds ``base``.
 
-The pour loop (`dempoly.heaps.pouring`) asks `ready` whether to drop now and `after_drop` where the next
-source is; the loop itself is the same for every protocol.
+The pour loop (`dempoly.heaps.pouring`) runs its steps until `clear_test` holds (inside the run of
+steps), asks `ready` (the same test) whether to drop now and `after_drop` where the next source is; the
+loop itself is the same for every protocol.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from dempoly.heaps.params import CIRCUMRADIUS, SOURCE_CLEARANCE, SPACING, HeapParams
 from dempoly.heaps.shape import floor_bodies
+from dempoly.simulation.stops import SourceClear
 
-__all__ = ["first_source", "ready", "after_drop", "follows_top", "local_surface"]
+__all__ = ["first_source", "ready", "clear_test", "after_drop", "follows_top", "local_surface"]
 
 
 def follows_top(p: HeapParams) -> bool:
@@ -57,12 +61,18 @@ def first_source(p: HeapParams, rng: np.random.Generator, floor_level: float) ->
     return np.array([rng.uniform(-0.5 * p.base * SPACING, 0.5 * p.base * SPACING), height])
 
 
+def clear_test(p: HeapParams, source: np.ndarray, loop: dict, every: int, period: int | None) -> SourceClear:
+    """The test `ready` makes, as a `SourceClear` that ends a run of steps (``every``, ``period`` in
+    steps) at the first step at which a grain may leave ``source``: no body within `SOURCE_CLEARANCE`,
+    and for rain not before the time of the next drop."""
+    not_before = -math.inf if p.protocol == "point" else loop.get("next_drop_s", 0.0)
+    return SourceClear(source, SOURCE_CLEARANCE, every, not_before=not_before, period=period)
+
+
 def ready(p: HeapParams, sim, source: np.ndarray, loop: dict) -> bool:
     """Whether a grain may leave ``source`` now: no body within `SOURCE_CLEARANCE`, and for rain the
-    point source's interval since the last drop."""
-    if np.min(np.hypot(*(sim.state.position - source).T)) < SOURCE_CLEARANCE:
-        return False
-    return p.protocol == "point" or sim.time >= loop.get("next_drop_s", 0.0)
+    point source's interval since the last drop (`clear_test`'s test, made now)."""
+    return clear_test(p, source, loop, 1, None).clear(sim.state.position, sim.time)
 
 
 def after_drop(

@@ -7,6 +7,7 @@
 - `dempoly.simulation.guards`: the blow-up checks of the contacts and of the state, and the dt advice;
 - `dempoly.simulation.observers`: observers and the progress bar of a run;
 - `dempoly.simulation.statefile`: `save` and `load` of the versioned state file;
+- `dempoly.simulation.stops`: `SourceClear`, a condition that ends a run early (a pour's source test);
 - `dempoly.engines.compiled_path`: the marshalling in and out of the compiled engine's run of steps.
 
 A step of the Gear integrator is *predict → broad phase → narrow phase → contact law → correct*; the
@@ -18,5 +19,6 @@ from dempoly.simulation.facade import Simulation
 from dempoly.simulation.guards import INITIAL_OVERLAP_WARNING
 from dempoly.simulation.observers import Observer
 from dempoly.simulation.statefile import SAVED
+from dempoly.simulation.stops import SourceClear
 
-__all__ = ["INITIAL_OVERLAP_WARNING", "SAVED", "Observer", "Simulation"]
+__all__ = ["INITIAL_OVERLAP_WARNING", "SAVED", "Observer", "Simulation", "SourceClear"]

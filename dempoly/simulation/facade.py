@@ -9,8 +9,9 @@ holds the state and the order of work: a step of the integrator (predict, the fo
 
 With the compiled engine, `run` hands whole runs of steps to `CompiledEngine.run_steps`, which does
 the same stages in compiled code, in the same order and with the same checks; it comes back to
-Python to rebuild the neighbour list, to call observers and the progress bar, and to raise (the
-failing step is then redone here, so that the error is the one this module raises).
+Python to rebuild the neighbour list, to call observers and the progress bar, at a clear source
+(`run`'s ``stop_when``, `dempoly.simulation.stops`), and to raise (the failing step is then redone
+here, so that the error is the one this module raises).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from dempoly.simulation import guards, statefile
 from dempoly.simulation.dynamics import Dynamics
 from dempoly.simulation.observers import Observer, Watch, checked_observers
 from dempoly.simulation.settings import Settings
+from dempoly.simulation.stops import SourceClear
 from dempoly.state import ContactHistory, State, rotational_energy, translational_energy
 from dempoly.walls import wall_pose
 
@@ -308,22 +310,29 @@ class Simulation:
         if self._energy_reference is None:
             self._energy_reference = guards.energy_scale(self, self.dynamics.evaluate(self.state).contacts)
 
-    def _advance(self, steps: int) -> None:
-        """``steps`` steps: in compiled runs where the engine can, else one `step` at a time."""
+    def _advance(self, steps: int, stop: SourceClear | None = None) -> tuple[int, bool]:
+        """Up to ``steps`` steps: in compiled runs where the engine can, else one `step` at a time.
+
+        Returns the steps taken and whether ``stop`` (`SourceClear`) ended them early; its test is made
+        after every step the run takes, inside the compiled run or here, with the same arithmetic."""
         if not compiled_path.handles(self.engine, self.integrator):
-            for _ in range(steps):
+            for k in range(steps):
                 self.step()
                 self._measure_here()
-            return
+                if self._stops_here(stop):
+                    return k + 1, True
+            return steps, False
         from dempoly.engines.compiled import Stop
 
         done = 0
         while done < steps:
             self._prepare()
-            run = compiled_path.step_context(self, self._compiled_measures())
+            run = compiled_path.step_context(self, self._compiled_measures(), stop)
             outcome = self.engine.run_steps(steps - done, run)
             self._take(run, outcome)
             done += outcome.steps
+            if outcome.stop == Stop.SOURCE_CLEAR:
+                return done, True
             if outcome.stop == Stop.REBUILD:
                 # the kernel placed the walls (engine.wall_world) at the time of the step it stopped at
                 walls = self.engine.wall_world if self.model.moving_walls else None
@@ -332,9 +341,20 @@ class Simulation:
                 self.step()  # raises the named error (or, should the checks disagree, takes the step)
                 done += 1
                 self._measure_here()
+                if self._stops_here(stop):
+                    return done, True
             elif outcome.stop in (Stop.NON_FINITE, Stop.TOO_FAST, Stop.ENERGY):
                 guards.check_state(self)  # raises the named error, or finds the energy within its bound
-                self._measure_here()  # the kernel stopped before its measure of this step
+                self._measure_here()  # the kernel stopped before its measure and its test of this step
+                if self._stops_here(stop):
+                    return done, True
+        return done, False
+
+    def _stops_here(self, stop: SourceClear | None) -> bool:
+        """Whether ``stop`` ends the run after this step (its test made in Python: a step not taken by the
+        compiled run)."""
+        s = self.state
+        return stop is not None and stop.met(s.step, s.position, s.time)
 
     def _take(self, run, outcome) -> None:
         """Take the state of a compiled run (`StepContext` ``run``, advanced as `StepOutcome` says)."""
@@ -414,6 +434,8 @@ class Simulation:
         until: float | None = None,
         observers: list[tuple[Observer, int]] | None = None,
         progress: bool | None = None,
+        *,
+        stop_when: SourceClear | None = None,
     ) -> Simulation:
         """Advance by ``steps`` steps, or until ``sim.time >= until`` (s).
 
@@ -425,6 +447,13 @@ class Simulation:
         progress : bool or None
             Show progress (`dempoly.progress.Reporter`: a tqdm bar on a terminal, a line every 30 s off
             one); None: for runs over 1000 steps.
+        stop_when : SourceClear or None
+            End the run early: after the first step, a multiple of its ``every``, at which no body is
+            near its point (and the time is at least its ``not_before``), or after a step that is a
+            multiple of its ``period`` (`dempoly.simulation.stops`). With the compiled engine the test is
+            made inside its run of steps, which then does not return to Python until it holds. The run
+            ends short of ``steps`` only for it (the caller reads ``sim.state.step``, or makes the test
+            again with `SourceClear.clear`); the steps taken are those of a run without it, to the bit.
         """
         if (steps is None) == (until is None):
             raise InvalidParameterError("give exactly one of steps=N or until=t (s)")
@@ -442,6 +471,9 @@ class Simulation:
         observing = self.observers + checked_observers(observers)
         if progress is not None and not isinstance(progress, bool):
             raise InvalidParameterError(f"progress must be True, False or None, got {progress!r}")
+        if stop_when is not None and not isinstance(stop_when, SourceClear):
+            raise InvalidParameterError(f"stop_when must be a SourceClear or None, got {stop_when!r}")
+        period = stop_when.period if stop_when is not None else None
         self._check_scene()
         watch = Watch(observing, int(steps), progress, f"{self.engine_name} engine", self.dt)
         start = _time.perf_counter()
@@ -449,9 +481,13 @@ class Simulation:
             remaining = int(steps)
             while remaining:
                 chunk = watch.chunk(self.state.step, remaining)
-                self._advance(chunk)
-                remaining -= chunk
-                watch.after(self, self.state.step, chunk)
+                if period is not None:
+                    chunk = min(chunk, period - self.state.step % period)
+                done, stopped = self._advance(chunk, stop_when)
+                remaining -= done
+                watch.after(self, self.state.step, done)
+                if stopped or (period is not None and self.state.step % period == 0):
+                    break
         finally:
             self.wall_time += _time.perf_counter() - start
             watch.close()
