@@ -1,6 +1,6 @@
 """A heap's pour and relaxation against a plain `Simulation.run` of the same bodies, cost per step.
 
-``python benchmarks/heap_cost.py --tree before=/work/main --tree after=. --out STEM`` builds the same
+``python benchmarks/heap_cost.py --tree before=/work/main --tree after=. --out OUT`` builds the same
 heap (``--kind``, ``--base``, ``--seed``; compiled engine, one thread) ``--repeats`` times with each
 source tree (the trees in turn, repeat by repeat, each build in a fresh process with the tree on
 ``PYTHONPATH``; the heaps are bit-identical, so every tree steps through the same states). An
@@ -14,7 +14,7 @@ segments' costs over the sum of their references, per repeat; the table gives th
 Costs are CPU seconds (`time.process_time`; one thread, so CPU time is the work, and the load of a shared
 machine inflates it less than wall time); wall time is recorded too.
 
-Writes ``STEM.json`` (every figure) and ``STEM.md``. The worker (``--worker``) imports only dempoly's
+Writes ``OUT.json`` (every figure) and ``OUT.md``. The worker (``--worker``) imports only dempoly's
 public API that both trees have (`Simulation`, `dempoly.heaps.build`), so that any tree can run it.
 """
 
@@ -36,17 +36,27 @@ import numpy as np
 def _worker(args: argparse.Namespace) -> dict:
     """Build the heap with the clock observer, then the plain runs; the figures as a dict."""
     from dempoly import Simulation
+    from dempoly.engines.compiled import CompiledEngine
     from dempoly.heaps import HeapParams, build
 
     folder = Path(args.states)
     ticks: list[dict] = []
+    calls = [0]  # compiled runs of steps: each is a return to Python
+    run_steps = CompiledEngine.run_steps
+
+    def counted(self, steps, run):
+        calls[0] += 1
+        return run_steps(self, steps, run)
+
+    CompiledEngine.run_steps = counted
 
     def tick(sim) -> None:
         cpu_in, wall_in = time.process_time(), time.perf_counter()
         step = sim.state.step
         sim.save(folder / f"{step:09d}.npz")
-        ticks.append({"step": step, "bodies": int(sim.model.n_bodies), "cpu_in": cpu_in, "wall_in": wall_in,
-                      "cpu_out": time.process_time(), "wall_out": time.perf_counter()})  # fmt: skip
+        record = {"step": step, "bodies": int(sim.model.n_bodies), "calls": calls[0]}
+        ticks.append({**record, "cpu_in": cpu_in, "wall_in": wall_in, "cpu_out": time.process_time(),
+                      "wall_out": time.perf_counter()})  # fmt: skip
 
     params = HeapParams(
         kind=args.kind, base=args.base, seed=args.seed, protocol=args.protocol, engine="compiled"
@@ -58,6 +68,7 @@ def _worker(args: argparse.Namespace) -> dict:
     segments = [
         {"start": a["step"], "end": b["step"], "bodies": [a["bodies"], b["bodies"]],
          "cpu_s": b["cpu_in"] - a["cpu_out"], "wall_s": b["wall_in"] - a["wall_out"],
+         "compiled_runs": b["calls"] - a["calls"],
          "phase": "pour" if b["step"] <= pour_end else ("relax" if a["step"] >= pour_end else "both")}
         for a, b in zip(ticks, ticks[1:], strict=False)
     ]  # fmt: skip
@@ -74,11 +85,13 @@ def _worker(args: argparse.Namespace) -> dict:
         sim.run(steps=args.segment, progress=False)
         return time.process_time() - cpu, time.perf_counter() - wall
 
+    CompiledEngine.run_steps = run_steps
     for s in chosen("pour", args.pour_segments) + chosen("relax", args.relax_segments):
-        runs = [plain(s["start"]) for _ in range(args.plain_repeats)]
-        runs_end = [plain(s["end"]) for _ in range(args.plain_repeats)]
-        s["plain_cpu_s"] = 0.5 * (np.median([c for c, _ in runs]) + np.median([c for c, _ in runs_end]))
-        s["plain_wall_s"] = 0.5 * (np.median([w for _, w in runs]) + np.median([w for _, w in runs_end]))
+        for end in ("start", "end"):
+            runs = [plain(s[end]) for _ in range(args.plain_repeats)]
+            s[f"plain_{end}_cpu_s"], s[f"plain_{end}_wall_s"] = [c for c, _ in runs], [w for _, w in runs]
+        for clock in ("cpu", "wall"):
+            s[f"plain_{clock}_s"] = 0.5 * sum(np.median(s[f"plain_{e}_{clock}_s"]) for e in ("start", "end"))
     ratios = {}
     for phase in ("pour", "relax"):
         measured = [s for s in segments if s["phase"] == phase and "plain_cpu_s" in s]
@@ -121,6 +134,24 @@ def _uptime() -> str:
         return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
+def _fastest(runs: list[dict], phase: str, clock: str = "cpu") -> float:
+    """The phase's ratio from the fastest of the builds' times of each segment and the fastest of the
+    plain runs of each state (the builds step through the same states: the least contended time of each)."""
+    num = den = 0.0
+    for s in [s for s in runs[0]["segments"] if s["phase"] == phase and "plain_cpu_s" in s]:
+        same = [next(x for x in r["segments"] if x["start"] == s["start"]) for r in runs]
+        num += min(x[f"{clock}_s"] for x in same)
+        den += 0.5 * sum(min(v for x in same for v in x[f"plain_{e}_{clock}_s"]) for e in ("start", "end"))
+    return num / den if den else float("nan")
+
+
+def _returns(runs: list[dict], phase: str) -> float:
+    """Compiled runs of steps (returns to Python) per 1000 steps of the phase, in the first build."""
+    these = [s for s in runs[0]["segments"] if s["phase"] == phase]
+    steps = sum(s["end"] - s["start"] for s in these)
+    return 1000.0 * sum(s["compiled_runs"] for s in these) / steps if steps else float("nan")
+
+
 def _markdown(results: dict) -> str:
     a = results["args"]
     lines = [
@@ -133,11 +164,14 @@ def _markdown(results: dict) -> str:
         f"thread; segments of {a['segment']} steps; {a['repeats']} builds per tree, the trees in turn. "
         "Ratio: CPU seconds of the phase's segments over those of plain `sim.run`s of the same steps from "
         "the segments' start and end states (mean of the two; see `benchmarks/heap_cost.py`). Median "
-        "over the builds, (min–max) beside it.",
+        'over the builds, (min–max) beside it; "fastest": from the least time of each segment over the '
+        "builds and of each plain run over its repeats (the builds step through the same states), the "
+        "estimate least inflated by the other processes of a shared machine.",
         "",
-        "| tree | pour / plain (CPU) | relax / plain (CPU) | pour / plain (wall) | relax / plain (wall) "
-        "| build CPU s | steps | dropped |",
-        "|---|---|---|---|---|---|---|---|",
+        "| tree | pour / plain (CPU) | relax / plain (CPU) | pour / plain, fastest (CPU) "
+        "| relax / plain, fastest (CPU) | pour / plain (wall) | relax / plain (wall) "
+        "| compiled runs per 1000 steps, pour / relax | build CPU s | steps | dropped |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def cell(values: list[float]) -> str:
@@ -154,7 +188,9 @@ def _markdown(results: dict) -> str:
         first = runs[0]
         lines.append(
             f"| {name} | {cell(got['pour', 'cpu'])} | {cell(got['relax', 'cpu'])} | "
+            f"{_fastest(runs, 'pour'):.3f} | {_fastest(runs, 'relax'):.3f} | "
             f"{cell(got['pour', 'wall'])} | {cell(got['relax', 'wall'])} | "
+            f"{_returns(runs, 'pour'):.1f} / {_returns(runs, 'relax'):.1f} | "
             f"{np.median([r['build_cpu_s'] for r in runs]):.1f} | {first['steps']} | {first['dropped']} |"
         )
     same = len({r["state_sha"] for runs in results["trees"].values() for r in runs}) == 1
@@ -188,12 +224,12 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_worker(args)))
         return 0
     if not args.tree or args.out is None:
-        parser.error("give --tree NAME=PATH (one or more) and --out STEM")
+        parser.error("give --tree NAME=PATH (one or more) and --out OUT")
     trees = dict(t.split("=", 1) for t in args.tree)
     command = "python benchmarks/heap_cost.py " + shlex.join(sys.argv[1:] if argv is None else argv)
     results = {
         "command": command,
-        "args": vars(args),
+        "args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
         "uptime_start": _uptime(),
         "trees": {n: [] for n in trees},
     }
@@ -221,7 +257,6 @@ def main(argv: list[str] | None = None) -> int:
             )
     results["uptime_end"] = _uptime()
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    results["args"]["out"] = str(args.out)
     args.out.with_suffix(".json").write_text(json.dumps(results, indent=1, default=str))
     args.out.with_suffix(".md").write_text(_markdown(results))
     print(f"wrote {args.out.with_suffix('.json')} and .md", flush=True)

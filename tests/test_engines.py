@@ -271,6 +271,13 @@ def test_a_process_pool_after_a_parallel_run_works(tmp_path):
     """A parallel compiled run, then dempoly's process pool (as `dempoly heap all` and the validation
     heaps start one): the workers run and give the parent's result (forked workers would be killed by GNU
     OpenMP)."""
+    from dempoly.engines.compiled import ensure_compiled
+
+    # The kernels into numba's disk cache first, here (a no-op once this process has them): a script that
+    # finds the cache stale compiles them itself, under the time limit below. Measured at load 8: 307 s for
+    # the script with a fresh cache (284 s of it the parent's compile; the workers then load the cache in
+    # 2.8 s each), 13 s with the kernels cached.
+    ensure_compiled()
     code = (
         "from dempoly.heaps import process_pool\n"
         "from dempoly.testing.scenes import agitated_scene\n"
