@@ -36,6 +36,7 @@ import numpy as np
 def _worker(args: argparse.Namespace) -> dict:
     """Build the heap with the clock observer, then the plain runs; the figures as a dict."""
     from dempoly import Simulation
+    from dempoly.engines import compiled
     from dempoly.engines.compiled import CompiledEngine
     from dempoly.heaps import HeapParams, build
 
@@ -49,12 +50,23 @@ def _worker(args: argparse.Namespace) -> dict:
         return run_steps(self, steps, run)
 
     CompiledEngine.run_steps = counted
+    # the CPU time inside the compiled runs of steps (`_run`), read at the same moments as the segments'
+    kernel = [0.0]
+    plain_run = compiled._run
+
+    def timed(steps, x):
+        start = time.process_time()
+        done = plain_run(steps, x)
+        kernel[0] += time.process_time() - start
+        return done
+
+    compiled._run = timed
 
     def tick(sim) -> None:
         cpu_in, wall_in = time.process_time(), time.perf_counter()
         step = sim.state.step
         sim.save(folder / f"{step:09d}.npz")
-        record = {"step": step, "bodies": int(sim.model.n_bodies), "calls": calls[0]}
+        record = {"step": step, "bodies": int(sim.model.n_bodies), "calls": calls[0], "kernel": kernel[0]}
         ticks.append({**record, "cpu_in": cpu_in, "wall_in": wall_in, "cpu_out": time.process_time(),
                       "wall_out": time.perf_counter()})  # fmt: skip
 
@@ -68,7 +80,7 @@ def _worker(args: argparse.Namespace) -> dict:
     segments = [
         {"start": a["step"], "end": b["step"], "bodies": [a["bodies"], b["bodies"]],
          "cpu_s": b["cpu_in"] - a["cpu_out"], "wall_s": b["wall_in"] - a["wall_out"],
-         "compiled_runs": b["calls"] - a["calls"],
+         "compiled_runs": b["calls"] - a["calls"], "kernel_cpu_s": b["kernel"] - a["kernel"],
          "phase": "pour" if b["step"] <= pour_end else ("relax" if a["step"] >= pour_end else "both")}
         for a, b in zip(ticks, ticks[1:], strict=False)
     ]  # fmt: skip
@@ -81,23 +93,35 @@ def _worker(args: argparse.Namespace) -> dict:
     def plain(step: int) -> tuple[float, float]:
         sim = Simulation.load(folder / f"{step:09d}.npz", engine="compiled")
         sim.run(steps=50, progress=False)  # the neighbour list and the energy reference, untimed
+        before = kernel[0]
         cpu, wall = time.process_time(), time.perf_counter()
         sim.run(steps=args.segment, progress=False)
-        return time.process_time() - cpu, time.perf_counter() - wall
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+        plain_kernel.append((cpu, kernel[0] - before))
+        return cpu, wall
+
+    plain_kernel: list[tuple[float, float]] = []
 
     CompiledEngine.run_steps = run_steps
     for s in chosen("pour", args.pour_segments) + chosen("relax", args.relax_segments):
+        plain_kernel.clear()
         for end in ("start", "end"):
             runs = [plain(s[end]) for _ in range(args.plain_repeats)]
             s[f"plain_{end}_cpu_s"], s[f"plain_{end}_wall_s"] = [c for c, _ in runs], [w for _, w in runs]
+        # CPU time per CPU time in the kernel, of the plain runs (both read at the same moments)
+        s["plain_per_kernel"] = sum(c for c, _ in plain_kernel) / sum(k for _, k in plain_kernel)
         for clock in ("cpu", "wall"):
             s[f"plain_{clock}_s"] = 0.5 * sum(np.median(s[f"plain_{e}_{clock}_s"]) for e in ("start", "end"))
     ratios = {}
     for phase in ("pour", "relax"):
         measured = [s for s in segments if s["phase"] == phase and "plain_cpu_s" in s]
         if measured:
+            own = sum(s["cpu_s"] for s in measured) / sum(s["kernel_cpu_s"] for s in measured)
             ratios[phase] = {
                 "cpu": sum(s["cpu_s"] for s in measured) / sum(s["plain_cpu_s"] for s in measured),
+                # the same ratio from each run's time over its own kernel time: what the load inflates
+                # alike in a run and in its kernel cancels
+                "per_kernel": own / float(np.mean([s["plain_per_kernel"] for s in measured])),
                 "wall": sum(s["wall_s"] for s in measured) / sum(s["plain_wall_s"] for s in measured),
                 "segments": len(measured),
             }
@@ -165,13 +189,16 @@ def _markdown(results: dict) -> str:
         "Ratio: CPU seconds of the phase's segments over those of plain `sim.run`s of the same steps from "
         "the segments' start and end states (mean of the two; see `benchmarks/heap_cost.py`). Median "
         'over the builds, (min–max) beside it; "fastest": from the least time of each segment over the '
-        "builds and of each plain run over its repeats (the builds step through the same states), the "
-        "estimate least inflated by the other processes of a shared machine.",
+        "builds and of each plain run over its repeats (the builds step through the same states); "
+        '"per kernel time": each run\'s CPU time over the CPU time of its compiled runs of steps (`_run`, '
+        "read at the same moments), the pour's or relaxation's over the plain runs': what the other "
+        "processes of a shared machine inflate alike in a run and in its kernel cancels.",
         "",
-        "| tree | pour / plain (CPU) | relax / plain (CPU) | pour / plain, fastest (CPU) "
+        "| tree | pour / plain, per kernel time (CPU) | relax / plain, per kernel time (CPU) "
+        "| pour / plain (CPU) | relax / plain (CPU) | pour / plain, fastest (CPU) "
         "| relax / plain, fastest (CPU) | pour / plain (wall) | relax / plain (wall) "
         "| compiled runs per 1000 steps, pour / relax | build CPU s | steps | dropped |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def cell(values: list[float]) -> str:
@@ -183,11 +210,12 @@ def _markdown(results: dict) -> str:
         got = {
             (phase, clock): [r["ratios"][phase][clock] for r in runs if phase in r["ratios"]]
             for phase in ("pour", "relax")
-            for clock in ("cpu", "wall")
+            for clock in ("per_kernel", "cpu", "wall")
         }
         first = runs[0]
         lines.append(
-            f"| {name} | {cell(got['pour', 'cpu'])} | {cell(got['relax', 'cpu'])} | "
+            f"| {name} | {cell(got['pour', 'per_kernel'])} | {cell(got['relax', 'per_kernel'])} | "
+            f"{cell(got['pour', 'cpu'])} | {cell(got['relax', 'cpu'])} | "
             f"{_fastest(runs, 'pour'):.3f} | {_fastest(runs, 'relax'):.3f} | "
             f"{cell(got['pour', 'wall'])} | {cell(got['relax', 'wall'])} | "
             f"{_returns(runs, 'pour'):.1f} / {_returns(runs, 'relax'):.1f} | "
