@@ -795,11 +795,12 @@ _KERNELS = (
 )  # fmt: skip
 # Seconds the kernels took to compile or load in this process (None: not yet).
 COMPILE_TIME: float | None = None
-# Said before a cold compile: the compile is one core's work, so its wall time on a free machine is its CPU
-# time. Measured with a fresh NUMBA_CACHE_DIR (`ensure_compiled`): 62.1 s of CPU, 118.7 s wall while the load
-# rose from 0.8 to 8.5 (benchmarks/results/heap-pour-cost-issue18c.md); 60.8 s of CPU before
-# (benchmarks/results/engine-core-issue18a.md). A busy machine takes longer; the heartbeat says how long.
-_COLD_COMPILE_SECONDS = 65
+# Said before a cold compile: what `ensure_compiled` takes with a fresh NUMBA_CACHE_DIR on a free machine,
+# 40.0 s wall at load 0.8 (benchmarks/results/epyc-2core-idle-coldstart-session8.md). On the shared 2-core
+# machine it takes longer, and even its CPU time grows with the load: measured for this module's kernels
+# 62.1 s of CPU (118.7 s wall) while the load rose from 0.8 to 8.5, 66.1 s (145.8 s) at 8–9 and 74.9 s
+# (119.5 s) at 4–5 (benchmarks/results/heap-pour-cost-issue18c.md). The heartbeat says how long it has gone.
+_COLD_COMPILE_SECONDS = 40
 
 
 def _cached() -> bool:
