@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from dempoly import run_cost
 from dempoly.errors import DempolyError, InitialOverlapWarning, InvalidParameterError, TimeStepWarning
 from dempoly.guards import overlap_fraction
-from dempoly.neighbors import point_polygons_distance
+from dempoly.neighbours import point_polygons_distance
 from dempoly.overlap import overlap_batch
 from dempoly.scene import (
     DT_SAFE_FRACTION,

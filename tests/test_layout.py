@@ -40,7 +40,7 @@ CORE_MODULES = {
     "dempoly.guards",
     "dempoly.state",
     "dempoly.scene",
-    "dempoly.neighbors",
+    "dempoly.neighbours",
     "dempoly.formats.io",
     "dempoly.formats.statefile",
     "dempoly.outdir",
@@ -283,7 +283,7 @@ def test_the_jobs_import_no_command_line():
 
 
 def test_the_old_paths_are_the_new_homes():
-    """The modules moved into `dempoly.formats` and `dempoly.jobs` keep their old import paths as thin
+    """The modules moved (into `dempoly.formats` and `dempoly.jobs`; the broad phase and the numpy engine to names that say what they hold) keep their old import paths as thin
     re-exports: every name, also those outside ``__all__``, is the very object of the new home."""
     import importlib
 
@@ -293,6 +293,8 @@ def test_the_old_paths_are_the_new_homes():
         "dempoly.run_checkpoint": ["dempoly.jobs.run_checkpoint"],
         "dempoly.simulation.statefile": ["dempoly.formats.statefile"],
         "dempoly.scenefile": ["dempoly.formats.scenefile", "dempoly.jobs.scene_run"],
+        "dempoly.neighbors": ["dempoly.neighbours"],
+        "dempoly.engines.vectorized": ["dempoly.engines.numpy_engine"],
     }
     for old, homes in moved.items():
         shim = importlib.import_module(old)

@@ -15,8 +15,8 @@ available to `Simulation(engine=...)` without touching the simulation.
 from __future__ import annotations
 
 from dempoly.engines.base import ENGINES, Engine, Evaluation, get_engine, register_engine
+from dempoly.engines.numpy_engine import NumpyEngine
 from dempoly.engines.reference import ReferenceEngine
-from dempoly.engines.vectorized import NumpyEngine
 
 __all__ = [
     "ENGINES",

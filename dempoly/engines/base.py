@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dempoly.errors import InvalidParameterError
-from dempoly.neighbors import Candidates
+from dempoly.neighbours import Candidates
 from dempoly.state import ContactHistory, Model, mean_kinetic_energies
 from dempoly.walls import wall_pose
 

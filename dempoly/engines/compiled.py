@@ -10,7 +10,7 @@ each is defined once in dempoly, and not here):
 - STAGE drift (Verlet): dempoly.integrators.verlet_drift
 - STAGE kick (Verlet): dempoly.integrators.verlet_kick
 - STAGE world vertices: dempoly.state.world_point
-- STAGE skin test: dempoly.neighbors.squared_displacement
+- STAGE skin test: dempoly.neighbours.squared_displacement
 - STAGE narrow phase: dempoly.pair_overlap.overlap_of_relative
 - STAGE contact law: dempoly.contact.pair_force
 - STAGE accelerations: dempoly.state.accelerations
@@ -22,7 +22,7 @@ each is defined once in dempoly, and not here):
 - STAGE contact keys: dempoly.state.contact_key
 - STAGE kinematic walls: dempoly.walls.wall_pose
 - STAGE tethers: dempoly.tether.add_tethers
-- STAGE source test: dempoly.neighbors.near_point
+- STAGE source test: dempoly.neighbours.near_point
 
 The narrow phase's stage is `pair_overlap` less the making of P's relative vertices, which the loop over
 candidate pairs does once per body (`_narrow_range`). What is left here is the order of work: the loops
@@ -89,7 +89,7 @@ from dempoly import contact, guards, integrators, neighbors, pair_overlap, state
 from dempoly import walls as kinematic_walls
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.engines.threads import ThreadPolicy, most_threads
-from dempoly.neighbors import Candidates
+from dempoly.neighbours import Candidates
 from dempoly.overlap import OverlapBatch
 from dempoly.progress import Heartbeat
 from dempoly.state import ContactHistory, contact_keys, contact_pair
@@ -841,7 +841,7 @@ def warm_up() -> float:
     (`dempoly.engines.compiled_path`), so that numba's cache holds what the first real run asks for.
     """
     from dempoly.geometry import regular_polygon
-    from dempoly.neighbors import NeighbourList
+    from dempoly.neighbours import NeighbourList
     from dempoly.scene import Scene
 
     start = time.perf_counter()

@@ -80,7 +80,7 @@ from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.geometry import bounding_radius, regular_polygon, to_body_frame
 from dempoly.integrators import INTEGRATOR_NAMES
 from dempoly.measures import MEASURES
-from dempoly.neighbors import point_polygons_distance
+from dempoly.neighbours import point_polygons_distance
 from dempoly.scene import Scene, suggest_dt
 from dempoly.state import pad_polygons
 

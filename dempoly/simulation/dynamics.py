@@ -3,7 +3,7 @@
 `Dynamics` owns the model (`dempoly.state.Model`), the engine, the neighbour list and which degrees of
 freedom move; it evaluates the accelerations of the stages of docs/design.md §8 at given coordinates:
 
-1. ``broad phase``: candidate pairs from the neighbour list (`dempoly.neighbors`), with the kinematic
+1. ``broad phase``: candidate pairs from the neighbour list (`dempoly.neighbours`), with the kinematic
    walls placed at the evaluation's time first;
 2. ``narrow phase``: the engine's `narrow_phase` (which pairs overlap: area, force point, normal);
 3. ``checks``: overlaps too deep or normals undefined raise `SimulationBlowUp`
@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from dempoly.neighbors import NeighbourList
+from dempoly.neighbours import NeighbourList
 from dempoly.scene import BodyRecord, Scene
 from dempoly.simulation.guards import check_contacts, check_wall_speed
 from dempoly.simulation.settings import Settings

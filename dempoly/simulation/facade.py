@@ -68,7 +68,7 @@ class Simulation:
         the angular update of bodies with ``rotation=False`` or fixed, gravity when it is zero,
         the neighbour search for two bodies. False runs the full path; results are bit-identical.
     neighbours : {"kdtree", "brute"}
-        Broad-phase method (see `dempoly.neighbors.NeighbourList`). ``skin`` its skin in m.
+        Broad-phase method (see `dempoly.neighbours.NeighbourList`). ``skin`` its skin in m.
     max_overlap_fraction : float
         An overlap larger than this fraction of the smaller polygon's area raises SimulationBlowUp.
     energy_growth : float

@@ -3,7 +3,7 @@
 A pour (`dempoly.heaps.pouring`) drops its next grain as soon as no body is near the source. Asked in
 Python after every short run of steps, the question cost a return from the compiled run each time;
 given to `Simulation.run` as ``stop_when``, it is asked inside the run (the compiled engine's run of
-steps, or the Python loop of the other engines) with the same arithmetic, `dempoly.neighbors.near_point`,
+steps, or the Python loop of the other engines) with the same arithmetic, `dempoly.neighbours.near_point`,
 and the run ends at the first step at which it holds: the same step as the Python loop's, so the pour's
 trajectories do not change by a bit.
 """
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dempoly.errors import InvalidParameterError
-from dempoly.neighbors import near_point
+from dempoly.neighbours import near_point
 from dempoly.scene import is_number
 
 __all__ = ["SourceClear"]
@@ -33,7 +33,7 @@ class SourceClear:
         The source (m); taken as two floats when made (a later change of the caller's array does not
         move it).
     radius : float
-        A body whose centre is closer than this (m; strictly, `dempoly.neighbors.near_point`) keeps
+        A body whose centre is closer than this (m; strictly, `dempoly.neighbours.near_point`) keeps
         the source busy.
     every : int
         The test is made after the steps whose number (`State.step`) is a multiple of this.

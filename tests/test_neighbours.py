@@ -1,6 +1,6 @@
 import numpy as np
 
-from dempoly.neighbors import NeighbourList, point_polygon_distance
+from dempoly.neighbours import NeighbourList, point_polygon_distance
 
 
 def _pairs(c):
