@@ -85,7 +85,7 @@ from numba import prange
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
-from dempoly import contact, guards, integrators, neighbors, pair_overlap, state, tether
+from dempoly import contact, guards, integrators, neighbours, pair_overlap, state, tether
 from dempoly import walls as kinematic_walls
 from dempoly.engines.base import ContactGeometry, Contacts, Engine, Evaluation, register_engine
 from dempoly.engines.threads import ThreadPolicy, most_threads
@@ -113,7 +113,7 @@ STAGES = (
     integrators.verlet_drift,
     integrators.verlet_kick,
     state.world_point,
-    neighbors.squared_displacement,
+    neighbours.squared_displacement,
     pair_overlap.overlap_of_relative,
     contact.pair_force,
     state.accelerations,
@@ -125,7 +125,7 @@ STAGES = (
     state.contact_key,
     kinematic_walls.wall_pose,
     tether.add_tethers,
-    neighbors.near_point,
+    neighbours.near_point,
 )
 # Registering each function lets numba compile calls to it inside the kernels, while it stays an
 # ordinary Python function for the other engines; the helpers of the contact law and of the overlap too.
@@ -177,7 +177,7 @@ _DEPENDENCIES = [
     Path(integrators.__file__),
     Path(kinematic_walls.__file__),
     Path(state.__file__),
-    Path(neighbors.__file__),
+    Path(neighbours.__file__),
     Path(guards.__file__),
     Path(tether.__file__),
 ]
@@ -595,7 +595,7 @@ def _run(steps, x):
             for b in range(nb):
                 moved = max(
                     moved,
-                    neighbors.squared_displacement(
+                    neighbours.squared_displacement(
                         x.qp[b, 0], x.qp[b, 1], x.reference[b, 0], x.reference[b, 1]
                     ),
                 )
@@ -605,7 +605,7 @@ def _run(steps, x):
                         for k in range(x.walls.shape[1]):
                             moved = max(
                                 moved,
-                                neighbors.squared_displacement(
+                                neighbours.squared_displacement(
                                     x.walls[v, k, 0],
                                     x.walls[v, k, 1],
                                     x.wall_reference[v, k, 0],
@@ -720,7 +720,7 @@ def _run(steps, x):
         if x.source_every > 0 and step % x.source_every == 0:
             clear = True
             for b in range(nb):
-                if neighbors.near_point(x.q[b, 0], x.q[b, 1], x.source_x, x.source_y, x.source_radius):
+                if neighbours.near_point(x.q[b, 0], x.q[b, 1], x.source_x, x.source_y, x.source_radius):
                     clear = False
                     break
             if clear and step * x.dt >= x.source_not_before:
