@@ -137,7 +137,8 @@ exclude_patterns = [
     "conf.py",
     "README.md",
     "_generated/validation/*",  # included by validation.md (not a page of its own)
-    "_generated/paper/*",  # included by paper.md
+    "_generated/paper/**",  # included by paper.md and studies.md (the confirmation in a folder of its own)
+    "_generated/studies/**",  # included by studies.md ("*" would not reach the studies' folders)
     "_generated/notebooks/*",  # downloads, listed by tutorials.md
     "_generated/gallery/*",  # included by gallery.md
     "_generated/scene_reference.md",  # included by scene_reference.md

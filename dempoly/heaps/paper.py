@@ -24,7 +24,7 @@ from dempoly.heaps.result import HeapRecord, load, load_record
 from dempoly.io import atomic_write_text
 from dempoly.stress import axis_difference
 
-__all__ = ["jobs", "statements", "write", "recorded_outcomes", "H1_FRICTION", "CRITERIA"]
+__all__ = ["jobs", "statements", "write", "recorded_outcomes", "comparison_table", "H1_FRICTION", "CRITERIA"]
 
 H1_FRICTION = (0.0, 0.3, 0.6)  # the paper's three friction coefficients (§3.1)
 # the figures' alt texts on the page (what a reader who cannot see them is told)
@@ -238,6 +238,44 @@ def _dip(s_zz: np.ndarray, sem: np.ndarray) -> dict:
         "dip": dip(s_zz),
         "two_sem": float(2.0 * (sem[centre] if np.isfinite(sem[centre]) else 0.0) / np.nanmax(s_zz)),
     }
+
+
+def comparison_table(columns: list[tuple[str, list[dict] | None]]) -> str:
+    """A Markdown table of the paper's statements judged by several runs: one row per statement, one
+    column per run (``(title, statements)``; the statements as `statements` returns them and paper.json
+    keeps them, each with ``measured`` and ``holds``; None: a run not made), each cell the verdict and
+    the measured figure; a last row counts the statements holding.
+
+    Raises
+    ------
+    InvalidParameterError
+        Two runs judge different statements (a ``paper`` text differs, or their counts): their
+        verdicts would be set side by side under the wrong statement.
+    """
+    given = [found for _, found in columns if found is not None]
+    if not given:
+        raise InvalidParameterError("comparison_table needs at least one run's statements")
+    names = [s.get("paper") for s in given[0]]
+    for found in given[1:]:
+        theirs = [s.get("paper") for s in found]
+        if len(theirs) != len(names) or any(a and b and a != b for a, b in zip(names, theirs, strict=True)):
+            raise InvalidParameterError(f"the runs judge different statements: {names} against {theirs}")
+    names = [next((f[k]["paper"] for f in given if f[k].get("paper")), f"statement {k + 1}")
+             for k in range(len(names))]  # fmt: skip
+    lines = ["| the paper says | " + " | ".join(title for title, _ in columns) + " |",
+             "|---|" + "---|" * len(columns)]  # fmt: skip
+    for k, name in enumerate(names):
+        cells = []
+        for _, found in columns:
+            if found is None:
+                cells.append("not run")
+                continue
+            measured = found[k].get("measured")
+            cells.append(_verdict(found[k]["holds"]) + ("" if not measured else f": {measured}"))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    counts = ["—" if f is None else f"{sum(s['holds'] is True for s in f)} of {len(f)}" for _, f in columns]
+    lines.append("| **statements holding** | " + " | ".join(f"**{c}**" for c in counts) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def recorded_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:

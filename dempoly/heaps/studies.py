@@ -11,6 +11,12 @@ Run (resumable: a finished heap is not built again, an interrupted one continues
 
     nice -n 10 python -m dempoly.heaps.studies disorder --workers 1 --resume
     python -m dempoly.heaps.studies disorder --page-only    # the page from the heaps found
+
+Studies b–d (impact speed × grains, construction history, floor compliance) and the protocol map follow
+the same pattern; each one's design and criterion sits beside its jobs below. Study e, *h1 and μ*
+(``mupath``), asks whether the change of h1's stresses with μ on the paper's page is path dependence of
+the frictional static state or unfinished relaxation: h1 at μ = 0.3 and 0.6 relaxed as the paper's page
+relaxes it, ten times as long (in stages, each continuing the last, `run_longer`) and by FIRE.
 """
 
 from __future__ import annotations
@@ -27,16 +33,28 @@ from pathlib import Path
 import numpy as np
 
 from dempoly._version import __version__
-from dempoly.errors import InvalidParameterError
+from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.heaps.ensemble import JobOutcome, run_jobs
 from dempoly.heaps.measures import dip, seed_statistics
 from dempoly.heaps.output import write_json
+from dempoly.heaps.paper import CRITERIA as PAPER_CRITERIA
 from dempoly.heaps.paper import H1_FRICTION, recorded_outcomes, statements
 from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load_record
 from dempoly.io import atomic_write_text
 
-__all__ = ["DISORDER", "CRITERIA", "disorder_jobs", "disorder_page", "main"]
+__all__ = [
+    "DISORDER",
+    "CRITERIA",
+    "MU_PATH",
+    "disorder_jobs",
+    "disorder_page",
+    "mu_path_jobs",
+    "mu_path_page",
+    "mu_path_verdict",
+    "run_longer",
+    "main",
+]
 
 # Study a's design, fixed before its runs.
 DISORDER = {"base": 97, "disorder": (2 / 3000, 2 / 300, 1 / 30), "seeds": 40, "seed": 19}
@@ -84,8 +102,56 @@ MAP_RULE = (
     "impact speed, then to the grain set listed first in IMPACT['grains']; only groups with at least two "
     "heaps each of h2 and h3 take part"
 )
+# Study e, h1 and μ: is the change of h1's base stresses with μ (0.110 of the peak at μ = 0.3, 0.088 at
+# 0.6, validation/paper; criterion `paper.CRITERIA["h1_friction"]` < 0.1) path dependence of the
+# frictional static state, or unfinished relaxation? h1 at the paper's base and μ > 0, relaxed (1) as
+# the paper's page relaxes it (the paper's dynamics until the kinetic-energy criterion), (2) ten times
+# longer, and (3) by FIRE (a documented departure from the paper's dynamics: another path to rest).
+# "Ten times longer", precisely: the same dynamics continued with no energy criterion until the
+# relaxation's simulated time is `longer` times the time the default needed to meet its criterion,
+# counted in the criterion's windows (`dempoly.heaps.relaxation.window_steps`): the default met it after
+# n windows, the longer relaxation runs 10 n (at μ = 0.3, base 100: 38 windows of 2449 steps, 0.547 s;
+# 10×: 930 620 steps, 5.47 s), in stages of n windows with the profile recorded after each. Not a
+# criterion ten times tighter: the kinetic energy decays by e in ~0.13 s at base 100 (`HeapParams.
+# relax_time_cap`), so 10× less energy is ln 10 ≈ 2.3 e-folds, ~0.3 s more, about half the default's
+# time, and nothing at all would be learnt if the heap creeps at a constant low energy; ten times the
+# time gives a slow drift of the stresses ten times the lever arm. h1 is a deterministic lattice: one
+# heap per case, no seed spread.
+MU_PATH = {"base": 100, "mu": (0.3, 0.6), "longer": 10}
+# Fixed before the runs. Each comparison is the paper's measure (`profile_change`): the largest change of
+# S_zz or S_xz in any bin, relative to the peak S_zz of h1 at μ = 0. *drift*: the longer relaxation
+# against the default at the same μ; *path*: FIRE against the default at the same μ. 0.02 is a fifth of
+# the paper's bound 0.1 and under a quarter of the smaller change with μ (0.088), and 40 times the time
+# step's error on h1's base stresses (0.05 % of the peak, `dempoly.heaps.params.HEAP_DT_FRACTION`).
+# What follows (`mu_path_verdict`):
+#   drift < 0.02 at both μ: the default's stresses are static; the change with μ is not unfinished
+#     relaxation. Then, FIRE relaxed (criterion met) at both μ and path ≥ 0.02 at either: **path
+#     dependence** (two paths to rest at the same μ end in states that differ; the change with μ is a
+#     property of the static state the paper's dynamics reaches). path < 0.02 at both: **friction's
+#     static state** (one state by both paths; friction itself moves the stresses). A FIRE heap cut at
+#     its cap: path dependence not decided.
+#   drift ≥ 0.02 at either μ: the stresses still move when the default stops. If after 10× the change
+#     with μ is below the paper's bound at both μ: **unfinished relaxation**; else **partly unfinished
+#     relaxation** (it moves them, but the change with μ stays at or above the bound).
+CRITERIA["mu_path"] = {"settled": 0.02, "path": 0.02, "paper_bound": PAPER_CRITERIA["h1_friction"]}
+# Item 7's confirmation (`confirmation_page`, ``validation/paper/confirmation/``): the protocol `MAP_RULE`
+# picked (12-gon-disperse at 0.42 m/s at base 20), poured with new seeds — streams of root seed 31, which
+# the map (seed 23) never used — beside the default pour with the same seeds, both by `dempoly paper`.
+# Base 50, not the issue's 100: a base-100 run of `dempoly paper` takes ~10 h of this machine.
+CONFIRMATION = {
+    "base": 50,
+    "seeds": 8,
+    "seed": 31,
+    "runs": (
+        ("default50", "default pour (12-gon, 0.42 m/s)", "dempoly paper --base 50 --seeds 8 --seed 31 "
+         "--workers 1 --out DIR --resume"),
+        ("confirm50", "chosen protocol (12-gon-disperse, 0.42 m/s)", "dempoly paper --base 50 --seeds 8 "
+         "--grains 12-gon-disperse --impact-speed 0.42 --seed 31 --workers 1 --out DIR --resume"),
+    ),
+}  # fmt: skip
 STUDIES_DIR = Path("validation/studies")
 BUILD_COMMAND = "nice -n 10 python -m dempoly.heaps.studies disorder --workers 1 --resume"
+MU_PATH_COMMAND = "DEMPOLY_THREADS=1 nice -n 10 python -m dempoly.heaps.studies mupath --workers 2 --resume"
 
 
 def impact_jobs(seeds: int = IMPACT["seeds"], base: int = IMPACT["base"], **fields) -> list[HeapParams]:
@@ -651,13 +717,388 @@ def _figure(path: Path, data: dict, threshold: float) -> None:
     heap_plots.save(fig, path)
 
 
+def mu_path_jobs(base: int = MU_PATH["base"]) -> list[HeapParams]:
+    """Study e's heaps that `run_jobs` builds: h1 at μ = 0 by FIRE (the paper page's reference), FIRE at
+    each μ of `MU_PATH`, and the default relaxation at each μ (as `dempoly.heaps.paper.jobs` builds it)."""
+    reference = HeapParams(kind="h1", base=base, mu=0.0, relaxer="fire")
+    fire = [HeapParams(kind="h1", base=base, mu=mu, relaxer="fire") for mu in MU_PATH["mu"]]
+    return [reference, *fire, *[HeapParams(kind="h1", base=base, mu=mu) for mu in MU_PATH["mu"]]]
+
+
+def default_windows(summary: dict) -> int:
+    """Windows of the energy criterion (`dempoly.heaps.relaxation.window_steps`) the relaxation recorded
+    in an h1 ``summary`` ran: every step of h1 is relaxation, and it stops only at a window's end."""
+    window, steps = summary["relaxation"]["window_steps"], summary["steps"]
+    if steps % window:
+        raise InvalidParameterError(f"{steps} steps are not whole windows of {window}: not an h1 relaxation")
+    return steps // window
+
+
+def longer_params(default: HeapParams, summary: dict, multiple: int) -> HeapParams:
+    """The heap ``default`` relaxed ``multiple`` times as long as its ``summary`` records (`MU_PATH`): the
+    same dynamics, no energy criterion (``relax_energy`` 0), and a cap half a window short of
+    ``multiple`` · n windows, n = `default_windows`: `relax` stops at the first window's end past the cap,
+    after exactly ``multiple`` · n windows."""
+    cap = (
+        (multiple * default_windows(summary) - 0.5) * summary["relaxation"]["window_steps"] * summary["dt_s"]
+    )
+    return default.replace(relax_energy=0.0, max_relax_time=cap)
+
+
+def stage_folder(heaps: Path, default: HeapParams, multiple: int) -> Path:
+    """Where study e keeps ``default`` relaxed ``multiple`` times as long (1: the default's own folder)."""
+    return heaps / (default.label if multiple == 1 else f"{default.label}-relaxed{multiple}x")
+
+
+def continue_stage(source: Path, folder: Path, params: HeapParams) -> dict:
+    """Relax the h1 saved in ``source`` on, until its relaxation (from t = 0) has passed ``params``' cap,
+    and save it into ``folder`` as the heap of ``params``; returns its summary.
+
+    The heap saved is the one ``params`` builds in one go, bit for bit (h1's relaxation starts at t = 0
+    and its windows with it, `relax` alone stops it, and `Simulation.load` continues a run bit-identically;
+    tests/test_studies_mupath.py builds both). Its ``wall_time_s`` adds this stage's to the source's;
+    ``relaxation`` records the stage's own wall time and the folder it continued. Without ``source``'s
+    state file the heap is built from the start (`run_job`).
+    """
+    from dempoly.heaps.ensemble import run_job
+    from dempoly.heaps.relaxation import relax
+    from dempoly.heaps.result import load, save
+
+    if not (source / "state.npz").is_file():
+        return run_job(params, str(folder), figures=False, resume=True)
+    clock = time.perf_counter()
+    heap = load(source)
+    if heap.params.replace(relax_energy=params.relax_energy, max_relax_time=params.max_relax_time) != params:
+        raise InvalidParameterError(
+            f"{source} holds {heap.params.label}, not a shorter relaxation of {params}"
+        )
+    record = relax(heap.sim, lambda: ~heap.sim.model.fixed, rows=heap.relaxation["rows"],
+                   relax_energy=params.relax_energy, max_relax_time=params.relax_time_cap(),
+                   relaxer=params.relaxer, start_time=0.0)  # fmt: skip
+    record["stage_wall_time_s"] = time.perf_counter() - clock
+    record["continued_from"] = source.name
+    heap.params, heap.relaxation = params, record
+    heap.wall_time_s += record["stage_wall_time_s"]
+    save(heap, folder, figures=False)
+    return heap.summary()
+
+
+def _longer_chain(heaps: str, default: dict, summary: dict, multiples: list[int]) -> list[str]:
+    """One μ's stages, in order (what a worker runs: plain arguments); the lines to report."""
+    from dempoly.heaps.ensemble import examine
+
+    params, lines = HeapParams.from_dict(default), []
+    for k in multiples:
+        folder, target = stage_folder(Path(heaps), params, k), longer_params(params, summary, k)
+        if examine(folder, target)[0] == "finished":
+            continue
+        done = continue_stage(stage_folder(Path(heaps), params, k - 1), folder, target)
+        lines.append(f"{folder.name}: {done['steps']} steps, {done['simulated_time_s']:.3f} s simulated, "
+                     f"stage {done['relaxation'].get('stage_wall_time_s', done['wall_time_s']):.0f} s wall, "
+                     f"KE {done['relaxation']['kinetic_energy_per_particle_J']:.2e} J")  # fmt: skip
+        print(lines[-1], flush=True)
+    return lines
+
+
+def run_longer(heaps: Path, defaults: list[JobOutcome], workers: int = 1) -> None:
+    """Study e's longer relaxations: each default heap of ``defaults`` (built) relaxed 2, 3, …,
+    `MU_PATH` ["longer"] times as long, each stage continued from the one before (`continue_stage`);
+    a stage whose folder holds its finished heap is kept. ``workers`` ≥ 2: the μ in parallel."""
+    from dempoly import outdir
+    from dempoly.heaps.ensemble import process_pool
+
+    multiples = list(range(2, MU_PATH["longer"] + 1))
+    chains = [(str(heaps), o.params.to_dict(), o.summary, multiples) for o in defaults if o.ok]
+    with outdir.lock(heaps):
+        if workers < 2 or len(chains) < 2:
+            for k in multiples:  # stage k of every μ before stage k + 1: a stopped run has as many of each
+                for chain in chains:
+                    _longer_chain(*chain[:3], [k])
+            return
+        with process_pool(min(workers, len(chains))) as pool:
+            list(pool.map(_longer_chain, *zip(*chains, strict=True)))
+
+
+def profile_change(p, q, peak: float) -> float:
+    """The paper page's measure of a change of h1's base stresses (`dempoly.heaps.paper.statements`):
+    the largest |S_zz(p) − S_zz(q)| or |S_xz(p) − S_xz(q)| over the bins, over ``peak`` (Pa)."""
+    return max(float(np.nanmax(np.abs(p.S_zz - q.S_zz))), float(np.nanmax(np.abs(p.S_xz - q.S_xz)))) / peak
+
+
+def mu_path_verdict(drift: dict, change_longer: dict, path: dict, fire_relaxed: dict) -> dict:
+    """Which statement follows (`CRITERIA` ["mu_path"], fixed before the runs), from, at each μ of
+    `MU_PATH`: ``drift`` (the longest relaxation against the default), ``change_longer`` (the longest
+    relaxation against μ = 0), ``path`` (FIRE against the default), all of the peak (`profile_change`),
+    and ``fire_relaxed`` (FIRE met its criterion). A μ missing from any: not decided."""
+    crit = CRITERIA["mu_path"]
+    mus = MU_PATH["mu"]
+    if not all(mu in d for mu in mus for d in (drift, change_longer, path, fire_relaxed)):
+        return {"outcome": None, "text": "not decided: a heap is missing"}
+    settled = all(drift[mu] < crit["settled"] for mu in mus)
+    moved = ", ".join(f"μ = {mu:g}: {drift[mu]:.4f}" for mu in mus)
+    if settled:
+        head = (f"relaxed {MU_PATH['longer']}× longer, no bin moves by {crit['settled']} of the peak "
+                f"({moved}): the default's stresses are static, and their change with μ is not unfinished "
+                "relaxation")  # fmt: skip
+        apart = ", ".join(f"μ = {mu:g}: {path[mu]:.4f}" for mu in mus)
+        if not all(fire_relaxed[mu] for mu in mus):
+            return {"outcome": "static, path not decided", "text": f"{head}; FIRE did not meet its criterion "
+                    "at every μ, so whether the static state depends on the path is not decided"}  # fmt: skip
+        if any(path[mu] >= crit["path"] for mu in mus):
+            return {"outcome": "path dependence", "text": f"{head}. FIRE, another path to rest at the same "
+                    f"μ, ends {apart} of the peak away (criterion: {crit['path']}): the frictional static "
+                    "state depends on the path, and the change with μ is a property of the state the "
+                    "paper's dynamics reaches"}  # fmt: skip
+        return {"outcome": "friction's static state", "text": f"{head}, and FIRE ends in the same "
+                f"state ({apart} of the peak, below {crit['path']}): friction itself moves the "
+                "stresses"}  # fmt: skip
+    bound = crit["paper_bound"]
+    after = ", ".join(f"μ = {mu:g}: {change_longer[mu]:.4f}" for mu in mus)
+    head = (f"the stresses still move after the default stops ({moved} of the peak over {MU_PATH['longer']}× "
+            f"the time; criterion {crit['settled']})")  # fmt: skip
+    if all(change_longer[mu] < bound for mu in mus):
+        return {"outcome": "unfinished relaxation", "text": f"{head}, and relaxed {MU_PATH['longer']}× "
+                f"longer the change with μ falls below the paper's bound {bound} ({after})"}  # fmt: skip
+    return {"outcome": "partly unfinished relaxation", "text": f"{head}, but relaxed {MU_PATH['longer']}× "
+            f"longer the change with μ stays at or above the paper's bound {bound} ({after})"}  # fmt: skip
+
+
+def _stage_record(folder: Path, params: HeapParams):
+    """The `HeapRecord` in ``folder`` if it is of ``params``, else None."""
+    try:
+        record = load_record(folder)
+    except DempolyError:
+        return None
+    return record if record.params == params else None
+
+
+def mu_path_page(out: Path, outcomes: list[JobOutcome], command: str, built_with: str) -> dict:
+    """``mupath.md``, ``mupath.json`` and ``mupath.png`` in ``out`` (study e) from the heaps in
+    ``out/heaps``: ``outcomes`` of `mu_path_jobs`, and the longer relaxations `run_longer` wrote."""
+    from dempoly.figures import studies_e
+
+    crit = CRITERIA["mu_path"]
+    heaps = out / "heaps"
+    found = {(o.params.mu, o.params.relaxer): load_record(o.folder) for o in outcomes if o.ok}
+    reference = found.get((0.0, "fire"))
+    if reference is None:
+        raise InvalidParameterError(f"study e's page needs h1 at μ = 0 (FIRE) in {heaps}: build it first")
+    p0 = reference.profile()
+    peak = float(np.nanmax(p0.S_zz))
+    rows, drawn = [], {}
+    for mu in MU_PATH["mu"]:
+        default, fire = found.get((mu, "dynamic")), found.get((mu, "fire"))
+        row: dict = {"mu": mu, "default_built": default is not None, "fire_built": fire is not None}
+        stages = {}
+        if default is not None:
+            for k in range(1, MU_PATH["longer"] + 1):
+                params = default.params if k == 1 else longer_params(default.params, default.summary, k)
+                record = _stage_record(stage_folder(heaps, default.params, k), params)
+                if record is not None:
+                    stages[k] = record
+        row["stages"] = [
+            {"multiple": k, "steps": r.summary["steps"], "simulated_time_s": r.summary["simulated_time_s"],
+             "change_from_mu0": profile_change(r.profile(), p0, peak),
+             "drift_from_default": profile_change(r.profile(), stages[1].profile(), peak),
+             "kinetic_energy_per_particle_J": r.summary["relaxation"]["kinetic_energy_per_particle_J"],
+             "wall_time_s": r.summary["wall_time_s"],
+             "stage_wall_time_s": r.summary["relaxation"].get("stage_wall_time_s", r.summary["wall_time_s"])}
+            for k, r in stages.items()
+        ]  # fmt: skip
+        if fire is not None:
+            row["fire"] = {"steps": fire.summary["steps"],
+                           "relaxed": fire.summary["relaxation_criterion_reached"],
+                           "simulated_time_s": fire.summary["simulated_time_s"],
+                           "wall_time_s": fire.summary["wall_time_s"],
+                           "change_from_mu0": profile_change(fire.profile(), p0, peak)}  # fmt: skip
+            if default is not None:
+                row["fire"]["apart_from_default"] = profile_change(fire.profile(), default.profile(), peak)
+        rows.append(row)
+        drawn[mu] = {"x_mm": p0.x * 1e3, "mu0": p0.S_zz / peak,
+                     "stages": {k: r.profile().S_zz / peak for k, r in stages.items()},
+                     "fire": None if fire is None else fire.profile().S_zz / peak,
+                     "curves": [(s["multiple"], s["change_from_mu0"], s["drift_from_default"])
+                                for s in row["stages"]],
+                     "fire_change": row.get("fire", {}).get("change_from_mu0")}  # fmt: skip
+    last = MU_PATH["longer"]
+    by_mu = {r["mu"]: r for r in rows}
+    full = {mu: {s["multiple"]: s for s in r["stages"]} for mu, r in by_mu.items()}
+    drift = {mu: full[mu][last]["drift_from_default"] for mu in full if last in full[mu]}
+    change_longer = {mu: full[mu][last]["change_from_mu0"] for mu in full if last in full[mu]}
+    path = {
+        mu: r["fire"]["apart_from_default"]
+        for mu, r in by_mu.items()
+        if "apart_from_default" in r.get("fire", {})
+    }
+    fire_relaxed = {mu: r["fire"]["relaxed"] for mu, r in by_mu.items() if "fire" in r}
+    verdict_found = mu_path_verdict(drift, change_longer, path, fire_relaxed)
+    context = _stage_record(heaps / HeapParams(kind="h1", base=reference.params.base).label,
+                            HeapParams(kind="h1", base=reference.params.base))  # fmt: skip
+    dynamic_mu0 = None if context is None else {
+        "change_from_fire": profile_change(context.profile(), p0, peak),
+        "relaxed": context.summary["relaxation_criterion_reached"],
+        "kinetic_energy_per_particle_J": context.summary["relaxation"]["kinetic_energy_per_particle_J"],
+        "threshold_J": context.summary["relaxation"]["threshold_J"]}  # fmt: skip
+    base = reference.params.base
+    data = {"dempoly_version": __version__, "study": "mupath", "design": MU_PATH, "criteria": crit,
+            "command": command, "built_with": built_with, "base": base, "peak_S_zz_mu0_Pa": peak,
+            "reference_mu0_fire": {"steps": reference.summary["steps"],
+                                   "wall_time_s": reference.summary["wall_time_s"]},
+            "rows": rows, "verdict": verdict_found, "dynamic_mu0": dynamic_mu0}  # fmt: skip
+    write_json(out / "mupath.json", data)
+    studies_e.mu_path_figure(out / "mupath.png", drawn, crit, last)
+    lines = [
+        "# Study e: h1 and μ — path dependence or unfinished relaxation?",
+        "",
+        f"dempoly {__version__}. h1 (12-gons on the hexagonal lattice, lowest row fixed) at base {base}. The "
+        "paper's page (`validation/paper/`) measures h1's base stresses changing with μ by 0.110 of the peak "
+        "(μ = 0.3) and 0.088 (μ = 0.6), against its bound 0.1 "
+        "(`dempoly.heaps.paper.CRITERIA['h1_friction']`). Each μ > 0 is relaxed three ways: **default**, the "
+        "paper's dynamics until the kinetic-energy criterion (as the paper's page); **10× longer**, the same "
+        "dynamics continued with no energy criterion until the relaxation's simulated time is "
+        f"{last} times the default's (counted in the criterion's windows; stages of one default time, the "
+        "profile recorded after each; each stage continues the one before, bit-identical to one run); and "
+        "**FIRE** (`--relaxer fire`: FIRE's velocity rule on the same dynamics, a documented departure from "
+        "the paper's protocol: another path to rest). The reference is h1 at μ = 0 relaxed by FIRE, as on "
+        "the paper's page. h1 is a deterministic lattice: one heap per case, **no seed spread**; the figures "
+        "are exact for these heaps, not sample means.",
+        "",
+        "**Measure**: the paper page's (`profile_change`), the largest change of S_zz or S_xz in any bin, of "
+        f"the peak S_zz at μ = 0 ({peak:.1f} Pa). **Criterion** (fixed in "
+        "`dempoly.heaps.studies.CRITERIA['mu_path']` before the runs): if the 10× longer relaxation moves no "
+        f"bin by {crit['settled']} of the peak (drift) at either μ while μ moves one by ~0.1, the change "
+        "is not unfinished relaxation; then FIRE (meeting its criterion) ending at least "
+        f"{crit['path']} from the default at either μ makes it **path dependence** of the frictional static "
+        "state, closer at both **friction's static state**. A drift of at least "
+        f"{crit['settled']}: **unfinished relaxation** if after 10× the change with μ is below "
+        f"{crit['paper_bound']} at both μ, else **partly unfinished relaxation**.",
+        "",
+        "| μ | relaxation | steps | simulated (s) | KE per particle at the end (J) | change from μ = 0 | "
+        "drift from the default | wall time |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        for s in r["stages"]:
+            name = "default" if s["multiple"] == 1 else f"{s['multiple']}× the default's time"
+            if s["multiple"] not in (1, 2, 5, last):
+                continue
+            lines.append(f"| {r['mu']:g} | {name} | {s['steps']} | {s['simulated_time_s']:.3f} | "
+                         f"{s['kinetic_energy_per_particle_J']:.2e} | {s['change_from_mu0']:.4f} | "
+                         f"{s['drift_from_default']:.4f} | {s['wall_time_s']:.0f} s |")  # fmt: skip
+        f = r.get("fire")
+        if f is not None:
+            apart = f.get("apart_from_default")
+            lines.append(f"| {r['mu']:g} | FIRE ({'criterion met' if f['relaxed'] else 'cut at its cap'}) | "
+                         f"{f['steps']} | {f['simulated_time_s']:.3f} | — | {f['change_from_mu0']:.4f} | "
+                         f"{'—' if apart is None else format(apart, '.4f')} (FIRE against the default) | "
+                         f"{f['wall_time_s']:.0f} s |")  # fmt: skip
+        if not r["stages"] and f is None:
+            lines.append(f"| {r['mu']:g} | not built | | | | | | |")
+    done = {r["mu"]: max((s["multiple"] for s in r["stages"]), default=0) for r in rows}
+    lines += ["", "Every stage is in `mupath.json` (the table shows the default, 2×, 5× and 10×); wall "
+              "times are of the whole chain to that stage (each stage continues the one before), on the "
+              "project's shared 2-core machine.", ""]  # fmt: skip
+    if any(k < last for k in done.values()):
+        reached = ", ".join(f"{k}× at μ = {mu:g}" for mu, k in done.items())
+        lines += [f"**Incomplete**: the longer relaxation reached {reached} "
+                  f"of the design's {last}×; the verdict waits for it (the run is resumable: the same "
+                  "command continues from the last stage).", ""]  # fmt: skip
+    said = {None: "not decided"}.get(verdict_found["outcome"], f"**{verdict_found['outcome']}**")
+    lines += [f"**What follows:** {said} — {verdict_found['text']}.", ""]
+    if dynamic_mu0 is not None:
+        left = dynamic_mu0["kinetic_energy_per_particle_J"] / dynamic_mu0["threshold_J"]
+        lines += [f"For scale, an unfinished relaxation: h1 at μ = 0 relaxed by the paper's dynamics, cut at "
+                  f"its cap with {left:.0f}× the criterion's kinetic energy left "
+                  "(`validation/paper/heaps/h1-base100-mu0-seed0`), differs from FIRE's μ = 0 by "
+                  f"{dynamic_mu0['change_from_fire']:.4f} of the peak.", ""]  # fmt: skip
+    lines += ["![S_zz differences from μ = 0, and the measures against the relaxation time](mupath.png)", "",
+              f"Built with `{built_with}`; this page written by `{command}`. Summaries and profiles: "
+              "`heaps/<label>/` (the longer relaxations `heaps/<label>-relaxed<k>x/`); the state files are "
+              "not committed."]  # fmt: skip
+    atomic_write_text(out / "mupath.md", "\n".join(lines) + "\n")
+    return data
+
+
+def confirmation_page(out: Path, committed: Path, protocol_map_json: Path) -> dict:
+    """``confirmation.md`` and ``confirmation.json`` in ``out``: the paper's seven statements judged by
+    each run of `CONFIRMATION` (``out/<run>/paper.json``, as `dempoly paper` writes it), by the committed
+    base-100 default pour (``committed``, validation/paper/paper.json) and by the protocol map's chosen
+    group (``protocol_map_json``), side by side (`dempoly.heaps.paper.comparison_table`)."""
+    from dempoly.heaps.paper import comparison_table
+
+    columns, described = [], []
+    for name, title, command in CONFIRMATION["runs"]:
+        path = out / name / "paper.json"
+        data = json.loads(path.read_text()) if path.is_file() else None
+        if data is None:
+            columns.append((f"{title}, base {CONFIRMATION['base']}: not run", None))
+            described.append({"run": name, "command": command, "built": False})
+            continue
+        kinds = [r["kind"] for r in data["runs"]]
+        columns.append((f"{title}, base {data['base']}, {kinds.count('h2')} h2 + {kinds.count('h3')} h3 "
+                        f"(seed {CONFIRMATION['seed']})", data["statements"]))  # fmt: skip
+        described.append({"run": name, "command": command, "built": True, "base": data["base"],
+                          "h2": kinds.count("h2"), "h3": kinds.count("h3"), "not_built": data["not_built"],
+                          "failed": data["failed"], "build_time_s": data["build_time_s"],
+                          "holds": [s["holds"] for s in data["statements"]]})  # fmt: skip
+    paper_100 = json.loads(committed.read_text())
+    kinds = [r["kind"] for r in paper_100["runs"]]
+    title = (f"default pour, base {paper_100['base']}, {kinds.count('h2')} h2 + {kinds.count('h3')} h3 "
+             "(seed 0; `validation/paper/`)")  # fmt: skip
+    columns.append((title, paper_100["statements"]))
+    mapped = json.loads(protocol_map_json.read_text())
+    chosen = mapped["chosen"]
+    row = next((r for r in mapped["rows"] if chosen and r["grains"] == chosen["grains"]
+                and r["impact_speed_m_s"] == chosen["impact_speed_m_s"]), None)  # fmt: skip
+    if row is not None:
+        columns.append((f"the map's pick, base {', '.join(map(str, mapped['bases']))}, {row['h2']} h2 + "
+                        f"{row['h3']} h3 (seed {IMPACT['seed']}; `validation/studies/impact/`)",
+                        [{"measured": m, "holds": h} for m, h in zip(row["measured"], row["holds"],
+                         strict=True)]))  # fmt: skip
+    table = comparison_table(columns)
+    runs = "; ".join(f"{d['run']}/: `{d['command']}`" for d in described)
+    missing = [d for d in described if not d["built"] or d.get("not_built")]
+    lines = [
+        "# The confirmation: the map's protocol on new seeds, beside the default pour",
+        "",
+        f"dempoly {__version__}. Issue 19 item 7: the protocol map "
+        "(`validation/studies/impact/protocol_map.md`, base 20) and its rule, written before this run "
+        f"(`dempoly.heaps.studies.MAP_RULE`: {MAP_RULE}), "
+        f"pick {chosen['grains']} grains poured at {chosen['impact_speed_m_s']:.2f} m/s. That protocol is "
+        f"rebuilt here with {CONFIRMATION['seeds']} new seeds each of h2 and h3 (streams of root seed "
+        f"{CONFIRMATION['seed']}; the map's heaps used seed {IMPACT['seed']}), beside the default pour with "
+        f"the same seeds, both at base {CONFIRMATION['base']}. **Base {CONFIRMATION['base']}, not the "
+        "issue's 100**: a base-100 run of `dempoly paper` takes about 10 hours of this shared 2-core "
+        "machine. The criteria are the paper page's, fixed before any heap was built "
+        "(`dempoly.heaps.paper.CRITERIA`); each run's own page is in its folder. Runs: " + runs + ".",
+        "",
+        table,
+    ]
+    if missing:
+        said = [f"{d['run']}/ " + ("not run" if not d["built"] else f"lacks {len(d['not_built'])} heaps "
+                                   f"({', '.join(d['not_built'])})") for d in missing]  # fmt: skip
+        lines += ["**Incomplete**: " + "; ".join(said) + ". The runs are resumable: the same commands "
+                  "with `--resume` continue them.", ""]  # fmt: skip
+    lines += [
+        "Written by `python -m dempoly.heaps.studies confirmation` from the runs' `paper.json`, "
+        "`validation/paper/paper.json` and `validation/studies/impact/protocol_map.json`."
+    ]
+    atomic_write_text(out / "confirmation.md", "\n".join(lines) + "\n")
+    data = {"dempoly_version": __version__, "design": CONFIRMATION, "rule": MAP_RULE, "chosen": chosen,
+            "runs": described, "columns": [t for t, _ in columns],
+            "holding": [None if f is None else sum(s["holds"] is True for s in f)
+                        for _, f in columns]}  # fmt: skip
+    write_json(out / "confirmation.json", data)
+    return data
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m dempoly.heaps.studies", description=__doc__.split("\n")[0]
     )
     parser.add_argument(
         "study",
-        choices=["disorder", "impact", "history", "compliance", "map"],
+        choices=["disorder", "impact", "history", "compliance", "mupath", "map", "confirmation"],
         help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
         "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol)",
     )
@@ -670,9 +1111,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--page-only", action="store_true")
     args = parser.parse_args(argv)
+    if args.study == "confirmation":  # the runs are `dempoly paper`'s: this writes the comparison only
+        out = Path(args.out or "validation/paper/confirmation")
+        confirmation_page(
+            out, Path("validation/paper/paper.json"), STUDIES_DIR / "impact" / "protocol_map.json"
+        )
+        print(f"page: {(out / 'confirmation.md').resolve()}")
+        return 0
     out = Path(args.out or STUDIES_DIR / ("impact" if args.study == "map" else args.study))
     design = {"disorder": DISORDER, "impact": IMPACT, "history": HISTORY, "map": IMPACT,
-              "compliance": COMPLIANCE}[args.study]  # fmt: skip
+              "compliance": COMPLIANCE, "mupath": MU_PATH}[args.study]  # fmt: skip
     seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
     if args.study == "map":
         h1_jobs = h1_reference_jobs(base)
@@ -686,6 +1134,18 @@ def main(argv: list[str] | None = None) -> int:
         protocol_map(out, outcomes, h1_outcomes, shlex.join(["python", "-m", "dempoly.heaps.studies",
                      *(argv if argv is not None else sys.argv[1:])]))  # fmt: skip
         print(f"page: {(out / 'protocol_map.md').resolve()}")
+        return 0
+    if args.study == "mupath":
+        jobs = mu_path_jobs(base)
+        if args.page_only:
+            outcomes = recorded_outcomes(jobs, out / "heaps")
+        else:
+            outcomes = run_jobs(jobs, out / "heaps", workers=args.workers, figures=False, resume=args.resume)
+            run_longer(out / "heaps", [o for o in outcomes if o.params.relaxer == "dynamic"], args.workers)
+        command = shlex.join(["python", "-m", "dempoly.heaps.studies", *(argv if argv is not None
+                              else sys.argv[1:])])  # fmt: skip
+        mu_path_page(out, outcomes, command, MU_PATH_COMMAND)
+        print(f"page: {(out / 'mupath.md').resolve()}")
         return 0
     if args.study == "disorder":
         jobs = disorder_jobs(seeds, base)
