@@ -51,8 +51,12 @@ def test_mu_path_criterion_names_each_outcome():
         verdict((crit["settled"], small), (0.5, 0.5), (small, small))["outcome"]
         == "partly unfinished relaxation"
     )
-    # a μ missing anywhere: not decided
+    # a provisional verdict says how long the longest relaxation ran
     mus = studies.MU_PATH["mu"]
+    short = studies.mu_path_verdict({m: small for m in mus}, {m: 0.1 for m in mus}, {m: big for m in mus},
+                                    {m: True for m in mus}, multiple=4)  # fmt: skip
+    assert short["outcome"] == "path dependence" and "relaxed 4× longer" in short["text"]
+    # a μ missing anywhere: not decided
     assert studies.mu_path_verdict({mus[0]: small}, {}, {}, {})["outcome"] is None
 
 

@@ -825,19 +825,24 @@ def profile_change(p, q, peak: float) -> float:
     return max(float(np.nanmax(np.abs(p.S_zz - q.S_zz))), float(np.nanmax(np.abs(p.S_xz - q.S_xz)))) / peak
 
 
-def mu_path_verdict(drift: dict, change_longer: dict, path: dict, fire_relaxed: dict) -> dict:
+def mu_path_verdict(
+    drift: dict, change_longer: dict, path: dict, fire_relaxed: dict, multiple: int | None = None
+) -> dict:
     """Which statement follows (`CRITERIA` ["mu_path"], fixed before the runs), from, at each μ of
     `MU_PATH`: ``drift`` (the longest relaxation against the default), ``change_longer`` (the longest
     relaxation against μ = 0), ``path`` (FIRE against the default), all of the peak (`profile_change`),
-    and ``fire_relaxed`` (FIRE met its criterion). A μ missing from any: not decided."""
+    and ``fire_relaxed`` (FIRE met its criterion). A μ missing from any: not decided. ``multiple``: how
+    many times the default's time the longest relaxation ran (default the design's, `MU_PATH`; less
+    for a provisional verdict on an unfinished run)."""
     crit = CRITERIA["mu_path"]
     mus = MU_PATH["mu"]
+    longer = MU_PATH["longer"] if multiple is None else multiple
     if not all(mu in d for mu in mus for d in (drift, change_longer, path, fire_relaxed)):
-        return {"outcome": None, "text": "not decided: a heap is missing"}
+        return {"outcome": None, "text": "a heap or a stage of the longer relaxation is missing"}
     settled = all(drift[mu] < crit["settled"] for mu in mus)
     moved = ", ".join(f"μ = {mu:g}: {drift[mu]:.4f}" for mu in mus)
     if settled:
-        head = (f"relaxed {MU_PATH['longer']}× longer, no bin moves by {crit['settled']} of the peak "
+        head = (f"relaxed {longer}× longer, no bin moves by {crit['settled']} of the peak "
                 f"({moved}): the default's stresses are static, and their change with μ is not unfinished "
                 "relaxation")  # fmt: skip
         apart = ", ".join(f"μ = {mu:g}: {path[mu]:.4f}" for mu in mus)
@@ -854,12 +859,12 @@ def mu_path_verdict(drift: dict, change_longer: dict, path: dict, fire_relaxed: 
                 "stresses"}  # fmt: skip
     bound = crit["paper_bound"]
     after = ", ".join(f"μ = {mu:g}: {change_longer[mu]:.4f}" for mu in mus)
-    head = (f"the stresses still move after the default stops ({moved} of the peak over {MU_PATH['longer']}× "
+    head = (f"the stresses still move after the default stops ({moved} of the peak over {longer}× "
             f"the time; criterion {crit['settled']})")  # fmt: skip
     if all(change_longer[mu] < bound for mu in mus):
-        return {"outcome": "unfinished relaxation", "text": f"{head}, and relaxed {MU_PATH['longer']}× "
+        return {"outcome": "unfinished relaxation", "text": f"{head}, and relaxed {longer}× "
                 f"longer the change with μ falls below the paper's bound {bound} ({after})"}  # fmt: skip
-    return {"outcome": "partly unfinished relaxation", "text": f"{head}, but relaxed {MU_PATH['longer']}× "
+    return {"outcome": "partly unfinished relaxation", "text": f"{head}, but relaxed {longer}× "
             f"longer the change with μ stays at or above the paper's bound {bound} ({after})"}  # fmt: skip
 
 
@@ -932,6 +937,14 @@ def mu_path_page(out: Path, outcomes: list[JobOutcome], command: str, built_with
     }
     fire_relaxed = {mu: r["fire"]["relaxed"] for mu, r in by_mu.items() if "fire" in r}
     verdict_found = mu_path_verdict(drift, change_longer, path, fire_relaxed)
+    # an unfinished run: the verdict on the longest relaxation every μ has reached, said to be provisional
+    common = min((max(stages, default=1) for stages in full.values()), default=1) if full else 1
+    provisional = None
+    if common < last and common > 1:
+        provisional = mu_path_verdict({mu: full[mu][common]["drift_from_default"] for mu in full},
+                                      {mu: full[mu][common]["change_from_mu0"] for mu in full},
+                                      path, fire_relaxed, multiple=common)  # fmt: skip
+        provisional["multiple"] = common
     context = _stage_record(heaps / HeapParams(kind="h1", base=reference.params.base).label,
                             HeapParams(kind="h1", base=reference.params.base))  # fmt: skip
     dynamic_mu0 = None if context is None else {
@@ -944,7 +957,8 @@ def mu_path_page(out: Path, outcomes: list[JobOutcome], command: str, built_with
             "command": command, "built_with": built_with, "base": base, "peak_S_zz_mu0_Pa": peak,
             "reference_mu0_fire": {"steps": reference.summary["steps"],
                                    "wall_time_s": reference.summary["wall_time_s"]},
-            "rows": rows, "verdict": verdict_found, "dynamic_mu0": dynamic_mu0}  # fmt: skip
+            "rows": rows, "verdict": verdict_found, "provisional_verdict": provisional,
+            "dynamic_mu0": dynamic_mu0}  # fmt: skip
     write_json(out / "mupath.json", data)
     studies_e.mu_path_figure(out / "mupath.png", drawn, crit, last)
     lines = [
@@ -960,8 +974,12 @@ def mu_path_page(out: Path, outcomes: list[JobOutcome], command: str, built_with
         "profile recorded after each; each stage continues the one before, bit-identical to one run); and "
         "**FIRE** (`--relaxer fire`: FIRE's velocity rule on the same dynamics, a documented departure from "
         "the paper's protocol: another path to rest). The reference is h1 at μ = 0 relaxed by FIRE, as on "
-        "the paper's page. h1 is a deterministic lattice: one heap per case, **no seed spread**; the figures "
-        "are exact for these heaps, not sample means.",
+        "the paper's page. The default heaps and the reference are study d's "
+        "(`validation/studies/compliance/`, the same parameters: their folders were reused, wall times "
+        "included). h1 is a deterministic "
+        "lattice: one heap per case, **no seed spread**; the figures are exact for these heaps, not sample "
+        "means (an ensemble over Luding's disorder r or a nanometre jitter would measure how sensitive the "
+        "frictional state is to such details, at N heaps the cost: not run).",
         "",
         "**Measure**: the paper page's (`profile_change`), the largest change of S_zz or S_xz in any bin, of "
         f"the peak S_zz at μ = 0 ({peak:.1f} Pa). **Criterion** (fixed in "
@@ -980,7 +998,7 @@ def mu_path_page(out: Path, outcomes: list[JobOutcome], command: str, built_with
     for r in rows:
         for s in r["stages"]:
             name = "default" if s["multiple"] == 1 else f"{s['multiple']}× the default's time"
-            if s["multiple"] not in (1, 2, 5, last):
+            if s["multiple"] not in (1, 2, 5, last, max(x["multiple"] for x in r["stages"])):
                 continue
             lines.append(f"| {r['mu']:g} | {name} | {s['steps']} | {s['simulated_time_s']:.3f} | "
                          f"{s['kinetic_energy_per_particle_J']:.2e} | {s['change_from_mu0']:.4f} | "
@@ -1005,6 +1023,10 @@ def mu_path_page(out: Path, outcomes: list[JobOutcome], command: str, built_with
                   "command continues from the last stage).", ""]  # fmt: skip
     said = {None: "not decided"}.get(verdict_found["outcome"], f"**{verdict_found['outcome']}**")
     lines += [f"**What follows:** {said} — {verdict_found['text']}.", ""]
+    if provisional is not None:
+        lines += [f"**Provisionally**, on the relaxation {common}× the default's time (reached at both μ; "
+                  f"the criterion is fixed for {last}×): {provisional['outcome']} — {provisional['text']}.",
+                  ""]  # fmt: skip
     if dynamic_mu0 is not None:
         left = dynamic_mu0["kinetic_energy_per_particle_J"] / dynamic_mu0["threshold_J"]
         lines += [f"For scale, an unfinished relaxation: h1 at μ = 0 relaxed by the paper's dynamics, cut at "
