@@ -1060,7 +1060,8 @@ def confirmation_page(out: Path, committed: Path, protocol_map_json: Path) -> di
         columns.append((f"{title}, base {data['base']}, {kinds.count('h2')} h2 + {kinds.count('h3')} h3 "
                         f"(seed {CONFIRMATION['seed']})", data["statements"]))  # fmt: skip
         described.append({"run": name, "command": command, "built": True, "base": data["base"],
-                          "h2": kinds.count("h2"), "h3": kinds.count("h3"), "not_built": data["not_built"],
+                          "h2": kinds.count("h2"), "h3": kinds.count("h3"), "heaps": len(kinds),
+                          "not_built": data["not_built"],
                           "failed": data["failed"], "build_time_s": data["build_time_s"],
                           "holds": [s["holds"] for s in data["statements"]]})  # fmt: skip
     paper_100 = json.loads(committed.read_text())
@@ -1097,8 +1098,13 @@ def confirmation_page(out: Path, committed: Path, protocol_map_json: Path) -> di
         table,
     ]
     if missing:
-        said = [f"{d['run']}/ " + ("not run" if not d["built"] else f"lacks {len(d['not_built'])} heaps "
-                                   f"({', '.join(d['not_built'])})") for d in missing]  # fmt: skip
+
+        def lacking(d: dict) -> str:
+            kinds = [label.split("-")[0] for label in d["not_built"]]
+            return (f"lacks {len(kinds)} of its {len(kinds) + d['heaps']} heaps "
+                    f"({kinds.count('h2')} of h2, {kinds.count('h3')} of h3)")  # fmt: skip
+
+        said = [f"{d['run']}/ " + ("not run" if not d["built"] else lacking(d)) for d in missing]
         lines += ["**Incomplete**: " + "; ".join(said) + ". The runs are resumable: the same commands "
                   "with `--resume` continue them.", ""]  # fmt: skip
     lines += [
