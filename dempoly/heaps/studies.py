@@ -1013,9 +1013,10 @@ def mu_path_page(out: Path, outcomes: list[JobOutcome], command: str, built_with
         if not r["stages"] and f is None:
             lines.append(f"| {r['mu']:g} | not built | | | | | | |")
     done = {r["mu"]: max((s["multiple"] for s in r["stages"]), default=0) for r in rows}
-    lines += ["", "Every stage is in `mupath.json` (the table shows the default, 2×, 5× and 10×); wall "
-              "times are of the whole chain to that stage (each stage continues the one before), on the "
-              "project's shared 2-core machine.", ""]  # fmt: skip
+    lines += ["", "Every stage is in `mupath.json` (the table shows the default, 2×, 5×, 10× and the last "
+              "stage reached); wall times are of the whole chain to that stage (each stage continues the "
+              "one before; the default's is study d's build), on the project's shared 2-core machine.",
+              ""]  # fmt: skip
     if any(k < last for k in done.values()):
         reached = ", ".join(f"{k}× at μ = {mu:g}" for mu, k in done.items())
         lines += [f"**Incomplete**: the longer relaxation reached {reached} "
