@@ -61,5 +61,5 @@ def test_confirmation_page_from_runs_and_the_committed_pages(tmp_path):
     # default50 not run; confirm50 all seven; the committed base-100 page 3 of 7; the map's pick 6 of 7
     assert data["holding"] == [None, 7, sum(s["holds"] is True for s in committed["statements"]), 6]
     page = (tmp_path / "confirmation.md").read_text()
-    assert "**Incomplete**" in page and "(0 of h2, 1 of h3)" in page and "default50/ not run" in page
+    assert "**Incomplete**" in page and "(0 of h2, 1 of h3)" in page and "default50/ has no page yet" in page
     assert "| **statements holding** | **—** | **7 of 7** |" in page

@@ -1054,7 +1054,7 @@ def confirmation_page(out: Path, committed: Path, protocol_map_json: Path) -> di
         path = out / name / "paper.json"
         data = json.loads(path.read_text()) if path.is_file() else None
         if data is None:
-            columns.append((f"{title}, base {CONFIRMATION['base']}: not run", None))
+            columns.append((f"{title}, base {CONFIRMATION['base']}: no page yet", None))
             described.append({"run": name, "command": command, "built": False})
             continue
         kinds = [r["kind"] for r in data["runs"]]
@@ -1105,7 +1105,11 @@ def confirmation_page(out: Path, committed: Path, protocol_map_json: Path) -> di
             return (f"lacks {len(kinds)} of its {len(kinds) + d['heaps']} heaps "
                     f"({kinds.count('h2')} of h2, {kinds.count('h3')} of h3)")  # fmt: skip
 
-        said = [f"{d['run']}/ " + ("not run" if not d["built"] else lacking(d)) for d in missing]
+        said = [
+            f"{d['run']}/ "
+            + ("has no page yet (not run, or no poured heap finished)" if not d["built"] else lacking(d))
+            for d in missing
+        ]
         lines += ["**Incomplete**: " + "; ".join(said) + ". The runs are resumable: the same commands "
                   "with `--resume` continue them.", ""]  # fmt: skip
     lines += [
