@@ -9,6 +9,7 @@ import pymunk and never the reverse (`tests/test_layout.py` checks it). Every mo
 - `dempoly.figures.heap_plots` — the paper's heap figures: Fig. 2 (the heaps drawn), Fig. 3 (stress along
   the base) and the time-step study's error against cost. The computations they draw live in the library
   (`dempoly.stress.average_profiles`, `dempoly.heaps`).
+- `dempoly.figures.studies_e` — the figure of study e, h1 and μ (`dempoly.heaps.studies.mu_path_page`).
 - `dempoly.figures.film` — films of a run: `FrameRecorder` (an observer), `load_frames`, `render_film`
   (mp4, GIF).
 
