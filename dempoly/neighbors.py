@@ -1,4 +1,5 @@
-"""The old path of `dempoly.neighbours` (the broad phase: `NeighbourList`), kept so that code importing it keeps working."""
+"""The old path of `dempoly.neighbours` (the broad phase: `NeighbourList`), kept so that code importing it
+keeps working."""
 
 from dempoly.neighbours import *  # noqa: F403
 from dempoly.neighbours import __all__  # noqa: F401

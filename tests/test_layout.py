@@ -283,7 +283,8 @@ def test_the_jobs_import_no_command_line():
 
 
 def test_the_old_paths_are_the_new_homes():
-    """The modules moved (into `dempoly.formats` and `dempoly.jobs`; the broad phase and the numpy engine to names that say what they hold) keep their old import paths as thin
+    """The modules moved (into `dempoly.formats` and `dempoly.jobs`; the broad phase and the numpy engine
+    to names that say what they hold) keep their old import paths as thin
     re-exports: every name, also those outside ``__all__``, is the very object of the new home."""
     import importlib
 

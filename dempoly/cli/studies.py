@@ -25,15 +25,18 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m dempoly.heaps.studies STUDY [--out …] [--resume] [--page-only]``: run a study's heaps
     (resumable) and write its page, with its figure drawn here (`dempoly.figures.studies`)."""
     from dempoly.figures import studies as figures
+    from dempoly.figures import studies_e
 
     parser = argparse.ArgumentParser(
         prog="python -m dempoly.heaps.studies", description=(studies.__doc__ or "").split("\n")[0]
     )
     parser.add_argument(
         "study",
-        choices=["disorder", "impact", "history", "compliance", "map"],
+        choices=["disorder", "impact", "history", "compliance", "mupath", "map", "confirmation"],
         help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
-        "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol)",
+        "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol); confirmation: "
+        "the table of the confirmation runs' statements beside the committed page (the runs are "
+        "`dempoly paper`'s)",
     )
     parser.add_argument("--out", default=None, help="folder (default validation/studies/<study>)")
     parser.add_argument("--seeds", type=int, default=None, help="default: the study's design")
@@ -47,9 +50,17 @@ def main(argv: list[str] | None = None) -> int:
     command = shlex.join(
         ["python", "-m", "dempoly.heaps.studies", *(argv if argv is not None else sys.argv[1:])]
     )
+    if args.study == "confirmation":  # the runs are `dempoly paper`'s: this writes the comparison only
+        out = Path(args.out or "validation/paper/confirmation")
+        studies.confirmation_page(
+            out, Path("validation/paper/paper.json"), studies.STUDIES_DIR / "impact" / "protocol_map.json"
+        )
+        print(f"page: {(out / 'confirmation.md').resolve()}")
+        return 0
     out = Path(args.out or studies.STUDIES_DIR / ("impact" if args.study == "map" else args.study))
     design = {"disorder": studies.DISORDER, "impact": studies.IMPACT, "history": studies.HISTORY,
-              "map": studies.IMPACT, "compliance": studies.COMPLIANCE}[args.study]  # fmt: skip
+              "map": studies.IMPACT, "compliance": studies.COMPLIANCE,
+              "mupath": studies.MU_PATH}[args.study]  # fmt: skip
     seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
     if args.study == "map":
         h1_jobs = studies.h1_reference_jobs(base)
@@ -60,6 +71,17 @@ def main(argv: list[str] | None = None) -> int:
         outcomes = recorded_outcomes(studies.impact_jobs(seeds, base), out / "heaps")
         studies.protocol_map(out, outcomes, h1_outcomes, command)
         print(f"page: {(out / 'protocol_map.md').resolve()}")
+        return 0
+    if args.study == "mupath":
+        jobs = studies.mu_path_jobs(base)
+        if args.page_only:
+            outcomes = recorded_outcomes(jobs, out / "heaps")
+        else:
+            outcomes = run_jobs(jobs, out / "heaps", workers=args.workers, resume=args.resume)
+            dynamic = [o for o in outcomes if o.params.relaxer == "dynamic"]
+            studies.run_longer(out / "heaps", dynamic, args.workers)
+        studies.mu_path_page(out, outcomes, command, studies.MU_PATH_COMMAND, draw=studies_e.mu_path_figure)
+        print(f"page: {(out / 'mupath.md').resolve()}")
         return 0
     if args.study == "disorder":
         jobs = studies.disorder_jobs(seeds, base)

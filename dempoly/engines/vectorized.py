@@ -1,4 +1,5 @@
-"""The old path of `dempoly.engines.numpy_engine` (the engine named "numpy"), kept so that code importing it keeps working."""
+"""The old path of `dempoly.engines.numpy_engine` (the engine named "numpy"), kept so that code importing
+it keeps working."""
 
 from dempoly.engines.numpy_engine import *  # noqa: F403
 from dempoly.engines.numpy_engine import __all__  # noqa: F401

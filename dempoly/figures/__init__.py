@@ -13,6 +13,7 @@ import pymunk and never the reverse (`tests/test_layout.py` checks it). Every mo
 - `dempoly.figures.runs` — the figures of a scene-file run (`draw_run_figures`: ``final.png``,
   ``measures.png``).
 - `dempoly.figures.studies` — the figures of the studies of what builds a dip (`dempoly.heaps.studies`).
+- `dempoly.figures.studies_e` — the figure of study e, h1 and μ (`dempoly.heaps.studies.mu_path_page`).
 - `dempoly.figures.film` — films of a run: `FrameRecorder` (an observer), `load_frames`, `render_film`
   (mp4, GIF).
 
