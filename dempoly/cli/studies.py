@@ -62,22 +62,22 @@ def main(argv: list[str] | None = None) -> int:
               "map": studies.IMPACT, "compliance": studies.COMPLIANCE,
               "mupath": studies.MU_PATH}[args.study]  # fmt: skip
     seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
-    if args.study == "map":
-        h1_jobs = studies.h1_reference_jobs(base)
+
+    def outcomes_of(jobs, folder: Path):
+        # --page-only: the heaps found in the folder; else build the missing ones (resumable)
         if args.page_only:
-            h1_outcomes = recorded_outcomes(h1_jobs, out / "h1-reference")
-        else:
-            h1_outcomes = run_jobs(h1_jobs, out / "h1-reference", workers=args.workers, resume=args.resume)
+            return recorded_outcomes(jobs, folder)
+        return run_jobs(jobs, folder, workers=args.workers, resume=args.resume)
+
+    if args.study == "map":
+        h1_outcomes = outcomes_of(studies.h1_reference_jobs(base), out / "h1-reference")
         outcomes = recorded_outcomes(studies.impact_jobs(seeds, base), out / "heaps")
         studies.protocol_map(out, outcomes, h1_outcomes, command)
         print(f"page: {(out / 'protocol_map.md').resolve()}")
         return 0
     if args.study == "mupath":
-        jobs = studies.mu_path_jobs(base)
-        if args.page_only:
-            outcomes = recorded_outcomes(jobs, out / "heaps")
-        else:
-            outcomes = run_jobs(jobs, out / "heaps", workers=args.workers, resume=args.resume)
+        outcomes = outcomes_of(studies.mu_path_jobs(base), out / "heaps")
+        if not args.page_only:
             dynamic = [o for o in outcomes if o.params.relaxer == "dynamic"]
             studies.run_longer(out / "heaps", dynamic, args.workers)
         studies.mu_path_page(out, outcomes, command, studies.MU_PATH_COMMAND, draw=studies_e.mu_path_figure)
@@ -92,10 +92,7 @@ def main(argv: list[str] | None = None) -> int:
                  args.max_particles)) if v is not None}  # fmt: skip
         jobs = (studies.impact_jobs if args.study == "impact" else studies.history_jobs)(seeds, base, **smoke)
     start = time.perf_counter()
-    if args.page_only:
-        outcomes = recorded_outcomes(jobs, out / "heaps")
-    else:
-        outcomes = run_jobs(jobs, out / "heaps", workers=args.workers, resume=args.resume)
+    outcomes = outcomes_of(jobs, out / "heaps")
     if args.study == "disorder":
         wall = time.perf_counter() - start
         studies.disorder_page(out, outcomes, command, wall, draw=figures.disorder_figure)
