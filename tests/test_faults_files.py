@@ -181,8 +181,11 @@ def test_ctrl_c_of_an_ensemble_is_one_line(tmp_path):
     """`heap --seeds` stopped while its workers start or build: one line, exit 130, no traceback (dask's
     and tornado's shutdown once raced with the cancelled tasks: a NameError traceback after the line)."""
     out = tmp_path / "seeds"
-    cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "6", "--seeds", "2", "--workers", "2",
-           "--max-relax-time", "0.05", "--accept-unrelaxed", "--out", str(out)]  # fmt: skip
+    # heaps big enough to be still building when the signal comes (2.9 s after the first line): two h2 at
+    # base 6 took under 3 s once the pour returned to Python less often, and the run ended first; one at
+    # base 20 takes ~10 s of a free core
+    cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "20", "--seeds", "2", "--workers", "2",
+           "--max-relax-time", "0.5", "--accept-unrelaxed", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert "heap(s) on" in proc.stdout.readline()  # the pool or cluster is starting
     time.sleep(random.Random(5).uniform(1.0, 4.0))
