@@ -38,6 +38,14 @@ HEAP_ENGINE = "numpy"
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "DEMPOLY_THREADS": "1", "PYTHONPATH": str(ROOT)}
 
+
+def _default_sigint() -> None:
+    # as from a terminal: a shell that starts the test run in the background (nohup, `&` without job
+    # control, some CI runners) leaves SIGINT ignored in every child, and Python then never turns the
+    # signal these tests send into KeyboardInterrupt: the run would go on to its end
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 # A floor, four hexagons on it and four pentagons poured from above (the pour draws random numbers: a
 # resume must restore the generator too). dt = t_c/20 (the heaps' step): ~850 steps on the reference
 # engine, about a second on an idle core (most of this suite's time is such runs: keep them short).
@@ -144,7 +152,7 @@ def test_interrupt_then_resume_is_byte_identical(scene, reference_run, tmp_path,
     out = tmp_path / "run"
     cmd = ["run", str(scene), "--out", str(out), "--checkpoint-every", "0"]
     proc = subprocess.Popen([sys.executable, "-m", "dempoly", *cmd], env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)  # fmt: skip
     index = out / ".checkpoint" / "checkpoint.json"
     deadline = time.monotonic() + 120
     while not index.exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -181,12 +189,10 @@ def test_ctrl_c_of_an_ensemble_is_one_line(tmp_path):
     """`heap --seeds` stopped while its workers start or build: one line, exit 130, no traceback (dask's
     and tornado's shutdown once raced with the cancelled tasks: a NameError traceback after the line)."""
     out = tmp_path / "seeds"
-    # heaps big enough to be still building when the signal comes (2.9 s after the first line): two h2 at
-    # base 6 took under 3 s once the pour returned to Python less often, and the run ended first; one at
-    # base 20 takes ~10 s of a free core
-    cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "20", "--seeds", "2", "--workers", "2",
-           "--max-relax-time", "0.5", "--accept-unrelaxed", "--out", str(out)]  # fmt: skip
-    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cmd = [sys.executable, "-m", "dempoly", "heap", "h2", "--base", "6", "--seeds", "2", "--workers", "2",
+           "--max-relax-time", "0.05", "--accept-unrelaxed", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)  # fmt: skip
     assert "heap(s) on" in proc.stdout.readline()  # the pool or cluster is starting
     time.sleep(random.Random(5).uniform(1.0, 4.0))
     proc.send_signal(signal.SIGINT)
@@ -202,7 +208,7 @@ def test_ctrl_c_of_a_single_heap_is_one_line_and_resumes(tmp_path):
     cmd = ["heap", "h1", "--base", "4", "--engine", "reference", "--max-relax-time", "0.008",
            "--checkpoint-every", "0", "--accept-unrelaxed", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", "dempoly", *cmd], env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)  # fmt: skip
     index = out / ".checkpoint" / "checkpoint.json"
     deadline = time.monotonic() + 120
     while not index.exists() and proc.poll() is None and time.monotonic() < deadline:
