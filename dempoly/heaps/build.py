@@ -8,6 +8,7 @@ resumes from it — and the record of the build (construction, wall time).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 from dempoly.errors import InvalidParameterError
 from dempoly.heaps.checkpoint import Checkpoint
@@ -104,12 +105,13 @@ class Build:
         label = p.label if self.show_progress == "lines" else f"{p.kind} base {p.base}"
         return Progress(self.show_progress, total, label, dt)
 
-    def checkpoint_due(self, sim: Simulation, phase: str, progress: dict) -> None:
-        """Save a checkpoint if one is due (nothing without a checkpoint)."""
+    def checkpoint_due(self, sim: Simulation, phase: str, progress: Callable[[], dict]) -> None:
+        """Save a checkpoint if one is due (nothing without a checkpoint); ``progress()`` gives the
+        phase's own state, asked only then (the pour's holds the generator's state, costly to copy at
+        every return of a run)."""
         if self.checkpoint is not None and self.checkpoint.due():
-            self.checkpoint.save(
-                sim, phase, {**progress, "construction": self.construction, "wall_time_s": self.wall_time_s}
-            )
+            state = {**progress(), "construction": self.construction, "wall_time_s": self.wall_time_s}
+            self.checkpoint.save(sim, phase, state)
 
     def relax(self, sim: Simulation, movable, rows: float, bar: Progress, resumed: dict, keep: dict) -> dict:
         """`relax` the heap with the build's settings, from where a resumed build left off (``resumed``:
@@ -125,7 +127,7 @@ class Build:
             bar=bar,
             start_time=resumed.get("relax_start"),
             fire_state=resumed.get("fire"),
-            on_window=lambda state: self.checkpoint_due(sim, "relax", {**state, **keep}),
+            on_window=lambda state: self.checkpoint_due(sim, "relax", lambda: {**state, **keep}),
         )
 
     def finish(self, sim: Simulation, floor_level: float, relaxation: dict) -> Heap:

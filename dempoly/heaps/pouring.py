@@ -140,7 +140,7 @@ def _poured(build: Build) -> Heap:
                     clear = sources.clear_test(p, source, loop, CHECK_EVERY, LOOK_EVERY)
                     sim.run(steps=last_test - before, progress=False, stop_when=clear)
                     bar.update(sim.state.step - before)
-                    build.checkpoint_due(sim, "pour", saved_loop())
+                    build.checkpoint_due(sim, "pour", saved_loop)
                 skip_run = False
                 pos = sim.state.position
                 if sim.state.step % LOOK_EVERY == 0:
