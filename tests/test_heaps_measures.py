@@ -135,3 +135,41 @@ def test_the_protocol_map_rule_picks_most_statements_then_the_lower_speed_then_t
     assert studies.choose_protocol(rows) == row(g3, 0.42, 5)  # 6 of 7 has one h3 heap: not eligible
     assert studies.choose_protocol([row(g3, 0.88, 5), row(g2, 0.88, 5)]) == row(g2, 0.88, 5)
     assert studies.choose_protocol([row(g1, 0.42, 7, h2=1)]) is None
+
+
+def test_central_share_is_the_central_thirds_part_of_the_load():
+    from dempoly.heaps import studies
+
+    # 9 bins: the central third is bins 3, 4, 5 (`measures.dip`'s); written out by hand
+    s = np.array([1.0, 1.0, 1.0, 2.0, 3.0, 2.0, 1.0, 1.0, np.nan])
+    assert studies.central_share(s) == pytest.approx(7.0 / 12.0)
+    assert studies.central_share(np.ones(9)) == pytest.approx(1.0 / 3.0)
+    assert math.isnan(studies.central_share(np.zeros(9)))
+
+
+def test_study_d_poured_criterion_needs_the_same_dip_verdict_and_the_same_central_share():
+    from dempoly.heaps import studies
+
+    rng = np.random.default_rng(5)
+    x = np.linspace(-1.0, 1.0, 9)
+    hump = 1.0 - 0.6 * x**2  # no minimum under the apex
+    volcano = hump - 0.5 * np.exp(-(x**2) / 0.02)  # a deep minimum in the centre bin
+
+    def heaps(shape, n=8, noise=0.01):
+        return [shape + noise * rng.standard_normal(shape.size) for _ in range(n)]
+
+    # the same heaps mirrored about the axis: the same dip and shares, a difference of exactly 0
+    fixed = heaps(hump)
+    same = studies.poured_compliance_verdict(fixed, [h[::-1] for h in fixed])
+    assert same["holds"] and same["same_dip"] and not same["fixed"]["dip_significant"]
+    assert same["share_difference"] == pytest.approx(0.0, abs=1e-15)
+    # a dip on springs only: the verdicts differ, whatever the shares do
+    dipped = studies.poured_compliance_verdict(heaps(hump), heaps(volcano))
+    assert dipped["springs"]["dip_significant"] and not dipped["same_dip"] and not dipped["holds"]
+    # no dip either way, but the load moves out of the centre by far more than 2 combined s.e.
+    flatter = studies.poured_compliance_verdict(heaps(hump), heaps(1.0 - 0.2 * x**2))
+    k = studies.CRITERIA["compliance_poured"]["share_in_se"]
+    assert flatter["same_dip"] and abs(flatter["share_difference"]) > k * flatter["combined_se"]
+    assert not flatter["holds"]
+    one = studies.poured_compliance_verdict(heaps(hump, n=1), heaps(hump))
+    assert one["holds"] is None

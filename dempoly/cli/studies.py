@@ -32,9 +32,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "study",
-        choices=["disorder", "impact", "history", "compliance", "mupath", "map", "confirmation"],
-        help="map: the protocol map from study b's heaps in --out, building h1 at its base in "
-        "--out/h1-reference (a folder of its own: one folder holds heaps of one protocol); confirmation: "
+        choices=["disorder", "impact", "history", "compliance", "poured", "mupath", "map", "confirmation"],
+        help="poured: study d's poured set (h2 on a fixed floor against on springs; its heaps in "
+        "--out/poured, default --out validation/studies/compliance); map: the protocol map from study b's "
+        "heaps in --out, building h1 at its base in --out/h1-reference (a folder of its own: one folder "
+        "holds heaps of one protocol); confirmation: "
         "the table of the confirmation runs' statements beside the committed page (the runs are "
         "`dempoly paper`'s)",
     )
@@ -57,9 +59,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"page: {(out / 'confirmation.md').resolve()}")
         return 0
-    out = Path(args.out or studies.STUDIES_DIR / ("impact" if args.study == "map" else args.study))
+    home = {"map": "impact", "poured": "compliance"}.get(args.study, args.study)
+    out = Path(args.out or studies.STUDIES_DIR / home)
     design = {"disorder": studies.DISORDER, "impact": studies.IMPACT, "history": studies.HISTORY,
-              "map": studies.IMPACT, "compliance": studies.COMPLIANCE,
+              "map": studies.IMPACT, "compliance": studies.COMPLIANCE, "poured": studies.COMPLIANCE_POURED,
               "mupath": studies.MU_PATH}[args.study]  # fmt: skip
     seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
 
@@ -90,17 +93,23 @@ def main(argv: list[str] | None = None) -> int:
     else:
         smoke = {k: v for k, v in (("max_relax_time", args.max_relax_time), ("max_particles",
                  args.max_particles)) if v is not None}  # fmt: skip
-        jobs = (studies.impact_jobs if args.study == "impact" else studies.history_jobs)(seeds, base, **smoke)
+        make = {"impact": studies.impact_jobs, "history": studies.history_jobs,
+                "poured": studies.compliance_poured_jobs}[args.study]  # fmt: skip
+        jobs = make(seeds, base, **smoke)
+    heaps = "poured" if args.study == "poured" else "heaps"  # beside study d's h1 heaps, not among them
     start = time.perf_counter()
-    outcomes = outcomes_of(jobs, out / "heaps")
+    outcomes = outcomes_of(jobs, out / heaps)
     if args.study == "disorder":
         wall = time.perf_counter() - start
         studies.disorder_page(out, outcomes, command, wall, draw=figures.disorder_figure)
     elif args.study == "compliance":
         studies.compliance_page(out, outcomes, command, draw=figures.compliance_figure)
     else:
-        title = {"impact": "Study b: impact speed × grains", "history": "Study c: construction history"}
-        studies.group_page(out, args.study, title[args.study], outcomes, command, draw=figures.group_figure)
+        title = {"impact": "Study b: impact speed × grains", "history": "Study c: construction history",
+                 "poured": "Study d: floor compliance, a poured set on springs against fixed"}  # fmt: skip
+        studies.group_page(
+            out, args.study, title[args.study], outcomes, command, draw=figures.group_figure, heaps=heaps
+        )
     print(f"page: {(out / (args.study + '.md')).resolve()}")
     return 0
 

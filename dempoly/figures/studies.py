@@ -20,8 +20,9 @@ __all__ = ["group_figure", "compliance_figure", "disorder_figure"]
 
 
 def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list | None) -> Path:
-    """``<name>.png``: for study c the seed-mean S_zz of each group (band ± 2 s.e.) and each heap's D and
-    a_c; for study b slope, D and ordered fraction against the impact speed, one line per kind and grains.
+    """``<name>.png``: for study c (and d's poured set) the seed-mean S_zz of each group (band ± 2 s.e.)
+    and each heap's D and a_c (the poured set: its central share of the load); for study b slope, D and
+    ordered fraction against the impact speed, one line per kind and grains.
 
     ``rows`` are `dempoly.heaps.studies.group_page`'s, ``averaged`` (study c) each row's seed-mean
     profile and heap count (`dempoly.heaps.studies.group_profiles`).
@@ -50,6 +51,8 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
         axes[0].legend(fontsize=7)
     else:
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=120)
+        # study d's poured set is judged on the central share of the load; study c on D and a_c
+        right = "central share" if name == "poured" else "a_c"
         for k, r in enumerate(rows):
             colour = f"C{k}"
             mean_profile, heaps = averaged[k]
@@ -58,7 +61,7 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
                 mean, sem = s_zz["mean"], s_zz["sem"]
                 axes[0].plot(x, mean, "-o", ms=3, color=colour, label=f"{group_name(r['group'])} ({heaps})")
                 axes[0].fill_between(x, mean - 2 * sem, mean + 2 * sem, color=colour, alpha=0.2, lw=0)
-            for ax, label in zip(axes[1:], ("D", "a_c"), strict=True):
+            for ax, label in zip(axes[1:], ("D", right), strict=True):
                 values = r["values"][label]
                 ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values, ".",
                         color=colour, alpha=0.6)  # fmt: skip
@@ -71,7 +74,8 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
         axes[0].set_ylabel("S_zz (Pa, compression > 0)")
         axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
         axes[0].legend(fontsize=7)
-        titles = ("dip D (of the peak)", "contact-normal anisotropy a_c")
+        titles = ("dip D (of the peak)", "central third's share of the base load" if name == "poured"
+                  else "contact-normal anisotropy a_c")  # fmt: skip
         for ax, label in zip(axes[1:], titles, strict=True):
             ax.set_xticks(
                 range(len(rows)), [group_name(r["group"]).replace(" ", "\n", 2) for r in rows], fontsize=7

@@ -47,10 +47,11 @@ from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load_record
 
 __all__ = [
-    "DISORDER", "IMPACT", "HISTORY", "COMPLIANCE", "MU_PATH", "CRITERIA", "disorder_jobs", "disorder_page",
-    "impact_jobs", "history_jobs", "group_page", "group_profiles", "compliance_jobs", "compliance_page",
-    "h1_reference_jobs", "protocol_map", "group_name", "r_name", "mu_path_jobs", "mu_path_page",
-    "mu_path_verdict", "run_longer", "confirmation_page",
+    "DISORDER", "IMPACT", "HISTORY", "COMPLIANCE", "COMPLIANCE_POURED", "MU_PATH", "CRITERIA",
+    "disorder_jobs", "disorder_page", "impact_jobs", "history_jobs", "group_page", "group_profiles",
+    "compliance_jobs", "compliance_page", "compliance_poured_jobs", "central_share",
+    "poured_compliance_verdict", "h1_reference_jobs", "protocol_map", "group_name", "r_name", "mu_path_jobs",
+    "mu_path_page", "mu_path_verdict", "run_longer", "confirmation_page",
 ]  # fmt: skip
 
 # A page's drawer: called with the PNG's path and what the page computed for its figure, it writes the
@@ -94,6 +95,36 @@ COMPLIANCE = {"base": 100, "mu": (0.0, 0.3, 0.6), "base_springs": 1e4}
 # `dempoly.heaps.paper.CRITERIA["h1_friction"]`), and a dip (D > 0.05 of the peak, study a's threshold)
 # in both or in neither.
 CRITERIA["compliance"] = {"rms_over_peak": 0.10, "dip_threshold": 0.05}
+# Study d's poured set: h2, the default pour (12-gons at 0.42 m/s onto the rough floor, μ = 0.6), at base
+# 50 with 8 streams of a root seed no other study uses (37), each stream poured onto fixed floor grains and
+# onto floor grains on the springs of `COMPLIANCE` (K = 1e4 N/m): equal streams, so each pair's pours
+# begin alike. Base 50, not 100: an h2 at base 100 takes ~22 min of this machine
+# (benchmarks/results/end-to-end-epyc-session8.md), the 16 heaps ~6 h; at base 50 ~3 min each.
+COMPLIANCE_POURED = {"kind": "h2", "base": 50, "seeds": 8, "seed": 37, "mu": 0.6, "base_springs": 1e4}
+# "No qualitative change" for random heaps, fixed before the runs. Not h1's rms bound: a poured heap's base
+# stress is dominated by force chains; in the default pour at base 50 (the confirmation's 8 heaps of root
+# seed 31, validation/paper/confirmation/) the standard error of the 8-seed mean S_zz reaches 0.30 of the
+# peak in a bin, and the rms over the bins of the noise of a difference of two such means is 0.21 of the
+# peak: an rms bound of 0.10 would judge the seeds, not the floor. Two parts, both must hold:
+#   the dip: the paper page's statement "no relative minimum under the apex" (`paper.statements`: D of the
+#     seed-mean S_zz against twice its standard error at the centre) gets the same verdict on springs as
+#     on the fixed floor;
+#   the shape: the share of the base load carried by the central third of the bins (`central_share`; a
+#     hump raises it, a dip lowers it; an integral over bins, so far less noisy: 0.535 ± 0.019 over those 8
+#     heaps) differs between springs and fixed by less than 2 combined standard errors — so the test
+#     resolves a change of ~0.055 of the load, and says so on the page.
+CRITERIA["compliance_poured"] = {"share_in_se": 2.0}
+POURED_DESIGN_TEXT = (
+    "Study d's poured set: h2, the default pour (12-gons at 0.42 m/s onto the rough floor, μ = 0.6), each "
+    "stream poured twice, onto fixed floor grains and onto floor grains mounted on critically damped "
+    "vertical springs of K = 1e4 N/m (`HeapParams.base_springs`), the paper's variant (§3.1): it \"did not "
+    'change the qualitative outcome". **Criterion**, fixed in `dempoly.heaps.studies.CRITERIA'
+    "['compliance_poured']` before the runs: the paper page's dip verdict (D of the seed-mean S_zz against "
+    "twice its standard error at the centre) the same on both floors, and the share of the base load "
+    "carried by the central third of the bins (`central_share`) the same within 2 combined standard "
+    "errors. Not h1's rms bound: a poured heap's force chains make the seed-mean S_zz too noisy for it "
+    "(the reasons beside `COMPLIANCE_POURED` in `dempoly.heaps.studies`)."
+)
 
 # Item 7: the protocol map (which of the paper's seven statements hold for each grain set and impact
 # speed of study b, judged by `dempoly.heaps.paper.statements` with its criteria against h1 built at the
@@ -191,14 +222,20 @@ MEASURES = (
 
 
 def group_page(
-    out: Path, name: str, title: str, outcomes: list[JobOutcome], command: str, draw: Drawer | None = None
+    out: Path,
+    name: str,
+    title: str,
+    outcomes: list[JobOutcome],
+    command: str,
+    draw: Drawer | None = None,
+    heaps: str = "heaps",
 ) -> dict:
     """``<name>.md`` and ``<name>.json``: per group of heaps (kind, grains, protocol, impact speed) the
     heaps built and failed (blow-ups named) and each measure's seed statistics (`seed_statistics`).
 
     ``draw(path, name, rows, averaged)`` draws ``<name>.png`` (`dempoly.figures.studies.group_figure`):
     ``rows`` as in the JSON, ``averaged`` for study c each row's seed-mean profile and heap count
-    (`group_profiles`), None for study b."""
+    (`group_profiles`), None for study b. ``heaps`` names the folder in ``out`` that holds the heaps."""
     groups: dict[str, list[JobOutcome]] = {}
     for o in outcomes:
         key = o.params.protocol_key
@@ -216,21 +253,31 @@ def group_page(
                      "values": {label: [get(o.summary["measures"]) for o in done if "measures" in o.summary]
                                 for label, get in MEASURES},
                      "wall_time_s": [o.summary["wall_time_s"] for o in done]})  # fmt: skip
+        if name == "poured":  # study d's criterion measures the central share: in the table and figure
+            shares = [central_share(load_record(o.folder).profile().S_zz) for o in done]
+            rows[-1]["values"]["central share"] = shares
+            rows[-1]["measures"]["central share"] = seed_statistics(shares)
     bases = sorted({o.params.base for o in outcomes})
-    design = {"impact": IMPACT, "history": HISTORY}.get(name, {})
+    design = {"impact": IMPACT, "history": HISTORY, "poured": COMPLIANCE_POURED}.get(name, {})
     result = {"dempoly_version": __version__, "study": name, "command": command, "design": design,
               "bases_run": bases, "groups": rows,
               "complete": all(r["heaps"] + r["failed"] == r["of"] for r in rows)}  # fmt: skip
     if name == "history":
         result["criterion"] = _history_verdict(rows)
+    elif name == "poured":
+        result["criterion"] = _poured_compliance_verdict(rows, outcomes)
     write_json(out / f"{name}.json", result)
     if draw is not None:
         draw(out / f"{name}.png", name, rows, group_profiles(rows, outcomes) if name != "impact" else None)
-    head = ["kind", "grains", "protocol", "impact (m/s)", "heaps", "blew up", "unrelaxed",
-            *[m for m, _ in MEASURES]]  # fmt: skip
+    floors = any(r["group"].get("base_springs_N_m") for r in rows)  # a floor column where one is on springs
+    head = ["kind", "grains", "protocol", "impact (m/s)", *(["floor"] if floors else []), "heaps", "blew up",
+            "unrelaxed", *[m for m, _ in MEASURES],
+            *(["central share"] if name == "poured" else [])]  # fmt: skip
     lines = [f"# {title}", "", f"dempoly {__version__}. Run: `{command}`. Each measure: seed mean ± "
              "standard error (n); `dempoly.heaps.measures`.", "", "| " + " | ".join(head) + " |",
              "|" + "---|" * len(head)]  # fmt: skip
+    if name == "poured":
+        lines[2:2] = [POURED_DESIGN_TEXT, ""]
     for r in rows:
         g = r["group"]
         speed = _speed(g["impact_speed_m_s"])
@@ -239,13 +286,14 @@ def group_page(
             g["grains"],
             g["protocol"],
             speed,
+            *([_floor(g)] if floors else []),
             f"{r['heaps']} of {r['of']}",
             str(r["blew_up"]),
             str(r["unrelaxed"]),
         ]
-        cells += [_stat(r["measures"][m]) for m, _ in MEASURES]
+        cells += [_stat(r["measures"][m]) for m in head[len(cells) :]]
         lines.append("| " + " | ".join(cells) + " |")
-    if name == "history":
+    if "criterion" in result:
         lines += ["", f"**Criterion** (fixed before the runs): {result['criterion']['text']}"]
     if design and bases != [design["base"]]:
         lines += ["", f"**Scale.** The design's base is {design['base']}; this run used base "
@@ -255,7 +303,7 @@ def group_page(
     lines += ["", f"![the study's measures by group]({name}.png)", "",
               f"{sum(r['heaps'] for r in rows)} heaps, {build_s / 60:.1f} min of build time (the heaps' wall "
               "times added up, on the project's shared 2-core machine); each heap's wall time is in "
-              f"`{name}.json`, its summary and profiles in `heaps/<label>/`. *unrelaxed*: heaps that "
+              f"`{name}.json`, its summary and profiles in `{heaps}/<label>/`. *unrelaxed*: heaps that "
               "ended at the relaxation time cap before the kinetic-energy criterion."]  # fmt: skip
     atomic_write_text(out / f"{name}.md", "\n".join(lines) + "\n")
     return result
@@ -268,6 +316,84 @@ def compliance_jobs(base: int = COMPLIANCE["base"]) -> list[HeapParams]:
         for mu in COMPLIANCE["mu"]
         for k in (None, COMPLIANCE["base_springs"])
     ]
+
+
+def compliance_poured_jobs(
+    seeds: int = COMPLIANCE_POURED["seeds"], base: int = COMPLIANCE_POURED["base"], **fields
+) -> list[HeapParams]:
+    """Study d's poured set: each stream of `COMPLIANCE_POURED` onto the fixed floor, then onto springs."""
+    d = COMPLIANCE_POURED
+    return [
+        HeapParams(
+            kind=d["kind"], base=base, mu=d["mu"], seed=d["seed"], stream=k, base_springs=spring, **fields
+        )
+        for k in range(seeds)
+        for spring in (None, d["base_springs"])
+    ]
+
+
+def central_share(s_zz: np.ndarray) -> float:
+    """The share of the base load carried by the central third of the bins (those of
+    `dempoly.heaps.measures.dip`: n//3 … n − n//3 − 1 of n equal bins), Σ S_zz there / Σ S_zz; an
+    empty bin (NaN) carries nothing. Dimensionless; a hump raises it, a dip under the apex lowers it."""
+    s = np.nan_to_num(np.asarray(s_zz, dtype=float), nan=0.0)
+    n = s.size
+    total = float(s.sum())
+    return float(s[n // 3 : n - n // 3].sum() / total) if total > 0 else math.nan
+
+
+def _poured_compliance_verdict(rows: list[dict], outcomes: list[JobOutcome]) -> dict:
+    """`poured_compliance_verdict` on the heaps of `group_page`'s rows (the fixed floor's, the springs')."""
+    found: dict[str, list] = {"fixed": [], "springs": []}
+    for r in rows:
+        members = [
+            o for o in outcomes if o.ok and json.dumps(o.params.protocol_key) == json.dumps(r["group"])
+        ]
+        floor = "springs" if r["group"]["base_springs_N_m"] else "fixed"
+        found[floor] += [load_record(o.folder).profile().S_zz for o in members]
+    return poured_compliance_verdict(found["fixed"], found["springs"])
+
+
+def poured_compliance_verdict(fixed: list[np.ndarray], springs: list[np.ndarray]) -> dict:
+    """`CRITERIA` ["compliance_poured"] on each heap's S_zz along the base (Pa, equal bins) on the fixed
+    floor and on springs: the paper page's dip verdict for each floor (D of the seed-mean S_zz against
+    twice its standard error at the centre, `dempoly.heaps.paper.statements`), and the difference of their
+    mean `central_share` against the combined standard error. ``holds`` is None with fewer than two heaps
+    on either floor."""
+    from dempoly.heaps.paper import _dip
+
+    if len(fixed) < 2 or len(springs) < 2:
+        return {"holds": None, "text": "not measured yet (needs two heaps on each floor)"}
+    found = {}
+    for floor, heaps in (("fixed", fixed), ("springs", springs)):
+        data = np.asarray(heaps, dtype=float)  # heaps × bins
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)  # a bin empty in all
+            warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
+            mean = np.nanmean(data, axis=0)
+            n = np.isfinite(data).sum(axis=0)
+            sem = np.nanstd(data, axis=0, ddof=1) / np.sqrt(np.maximum(n, 1))
+        dipped = _dip(mean, sem)
+        found[floor] = {**dipped, "dip_significant": bool(dipped["dip"] > dipped["two_sem"] + 1e-12),
+                        "central_share": seed_statistics([central_share(h) for h in data])}  # fmt: skip
+    k = CRITERIA["compliance_poured"]["share_in_se"]
+    a, b = found["fixed"], found["springs"]
+    diff = b["central_share"]["mean"] - a["central_share"]["mean"]
+    se = math.hypot(a["central_share"]["sem"], b["central_share"]["sem"])
+    same_dip = a["dip_significant"] == b["dip_significant"]
+    holds = bool(same_dip and abs(diff) < k * se)
+
+    def said(x: dict) -> str:
+        word = "a significant dip" if x["dip_significant"] else "no significant dip"
+        return f"D {x['dip']:.3f} against 2 s.e. {x['two_sem']:.3f}: {word}"
+
+    text = (f"fixed floor {said(a)}; on springs {said(b)} ({'the same' if same_dip else '**not the same**'} "
+            f"verdict). Central share of the load: fixed {a['central_share']['mean']:.3f} ± "
+            f"{a['central_share']['sem']:.3f}, springs {b['central_share']['mean']:.3f} ± "
+            f"{b['central_share']['sem']:.3f}; difference {diff:+.3f} ± {se:.3f} (criterion: within {k:g} "
+            f"combined s.e., i.e. {k * se:.3f}): {'holds' if holds else '**does not hold**'}")  # fmt: skip
+    return {"holds": holds, "fixed": a, "springs": b, "share_difference": diff, "combined_se": se,
+            "same_dip": same_dip, "text": text}  # fmt: skip
 
 
 def compliance_page(out: Path, outcomes: list[JobOutcome], command: str, draw: Drawer | None = None) -> dict:
@@ -429,7 +555,8 @@ def protocol_map(out: Path, outcomes: list[JobOutcome], h1_outcomes: list[JobOut
 def group_name(g: dict) -> str:
     """A group of study b or c in words: kind, grains, protocol and impact speed."""
     speed = "" if g["impact_speed_m_s"] is None else f" {g['impact_speed_m_s']:.2f} m/s"
-    return f"{g['kind']} {g['grains']} {g['protocol']}{speed}"
+    springs = f" on springs {g['base_springs_N_m']:g} N/m" if g.get("base_springs_N_m") else ""
+    return f"{g['kind']} {g['grains']} {g['protocol']}{speed}{springs}"
 
 
 def group_profiles(rows: list[dict], outcomes: list[JobOutcome]) -> list[tuple[dict | None, int]]:
@@ -452,6 +579,11 @@ def group_profiles(rows: list[dict], outcomes: list[JobOutcome]) -> list[tuple[d
                 averaged = None
         out.append((averaged, len(profiles)))
     return out
+
+
+def _floor(g: dict) -> str:
+    k = g.get("base_springs_N_m")
+    return "fixed" if not k else f"springs {k:g} N/m"
 
 
 def _speed(v) -> str:
