@@ -5,6 +5,7 @@ study with its seed spread, and links to each study's full record and raw files.
 from __future__ import annotations
 
 import json
+import statistics
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,19 +21,54 @@ def _record(stem: str, title: str) -> str:
     return f"[{title}](_generated/benchmarks/{stem}.md) (raw: {', '.join(raw)})"
 
 
+# The current machine's records: h1 on the idle machine, the overlap and the figures from the quick run.
+H1_RECORD, QUICK_RECORD = "epyc-2core-idle-h1-session8", "epyc-2core-quick-session8"
+
+
+def _load_range(d: dict) -> str:
+    """The load average at a record's start and end (1-minute values)."""
+    machine = d["machine"]
+    return f"{machine['load_average_at_start'][0]:.1f} → {d['load_average_at_end'][0]:.1f}"
+
+
 def engines() -> list[str]:
-    d = _load("xeon-2core.json")
+    h1, quick = _load(f"{H1_RECORD}.json"), _load(f"{QUICK_RECORD}.json")
+    bodies = h1["h1"]["bodies"]
     lines = [
-        "| paper-scale h1, 1717 bodies | ms per step (median) | spread | pymunk's time / this |",
-        "|---|---:|---:|---:|",
+        f"| paper-scale h1, {bodies} bodies (load {_load_range(h1)}) | ms per step (median) | "
+        "µs per body-step | spread | pymunk's time / this |",
+        "|---|---:|---:|---:|---:|",
     ]
-    for name, m in d["h1"]["methods"].items():
+    for name, m in h1["h1"]["methods"].items():
         ratio = m.get("pymunk_over_this", {})
         cell = f"{ratio['median']:.3g} ({ratio['min']:.3g}–{ratio['max']:.3g})" if ratio else "—"
-        lines.append(f"| {name} | {m['ms_per_step']:.4g} | ±{100 * m['timing']['spread']:.0f} % | {cell} |")
-    lines += ["", "| overlap of one 12-gon pair | ns (median) | spread |", "|---|---:|---:|"]
-    for name, m in d["overlap"]["methods"].items():
+        per_body = 1e3 * m["ms_per_step"] / bodies
+        spread = f"±{100 * m['timing']['spread']:.0f} %"
+        lines.append(f"| {name} | {m['ms_per_step']:.4g} | {per_body:.3g} | {spread} | {cell} |")
+    lines += ["", f"| overlap of one 12-gon pair (load {_load_range(quick)}) | ns (median) | spread |",
+              "|---|---:|---:|"]  # fmt: skip
+    for name, m in quick["overlap"]["methods"].items():
         lines.append(f"| {name} | {m['ns_per_pair']:.0f} | ±{100 * m['timing']['spread']:.0f} % |")
+    return lines
+
+
+def heap_cost() -> list[str]:
+    """A heap's pour and relaxation against plain runs of the same bodies, per kernel time (the ratios
+    `benchmarks/heap_cost.py` stored for each build), and the pour's returns to Python."""
+    d = _load("heap-pour-cost-issue18c.json")
+    lines = ["| tree | pour / plain | relaxation / plain | compiled runs per 1000 pour steps |",
+             "|---|---|---|---|"]  # fmt: skip
+
+    def cell(values: list[float]) -> str:
+        return f"{statistics.median(values):.3f} ({min(values):.3f}–{max(values):.3f})"
+
+    for name, runs in d["trees"].items():
+        ratio = {phase: [r["ratios"][phase]["per_kernel"] for r in runs] for phase in ("pour", "relax")}
+        pour = [seg for seg in runs[0]["segments"] if seg["phase"] == "pour"]
+        returns = (
+            1000 * sum(seg["compiled_runs"] for seg in pour) / sum(seg["end"] - seg["start"] for seg in pour)
+        )
+        lines.append(f"| {name} | {cell(ratio['pour'])} | {cell(ratio['relax'])} | {returns:.1f} |")
     return lines
 
 
@@ -122,11 +158,13 @@ def markdown(out: Path) -> str:
         [
             "## Engines",
             "",
-            "On the shared 2-core Xeon VM; medians over repeats, the spread is half the interquartile range.",
+            "On the project's 2-core AMD EPYC VM: h1 with nothing else running, the overlap and the "
+            "figures from the quick run (`python -m benchmarks --quick`) at the load shown; medians over "
+            "repeats, the spread is half the interquartile range.",
             "",
             *engines(),
             "",
-            "```{image} _generated/benchmarks/xeon-2core-scaling.png",
+            f"```{{image}} _generated/benchmarks/{QUICK_RECORD}-scaling.png",
             ":alt: time per step against the number of bodies (100 and 1000) for each engine and scene, "
             "medians with bars from the fastest to the slowest repeat",
             ":width: 100%",
@@ -136,20 +174,34 @@ def markdown(out: Path) -> str:
             "bar means the repeats disagreed, on a machine shared with other work. Two sizes only on this "
             "machine (the quick run); the other VM's record below lists five, 100 to 10000 bodies.",
             "",
-            "```{image} _generated/benchmarks/xeon-2core-h1.png",
+            f"```{{image}} _generated/benchmarks/{QUICK_RECORD}-h1.png",
             ":alt: the paper-scale h1 lattice: time per step of the dempoly engines against pymunk",
             ":width: 100%",
             "```",
             "",
-            "```{image} _generated/benchmarks/xeon-2core-profile.png",
+            f"```{{image}} _generated/benchmarks/{QUICK_RECORD}-profile.png",
             ":alt: where the time of one step goes, stage by stage",
             ":width: 100%",
             "```",
             "",
-            f"Full record: {_record('xeon-2core', 'engines on xeon-2core')}, with the "
+            f"Full records: {_record(H1_RECORD, 'h1 on the idle machine')}, "
+            f"{_record(QUICK_RECORD, 'the quick run')}, the "
+            "[end-to-end heap timings](_generated/benchmarks/end-to-end-epyc-session8.md); on the Xeon VM "
+            f"before it: {_record('xeon-2core', 'engines on xeon-2core')}, with the "
             "{download}`log of the full run <../benchmarks/results/xeon-2core-full-run.log>`; earlier: "
             f"{_record('xeon-2core-d10ad39', 'before the compiled whole-step kernel')}, "
             f"{_record('vm', 'another VM')}.",
+            "",
+            "## A heap's pour and relaxation against plain runs",
+            "",
+            "CPU time per step of h2 at base 30 in each phase over plain `Simulation.run`s of the same "
+            "bodies, per kernel time (median over three builds, range beside it); *before* and *after* the "
+            "pour's source test moved into the compiled run (`stop_when=SourceClear(...)`), the builds "
+            "bit-identical:",
+            "",
+            *heap_cost(),
+            "",
+            f"Full record: {_record('heap-pour-cost-issue18c', 'the pour and relaxation cost')}.",
             "",
             "## The heaps' time step",
             "",
