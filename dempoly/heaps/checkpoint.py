@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
-from dempoly.formats.io import content_digest, read_json
+from dempoly.formats.io import checkpoint_problem, content_digest, read_json
 from dempoly.heaps.output import jsonable, write_json
 from dempoly.heaps.params import HeapParams
 from dempoly.outdir import sha256
@@ -89,19 +89,8 @@ class Checkpoint:
     def problem(self) -> str | None:
         """What is wrong with the checkpoint here, or None if it is whole: an unreadable or edited
         ``checkpoint.json`` (its digest no longer matches its content) or a state file that is missing
-        or not the one it names (truncated, replaced)."""
-        try:
-            data = read_json(self.index, required=(*INDEX_KEYS, "digest", "state_sha256"))
-        except StateFileError as e:
-            return e.problem
-        if data["digest"] != content_digest(data):
-            return f"{self.index.name} was changed after it was written (its digest does not match)"
-        state = self._state_file()
-        if state is None or not state.is_file():
-            return f"its state file {data['state']!r} is missing"
-        if sha256(state) != data["state_sha256"]:
-            return f"its state file {state.name} was changed after it was written (truncated or replaced)"
-        return None
+        or not the one it names (truncated, replaced); `dempoly.formats.io.checkpoint_problem`."""
+        return checkpoint_problem(self.index, INDEX_KEYS, ("state",))
 
     def load(self, engine: str | None = None) -> tuple[Simulation, str, dict]:
         """The checkpointed simulation, phase and progress.

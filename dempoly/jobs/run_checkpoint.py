@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from dempoly.errors import InvalidParameterError, StateFileError
-from dempoly.formats.io import content_digest, read_json, write_json
+from dempoly.formats.io import checkpoint_problem, content_digest, read_json, write_json
 from dempoly.outdir import sha256
 
 __all__ = ["RunCheckpoint", "scene_identity", "CHECKPOINT_EVERY_S"]
@@ -92,21 +92,7 @@ class RunCheckpoint:
 
     def problem(self) -> str | None:
         """What is wrong with the checkpoint (unreadable, edited, a file missing or changed), or None."""
-        try:
-            data = read_json(self.index, required=("identity", "step", "state", "frames", "extra", "digest"),
-                             kind=FORMAT)  # fmt: skip
-        except StateFileError as e:
-            return e.problem
-        if data["digest"] != content_digest(data):
-            return "checkpoint.json was changed after it was written (its digest does not match)"
-        for key in ("state", "frames"):
-            name = data[key]
-            path = self.folder / name if isinstance(name, str) and Path(name).name == name else None
-            if path is None or not path.is_file():
-                return f"its {key} file {name!r} is missing"
-            if sha256(path) != data.get(f"{key}_sha256"):
-                return f"its {key} file {name} was changed after it was written (truncated or replaced)"
-        return None
+        return checkpoint_problem(self.index, ("identity", "step", "extra"), ("state", "frames"), kind=FORMAT)
 
     def load(self, engine: str | None = None):
         """The checkpointed simulation, frames and extra state: ``(sim, frames, extra)``.
