@@ -57,8 +57,8 @@ MEMORY_FRACTION = 0.8
 # engine on the project's 2-core machine shared with other work (issue 20), and a 1 µm body beside a
 # 1 m one, 3.3e8 steps, was reported to take ~10 h there (1.1e-4 s a step).
 SECONDS_PER_STEP = 1.2e-4
-# Bytes of one recorded frame per body (q, speed, ω, pressure, about two contacts: `dempoly.figures.film`) and
-# per wall (its vertices, padded to 8).
+# Bytes of one recorded frame per body (q, speed, ω, pressure, about two contacts:
+# `dempoly.formats.frames`) and per wall (its vertices, padded to 8).
 FRAME_BYTES_PER_BODY = 200.0
 FRAME_BYTES_PER_WALL = 128.0
 # `dempoly run` refuses a run estimated above this wall time (s) unless it is confirmed (--yes); a run of

@@ -2,9 +2,9 @@
 
 A checkpoint lives in ``OUT/.checkpoint`` and is three files, each written atomically (`dempoly.formats.io`):
 ``state-<step>.npz`` (the `Simulation`, `Simulation.save`), ``frames-<step>.npz`` (the film's frames
-recorded so far, `dempoly.figures.film.FrameRecorder.save`) and ``checkpoint.json``, written last: the scene's
-identity (a SHA-256 of the scene file after ``--set``), the measure series so far, the pours' counts and
-random generator, the positions at t = 0, the VTK frames written so far, and the SHA-256 of the two
+recorded so far, `dempoly.formats.frames.FrameRecorder.save`) and ``checkpoint.json``, written last: the
+scene's identity (a SHA-256 of the scene file after ``--set``), the measure series so far, the pours'
+counts and random generator, the positions at t = 0, the VTK frames written so far, and the SHA-256 of the two
 ``.npz`` files with a digest of it all. A checkpoint is taken only right after the run's observers
 have all been called at a step (a snapshot), where nothing is pending, so that a run resumed from it
 calls the same observers at the same steps with the same inputs as the uninterrupted one: its final
@@ -104,7 +104,7 @@ class RunCheckpoint:
         InvalidParameterError
             It is of another scene (other file content or other ``--set`` values).
         """
-        from dempoly.figures.film import load_frames
+        from dempoly.formats.frames import load_frames
         from dempoly.simulation import Simulation
 
         problem = self.problem()
