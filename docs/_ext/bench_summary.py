@@ -174,7 +174,7 @@ def markdown(out: Path) -> str:
             "bar means the repeats disagreed, on a machine shared with other work. Two sizes only on this "
             "machine (the quick run); the other VM's record below lists five, 100 to 10000 bodies.",
             "",
-            f"```{{image}} _generated/benchmarks/{QUICK_RECORD}-h1.png",
+            f"```{{image}} _generated/benchmarks/{H1_RECORD}-h1.png",
             ":alt: the paper-scale h1 lattice: time per step of the dempoly engines against pymunk",
             ":width: 100%",
             "```",
