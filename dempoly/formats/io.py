@@ -51,7 +51,6 @@ __all__ = [
     "atomic_save_npz",
     "npz_bytes",
     "jsonable",
-    "checkpoint_problem",
     "write_json",
     "read_npz",
     "check_members",
@@ -201,35 +200,6 @@ def content_digest(record: Mapping) -> str:
     checkpoint stores it beside its content, so that an edit of its index file is found on resume."""
     body = {k: v for k, v in record.items() if k not in DIGEST_EXCLUDED}
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode("utf-8")).hexdigest()
-
-
-def checkpoint_problem(
-    index: str | Path, required: Iterable[str], files: Iterable[str], kind: str | None = None
-) -> str | None:
-    """What is wrong with a checkpoint, or None if it is whole: its index file (JSON with a
-    `content_digest` under ``digest``) unreadable, lacking a ``required`` key or edited after it was
-    written, or a file it names missing or changed. For each key of ``files`` the index holds a file's
-    bare name (beside the index) and, under ``<key>_sha256``, its SHA-256.
-
-    The one check of the heaps' checkpoints (`dempoly.heaps.checkpoint`) and ``dempoly run``'s
-    (`dempoly.jobs.run_checkpoint`): a damaged checkpoint is found before anything resumes from it."""
-    from dempoly.outdir import sha256
-
-    index, files = Path(index), tuple(files)
-    try:
-        data = read_json(index, required=(*required, "digest", *files), kind=kind)
-    except StateFileError as e:
-        return e.problem
-    if data["digest"] != content_digest(data):
-        return f"{index.name} was changed after it was written (its digest does not match)"
-    for key in files:
-        name = data[key]
-        path = index.parent / name if isinstance(name, str) and Path(name).name == name else None
-        if path is None or not path.is_file():
-            return f"its {key} file {name!r} is missing"
-        if sha256(path) != data.get(f"{key}_sha256"):
-            return f"its {key} file {name} was changed after it was written (truncated or replaced)"
-    return None
 
 
 def jsonable(value):

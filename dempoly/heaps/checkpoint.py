@@ -13,11 +13,11 @@ build resumed from a checkpoint goes on exactly as the uninterrupted one would: 
 from __future__ import annotations
 
 import contextlib
-import time
 from pathlib import Path
 
 from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
-from dempoly.formats.io import checkpoint_problem, content_digest, read_json
+from dempoly.formats.checkpoint import CHECKPOINT_EVERY_S, CheckpointFolder, checkpoint_problem
+from dempoly.formats.io import content_digest, read_json
 from dempoly.heaps.output import jsonable, write_json
 from dempoly.heaps.params import HeapParams
 from dempoly.outdir import sha256
@@ -27,10 +27,9 @@ __all__ = ["Checkpoint", "CHECKPOINT_EVERY_S"]
 
 # What `Checkpoint.load` needs from checkpoint.json.
 INDEX_KEYS = ("params", "phase", "state", "progress")
-CHECKPOINT_EVERY_S = 300.0  # s of wall time between checkpoints: a lost interval costs five minutes
 
 
-class Checkpoint:
+class Checkpoint(CheckpointFolder):
     """A build's checkpoint folder.
 
     Parameters
@@ -44,24 +43,8 @@ class Checkpoint:
     """
 
     def __init__(self, folder: str | Path, params: HeapParams, every_s: float = CHECKPOINT_EVERY_S) -> None:
-        if not every_s >= 0:
-            raise InvalidParameterError(f"checkpoint every_s must be >= 0 s, got {every_s!r}")
-        self.folder = Path(folder)
+        super().__init__(folder, every_s)
         self.params = params
-        self.every_s = float(every_s)
-        self._last = time.monotonic()
-        self.saved = 0
-
-    @property
-    def index(self) -> Path:
-        return self.folder / "checkpoint.json"
-
-    def exists(self) -> bool:
-        return self.index.is_file()
-
-    def due(self) -> bool:
-        """Whether ``every_s`` of wall time have passed since the last checkpoint (or the start)."""
-        return time.monotonic() - self._last >= self.every_s
 
     def save(self, sim: Simulation, phase: str, progress: dict) -> Path:
         """Write the simulation and the build's ``progress`` in ``phase``; returns the index file."""
@@ -73,8 +56,7 @@ class Checkpoint:
         write_json(self.index, {**body, "digest": content_digest(body)})
         if old is not None and old != state:
             old.unlink(missing_ok=True)
-        self._last = time.monotonic()
-        self.saved += 1
+        self._count_save()
         return self.index
 
     def _state_file(self) -> Path | None:
@@ -89,7 +71,7 @@ class Checkpoint:
     def problem(self) -> str | None:
         """What is wrong with the checkpoint here, or None if it is whole: an unreadable or edited
         ``checkpoint.json`` (its digest no longer matches its content) or a state file that is missing
-        or not the one it names (truncated, replaced); `dempoly.formats.io.checkpoint_problem`."""
+        or not the one it names (truncated, replaced); `dempoly.formats.checkpoint.checkpoint_problem`."""
         return checkpoint_problem(self.index, INDEX_KEYS, ("state",))
 
     def load(self, engine: str | None = None) -> tuple[Simulation, str, dict]:

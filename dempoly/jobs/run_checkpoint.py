@@ -16,18 +16,17 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 
 from dempoly.errors import InvalidParameterError, StateFileError
-from dempoly.formats.io import checkpoint_problem, content_digest, read_json, write_json
+from dempoly.formats.checkpoint import CHECKPOINT_EVERY_S, CheckpointFolder, checkpoint_problem
+from dempoly.formats.io import content_digest, read_json, write_json
 from dempoly.outdir import sha256
 
 __all__ = ["RunCheckpoint", "scene_identity", "CHECKPOINT_EVERY_S"]
 
-CHECKPOINT_EVERY_S = 300.0  # s of wall time between checkpoints (as the heaps': a lost interval is 5 min)
 FORMAT = "dempoly-run-checkpoint"
 
 
@@ -36,7 +35,7 @@ def scene_identity(raw: dict) -> str:
     return hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode("utf-8")).hexdigest()
 
 
-class RunCheckpoint:
+class RunCheckpoint(CheckpointFolder):
     """The checkpoint folder of one ``dempoly run``.
 
     Parameters
@@ -47,24 +46,9 @@ class RunCheckpoint:
     """
 
     def __init__(self, folder: str | Path, identity: str, every_s: float = CHECKPOINT_EVERY_S) -> None:
-        if not every_s >= 0:
-            raise InvalidParameterError(f"--checkpoint-every must be >= 0 s, got {every_s!r}")
-        self.folder = Path(folder)
+        super().__init__(folder, every_s, option="--checkpoint-every")
         self.identity = identity
-        self.every_s = float(every_s)
-        self._last = time.monotonic()
-        self.saved = 0
         self.step: int | None = None  # of the last checkpoint saved or loaded
-
-    @property
-    def index(self) -> Path:
-        return self.folder / "checkpoint.json"
-
-    def exists(self) -> bool:
-        return self.index.is_file()
-
-    def due(self) -> bool:
-        return time.monotonic() - self._last >= self.every_s
 
     def save(self, sim, recorder, extra: dict) -> None:
         """Write the simulation, the recorded frames and the run's ``extra`` state (JSON values)."""
@@ -86,8 +70,7 @@ class RunCheckpoint:
         for path in old:
             if path not in (state, frames):
                 path.unlink(missing_ok=True)
-        self._last = time.monotonic()
-        self.saved += 1
+        self._count_save()
         self.step = step
 
     def problem(self) -> str | None:
