@@ -329,6 +329,20 @@ def base_profile(
     )
 
 
+def seed_mean(values: ArrayLike) -> dict:
+    """Per bin, over the seeds (rows of ``values``, seeds × bins): ``mean``, ``std`` (sample standard
+    deviation, 0 for one seed), ``sem`` (standard error of the mean) and ``n`` (seeds with a value),
+    ignoring empty bins (NaN); mean and sem NaN where no seed has a value."""
+    data = np.asarray(values, dtype=float)
+    finite = np.isfinite(data)
+    n = finite.sum(axis=0)
+    mean = np.where(n > 0, np.where(finite, data, 0.0).sum(axis=0) / np.maximum(n, 1), np.nan)
+    squares = np.where(finite, data - mean, 0.0) ** 2
+    std = np.where(n > 1, np.sqrt(squares.sum(axis=0) / np.maximum(n - 1, 1)), 0.0)
+    sem = np.where(n > 0, std / np.sqrt(np.maximum(n, 1)), np.nan)
+    return {"mean": mean, "std": std, "sem": sem, "n": n}
+
+
 def average_profiles(profiles: Sequence[BaseProfile]) -> dict:
     """Mean and spread over several profiles with the same bins (several seeds of one heap).
 
@@ -348,14 +362,7 @@ def average_profiles(profiles: Sequence[BaseProfile]) -> dict:
             raise ValueError("profiles to average must have the same bins")
     out: dict = {"x": x, "count": len(profiles)}
     for key in ("S_zz", "S_xz", "S_xx", "antisymmetric"):
-        data = np.array([getattr(p, key) for p in profiles], dtype=float)
-        finite = np.isfinite(data)
-        n = finite.sum(axis=0)
-        mean = np.where(n > 0, np.where(finite, data, 0.0).sum(axis=0) / np.maximum(n, 1), np.nan)
-        squares = np.where(finite, data - mean, 0.0) ** 2
-        std = np.where(n > 1, np.sqrt(squares.sum(axis=0) / np.maximum(n - 1, 1)), 0.0)
-        sem = np.where(n > 0, std / np.sqrt(np.maximum(n, 1)), np.nan)
-        out[key] = {"mean": mean, "std": std, "sem": sem, "n": n}
+        out[key] = seed_mean([getattr(p, key) for p in profiles])
     phi = np.array([p.phi_deg for p in profiles], dtype=float)
     n = np.isfinite(phi).sum(axis=0)
     doubled, spread = axis_mean(phi, axis=0)

@@ -24,6 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "ORDER_THRESHOLD",
     "dip",
+    "central_third",
+    "central_share",
     "psi6",
     "ordered_fraction",
     "contact_anisotropy",
@@ -46,8 +48,21 @@ def dip(s_zz: ArrayLike) -> float:
     if n < 3 or not np.isfinite(s[n // 2]):
         return math.nan
     peak = float(np.nanmax(s))
-    third = s[n // 3 : n - n // 3]
-    return float((np.nanmax(third) - s[n // 2]) / peak)
+    return float((np.nanmax(s[central_third(n)]) - s[n // 2]) / peak)
+
+
+def central_third(n: int) -> slice:
+    """The central third of ``n`` bins symmetric about the axis: bins n//3 … n − n//3 − 1."""
+    return slice(n // 3, n - n // 3)
+
+
+def central_share(s_zz: ArrayLike) -> float:
+    """The share of the base load carried by the `central_third` of equal bins, Σ S_zz there / Σ S_zz
+    (dimensionless); an empty bin (NaN) carries nothing. A hump raises it, a dip under the apex lowers it
+    (study d's poured set, `dempoly.heaps.studies.CRITERIA` ["compliance_poured"]); NaN without load."""
+    s = np.nan_to_num(np.asarray(s_zz, dtype=float), nan=0.0)
+    total = float(s.sum())
+    return float(s[central_third(s.size)].sum() / total) if total > 0 else math.nan
 
 
 def psi6(centres: ArrayLike, i: ArrayLike, j: ArrayLike, n_bodies: int) -> NDArray:

@@ -39,7 +39,7 @@ from dempoly._version import __version__
 from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.formats.io import atomic_write_text
 from dempoly.heaps.ensemble import JobOutcome
-from dempoly.heaps.measures import dip, seed_statistics
+from dempoly.heaps.measures import central_share, dip, seed_statistics
 from dempoly.heaps.output import write_json
 from dempoly.heaps.paper import CRITERIA as PAPER_CRITERIA
 from dempoly.heaps.paper import H1_FRICTION, statements
@@ -241,6 +241,7 @@ def group_page(
         key = o.params.protocol_key
         groups.setdefault(json.dumps(key), []).append(o)
     rows = []
+    poured: dict[str, list] = {"fixed": [], "springs": []}  # study d's base S_zz of each heap, by floor
     for key, members in groups.items():
         done = [o for o in members if o.ok]
         failed = [o for o in members if not o.ok and o.error != "not built"]
@@ -253,8 +254,11 @@ def group_page(
                      "values": {label: [get(o.summary["measures"]) for o in done if "measures" in o.summary]
                                 for label, get in MEASURES},
                      "wall_time_s": [o.summary["wall_time_s"] for o in done]})  # fmt: skip
-        if name == "poured":  # study d's criterion measures the central share: in the table and figure
-            shares = [central_share(load_record(o.folder).profile().S_zz) for o in done]
+        if name == "poured":  # study d's criterion is judged on the base profiles: each read once, here
+            floor = "springs" if rows[-1]["group"]["base_springs_N_m"] else "fixed"
+            loaded = [load_record(o.folder).profile().S_zz for o in done]
+            poured[floor] += loaded
+            shares = [central_share(s_zz) for s_zz in loaded]
             rows[-1]["values"]["central share"] = shares
             rows[-1]["measures"]["central share"] = seed_statistics(shares)
     bases = sorted({o.params.base for o in outcomes})
@@ -265,7 +269,7 @@ def group_page(
     if name == "history":
         result["criterion"] = _history_verdict(rows)
     elif name == "poured":
-        result["criterion"] = _poured_compliance_verdict(rows, outcomes)
+        result["criterion"] = poured_compliance_verdict(poured["fixed"], poured["springs"])
     write_json(out / f"{name}.json", result)
     if draw is not None:
         draw(out / f"{name}.png", name, rows, group_profiles(rows, outcomes) if name != "impact" else None)
@@ -332,28 +336,6 @@ def compliance_poured_jobs(
     ]
 
 
-def central_share(s_zz: np.ndarray) -> float:
-    """The share of the base load carried by the central third of the bins (those of
-    `dempoly.heaps.measures.dip`: n//3 … n − n//3 − 1 of n equal bins), Σ S_zz there / Σ S_zz; an
-    empty bin (NaN) carries nothing. Dimensionless; a hump raises it, a dip under the apex lowers it."""
-    s = np.nan_to_num(np.asarray(s_zz, dtype=float), nan=0.0)
-    n = s.size
-    total = float(s.sum())
-    return float(s[n // 3 : n - n // 3].sum() / total) if total > 0 else math.nan
-
-
-def _poured_compliance_verdict(rows: list[dict], outcomes: list[JobOutcome]) -> dict:
-    """`poured_compliance_verdict` on the heaps of `group_page`'s rows (the fixed floor's, the springs')."""
-    found: dict[str, list] = {"fixed": [], "springs": []}
-    for r in rows:
-        members = [
-            o for o in outcomes if o.ok and json.dumps(o.params.protocol_key) == json.dumps(r["group"])
-        ]
-        floor = "springs" if r["group"]["base_springs_N_m"] else "fixed"
-        found[floor] += [load_record(o.folder).profile().S_zz for o in members]
-    return poured_compliance_verdict(found["fixed"], found["springs"])
-
-
 def poured_compliance_verdict(fixed: list[np.ndarray], springs: list[np.ndarray]) -> dict:
     """`CRITERIA` ["compliance_poured"] on each heap's S_zz along the base (Pa, equal bins) on the fixed
     floor and on springs: the paper page's dip verdict for each floor (D of the seed-mean S_zz against
@@ -361,21 +343,16 @@ def poured_compliance_verdict(fixed: list[np.ndarray], springs: list[np.ndarray]
     mean `central_share` against the combined standard error. ``holds`` is None with fewer than two heaps
     on either floor."""
     from dempoly.heaps.paper import _dip
+    from dempoly.stress import seed_mean
 
     if len(fixed) < 2 or len(springs) < 2:
         return {"holds": None, "text": "not measured yet (needs two heaps on each floor)"}
     found = {}
     for floor, heaps in (("fixed", fixed), ("springs", springs)):
-        data = np.asarray(heaps, dtype=float)  # heaps × bins
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)  # a bin empty in all
-            warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
-            mean = np.nanmean(data, axis=0)
-            n = np.isfinite(data).sum(axis=0)
-            sem = np.nanstd(data, axis=0, ddof=1) / np.sqrt(np.maximum(n, 1))
-        dipped = _dip(mean, sem)
+        averaged = seed_mean(heaps)  # the paper page's seed mean (dempoly.stress.average_profiles)
+        dipped = _dip(averaged["mean"], averaged["sem"])
         found[floor] = {**dipped, "dip_significant": bool(dipped["dip"] > dipped["two_sem"] + 1e-12),
-                        "central_share": seed_statistics([central_share(h) for h in data])}  # fmt: skip
+                        "central_share": seed_statistics([central_share(h) for h in heaps])}  # fmt: skip
     k = CRITERIA["compliance_poured"]["share_in_se"]
     a, b = found["fixed"], found["springs"]
     diff = b["central_share"]["mean"] - a["central_share"]["mean"]
