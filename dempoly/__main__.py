@@ -1,7 +1,5 @@
 """``python -m dempoly``: the ``dempoly`` command."""
 
-import sys
+from dempoly.cli import console
 
-from dempoly.cli import main
-
-sys.exit(main())
+console()

@@ -185,6 +185,36 @@ def test_interrupt_then_resume_is_byte_identical(scene, reference_run, tmp_path,
     _count(f"{sig.name} during a run", "resumed byte-identically")
 
 
+# A Ctrl-C as the interpreter shuts down, after the command has said and written everything (the exit
+# handlers run then): once such a signal killed a finished run (status -2, no word), as the interrupt test
+# above saw in CI when its random point fell after the run's end. The command that ends normally and the
+# one that ends by SystemExit (argparse's --version) both keep their status.
+@pytest.mark.parametrize("args, status", [(["run", "no-such-scene.toml"], 2), (["--version"], 0)])
+def test_ctrl_c_during_the_shutdown_keeps_the_exit_status(tmp_path, args, status):
+    code = (
+        "import atexit, os, runpy, signal, sys; "
+        "atexit.register(lambda: os.kill(os.getpid(), signal.SIGINT)); "
+        f"sys.argv = ['dempoly', *{args!r}]; "
+        "runpy.run_module('dempoly', run_name='__main__', alter_sys=True)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], env=ENV, cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120, preexec_fn=_default_sigint)  # fmt: skip
+    assert proc.returncode == status, (proc.returncode, proc.stderr)
+    assert "KeyboardInterrupt" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_ctrl_c_after_the_run_finished_says_so(reference_run, tmp_path, capsys):
+    """A Ctrl-C between the run's last file and its last printed line: the outputs are complete, and the
+    message says that (not "a new run starts afresh"), with status 0; a folder without a checkpoint or a
+    finished result gets the afresh line and 130."""
+    from dempoly.cli.scenes import _interrupted_run
+
+    assert _interrupted_run(reference_run) == 0
+    assert "had finished" in capsys.readouterr().err
+    assert _interrupted_run(tmp_path / "nothing") == 130
+    assert "starts afresh" in capsys.readouterr().err
+
+
 def test_ctrl_c_of_an_ensemble_is_one_line(tmp_path):
     """`heap --seeds` stopped while its workers start or build: one line, exit 130, no traceback (dask's
     and tornado's shutdown once raced with the cancelled tasks: a NameError traceback after the line)."""

@@ -3,8 +3,9 @@
 Nothing in the core (layers 1–4 of docs/design.md §8) imports this package (`tests/test_layout.py` checks
 it); the commands call the library and print what it returns.
 
-- `dempoly.cli.commands` — ``main`` (the console entry point ``dempoly``, and ``python -m dempoly``) and
-  the heap commands: ``dempoly demo``, ``heap h1|h2|h3|all``, ``paper``, ``warm-up``, the studies.
+- `dempoly.cli.commands` — ``main`` (the commands; ``console`` runs it as the console entry point
+  ``dempoly`` and ``python -m dempoly``, then exits) and the heap commands: ``dempoly demo``,
+  ``heap h1|h2|h3|all``, ``paper``, ``warm-up``, the studies.
 - `dempoly.cli.scenes` — the scene-file commands: ``dempoly run``, ``animate``, ``vtk``,
   ``reference check``, ``reference cases``.
 - `dempoly.cli.studies` — ``python -m dempoly.heaps.studies``: the studies' heaps run and their pages
@@ -21,6 +22,7 @@ from dempoly.cli.commands import (
     EXIT_UNRELAXED,
     GRAIN_CHOICES,
     HEAP_DEFAULTS,
+    console,
     default_relaxer,
     load_heap,
     main,
@@ -29,6 +31,7 @@ from dempoly.cli.commands import (
 
 __all__ = [
     "main",
+    "console",
     "write_heap",
     "load_heap",
     "HEAP_DEFAULTS",

@@ -28,10 +28,13 @@ import argparse
 import errno
 import os
 import shutil
+import signal
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
 from dempoly import outdir
 from dempoly._version import __version__
@@ -484,6 +487,23 @@ def _warm_up(args: argparse.Namespace) -> int:
     what = "loaded from numba's disk cache" if cached else "compiled into numba's disk cache"
     print(f"dempoly warm-up: the compiled engine's kernels {what} in {seconds:.1f} s")
     return 0
+
+
+def console(entry: Callable[[], int] | None = None) -> NoReturn:
+    """The ``dempoly`` console script and ``python -m dempoly``: ``entry`` (default `main`), then the
+    exit with its status; ``python -m dempoly.heaps.studies`` passes its own.
+
+    Once ``entry`` has returned (or raised its `SystemExit`), all it did is written and said. The
+    interpreter's shutdown that follows takes a few tenths of a second with numba and matplotlib loaded,
+    and Python hands SIGINT back to the system's default early in it: a Ctrl-C in that window killed a
+    finished ``dempoly run`` by the signal, with no word and exit status -2 instead of 0 (seen once in
+    CI). So SIGINT is ignored from there on: nothing is left to interrupt.
+    """
+    try:
+        status = (entry or main)()
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(status)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -84,19 +84,28 @@ def _run(args: argparse.Namespace) -> int:
             cause=error.cause,
         ) from None
     s = result.summary
-    print(f"dempoly run: {s['steps']} steps on the {s['engine']} engine in {s['wall_time_s']:.1f} s")
-    for name, value in s["measures"].items():
-        print(f"  {name} = {value:.6g} {s['measure_units'][name]}")
-    for name, path in result.paths.items():
-        print(f"  {name}: {path}")
+    try:  # the run is finished and written: a Ctrl-C now interrupts only these lines
+        print(f"dempoly run: {s['steps']} steps on the {s['engine']} engine in {s['wall_time_s']:.1f} s")
+        for name, value in s["measures"].items():
+            print(f"  {name} = {value:.6g} {s['measure_units'][name]}")
+        for name, path in result.paths.items():
+            print(f"  {name}: {path}")
+    except KeyboardInterrupt:
+        return _interrupted_run(out)
     return 0
 
 
 def _interrupted_run(out: Path) -> int:
-    """Say in one line what an interrupted ``dempoly run`` kept; the exit status of a Ctrl-C, 130."""
+    """Say in one line what an interrupted ``dempoly run`` kept; the exit status of a Ctrl-C, 130, or 0
+    when the Ctrl-C came after the run had finished and written its outputs (its last lines unsaid)."""
+    from dempoly import outdir
     from dempoly.formats.io import read_json
 
     index = out / ".checkpoint" / "checkpoint.json"
+    if not index.exists() and outdir.verify(out, "run").finished:
+        print(f"dempoly run: Ctrl-C after the run had finished: its outputs in {out} are complete",
+              file=sys.stderr, flush=True)  # fmt: skip
+        return 0
     try:
         step = read_json(index)["step"]
         kept = f"its checkpoint at step {step} is in {index.parent}; --resume continues from it"

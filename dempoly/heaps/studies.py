@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -1161,6 +1160,7 @@ def confirmation_page(out: Path, committed: Path, protocol_map_json: Path) -> di
 
 
 if __name__ == "__main__":  # the command lives in the command-line wing, which draws the figures
+    from dempoly.cli.commands import console
     from dempoly.cli.studies import main
 
-    sys.exit(main())
+    console(main)
