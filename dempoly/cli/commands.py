@@ -491,7 +491,7 @@ def _warm_up(args: argparse.Namespace) -> int:
 
 def console(entry: Callable[[], int] | None = None) -> NoReturn:
     """The ``dempoly`` console script and ``python -m dempoly``: ``entry`` (default `main`), then the
-    exit with its status; ``python -m dempoly.heaps.studies`` passes its own.
+    exit with its status; ``python -m dempoly.heaps.studies`` passes its own (`dempoly.cli.studies.console`).
 
     Once ``entry`` has returned (or raised its `SystemExit`), all it did is written and said. The
     interpreter's shutdown that follows takes a few tenths of a second with numba and matplotlib loaded,

@@ -13,6 +13,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 from dempoly.heaps import studies
 from dempoly.heaps.ensemble import run_jobs
@@ -114,5 +115,13 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def console() -> NoReturn:
+    """``python -m dempoly.heaps.studies``: `main`, then the exit, as `dempoly.cli.commands.console`
+    exits the ``dempoly`` command (a Ctrl-C during the interpreter's shutdown changes nothing)."""
+    from dempoly.cli.commands import console as exit_after
+
+    exit_after(main)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

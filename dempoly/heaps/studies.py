@@ -1160,7 +1160,6 @@ def confirmation_page(out: Path, committed: Path, protocol_map_json: Path) -> di
 
 
 if __name__ == "__main__":  # the command lives in the command-line wing, which draws the figures
-    from dempoly.cli.commands import console
-    from dempoly.cli.studies import main
+    from dempoly.cli.studies import console
 
-    console(main)
+    console()
