@@ -173,3 +173,31 @@ def test_study_d_poured_criterion_needs_the_same_dip_verdict_and_the_same_centra
     assert not flatter["holds"]
     one = studies.poured_compliance_verdict(heaps(hump, n=1), heaps(hump))
     assert one["holds"] is None
+
+
+def test_study_d_stiffness_sweep_holds_only_when_every_stiffness_holds():
+    from dempoly.heaps import studies
+
+    rng = np.random.default_rng(6)
+    x = np.linspace(-1.0, 1.0, 9)
+    hump = 1.0 - 0.6 * x**2
+    volcano = hump - 0.5 * np.exp(-(x**2) / 0.02)
+
+    def heaps(shape, n=8):
+        return [shape + 0.01 * rng.standard_normal(shape.size) for _ in range(n)]
+
+    ks = studies.COMPLIANCE_STIFFNESS["base_springs"]
+    fixed = heaps(hump)
+    alike = {None: fixed, **{k: [h[::-1] for h in fixed] for k in ks}}  # mirrored: each K holds
+    verdict = studies.stiffness_verdict(alike)
+    assert verdict["holds"] is True and set(verdict["by_k"]) == {f"{k:g}" for k in ks}
+    # one stiffness that digs a dip fails the sweep, however the others do
+    verdict = studies.stiffness_verdict({**alike, ks[0]: heaps(volcano)})
+    assert verdict["holds"] is False and not verdict["by_k"][f"{ks[0]:g}"]["holds"]
+    # a stiffness not built yet: not decided while the others hold; a failing one still fails
+    missing = {k: v for k, v in alike.items() if k != ks[-1]}
+    assert studies.stiffness_verdict(missing)["holds"] is None
+    assert studies.stiffness_verdict({**missing, ks[0]: heaps(volcano)})["holds"] is False
+    # the jobs: each stream on the fixed floor and on every K, the poured set's among them
+    jobs = {p.label for p in studies.compliance_stiffness_jobs(2, 6)}
+    assert {p.label for p in studies.compliance_poured_jobs(2, 6)} < jobs and len(jobs) == 2 * (1 + len(ks))

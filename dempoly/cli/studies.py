@@ -33,13 +33,23 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "study",
-        choices=["disorder", "impact", "history", "compliance", "poured", "mupath", "map", "confirmation"],
+        choices=[
+            "disorder",
+            "impact",
+            "history",
+            "compliance",
+            "poured",
+            "stiffness",
+            "mupath",
+            "map",
+            "confirmation",
+        ],
         help="poured: study d's poured set (h2 on a fixed floor against on springs; its heaps in "
-        "--out/poured, default --out validation/studies/compliance); map: the protocol map from study b's "
-        "heaps in --out, building h1 at its base in --out/h1-reference (a folder of its own: one folder "
-        "holds heaps of one protocol); confirmation: "
-        "the table of the confirmation runs' statements beside the committed page (the runs are "
-        "`dempoly paper`'s)",
+        "--out/poured, default --out validation/studies/compliance); stiffness: the poured set's streams "
+        "on springs of three K (its heaps beside the poured set's, in --out/poured); map: the protocol map "
+        "from study b's heaps in --out, building h1 at its base in --out/h1-reference (a folder of its "
+        "own: one folder holds heaps of one protocol); confirmation: the table of the confirmation runs' "
+        "statements beside the committed page (the runs are `dempoly paper`'s)",
     )
     parser.add_argument("--out", default=None, help="folder (default validation/studies/<study>)")
     parser.add_argument("--seeds", type=int, default=None, help="default: the study's design")
@@ -60,11 +70,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"page: {(out / 'confirmation.md').resolve()}")
         return 0
-    home = {"map": "impact", "poured": "compliance"}.get(args.study, args.study)
+    home = {"map": "impact", "poured": "compliance", "stiffness": "compliance"}.get(args.study, args.study)
     out = Path(args.out or studies.STUDIES_DIR / home)
     design = {"disorder": studies.DISORDER, "impact": studies.IMPACT, "history": studies.HISTORY,
               "map": studies.IMPACT, "compliance": studies.COMPLIANCE, "poured": studies.COMPLIANCE_POURED,
-              "mupath": studies.MU_PATH}[args.study]  # fmt: skip
+              "stiffness": studies.COMPLIANCE_STIFFNESS, "mupath": studies.MU_PATH}[args.study]  # fmt: skip
     seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
 
     def outcomes_of(jobs, folder: Path):
@@ -95,9 +105,11 @@ def main(argv: list[str] | None = None) -> int:
         smoke = {k: v for k, v in (("max_relax_time", args.max_relax_time), ("max_particles",
                  args.max_particles)) if v is not None}  # fmt: skip
         make = {"impact": studies.impact_jobs, "history": studies.history_jobs,
-                "poured": studies.compliance_poured_jobs}[args.study]  # fmt: skip
+                "poured": studies.compliance_poured_jobs,
+                "stiffness": studies.compliance_stiffness_jobs}[args.study]  # fmt: skip
         jobs = make(seeds, base, **smoke)
-    heaps = "poured" if args.study == "poured" else "heaps"  # beside study d's h1 heaps, not among them
+    # beside study d's h1 heaps, not among them; the sweep shares the poured set's fixed and 1e4 N/m heaps
+    heaps = "poured" if args.study in studies.FLOOR_STUDIES else "heaps"
     start = time.perf_counter()
     outcomes = outcomes_of(jobs, out / heaps)
     if args.study == "disorder":
@@ -106,8 +118,12 @@ def main(argv: list[str] | None = None) -> int:
     elif args.study == "compliance":
         studies.compliance_page(out, outcomes, command, draw=figures.compliance_figure)
     else:
-        title = {"impact": "Study b: impact speed × grains", "history": "Study c: construction history",
-                 "poured": "Study d: floor compliance, a poured set on springs against fixed"}  # fmt: skip
+        title = {
+            "impact": "Study b: impact speed × grains",
+            "history": "Study c: construction history",
+            "poured": "Study d: floor compliance, a poured set on springs against fixed",
+            "stiffness": "Study d: floor compliance, the poured set on springs of three stiffnesses",
+        }
         studies.group_page(
             out, args.study, title[args.study], outcomes, command, draw=figures.group_figure, heaps=heaps
         )

@@ -52,7 +52,7 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
     else:
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=120)
         # study d's poured set is judged on the central share of the load; study c on D and a_c
-        right = "central share" if name == "poured" else "a_c"
+        right = "central share" if name in ("poured", "stiffness") else "a_c"
         for k, r in enumerate(rows):
             colour = f"C{k}"
             mean_profile, heaps = averaged[k]
@@ -74,7 +74,7 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
         axes[0].set_ylabel("S_zz (Pa, compression > 0)")
         axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
         axes[0].legend(fontsize=7)
-        titles = ("dip D (of the peak)", "central third's share of the base load" if name == "poured"
+        titles = ("dip D (of the peak)", "central third's share of the base load" if right != "a_c"
                   else "contact-normal anisotropy a_c")  # fmt: skip
         for ax, label in zip(axes[1:], titles, strict=True):
             ax.set_xticks(

@@ -48,7 +48,8 @@ from dempoly.heaps.result import load_record
 __all__ = [
     "DISORDER", "IMPACT", "HISTORY", "COMPLIANCE", "COMPLIANCE_POURED", "MU_PATH", "CRITERIA",
     "disorder_jobs", "disorder_page", "impact_jobs", "history_jobs", "group_page", "group_profiles",
-    "compliance_jobs", "compliance_page", "compliance_poured_jobs", "central_share",
+    "compliance_jobs", "compliance_page", "compliance_poured_jobs", "central_share", "COMPLIANCE_STIFFNESS",
+    "compliance_stiffness_jobs", "stiffness_verdict",
     "poured_compliance_verdict", "h1_reference_jobs", "protocol_map", "group_name", "r_name", "mu_path_jobs",
     "mu_path_page", "mu_path_verdict", "run_longer", "confirmation_page",
 ]  # fmt: skip
@@ -123,6 +124,27 @@ POURED_DESIGN_TEXT = (
     "carried by the central third of the bins (`central_share`) the same within 2 combined standard "
     "errors. Not h1's rms bound: a poured heap's force chains make the seed-mean S_zz too noisy for it "
     "(the reasons beside `COMPLIANCE_POURED` in `dempoly.heaps.studies`)."
+)
+
+# Study d's stiffness sweep: is the poured set's outcome (and what the springs did beside it: a_c halved,
+# the seeds' spread of the central share cut threefold) a property of K? K is not in the paper. At
+# K = 1e4 N/m the central floor grains of a base-50 heap sink 50–100 µm (stream 0's final state: 5-10 % of
+# a grain), a compliance ~1000 times a contact's (Y = 1e7 N/m). The sweep adds a decade either side: 1e3
+# (a bowl of ~0.5 mm under the apex, half a grain) and 1e5 (5–10 µm), the same 8 streams, each judged
+# against the same fixed-floor heaps (built once, in the poured set's folder, shared).
+COMPLIANCE_STIFFNESS = {**COMPLIANCE_POURED, "base_springs": (1e3, 1e4, 1e5)}
+# Fixed before the 1e3 and 1e5 runs (the 1e4 heaps are the poured set's, judged already: holds): the
+# paper's "no qualitative change" holds over the sweep if `CRITERIA["compliance_poured"]` holds at every K.
+# Reported beside it, with no criterion: a_c, force-weighted and not, and the unrelaxed heaps, by K.
+CRITERIA["compliance_stiffness"] = {"share_in_se": CRITERIA["compliance_poured"]["share_in_se"]}
+STIFFNESS_DESIGN_TEXT = (
+    "Study d's stiffness sweep: the poured set's 8 streams (h2, 12-gons at 0.42 m/s onto the rough floor, "
+    "μ = 0.6, base 50) on floor grains mounted on critically damped vertical springs of K = 1e3, 1e4 and "
+    "1e5 N/m, each against the same fixed-floor heaps. K is not in the paper; at 1e4 N/m the central floor "
+    "grains sink 50–100 µm (5–10 % of a grain), at 1e3 ten times more, at 1e5 ten times less. "
+    "**Criterion**, fixed in `dempoly.heaps.studies.CRITERIA['compliance_stiffness']` before the 1e3 and "
+    "1e5 runs: the poured set's (`CRITERIA['compliance_poured']`: the same dip verdict on both floors, the "
+    "central share within 2 combined standard errors) at every K."
 )
 
 # Item 7: the protocol map (which of the paper's seven statements hold for each grain set and impact
@@ -210,6 +232,10 @@ def history_jobs(seeds: int = HISTORY["seeds"], base: int = HISTORY["base"], **f
     return [lattice, *poured]
 
 
+# `group_page`'s studies on floors (study d's poured set and its stiffness sweep): judged on each heap's
+# base profile and its central share of the load
+FLOOR_STUDIES = ("poured", "stiffness")
+
 MEASURES = (
     ("slope (°)", lambda m: m["slope_deg"]),
     ("D", lambda m: m["dip"]),
@@ -240,7 +266,7 @@ def group_page(
         key = o.params.protocol_key
         groups.setdefault(json.dumps(key), []).append(o)
     rows = []
-    poured: dict[str, list] = {"fixed": [], "springs": []}  # study d's base S_zz of each heap, by floor
+    by_floor: dict[float | None, list] = {}  # study d's base S_zz of each heap, by K (None: fixed)
     for key, members in groups.items():
         done = [o for o in members if o.ok]
         failed = [o for o in members if not o.ok and o.error != "not built"]
@@ -253,34 +279,38 @@ def group_page(
                      "values": {label: [get(o.summary["measures"]) for o in done if "measures" in o.summary]
                                 for label, get in MEASURES},
                      "wall_time_s": [o.summary["wall_time_s"] for o in done]})  # fmt: skip
-        if name == "poured":  # study d's criterion is judged on the base profiles: each read once, here
-            floor = "springs" if rows[-1]["group"]["base_springs_N_m"] else "fixed"
+        if name in FLOOR_STUDIES:  # study d's criteria are judged on the base profiles: each read once, here
+            floor = rows[-1]["group"]["base_springs_N_m"] or None
             loaded = [load_record(o.folder).profile().S_zz for o in done]
-            poured[floor] += loaded
+            by_floor.setdefault(floor, []).extend(loaded)
             shares = [central_share(s_zz) for s_zz in loaded]
             rows[-1]["values"]["central share"] = shares
             rows[-1]["measures"]["central share"] = seed_statistics(shares)
     bases = sorted({o.params.base for o in outcomes})
-    design = {"impact": IMPACT, "history": HISTORY, "poured": COMPLIANCE_POURED}.get(name, {})
+    design = {"impact": IMPACT, "history": HISTORY, "poured": COMPLIANCE_POURED,
+              "stiffness": COMPLIANCE_STIFFNESS}.get(name, {})  # fmt: skip
     result = {"dempoly_version": __version__, "study": name, "command": command, "design": design,
               "bases_run": bases, "groups": rows,
               "complete": all(r["heaps"] + r["failed"] == r["of"] for r in rows)}  # fmt: skip
     if name == "history":
         result["criterion"] = _history_verdict(rows)
     elif name == "poured":
-        result["criterion"] = poured_compliance_verdict(poured["fixed"], poured["springs"])
+        springs = by_floor.get(COMPLIANCE_POURED["base_springs"], [])
+        result["criterion"] = poured_compliance_verdict(by_floor.get(None, []), springs)
+    elif name == "stiffness":
+        result["criterion"] = stiffness_verdict(by_floor)
     write_json(out / f"{name}.json", result)
     if draw is not None:
         draw(out / f"{name}.png", name, rows, group_profiles(rows, outcomes) if name != "impact" else None)
     floors = any(r["group"].get("base_springs_N_m") for r in rows)  # a floor column where one is on springs
     head = ["kind", "grains", "protocol", "impact (m/s)", *(["floor"] if floors else []), "heaps", "blew up",
             "unrelaxed", *[m for m, _ in MEASURES],
-            *(["central share"] if name == "poured" else [])]  # fmt: skip
+            *(["central share"] if name in FLOOR_STUDIES else [])]  # fmt: skip
     lines = [f"# {title}", "", f"dempoly {__version__}. Run: `{command}`. Each measure: seed mean ± "
              "standard error (n); `dempoly.heaps.measures`.", "", "| " + " | ".join(head) + " |",
              "|" + "---|" * len(head)]  # fmt: skip
-    if name == "poured":
-        lines[2:2] = [POURED_DESIGN_TEXT, ""]
+    if name in FLOOR_STUDIES:
+        lines[2:2] = [POURED_DESIGN_TEXT if name == "poured" else STIFFNESS_DESIGN_TEXT, ""]
     for r in rows:
         g = r["group"]
         speed = _speed(g["impact_speed_m_s"])
@@ -322,17 +352,50 @@ def compliance_jobs(base: int = COMPLIANCE["base"]) -> list[HeapParams]:
 
 
 def compliance_poured_jobs(
-    seeds: int = COMPLIANCE_POURED["seeds"], base: int = COMPLIANCE_POURED["base"], **fields
+    seeds: int = COMPLIANCE_POURED["seeds"],
+    base: int = COMPLIANCE_POURED["base"],
+    springs: tuple[float, ...] = (COMPLIANCE_POURED["base_springs"],),
+    **fields,
 ) -> list[HeapParams]:
-    """Study d's poured set: each stream of `COMPLIANCE_POURED` onto the fixed floor, then onto springs."""
+    """Study d's poured set: each stream of `COMPLIANCE_POURED` onto the fixed floor, then onto springs
+    of each K in ``springs`` (N/m)."""
     d = COMPLIANCE_POURED
     return [
         HeapParams(
             kind=d["kind"], base=base, mu=d["mu"], seed=d["seed"], stream=k, base_springs=spring, **fields
         )
         for k in range(seeds)
-        for spring in (None, d["base_springs"])
+        for spring in (None, *springs)
     ]
+
+
+def compliance_stiffness_jobs(
+    seeds: int = COMPLIANCE_STIFFNESS["seeds"], base: int = COMPLIANCE_STIFFNESS["base"], **fields
+) -> list[HeapParams]:
+    """Study d's stiffness sweep: the poured set's streams on the fixed floor and on springs of each K of
+    `COMPLIANCE_STIFFNESS` (the fixed and 1e4 N/m heaps are the poured set's own)."""
+    return compliance_poured_jobs(seeds, base, COMPLIANCE_STIFFNESS["base_springs"], **fields)
+
+
+def stiffness_verdict(by_floor: dict[float | None, list[np.ndarray]]) -> dict:
+    """`CRITERIA` ["compliance_stiffness"]: `poured_compliance_verdict` of each K's heaps against the
+    fixed floor's (``by_floor[None]``), each heap's S_zz along the base (Pa, equal bins). ``holds`` is
+    None while any K is not measured."""
+    fixed = by_floor.get(None, [])
+    by_k = {
+        k: poured_compliance_verdict(fixed, by_floor.get(k, [])) for k in COMPLIANCE_STIFFNESS["base_springs"]
+    }
+    found = [v["holds"] for v in by_k.values()]
+    holds = False if False in found else None if None in found else True
+    word = {
+        None: "not measured at every K yet",
+        True: "holds at every K",
+        False: "**does not hold** at every K",
+    }
+    text = (
+        "; ".join(f"K = {k:g} N/m: {v['text']}" for k, v in by_k.items()) + f". Over the sweep: {word[holds]}"
+    )
+    return {"holds": holds, "by_k": {f"{k:g}": v for k, v in by_k.items()}, "text": text}
 
 
 def poured_compliance_verdict(fixed: list[np.ndarray], springs: list[np.ndarray]) -> dict:
