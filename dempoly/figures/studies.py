@@ -14,15 +14,16 @@ import numpy as np
 
 from dempoly.figures.heap_plots import plt, save
 from dempoly.heaps.measures import seed_statistics
-from dempoly.heaps.studies import COMPLIANCE, group_name, r_name
+from dempoly.heaps.studies import COMPLIANCE, FLOOR_STUDIES, group_name, r_name
 
 __all__ = ["group_figure", "compliance_figure", "disorder_figure"]
 
 
 def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list | None) -> Path:
-    """``<name>.png``: for study c (and d's poured set) the seed-mean S_zz of each group (band ± 2 s.e.)
-    and each heap's D and a_c (the poured set: its central share of the load); for study b slope, D and
-    ordered fraction against the impact speed, one line per kind and grains.
+    """``<name>.png``: for study c (and d's poured set and stiffness sweep) the seed-mean S_zz of each
+    group (band ± 2 s.e.) and each heap's D and a_c (the poured set: its central share of the load; the
+    sweep: both); for study b slope, D and ordered fraction against the impact speed, one line per kind
+    and grains.
 
     ``rows`` are `dempoly.heaps.studies.group_page`'s, ``averaged`` (study c) each row's seed-mean
     profile and heap count (`dempoly.heaps.studies.group_profiles`).
@@ -50,9 +51,16 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
             ax.set_title(f"{label}: seed mean ± 2 s.e.", fontsize=9)
         axes[0].legend(fontsize=7)
     else:
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=120)
-        # study d's poured set is judged on the central share of the load; study c on D and a_c
-        right = "central share" if name in ("poured", "stiffness") else "a_c"
+        # study c is judged on D and a_c; study d's poured set on D and the central share of the load, and
+        # its stiffness sweep adds a_c (what the springs changed most)
+        panels = {"poured": ("D", "central share"), "stiffness": ("D", "central share", "a_c")}.get(
+            name, ("D", "a_c")
+        )
+        if len(panels) == 2:
+            fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), dpi=120)
+        else:  # four panels in a square, readable on a page
+            fig, grid = plt.subplots(2, 2, figsize=(12, 9), dpi=120)
+            axes = grid.ravel()
         for k, r in enumerate(rows):
             colour = f"C{k}"
             mean_profile, heaps = averaged[k]
@@ -61,7 +69,7 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
                 mean, sem = s_zz["mean"], s_zz["sem"]
                 axes[0].plot(x, mean, "-o", ms=3, color=colour, label=f"{group_name(r['group'])} ({heaps})")
                 axes[0].fill_between(x, mean - 2 * sem, mean + 2 * sem, color=colour, alpha=0.2, lw=0)
-            for ax, label in zip(axes[1:], ("D", right), strict=True):
+            for ax, label in zip(axes[1:], panels, strict=True):
                 values = r["values"][label]
                 ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values, ".",
                         color=colour, alpha=0.6)  # fmt: skip
@@ -74,16 +82,26 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
         axes[0].set_ylabel("S_zz (Pa, compression > 0)")
         axes[0].set_title("seed-mean S_zz along the base, band ± 2 s.e.", fontsize=9)
         axes[0].legend(fontsize=7)
-        titles = ("dip D (of the peak)", "central third's share of the base load" if right != "a_c"
-                  else "contact-normal anisotropy a_c")  # fmt: skip
-        for ax, label in zip(axes[1:], titles, strict=True):
-            ax.set_xticks(
-                range(len(rows)), [group_name(r["group"]).replace(" ", "\n", 2) for r in rows], fontsize=7
-            )
-            ax.set_ylabel(label)
-            ax.set_title(f"{label}:\neach heap (dots), mean with 95 % interval (squares)", fontsize=9)
+        titles = {"D": "dip D (of the peak)", "central share": "central third's share of the base load",
+                  "a_c": "contact-normal anisotropy a_c"}  # fmt: skip
+        for ax, label in zip(axes[1:], panels, strict=True):
+            # the floor studies' groups differ only in the floor: name that, short enough not to collide
+            ticks = [
+                _floor_label(r["group"])
+                if name in FLOOR_STUDIES
+                else group_name(r["group"]).replace(" ", "\n", 2)
+                for r in rows
+            ]
+            ax.set_xticks(range(len(rows)), ticks, fontsize=7)
+            ax.set_ylabel(titles[label])
+            ax.set_title(f"{titles[label]}:\neach heap (dots), mean with 95 % interval (squares)", fontsize=9)
     fig.tight_layout()
     return save(fig, path)
+
+
+def _floor_label(g: dict) -> str:
+    k = g.get("base_springs_N_m")
+    return "fixed floor" if not k else f"springs\n{k:g} N/m"
 
 
 def compliance_figure(path: str | Path, panels: list[tuple]) -> Path:

@@ -88,7 +88,8 @@ CRITERIA["history"] = {"dip_difference_in_se": 2.0}  # D(point) − D(rain) > 2 
 # Study d, floor compliance: h1 at the paper's three μ, its lowest row fixed (rigid) against mounted on
 # critically damped vertical springs of K N/m (`HeapParams.base_springs`, the paper §3.1: "mounting the
 # lowermost layer on springs ... did not change the qualitative outcome"). K is not in the paper; 1e4 N/m
-# lets the row sink by micrometres under the heap (a compliance far larger than a contact's).
+# lets the row sink by up to 85 µm under the apex at base 100 (8.5 % of a grain; 4 µm at the edge; the
+# final states of the committed run), a compliance ~1000 times a contact's (Y = 1e7 N/m).
 COMPLIANCE = {"base": 100, "mu": (0.0, 0.3, 0.6), "base_springs": 1e4}
 # "No qualitative change", fixed before the runs: at every μ the rms over the bins of S_zz(springs) −
 # S_zz(rigid) below 0.10 of the rigid peak (the paper page's bound for "did not change noticeably",
@@ -128,7 +129,7 @@ POURED_DESIGN_TEXT = (
 
 # Study d's stiffness sweep: is the poured set's outcome (and what the springs did beside it: a_c halved,
 # the seeds' spread of the central share cut threefold) a property of K? K is not in the paper. At
-# K = 1e4 N/m the central floor grains of a base-50 heap sink 50–100 µm (stream 0's final state: 5-10 % of
+# K = 1e4 N/m the central floor grains of a base-50 heap sink 50–100 µm (stream 0's final state: 5–10 % of
 # a grain), a compliance ~1000 times a contact's (Y = 1e7 N/m). The sweep adds a decade either side: 1e3
 # (a bowl of ~0.5 mm under the apex, half a grain) and 1e5 (5–10 µm), the same 8 streams, each judged
 # against the same fixed-floor heaps (built once, in the poured set's folder, shared).
