@@ -142,7 +142,8 @@ STIFFNESS_DESIGN_TEXT = (
     "Study d's stiffness sweep: the poured set's 8 streams (h2, 12-gons at 0.42 m/s onto the rough floor, "
     "μ = 0.6, base 50) on floor grains mounted on critically damped vertical springs of K = 1e3, 1e4 and "
     "1e5 N/m, each against the same fixed-floor heaps. K is not in the paper; at 1e4 N/m the central floor "
-    "grains sink 50–100 µm (5–10 % of a grain), at 1e3 ten times more, at 1e5 ten times less. "
+    "grains sink 50–100 µm (5–10 % of a grain); at 1e3 ten times more and at 1e5 ten times less were "
+    "expected (measured: `validation/studies/README.md`). "
     "**Criterion**, fixed in `dempoly.heaps.studies.CRITERIA['compliance_stiffness']` before the 1e3 and "
     "1e5 runs: the poured set's (`CRITERIA['compliance_poured']`: the same dip verdict on both floors, the "
     "central share within 2 combined standard errors) at every K."
@@ -381,21 +382,18 @@ def compliance_stiffness_jobs(
 def stiffness_verdict(by_floor: dict[float | None, list[np.ndarray]]) -> dict:
     """`CRITERIA` ["compliance_stiffness"]: `poured_compliance_verdict` of each K's heaps against the
     fixed floor's (``by_floor[None]``), each heap's S_zz along the base (Pa, equal bins). ``holds`` is
-    None while any K is not measured."""
+    False as soon as one K fails, None while any other is not measured."""
     fixed = by_floor.get(None, [])
     by_k = {
         k: poured_compliance_verdict(fixed, by_floor.get(k, [])) for k in COMPLIANCE_STIFFNESS["base_springs"]
     }
     found = [v["holds"] for v in by_k.values()]
     holds = False if False in found else None if None in found else True
-    word = {
-        None: "not measured at every K yet",
-        True: "holds at every K",
-        False: "**does not hold** at every K",
-    }
-    text = (
-        "; ".join(f"K = {k:g} N/m: {v['text']}" for k, v in by_k.items()) + f". Over the sweep: {word[holds]}"
-    )
+    failing = ", ".join(f"{k:g}" for k, v in by_k.items() if v["holds"] is False)
+    word = {None: "not measured at every K yet", True: "holds at every K",
+            False: f"**does not hold**: it fails at K = {failing} N/m"}[holds]  # fmt: skip
+    lines = "\n".join(f"- K = {k:g} N/m: {v['text']}." for k, v in by_k.items())
+    text = f"over the sweep, {word}:\n\n{lines}"
     return {"holds": holds, "by_k": {f"{k:g}": v for k, v in by_k.items()}, "text": text}
 
 
