@@ -206,13 +206,20 @@ def test_ctrl_c_during_the_shutdown_keeps_the_exit_status(tmp_path, args, status
 def test_ctrl_c_after_the_run_finished_says_so(reference_run, tmp_path, capsys):
     """A Ctrl-C between the run's last file and its last printed line: the outputs are complete, and the
     message says that (not "a new run starts afresh"), with status 0; a folder without a checkpoint or a
-    finished result gets the afresh line and 130."""
+    finished result of this scene gets the afresh line and 130."""
+    import tomllib
+
     from dempoly.cli.scenes import _interrupted_run
 
-    assert _interrupted_run(reference_run) == 0
+    raw = tomllib.loads(SCENE)
+    assert _interrupted_run(reference_run, raw) == 0
     assert "had finished" in capsys.readouterr().err
-    assert _interrupted_run(tmp_path / "nothing") == 130
+    assert _interrupted_run(tmp_path / "nothing", raw) == 130
     assert "starts afresh" in capsys.readouterr().err
+    # a finished run of another scene in the folder (a Ctrl-C before a new run cleared it) is not this one's
+    other = {**raw, "run": {**raw["run"], "seed": 4}}
+    assert _interrupted_run(reference_run, other) == 130
+    assert "had finished" not in capsys.readouterr().err
 
 
 def test_ctrl_c_of_an_ensemble_is_one_line(tmp_path):

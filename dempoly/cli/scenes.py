@@ -75,7 +75,7 @@ def _run(args: argparse.Namespace) -> int:
         result = run_scene(spec, out, vtk=args.vtk, film=film, figures=False if args.no_figures else None,
                            resume=args.resume, checkpoint_every=args.checkpoint_every)  # fmt: skip
     except KeyboardInterrupt:
-        raise SystemExit(_interrupted_run(out)) from None
+        raise SystemExit(_interrupted_run(out, spec.raw)) from None
     except SimulationBlowUp as error:
         raise SimulationBlowUp(
             f"{spec.source}: {in_cli_words(str(error), 'run.dt')}",
@@ -91,18 +91,20 @@ def _run(args: argparse.Namespace) -> int:
         for name, path in result.paths.items():
             print(f"  {name}: {path}")
     except KeyboardInterrupt:
-        return _interrupted_run(out)
+        return _interrupted_run(out, spec.raw)
     return 0
 
 
-def _interrupted_run(out: Path) -> int:
-    """Say in one line what an interrupted ``dempoly run`` kept; the exit status of a Ctrl-C, 130, or 0
-    when the Ctrl-C came after the run had finished and written its outputs (its last lines unsaid)."""
+def _interrupted_run(out: Path, raw: dict) -> int:
+    """Say in one line what an interrupted ``dempoly run`` of the scene file's table ``raw`` kept; the
+    exit status of a Ctrl-C, 130, or 0 when the Ctrl-C came after the run had finished and written its
+    outputs (its last lines unsaid): a finished result of this scene, verified against its manifest."""
     from dempoly import outdir
     from dempoly.formats.io import read_json
+    from dempoly.jobs.run_checkpoint import scene_identity
 
     index = out / ".checkpoint" / "checkpoint.json"
-    if not index.exists() and outdir.verify(out, "run").finished:
+    if not index.exists() and outdir.verify(out, "run", scene_identity(raw)).finished:
         print(f"dempoly run: Ctrl-C after the run had finished: its outputs in {out} are complete",
               file=sys.stderr, flush=True)  # fmt: skip
         return 0
