@@ -52,6 +52,20 @@ def test_a_failed_job_is_reported_and_the_others_kept(tmp_path):
     assert outcomes[0].ok and (outcomes[0].folder / "state.npz").is_file()
     assert not outcomes[1].ok and "TimeStepError" in outcomes[1].error
     assert any("FAILED" in line and "'dt': 0.0001" in line for line in lines)
+    # the failure is recorded in the ensemble's folder: a page written later from the records counts it
+    # as failed, with its error, not as "not built"; a job never run stays "not built"
+    from dempoly.heaps.paper import recorded_outcomes
+
+    never = HeapParams(kind="h2", seed=5, **SMALL)
+    found = recorded_outcomes([good, bad, never], tmp_path)
+    assert found[0].ok and "TimeStepError" in found[1].error and found[2].error == "not built"
+    # the same label with other parameters is not that failure; a later success takes the entry out
+    other = HeapParams(kind="h2", seed=4, dt=2e-4, **SMALL)
+    assert other.label == bad.label and recorded_outcomes([other], tmp_path)[0].error == "not built"
+    from dempoly.heaps.ensemble import record_failure, recorded_failures
+
+    record_failure(tmp_path, bad, None)
+    assert recorded_failures(tmp_path) == {}
 
 
 def test_ctrl_c_stops_heap_all_and_its_workers(tmp_path):

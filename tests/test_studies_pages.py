@@ -21,17 +21,20 @@ from dempoly.cli.studies import main
 STUDIES = Path(__file__).resolve().parents[1] / "validation" / "studies"
 COMMAND = re.compile(r"`python -m dempoly[^`]*`")
 
-# study -> its folder and page; study b (and its protocol map) at the base the committed run used
-PAGES = {
-    "disorder": ("disorder", "disorder.md"),
-    "impact": ("impact", "impact.md"),
-    "map": ("impact", "protocol_map.md"),
-    "history": ("history", "history.md"),
-    "compliance": ("compliance", "compliance.md"),
-    "poured": ("compliance", "poured.md"),
-    "stiffness": ("compliance", "stiffness.md"),
-    "mupath": ("mupath", "mupath.md"),
-}
+# (study, folder, page); study b and its protocol map at the base their folder's run used (its
+# impact.json): the complete base-20 run in impact/, the design's base 50, as far as it has run, in
+# impact/base50/
+PAGES = [
+    ("disorder", "disorder", "disorder.md"),
+    ("impact", "impact", "impact.md"),
+    ("map", "impact", "protocol_map.md"),
+    ("history", "history", "history.md"),
+    ("compliance", "compliance", "compliance.md"),
+    ("poured", "compliance", "poured.md"),
+    ("stiffness", "compliance", "stiffness.md"),
+    ("mupath", "mupath", "mupath.md"),
+]
+PAGES += [(study, "impact/base50", page) for study, folder, page in PAGES if folder == "impact"]
 
 
 def _lines(path: Path) -> list[str]:
@@ -41,17 +44,16 @@ def _lines(path: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def copy(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("studies")
-    for folder in {f for f, _ in PAGES.values()}:
+    for folder in {f for _, f, _ in PAGES if "/" not in f}:
         shutil.copytree(STUDIES / folder, out / folder)
     return out
 
 
-@pytest.mark.parametrize("study", list(PAGES))
-def test_a_committed_study_page_is_what_its_records_give(copy, study, capsys):
-    folder, page = PAGES[study]
+@pytest.mark.parametrize("study, folder, page", PAGES, ids=[f"{f}/{p}" for _, f, p in PAGES])
+def test_a_committed_study_page_is_what_its_records_give(copy, study, folder, page, capsys):
     args = [study, "--page-only", "--out", str(copy / folder)]
     if study in ("impact", "map"):
-        args += ["--base", str(json.loads((STUDIES / "impact" / "impact.json").read_text())["bases_run"][0])]
+        args += ["--base", str(json.loads((STUDIES / folder / "impact.json").read_text())["bases_run"][0])]
     (copy / folder / page).unlink()  # written again, not left over
     assert main(args) == 0
     capsys.readouterr()

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from dempoly import outdir
 from dempoly.errors import DempolyError, InvalidParameterError, OutputFolderError, ProtocolMismatchError
-from dempoly.formats.io import SCHEMA_VERSION, read_json
+from dempoly.formats.io import SCHEMA_VERSION, read_json, write_json
 from dempoly.heaps.checkpoint import CHECKPOINT_EVERY_S, Checkpoint
 from dempoly.heaps.lattice import h1
 from dempoly.heaps.params import HeapParams
@@ -236,6 +236,7 @@ def run_jobs(
         done += 1
         o = outcomes[k]
         o.summary, o.error = summary, error
+        record_failure(out, o.params, error)
         if report is None:
             return
         if error is None:
@@ -257,6 +258,33 @@ def run_jobs(
         elif args:
             _run_pool(args, finished_job, workers)
     return outcomes
+
+
+# A heap that failed (a `SimulationBlowUp`, …) leaves no folder; what became of it is kept in the ensemble's
+# folder, so that a page written later from the records (`recorded_outcomes`, ``--page-only``) counts it as
+# failed, with its error, and not as "not built". A later success of the same job takes it out.
+FAILURES_NAME = "failures.json"
+
+
+def record_failure(out: str | Path, params: HeapParams, error: str | None) -> None:
+    """Keep (``error`` a traceback or message) or drop (None) ``params``' entry in ``out/failures.json``:
+    its label, parameters and the error's last line."""
+    path = Path(out) / FAILURES_NAME
+    failures = recorded_failures(out)
+    if error is None and params.label not in failures:
+        return
+    if error is None:
+        del failures[params.label]
+    else:
+        failures[params.label] = {"parameters": params.to_dict(), "error": error.strip().splitlines()[-1]}
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_json(path, {"failures": failures}, kind="heap-failures")
+
+
+def recorded_failures(out: str | Path) -> dict[str, dict]:
+    """``out/failures.json``'s entries by label (empty without the file)."""
+    path = Path(out) / FAILURES_NAME
+    return read_json(path, kind="heap-failures")["failures"] if path.exists() else {}
 
 
 # The files of a heap's folder whose presence without a manifest means an unfinished or foreign result.

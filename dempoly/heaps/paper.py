@@ -20,7 +20,7 @@ import numpy as np
 from dempoly._version import __version__
 from dempoly.errors import DempolyError, InvalidParameterError
 from dempoly.formats.io import atomic_write_text
-from dempoly.heaps.ensemble import JobOutcome, ensemble_params
+from dempoly.heaps.ensemble import JobOutcome, ensemble_params, recorded_failures
 from dempoly.heaps.measures import dip
 from dempoly.heaps.output import write_json
 from dempoly.heaps.params import HeapParams
@@ -291,8 +291,10 @@ def comparison_table(columns: list[tuple[str, list[dict] | None]]) -> str:
 
 def recorded_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcome]:
     """The outcomes of ``jobs`` as their folders in ``out`` record them, building nothing: a job whose
-    folder holds ``summary.json`` (of the job's parameters) and ``profiles.json`` has its summary, the
+    folder holds ``summary.json`` (of the job's parameters) and ``profiles.json`` has its summary, one
+    that failed (``out/failures.json``, `dempoly.heaps.ensemble.record_failure`) its recorded error, the
     others the error "not built". The state files are not needed (a committed page keeps none)."""
+    failures = recorded_failures(out)
     outcomes = [JobOutcome(p, Path(out) / p.label) for p in jobs]
     for o in outcomes:
         try:
@@ -301,7 +303,9 @@ def recorded_outcomes(jobs: list[HeapParams], out: str | Path) -> list[JobOutcom
         except (DempolyError, TypeError, ValueError):
             same = False
         o.summary = record.summary if same else None
-        o.error = None if same else "not built"
+        failed = failures.get(o.params.label, {})
+        known = failed.get("parameters") == o.params.to_dict()
+        o.error = None if same else (failed["error"] if known else "not built")
     return outcomes
 
 

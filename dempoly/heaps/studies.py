@@ -328,6 +328,11 @@ def group_page(
         ]
         cells += [_stat(r["measures"][m]) for m in head[len(cells) :]]
         lines.append("| " + " | ".join(cells) + " |")
+    if not result["complete"]:
+        built = sum(r["heaps"] + r["failed"] for r in rows)
+        lines += ["", f"**Incomplete**: {built} of {sum(r['of'] for r in rows)} heaps built (failed ones "
+                  "counted); each mean is of the heaps built so far. The run is resumable: its command "
+                  "again, with `--resume`, builds the rest."]  # fmt: skip
     if "criterion" in result:
         lines += ["", f"**Criterion** (fixed before the runs): {result['criterion']['text']}"]
     if design and bases != [design["base"]]:
@@ -586,6 +591,11 @@ def protocol_map(out: Path, outcomes: list[JobOutcome], h1_outcomes: list[JobOut
     lines += ["", "**The rule** (written in `dempoly.heaps.studies.MAP_RULE` before any confirmation run): "
               f"{MAP_RULE}. It picks {pick}. The confirmation — that protocol rebuilt at base 100 with at "
               "least 8 new seeds (streams the map did not use) — is a separate run and page."]  # fmt: skip
+    fewer = [r for r in rows if min(r["h2"], r["h3"]) < IMPACT["seeds"]]
+    if fewer:
+        lines += ["", f"**From an incomplete study b**: {len(fewer)} of {len(rows)} groups have fewer than "
+                  f"the design's {IMPACT['seeds']} heaps each of h2 and h3 (the counts above); each verdict "
+                  "is of the heaps built so far."]  # fmt: skip
     atomic_write_text(out / "protocol_map.md", "\n".join(lines) + "\n")
     return data
 
