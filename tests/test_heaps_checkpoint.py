@@ -97,6 +97,24 @@ def test_sigkill_after_first_checkpoint_then_resume(tmp_path, uninterrupted):
     assert not (out / ".checkpoint").exists()
 
 
+def test_removal_takes_what_a_save_killed_half_way_left(tmp_path):
+    """A process killed during a save leaves a new state the index does not name yet, or the index's own
+    temporary file: the finished build's removal takes them too, and the folder (seen once in CI: the
+    SIGKILL test above found `.checkpoint` still there after its resumed build)."""
+    from dempoly.jobs.run_checkpoint import RunCheckpoint
+
+    for folder, checkpoint in (
+        (tmp_path / "heap", Checkpoint(tmp_path / "heap", PARAMS, every_s=0.0)),
+        (tmp_path / "run", RunCheckpoint(tmp_path / "run", "identity", every_s=0.0)),
+    ):
+        folder.mkdir()
+        checkpoint.index.write_text("{}")
+        for name in ("state-000007.npz", ".checkpoint.json.x1y2.tmp", ".state-000008.npz.z3.tmp"):
+            (folder / name).write_bytes(b"half")
+        checkpoint.remove()
+        assert not folder.exists(), sorted(p.name for p in folder.iterdir())
+
+
 def test_staged_output_leaves_old_files_on_failure(tmp_path):
     (tmp_path / "summary.json").write_text("old")
     with pytest.raises(RuntimeError), staged(tmp_path) as stage:

@@ -7,6 +7,7 @@ resumes from it (`checkpoint_problem`). What a checkpoint holds is each user's o
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -56,6 +57,17 @@ class CheckpointFolder:
         """A checkpoint was written: the clock starts again."""
         self._last = time.monotonic()
         self.saved += 1
+
+    def remove(self) -> None:
+        """Delete the checkpoint (the work finished and its results are written): every state file and
+        every temporary file in the folder, not only those the index names — a process killed half-way
+        through a save leaves a new state the index does not name yet, or the index's own temporary
+        file (`dempoly.formats.io`'s ``.<name>.*.tmp``) — then the index and the folder."""
+        for path in [*self.folder.glob("*.npz"), *self.folder.glob(".*.tmp")]:
+            path.unlink(missing_ok=True)
+        self.index.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            self.folder.rmdir()
 
 
 def checkpoint_problem(

@@ -123,16 +123,3 @@ class Checkpoint(CheckpointFolder):
             with contextlib.suppress(OSError):
                 self.folder.rmdir()
         return problem
-
-    def remove(self) -> None:
-        """Delete the checkpoint files (the build finished and its results are written)."""
-        state = self._state_file()
-        if state is not None:
-            state.unlink(missing_ok=True)
-        self.index.unlink(missing_ok=True)
-        for tmp in self.folder.glob(".state-*.tmp"):  # of a save killed half-way (dempoly.formats.io)
-            tmp.unlink(missing_ok=True)
-        try:
-            self.folder.rmdir()
-        except OSError:
-            pass

@@ -13,7 +13,6 @@ calls the same observers at the same steps with the same inputs as the uninterru
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 from pathlib import Path
@@ -103,14 +102,6 @@ class RunCheckpoint(CheckpointFolder):
         frames = load_frames(self.folder / data["frames"])
         self.step = int(data["step"])
         return sim, frames, data["extra"]
-
-    def remove(self) -> None:
-        """Delete the checkpoint (the run finished and its results are written)."""
-        for path in list(self.folder.glob("*.npz")) + list(self.folder.glob(".*.tmp")):
-            path.unlink(missing_ok=True)
-        self.index.unlink(missing_ok=True)
-        with contextlib.suppress(OSError):
-            self.folder.rmdir()
 
 
 def rng_state(rng: np.random.Generator) -> dict:
