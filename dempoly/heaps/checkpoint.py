@@ -12,7 +12,6 @@ build resumed from a checkpoint goes on exactly as the uninterrupted one would: 
 
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
 
 from dempoly.errors import DempolyError, InvalidParameterError, StateFileError
@@ -117,9 +116,5 @@ class Checkpoint(CheckpointFolder):
             if report is not None:
                 report(f"the checkpoint in {self.folder} is damaged ({problem}): it is removed and the build "
                        "starts again")  # fmt: skip
-            self.remove()
-            for state in self.folder.glob("state-*.npz"):
-                state.unlink(missing_ok=True)
-            with contextlib.suppress(OSError):
-                self.folder.rmdir()
+            self.remove()  # every state and temporary file too, named by the index or not
         return problem
