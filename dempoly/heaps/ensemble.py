@@ -269,16 +269,13 @@ FAILURES_NAME = "failures.json"
 def record_failure(out: str | Path, params: HeapParams, error: str | None) -> None:
     """Keep (``error`` a traceback or message) or drop (None) ``params``' entry in ``out/failures.json``:
     its label, parameters and the error's last line."""
-    path = Path(out) / FAILURES_NAME
     failures = recorded_failures(out)
-    if error is None and params.label not in failures:
-        return
-    if error is None:
-        del failures[params.label]
-    else:
+    if error is not None:
         failures[params.label] = {"parameters": params.to_dict(), "error": error.strip().splitlines()[-1]}
+    elif failures.pop(params.label, None) is None:
+        return  # a success with nothing recorded: the common case writes nothing
     Path(out).mkdir(parents=True, exist_ok=True)
-    write_json(path, {"failures": failures}, kind="heap-failures")
+    write_json(Path(out) / FAILURES_NAME, {"failures": failures}, kind="heap-failures")
 
 
 def recorded_failures(out: str | Path) -> dict[str, dict]:
