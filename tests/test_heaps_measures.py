@@ -175,7 +175,7 @@ def test_study_d_poured_criterion_needs_the_same_dip_verdict_and_the_same_centra
     assert one["holds"] is None
 
 
-def test_study_d_stiffness_sweep_holds_only_when_every_stiffness_holds():
+def test_study_d_stiffness_sweep_holds_only_when_every_stiffness_holds(monkeypatch):
     from dempoly.heaps import studies
 
     rng = np.random.default_rng(6)
@@ -198,6 +198,9 @@ def test_study_d_stiffness_sweep_holds_only_when_every_stiffness_holds():
     missing = {k: v for k, v in alike.items() if k != ks[-1]}
     assert studies.stiffness_verdict(missing)["holds"] is None
     assert studies.stiffness_verdict({**missing, ks[0]: heaps(volcano)})["holds"] is False
+    # the sweep is judged by its own criterion's bound: with none left (0 s.e.), mirrored heaps fail too
+    monkeypatch.setitem(studies.CRITERIA, "compliance_stiffness", {"share_in_se": 0.0})
+    assert studies.stiffness_verdict(alike)["holds"] is False
     # the jobs: each stream on the fixed floor and on every K, the poured set's among them
     jobs = {p.label for p in studies.compliance_stiffness_jobs(2, 6)}
     assert {p.label for p in studies.compliance_poured_jobs(2, 6)} < jobs and len(jobs) == 2 * (1 + len(ks))

@@ -390,7 +390,8 @@ def stiffness_verdict(by_floor: dict[float | None, list[np.ndarray]]) -> dict:
     False as soon as one K fails, None while any other is not measured."""
     fixed = by_floor.get(None, [])
     by_k = {
-        k: poured_compliance_verdict(fixed, by_floor.get(k, [])) for k in COMPLIANCE_STIFFNESS["base_springs"]
+        k: poured_compliance_verdict(fixed, by_floor.get(k, []), "compliance_stiffness")
+        for k in COMPLIANCE_STIFFNESS["base_springs"]
     }
     found = [v["holds"] for v in by_k.values()]
     holds = False if False in found else None if None in found else True
@@ -402,12 +403,14 @@ def stiffness_verdict(by_floor: dict[float | None, list[np.ndarray]]) -> dict:
     return {"holds": holds, "by_k": {f"{k:g}": v for k, v in by_k.items()}, "text": text}
 
 
-def poured_compliance_verdict(fixed: list[np.ndarray], springs: list[np.ndarray]) -> dict:
-    """`CRITERIA` ["compliance_poured"] on each heap's S_zz along the base (Pa, equal bins) on the fixed
-    floor and on springs: the paper page's dip verdict for each floor (D of the seed-mean S_zz against
-    twice its standard error at the centre, `dempoly.heaps.paper.statements`), and the difference of their
-    mean `central_share` against the combined standard error. ``holds`` is None with fewer than two heaps
-    on either floor."""
+def poured_compliance_verdict(
+    fixed: list[np.ndarray], springs: list[np.ndarray], criterion: str = "compliance_poured"
+) -> dict:
+    """`CRITERIA` [``criterion``] on each heap's S_zz along the base (Pa, equal bins) on the fixed floor
+    and on springs: the paper page's dip verdict for each floor (D of the seed-mean S_zz against twice its
+    standard error at the centre, `dempoly.heaps.paper.statements`), and the difference of their mean
+    `central_share` against ``share_in_se`` combined standard errors. ``holds`` is None with fewer than
+    two heaps on either floor."""
     from dempoly.heaps.paper import _dip
     from dempoly.stress import seed_mean
 
@@ -419,7 +422,7 @@ def poured_compliance_verdict(fixed: list[np.ndarray], springs: list[np.ndarray]
         dipped = _dip(averaged["mean"], averaged["sem"])
         found[floor] = {**dipped, "dip_significant": bool(dipped["dip"] > dipped["two_sem"] + 1e-12),
                         "central_share": seed_statistics([central_share(h) for h in heaps])}  # fmt: skip
-    k = CRITERIA["compliance_poured"]["share_in_se"]
+    k = CRITERIA[criterion]["share_in_se"]
     a, b = found["fixed"], found["springs"]
     diff = b["central_share"]["mean"] - a["central_share"]["mean"]
     se = math.hypot(a["central_share"]["sem"], b["central_share"]["sem"])
