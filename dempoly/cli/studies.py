@@ -72,9 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     home = {"map": "impact", "poured": "compliance", "stiffness": "compliance"}.get(args.study, args.study)
     out = Path(args.out or studies.STUDIES_DIR / home)
-    design = {"disorder": studies.DISORDER, "impact": studies.IMPACT, "history": studies.HISTORY,
-              "map": studies.IMPACT, "compliance": studies.COMPLIANCE, "poured": studies.COMPLIANCE_POURED,
-              "stiffness": studies.COMPLIANCE_STIFFNESS, "mupath": studies.MU_PATH}[args.study]  # fmt: skip
+    design = studies.DESIGNS[args.study]
     seeds, base = args.seeds or design.get("seeds", 1), args.base or design["base"]
 
     def outcomes_of(jobs, folder: Path):

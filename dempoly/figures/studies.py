@@ -14,7 +14,7 @@ import numpy as np
 
 from dempoly.figures.heap_plots import plt, save
 from dempoly.heaps.measures import seed_statistics
-from dempoly.heaps.studies import COMPLIANCE, FLOOR_STUDIES, group_name, r_name
+from dempoly.heaps.studies import COMPLIANCE, FLOOR_STUDIES, floor_name, group_name, r_name
 
 __all__ = ["group_figure", "compliance_figure", "disorder_figure"]
 
@@ -87,7 +87,7 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
         for ax, label in zip(axes[1:], panels, strict=True):
             # the floor studies' groups differ only in the floor: name that, short enough not to collide
             ticks = [
-                _floor_label(r["group"])
+                floor_name(r["group"]).replace(" ", "\n", 1)
                 if name in FLOOR_STUDIES
                 else group_name(r["group"]).replace(" ", "\n", 2)
                 for r in rows
@@ -97,11 +97,6 @@ def group_figure(path: str | Path, name: str, rows: list[dict], averaged: list |
             ax.set_title(f"{titles[label]}:\neach heap (dots), mean with 95 % interval (squares)", fontsize=9)
     fig.tight_layout()
     return save(fig, path)
-
-
-def _floor_label(g: dict) -> str:
-    k = g.get("base_springs_N_m")
-    return "fixed floor" if not k else f"springs\n{k:g} N/m"
 
 
 def compliance_figure(path: str | Path, panels: list[tuple]) -> Path:

@@ -46,10 +46,10 @@ from dempoly.heaps.params import HeapParams
 from dempoly.heaps.result import load_record
 
 __all__ = [
-    "DISORDER", "IMPACT", "HISTORY", "COMPLIANCE", "COMPLIANCE_POURED", "MU_PATH", "CRITERIA",
+    "DISORDER", "IMPACT", "HISTORY", "COMPLIANCE", "COMPLIANCE_POURED", "MU_PATH", "CRITERIA", "DESIGNS",
     "disorder_jobs", "disorder_page", "impact_jobs", "history_jobs", "group_page", "group_profiles",
     "compliance_jobs", "compliance_page", "compliance_poured_jobs", "central_share", "COMPLIANCE_STIFFNESS",
-    "compliance_stiffness_jobs", "stiffness_verdict",
+    "compliance_stiffness_jobs", "stiffness_verdict", "floor_name",
     "poured_compliance_verdict", "h1_reference_jobs", "protocol_map", "group_name", "r_name", "mu_path_jobs",
     "mu_path_page", "mu_path_verdict", "run_longer", "confirmation_page",
 ]  # fmt: skip
@@ -234,6 +234,12 @@ def history_jobs(seeds: int = HISTORY["seeds"], base: int = HISTORY["base"], **f
     return [lattice, *poured]
 
 
+# Each study's design by the name `python -m dempoly.heaps.studies` gives it (the protocol map's is study
+# b's); the command and the pages read them here.
+DESIGNS = {"disorder": DISORDER, "impact": IMPACT, "map": IMPACT, "history": HISTORY,
+           "compliance": COMPLIANCE, "poured": COMPLIANCE_POURED, "stiffness": COMPLIANCE_STIFFNESS,
+           "mupath": MU_PATH}  # fmt: skip
+
 # `group_page`'s studies on floors (study d's poured set and its stiffness sweep): judged on each heap's
 # base profile and its central share of the load
 FLOOR_STUDIES = ("poured", "stiffness")
@@ -289,8 +295,7 @@ def group_page(
             rows[-1]["values"]["central share"] = shares
             rows[-1]["measures"]["central share"] = seed_statistics(shares)
     bases = sorted({o.params.base for o in outcomes})
-    design = {"impact": IMPACT, "history": HISTORY, "poured": COMPLIANCE_POURED,
-              "stiffness": COMPLIANCE_STIFFNESS}.get(name, {})  # fmt: skip
+    design = DESIGNS.get(name, {})
     result = {"dempoly_version": __version__, "study": name, "command": command, "design": design,
               "bases_run": bases, "groups": rows,
               "complete": all(r["heaps"] + r["failed"] == r["of"] for r in rows)}  # fmt: skip
@@ -321,7 +326,7 @@ def group_page(
             g["grains"],
             g["protocol"],
             speed,
-            *([_floor(g)] if floors else []),
+            *([floor_name(g)] if floors else []),
             f"{r['heaps']} of {r['of']}",
             str(r["blew_up"]),
             str(r["unrelaxed"]),
@@ -632,7 +637,8 @@ def group_profiles(rows: list[dict], outcomes: list[JobOutcome]) -> list[tuple[d
     return out
 
 
-def _floor(g: dict) -> str:
+def floor_name(g: dict) -> str:
+    """A group's floor in words: ``fixed``, or ``springs K N/m``."""
     k = g.get("base_springs_N_m")
     return "fixed" if not k else f"springs {k:g} N/m"
 
