@@ -489,23 +489,6 @@ def _warm_up(args: argparse.Namespace) -> int:
     return 0
 
 
-def console(entry: Callable[[], int] | None = None) -> NoReturn:
-    """The ``dempoly`` console script and ``python -m dempoly``: ``entry`` (default `main`), then the
-    exit with its status; ``python -m dempoly.heaps.studies`` passes its own (`dempoly.cli.studies.console`).
-
-    Once ``entry`` has returned (or raised its `SystemExit`), all it did is written and said. The
-    interpreter's shutdown that follows takes a few tenths of a second with numba and matplotlib loaded,
-    and Python hands SIGINT back to the system's default early in it: a Ctrl-C in that window killed a
-    finished ``dempoly run`` by the signal, with no word and exit status -2 instead of 0 (seen once in
-    CI). So SIGINT is ignored from there on: nothing is left to interrupt.
-    """
-    try:
-        status = (entry or main)()
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    sys.exit(status)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dempoly`` console script."""
     parser = _Parser(prog="dempoly", description="2D polygonal DEM after Matuttis & Luding")
@@ -772,5 +755,22 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def console(entry: Callable[[], int] = main) -> NoReturn:
+    """The ``dempoly`` console script and ``python -m dempoly``: ``entry`` (default `main`), then the
+    exit with its status; ``python -m dempoly.heaps.studies`` passes its own (`dempoly.cli.studies.console`).
+
+    Once ``entry`` has returned (or raised its `SystemExit`), all it did is written and said. The
+    interpreter's shutdown that follows takes a few tenths of a second with numba and matplotlib loaded,
+    and Python hands SIGINT back to the system's default early in it: a Ctrl-C in that window killed a
+    finished ``dempoly run`` by the signal, with no word and exit status -2 instead of 0 (seen once in
+    CI). So SIGINT is ignored from there on: nothing is left to interrupt.
+    """
+    try:
+        status = entry()
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
